@@ -1,1 +1,24 @@
-//! core
+//! `cosserat`: the numerical core of the Cosserat-rod solvers.
+//!
+//! * [`rod`]: the validated rod model (geometry, material, precurvature, distributed load, base
+//!   pose) and its equilibrium equations.
+//! * [`load`]: the tip wrench.
+//! * [`solver`]: the [`solver::RodSolver`] interface shared by the solvers, their statistics and
+//!   errors, and the Newton/Levenberg–Marquardt kernel; [`solver::shooting`] and
+//!   [`solver::collocation`] are the two independent solvers.
+//! * [`reference`]: analytic oracles (elliptic integrals, the large-deflection cantilever,
+//!   constant curvature under a pure moment).
+//!
+//! This crate does no file or terminal I/O and never prints; frames, units and orderings follow
+//! `CONVENTIONS.md` (SI units, world-frame loads, body-frame curvature, linear-first six-vectors).
+
+pub mod error;
+pub mod load;
+pub mod reference;
+pub mod rod;
+pub mod solver;
+
+pub use error::{ModelError, SolveError};
+pub use load::Wrench;
+pub use rod::{CrossSection, Material, Rod, RodBuilder};
+pub use solver::{RodSample, RodSolver, SolveStats, Termination};

@@ -1,0 +1,1 @@
+//! Analytic references (placeholder module, filled in by the reference work).

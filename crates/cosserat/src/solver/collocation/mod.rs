@@ -1,0 +1,1 @@
+//! Collocation solver (placeholder module, filled in by the collocation work).

@@ -1,0 +1,1 @@
+//! Shooting solver (placeholder module, filled in by the shooting work).
