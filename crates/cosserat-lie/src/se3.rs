@@ -51,7 +51,8 @@ impl Twist {
     /// `ξ̂ = [[ω̂, v], [0, 0]]`.
     pub fn hat(&self) -> Matrix4<f64> {
         let mut m = Matrix4::zeros();
-        m.fixed_view_mut::<3, 3>(0, 0).copy_from(&so3::hat(&self.angular));
+        m.fixed_view_mut::<3, 3>(0, 0)
+            .copy_from(&so3::hat(&self.angular));
         m.fixed_view_mut::<3, 1>(0, 3).copy_from(&self.linear);
         m
     }

@@ -6,6 +6,7 @@
 //! * [`solver`]: the [`solver::RodSolver`] interface shared by the solvers, their statistics and
 //!   errors, and the Newton/Levenberg–Marquardt kernel; [`solver::shooting`] and
 //!   [`solver::collocation`] are the two independent solvers.
+//! * [`metrics`]: the papers' error metrics and the collocation paper's benchmark load set.
 //! * [`reference`]: analytic oracles (elliptic integrals, the large-deflection cantilever,
 //!   constant curvature under a pure moment).
 //!
@@ -14,6 +15,7 @@
 
 pub mod error;
 pub mod load;
+pub mod metrics;
 pub mod reference;
 pub mod rod;
 pub mod solver;

@@ -42,7 +42,14 @@ impl Rod {
 
     /// Tip curvature from the tip condition (eq. 5): `u(L) = u* + K⁻¹ Rᵀ(L) l`.
     #[inline]
-    pub fn tip_curvature(&self, tip_rotation: &Matrix3<f64>, tip_moment: &Vector3<f64>) -> Vector3<f64> {
-        self.precurvature + tip_rotation.tr_mul(tip_moment).component_div(&self.stiffness)
+    pub fn tip_curvature(
+        &self,
+        tip_rotation: &Matrix3<f64>,
+        tip_moment: &Vector3<f64>,
+    ) -> Vector3<f64> {
+        self.precurvature
+            + tip_rotation
+                .tr_mul(tip_moment)
+                .component_div(&self.stiffness)
     }
 }

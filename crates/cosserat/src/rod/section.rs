@@ -111,7 +111,10 @@ impl Material {
                 requirement: "in (-1, 0.5]",
             });
         }
-        Self::new(youngs_modulus, youngs_modulus / (2.0 * (1.0 + poisson_ratio)))
+        Self::new(
+            youngs_modulus,
+            youngs_modulus / (2.0 * (1.0 + poisson_ratio)),
+        )
     }
 
     /// Young's modulus E (Pa).

@@ -87,7 +87,10 @@ mod tests {
         lu_factor(&mut a, &mut piv, n).unwrap();
         lu_solve(&a, &piv, n, &mut b);
         for i in 0..n {
-            assert!((b[i] - x_true[i]).abs() < 16.0 * f64::EPSILON * 4.0, "{b:?}");
+            assert!(
+                (b[i] - x_true[i]).abs() < 16.0 * f64::EPSILON * 4.0,
+                "{b:?}"
+            );
         }
     }
 

@@ -305,7 +305,10 @@ mod tests {
         let mut ws = NewtonWorkspace::new(2);
         let rep = solve(&mut Rosenbrock, &mut x, &NewtonOptions::default(), &mut ws);
         assert_eq!(rep.termination, Termination::ResidualTolerance);
-        assert!((x[0] - 1.0).abs() < 1e-10 && (x[1] - 1.0).abs() < 1e-10, "{x:?}");
+        assert!(
+            (x[0] - 1.0).abs() < 1e-10 && (x[1] - 1.0).abs() < 1e-10,
+            "{x:?}"
+        );
         assert!(rep.residual_norm <= 1e-10);
     }
 
