@@ -57,12 +57,18 @@ fn axpy(x: &State, h: f64, d: &State) -> State {
 
 /// Classical RK4 from the clamped base with `u(0) = (ux0, 0, 0)`; returns the tip state.
 fn integrate(ux0: f64, k: &Vector3<f64>, n: &Vector3<f64>, steps: usize) -> State {
+    *integrate_nodes(ux0, k, n, steps).last().unwrap()
+}
+
+/// As [`integrate`], returning the state at all `steps + 1` nodes.
+fn integrate_nodes(ux0: f64, k: &Vector3<f64>, n: &Vector3<f64>, steps: usize) -> Vec<State> {
     let h = LENGTH / steps as f64;
     let mut x = State {
         p: Vector3::zeros(),
         r: Matrix3::identity(),
         u: Vector3::new(ux0, 0.0, 0.0),
     };
+    let mut out = vec![x];
     for _ in 0..steps {
         let k1 = rate(&x, k, n);
         let k2 = rate(&axpy(&x, 0.5 * h, &k1), k, n);
@@ -73,8 +79,9 @@ fn integrate(ux0: f64, k: &Vector3<f64>, n: &Vector3<f64>, steps: usize) -> Stat
             r: x.r + (k1.r + k2.r * 2.0 + k3.r * 2.0 + k4.r) * (h / 6.0),
             u: x.u + (k1.u + k2.u * 2.0 + k3.u * 2.0 + k4.u) * (h / 6.0),
         };
+        out.push(x);
     }
-    x
+    out
 }
 
 /// Shooting on `u_x(0)` for the free-tip condition `u_x(L) = 0`: scans `u_x(0)` from 0 toward
@@ -198,6 +205,7 @@ fn closed_form_agrees_with_rk4_shooting() -> Result<(), ModelError> {
         (-40f64.to_radians(), -100f64.to_radians()),
     ];
     let mut worst: f64 = 0.0;
+    let mut shape_worst: f64 = 0.0;
     for (theta0, phi) in cases {
         let sol = beam.with_tip_angle(theta0, phi)?;
         let n = sol.force();
@@ -217,11 +225,26 @@ fn closed_form_agrees_with_rk4_shooting() -> Result<(), ModelError> {
         // Tip rotation: the integrated R(L) against Rx(−θ₀).
         let r_err = (tip.r - sol.tip_rotation().matrix()).norm();
         assert!(r_err < 1e-9, "tip rotation differs by {r_err:e}");
+        // The whole shape: the closed-form frames at every 50th node.
+        for (j, node) in integrate_nodes(ux0, &k, &n, steps)
+            .iter()
+            .enumerate()
+            .step_by(50)
+        {
+            let t = sol.world_from_body(LENGTH * j as f64 / steps as f64)?;
+            let dp = (t.translation.vector - node.p).norm() / LENGTH;
+            let dr = (t.rotation.matrix() - node.r).norm();
+            shape_worst = shape_worst.max(dp);
+            assert!(
+                dp < 1e-9 && dr < 1e-9,
+                "node {j}: Δp = {dp:e} L, ΔR = {dr:e}"
+            );
+        }
         // Refining the integration does not move the shot solution (it is converged).
         let (_, fine) = shoot(&k, &n, 2 * steps);
         assert!((fine.p - tip.p).norm() / LENGTH < 1e-11);
     }
-    eprintln!("worst tip-position disagreement: {worst:.2e} L");
+    eprintln!("worst tip-position disagreement: {worst:.2e} L; along the rod: {shape_worst:.2e} L");
     Ok(())
 }
 
@@ -366,4 +389,38 @@ fn invalid_inputs_are_errors() {
     // an enormous load: tip angle within rounding of the force angle
     let huge = beam.with_tip_force(&Vector3::new(0.0, 1e9, 0.0));
     assert!(huge.is_err() || huge.unwrap().tip_angle() < std::f64::consts::FRAC_PI_2);
+}
+
+#[test]
+fn shape_is_consistent_with_the_tip() -> Result<(), ModelError> {
+    let beam = paper_beam();
+    for (theta0, phi) in [(0.3, 1.47), (1.2, 1.5), (-0.9, -2.6), (1e-4, 1.0)] {
+        let sol = beam.with_tip_angle(theta0, phi)?;
+        let base = sol.world_from_body(0.0)?;
+        assert_relative_eq!(
+            base.to_homogeneous(),
+            nalgebra::Matrix4::identity(),
+            epsilon = 1e-14
+        );
+        // Just short of the tip the generic formula meets the cancellation-free tip formula.
+        let near = sol.world_from_body(LENGTH * (1.0 - 1e-9))?;
+        let tip = sol.world_from_tip();
+        assert!((near.translation.vector - tip.translation.vector).norm() < 1e-8 * LENGTH);
+        assert!((near.rotation.matrix() - tip.rotation.matrix()).norm() < 1e-8);
+        // Unit-speed centreline: |Δp| ≈ Δs on a fine sample, and the tangent is R e₃.
+        let h = 1e-6;
+        for j in 1..10 {
+            let s = LENGTH * j as f64 / 10.0;
+            let (a, b) = (sol.world_from_body(s - h)?, sol.world_from_body(s + h)?);
+            let dp = (b.translation.vector - a.translation.vector) / (2.0 * h);
+            let t = sol.world_from_body(s)?;
+            assert_relative_eq!(dp, t.rotation * Vector3::z(), epsilon = 1e-6);
+        }
+    }
+    assert!(
+        beam.with_tip_angle(0.3, 1.0)?
+            .world_from_body(LENGTH * 1.01)
+            .is_err()
+    );
+    Ok(())
 }

@@ -1,5 +1,5 @@
 //! The planar large-deflection cantilever under a world-fixed tip force: the elastica, solved in
-//! closed form by elliptic integrals (Bisshopp & Drucker 1945; Howell & Midha 1995, ref. [40] of
+//! closed form by elliptic integrals (Bisshopp & Drucker 1945; Howell & Midha 1995, ref. \[40\] of
 //! the collocation paper, which uses it for the validation of its Fig. 4(a)).
 //!
 //! # Set-up and signs (`CONVENTIONS.md`)
@@ -41,6 +41,15 @@
 //! `b = −2 L k cos γ₁ / F(γ₂|m)`, `θ'(0) = 2 k cos γ₁ F(γ₂|m) / L`.
 //!
 //! Negative force angles are the mirror image `y → −y` (θ₀ and φ change sign together).
+//!
+//! # The shape
+//! Between base and tip the same substitution gives, for `γ ∈ [γ₁, π/2]`,
+//! `s = (F(γ|m) − F(γ₁|m)) / √λ`, `θ = 2 asin(k sin γ) − π + φ`, and the position
+//! `a(γ) = −[2 (E(γ|m) − E(γ₁|m)) − (F(γ|m) − F(γ₁|m))] / √λ` along d,
+//! `b(γ) = −2 k (cos γ₁ − cos γ) / √λ` along e. [`ElasticaSolution::world_from_body`] finds the γ of
+//! an arc length `s` by bisection (`s(γ)` is increasing with a bounded slope) and evaluates these.
+//! Its absolute position error grows like `ε L / √(P L² / EI)` for vanishing loads (the
+//! differences cancel); the tip formulas above do not have this limitation.
 //!
 //! # Example: the collocation paper's Fig. 4(a)
 //! ```
@@ -115,6 +124,10 @@ pub struct ElasticaSolution {
     parameter: f64,
     tip_position: Vector3<f64>,
     base_curvature_rate: f64,
+    /// `√λ = √(P/EI)` (1/m).
+    sqrt_lambda: f64,
+    /// `k cos γ₁` at the base (see the module docs).
+    k_cos_g1: f64,
 }
 
 /// The cancellation-free pieces of the closed form for `0 < θ₀ < φ < π` (see the module docs).
@@ -317,6 +330,8 @@ impl ElasticaCantilever {
             parameter: (0.5 * force_angle).cos().powi(2),
             tip_position: Vector3::new(0.0, 0.0, self.length),
             base_curvature_rate: 0.0,
+            sqrt_lambda: 0.0,
+            k_cos_g1: 0.0,
         }
     }
 
@@ -344,6 +359,8 @@ impl ElasticaCantilever {
             parameter: p.m,
             tip_position: Vector3::new(0.0, sign * y, z),
             base_curvature_rate: sign * 2.0 * p.k_cos_g1 * p.f2 / l,
+            sqrt_lambda: p.f2 / l,
+            k_cos_g1: p.k_cos_g1,
         }
     }
 }
@@ -439,5 +456,69 @@ impl ElasticaSolution {
     /// World-frame internal moment at the base, `m(0) = R(0) K u(0) = −EI θ'(0) e_x` (N·m).
     pub fn base_moment(&self) -> Vector3<f64> {
         self.base_curvature() * self.bending_stiffness
+    }
+
+    /// The material frame `world_from_body(s)` along the elastica: position `(0, y(s), z(s))`
+    /// and rotation `Rx(−θ(s))` (see the module docs for the closed form and its accuracy).
+    ///
+    /// # Errors
+    /// [`ModelError::ArcLengthOutOfRange`] unless `s ∈ [0, L]` (1e-12 L slack).
+    pub fn world_from_body(&self, s: f64) -> Result<IsometryMatrix3<f64>, ModelError> {
+        let slack = 1e-12 * self.length;
+        if !(s.is_finite() && s >= -slack && s <= self.length + slack) {
+            return Err(ModelError::ArcLengthOutOfRange {
+                s,
+                length: self.length,
+            });
+        }
+        let s = s.clamp(0.0, self.length);
+        if s == self.length {
+            return Ok(self.world_from_tip());
+        }
+        if self.tip_angle == 0.0 {
+            return Ok(IsometryMatrix3::from_parts(
+                Translation3::new(0.0, 0.0, s),
+                Rotation3::identity(),
+            ));
+        }
+        let sign = self.tip_angle.signum();
+        let (theta0, phi) = (self.tip_angle * sign, self.force_angle * sign);
+        let m = self.parameter;
+        let k = m.sqrt();
+        let g1 = (0.5 * phi).cos().atan2(self.k_cos_g1);
+        let f1 = incomplete_first_kind(g1, m)?;
+        let target = self.sqrt_lambda * s;
+        // Bisection for F(γ) − F(γ₁) = √λ s on [γ₁, π/2].
+        let (mut lo, mut hi) = (g1, std::f64::consts::FRAC_PI_2);
+        if s > 0.0 {
+            for _ in 0..200 {
+                let mid = 0.5 * (lo + hi);
+                if mid <= lo || mid >= hi {
+                    break;
+                }
+                if incomplete_first_kind(mid, m)? - f1 >= target {
+                    hi = mid;
+                } else {
+                    lo = mid;
+                }
+            }
+        } else {
+            hi = lo;
+        }
+        let g = 0.5 * (lo + hi);
+        let (f, e) = (incomplete_first_kind(g, m)?, incomplete_second_kind(g, m)?);
+        let e1 = incomplete_second_kind(g1, m)?;
+        let inv = 1.0 / self.sqrt_lambda;
+        let along = -(2.0 * (e - e1) - (f - f1)) * inv;
+        let across = -2.0 * k * 2.0 * (0.5 * (g + g1)).sin() * (0.5 * (g - g1)).sin() * inv;
+        let (sp, cp) = phi.sin_cos();
+        let y = along * sp + across * cp;
+        let z = along * cp - across * sp;
+        let theta =
+            (2.0 * (k * g.sin()).min(1.0).asin() - std::f64::consts::PI + phi).clamp(0.0, theta0);
+        Ok(IsometryMatrix3::from_parts(
+            Translation3::new(0.0, sign * y, z),
+            Rotation3::from_axis_angle(&Vector3::x_axis(), -sign * theta),
+        ))
     }
 }
