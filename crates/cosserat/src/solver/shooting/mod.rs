@@ -1,1 +1,425 @@
-//! Shooting solver (placeholder module, filled in by the shooting work).
+//! The shooting solver: integrate the rod's ODE from the base for a guessed base curvature `u(0)`
+//! and drive the tip condition to zero by Newton's method, with the exact Jacobian from the
+//! variational equations.
+//!
+//! # Problem (collocation paper sec. II, eqs. 4–5, with precurvature and a distributed force)
+//! `R' = R û`, `p' = R e₃`, `u' = −K⁻¹ ( û K (u − u*) + ê₃ Rᵀ n(s) )` with the internal force
+//! `n(s) = F + f_d (L − s)` known in closed form, `R(0), p(0)` the base pose, and the tip condition
+//! `u(L) = u* + K⁻¹ R(L)ᵀ l` for the world-frame tip wrench `(F, l)`.
+//!
+//! The solver integrates in the rod's **base frame** (`R(0) = I`, `p(0) = 0`, loads rotated by
+//! `world_from_baseᵀ`) and maps results by `world_from_base`; the equations are frame-covariant, so
+//! this equals integrating in the world frame, and keeps the base pose exact.
+//!
+//! # Unknowns and residual
+//! Unknowns `[u₀ₓ, u₀ᵧ, u₀𝓏]` = `u(0)` (1/m, body frame). Residual: the dimensionless curvature
+//! mismatch at the tip, `r = L (u(L) − u* − K⁻¹ R(L)ᵀ l)`. Scaling by L makes it a rotation angle
+//! per rod length (a residual of ε changes the tip angle by about ε), independent of the
+//! stiffness; a K-scaled moment mismatch would carry N·m and depend on the section. The Newton
+//! tolerance ([`NewtonOptions::residual_tolerance`], default 1e-10) applies to its 2-norm.
+//!
+//! # Jacobian
+//! `∂r/∂u(0)` comes from the variational equations ([`variational`] module docs) integrated with
+//! the same method on the same steps; no finite differences are used. It is the Jacobian of the
+//! continuous problem, equal to that of the discrete residual up to the integrator's error.
+//!
+//! # Example
+//! ```
+//! use approx::assert_relative_eq;
+//! use cosserat::solver::shooting::{ShootingOptions, ShootingSolver};
+//! use cosserat::{CrossSection, Material, Rod, RodSolver, Wrench};
+//! use nalgebra::Vector3;
+//!
+//! let rod = Rod::builder(0.2, CrossSection::solid(1e-3)?, Material::from_poisson(70e9, 0.3)?).build()?;
+//! let mut solver = ShootingSolver::new(&rod, ShootingOptions::default())?;
+//! // A pure tip moment about x bends the rod into a circular arc of curvature l / EI.
+//! let l = 0.05;
+//! let stats = solver.solve(&Wrench::new(Vector3::zeros(), Vector3::new(l, 0.0, 0.0))).unwrap();
+//! assert!(stats.termination.converged());
+//! let kappa = l / rod.stiffness().x;
+//! assert_relative_eq!(solver.unknowns()[0], kappa, max_relative = 1e-9);
+//! let tip = solver.world_from_tip().translation.vector;
+//! let (theta, radius) = (kappa * 0.2, 1.0 / kappa);
+//! assert_relative_eq!(tip, Vector3::new(0.0, -radius * (1.0 - theta.cos()), radius * theta.sin()), epsilon = 1e-10);
+//! # Ok::<(), cosserat::ModelError>(())
+//! ```
+
+mod integrators;
+mod variational;
+
+#[cfg(test)]
+mod tests;
+
+pub use integrators::{ADAMS_BASHFORTH_4, ButcherTableau, DORMAND_PRINCE_45, IntegratorKind, RK4};
+
+use integrators::{State, integrate};
+use variational::{RodEquations, U, vec3};
+
+use super::newton::{self, NewtonOptions, NewtonWorkspace, NonlinearSystem};
+use super::{RodSample, RodSolver, SolveStats};
+use crate::{ModelError, Rod, SolveError, Wrench};
+use nalgebra::{IsometryMatrix3, Matrix3, Rotation3, Translation3, Vector3};
+
+/// Options of the [`ShootingSolver`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ShootingOptions {
+    /// The integrator of the initial-value problem (default: adaptive Dormand–Prince 5(4) with
+    /// tolerance [`ShootingOptions::DEFAULT_TOLERANCE`]).
+    pub integrator: IntegratorKind,
+    /// The Newton/LM options (default: [`NewtonOptions::default`], residual tolerance 1e-10).
+    pub newton: NewtonOptions,
+}
+
+impl ShootingOptions {
+    /// The default Dormand–Prince tolerance, chosen so the default solve puts the tip within
+    /// 1e-8 L of the exact elliptic-integral solution (measured about 1e-11 L, see the tests).
+    pub const DEFAULT_TOLERANCE: f64 = 1e-12;
+
+    /// Options with the given integrator and default Newton options.
+    pub fn with_integrator(integrator: IntegratorKind) -> Self {
+        Self {
+            integrator,
+            ..Self::default()
+        }
+    }
+
+    /// Checks every option: step counts ≥ 1, tolerance finite in `[1e-15, 1)`, Newton residual
+    /// tolerance finite and > 0.
+    pub fn validate(&self) -> Result<(), ModelError> {
+        match self.integrator {
+            IntegratorKind::Rk4 { steps } | IntegratorKind::AdamsBashforth4 { steps } => {
+                if steps == 0 {
+                    return Err(ModelError::InvalidOption {
+                        name: "integrator steps",
+                        value: 0.0,
+                        requirement: "at least 1 step",
+                    });
+                }
+            }
+            IntegratorKind::DormandPrince45 { tolerance } => {
+                if !(tolerance.is_finite() && (1e-15..1.0).contains(&tolerance)) {
+                    return Err(ModelError::InvalidOption {
+                        name: "integrator tolerance",
+                        value: tolerance,
+                        requirement: "finite and in [1e-15, 1)",
+                    });
+                }
+            }
+        }
+        let tol = self.newton.residual_tolerance;
+        if !(tol.is_finite() && tol > 0.0) {
+            return Err(ModelError::InvalidOption {
+                name: "newton residual_tolerance",
+                value: tol,
+                requirement: "finite and > 0",
+            });
+        }
+        Ok(())
+    }
+}
+
+impl Default for ShootingOptions {
+    fn default() -> Self {
+        Self {
+            integrator: IntegratorKind::DormandPrince45 {
+                tolerance: Self::DEFAULT_TOLERANCE,
+            },
+            newton: NewtonOptions::default(),
+        }
+    }
+}
+
+/// The shooting solver for one [`Rod`] (see the module docs).
+///
+/// Unknowns: `[u₀ₓ, u₀ᵧ, u₀𝓏]`, the body-frame curvature at the base (1/m). The straight state
+/// ([`RodSolver::reset`]) is `u(0) = u*`, the unloaded solution. A warm solve allocates nothing.
+#[derive(Clone, Debug)]
+pub struct ShootingSolver {
+    rod: Rod,
+    options: ShootingOptions,
+    unknowns: [f64; 3],
+    wrench: Wrench,
+    /// Base-frame tip pose of the current state.
+    base_from_tip: (Matrix3<f64>, Vector3<f64>),
+    newton: NewtonWorkspace,
+}
+
+/// The residual of one tip wrench, as a [`NonlinearSystem`] over `u(0)`.
+struct BoundaryResidual<'a> {
+    eq: RodEquations,
+    integrator: &'a IntegratorKind,
+    /// The unknowns and base-frame tip pose of the last successful evaluation.
+    last: Option<([f64; 3], Matrix3<f64>, Vector3<f64>)>,
+}
+
+impl NonlinearSystem for BoundaryResidual<'_> {
+    fn dim(&self) -> usize {
+        3
+    }
+
+    fn evaluate(&mut self, x: &[f64], residual: &mut [f64], jacobian: Option<&mut [f64]>) {
+        let u0 = Vector3::new(x[0], x[1], x[2]);
+        match tip_state(&self.eq, self.integrator, &u0, jacobian.is_some()) {
+            Some(tip) => {
+                let (r, j) = self.eq.residual(&tip.r, &tip.y);
+                residual.copy_from_slice(r.as_slice());
+                if let Some(jac) = jacobian {
+                    for a in 0..3 {
+                        for b in 0..3 {
+                            jac[a * 3 + b] = j[(a, b)];
+                        }
+                    }
+                }
+                self.last = Some(([x[0], x[1], x[2]], tip.r, vec3(&tip.y, 0)));
+            }
+            None => {
+                residual.fill(f64::NAN);
+                if let Some(jac) = jacobian {
+                    jac.fill(f64::NAN);
+                }
+            }
+        }
+    }
+}
+
+/// Integrates from the base to the tip; `None` if the integration failed.
+fn tip_state(
+    eq: &RodEquations,
+    integrator: &IntegratorKind,
+    u0: &Vector3<f64>,
+    variations: bool,
+) -> Option<State> {
+    let init = State {
+        s: 0.0,
+        r: Matrix3::identity(),
+        y: eq.initial(u0),
+    };
+    let mut tip = None;
+    integrate(integrator, eq, &init, &[eq.length], variations, |_, st| {
+        tip = Some(*st)
+    })
+    .ok()?;
+    tip
+}
+
+impl ShootingSolver {
+    /// A solver for `rod`, in the straight state. Fails on invalid options
+    /// ([`ShootingOptions::validate`]).
+    pub fn new(rod: &Rod, options: ShootingOptions) -> Result<Self, ModelError> {
+        options.validate()?;
+        let mut solver = Self {
+            rod: rod.clone(),
+            options,
+            unknowns: [0.0; 3],
+            wrench: Wrench::zero(),
+            base_from_tip: (Matrix3::identity(), Vector3::zeros()),
+            newton: NewtonWorkspace::new(3),
+        };
+        solver.reset();
+        Ok(solver)
+    }
+
+    /// The options this solver was built with.
+    pub fn options(&self) -> &ShootingOptions {
+        &self.options
+    }
+
+    /// The equations for `wrench` (world frame) rotated into the base frame.
+    fn equations(&self, wrench: &Wrench) -> RodEquations {
+        let rb = self.rod.world_from_base().rotation.matrix();
+        RodEquations {
+            length: self.rod.length(),
+            stiffness: self.rod.stiffness(),
+            precurvature: self.rod.precurvature(),
+            tip_force: rb.tr_mul(&wrench.force),
+            tip_moment: rb.tr_mul(&wrench.moment),
+            distributed_force: rb.tr_mul(&self.rod.distributed_force()),
+        }
+    }
+
+    /// The boundary residual `r = L (u(L) − u* − K⁻¹ R(L)ᵀ l)` at `u(0) = u0` for the world-frame
+    /// `tip_wrench`, and its exact Jacobian `∂r/∂u(0)` (variational equations). Does not change
+    /// the solver's state.
+    pub fn residual_and_jacobian(
+        &self,
+        tip_wrench: &Wrench,
+        u0: &Vector3<f64>,
+    ) -> Result<(Vector3<f64>, Matrix3<f64>), SolveError> {
+        tip_wrench.validate()?;
+        let eq = self.equations(tip_wrench);
+        let tip = tip_state(&eq, &self.options.integrator, u0, true).ok_or(
+            SolveError::DidNotConverge {
+                reason: super::Termination::NonFinite,
+                iterations: 0,
+                residual_norm: f64::NAN,
+                last_iterate: u0.as_slice().to_vec(),
+                continuation_tried: false,
+            },
+        )?;
+        Ok(eq.residual(&tip.r, &tip.y))
+    }
+
+    /// Re-integrates the current state (no sensitivities) and caches its tip pose.
+    fn refresh_tip(&mut self) {
+        let eq = self.equations(&self.wrench);
+        let u0 = Vector3::from(self.unknowns);
+        self.base_from_tip = match tip_state(&eq, &self.options.integrator, &u0, false) {
+            Some(tip) => (tip.r, vec3(&tip.y, 0)),
+            None => (
+                Matrix3::from_element(f64::NAN),
+                Vector3::from_element(f64::NAN),
+            ),
+        };
+    }
+
+    fn world_from_local(&self, r: &Matrix3<f64>, p: &Vector3<f64>) -> IsometryMatrix3<f64> {
+        let local = IsometryMatrix3::from_parts(
+            Translation3::from(*p),
+            Rotation3::from_matrix_unchecked(*r),
+        );
+        self.rod.world_from_base() * local
+    }
+
+    fn sample_of(&self, st: &State) -> RodSample {
+        let world_from_body = self.world_from_local(&st.r, &vec3(&st.y, 0));
+        let u = vec3(&st.y, U);
+        RodSample {
+            s: st.s,
+            world_from_body,
+            curvature: u,
+            internal_moment: self
+                .rod
+                .internal_moment(world_from_body.rotation.matrix(), &u),
+            internal_force: self.rod.internal_force(st.s, &self.wrench.force),
+        }
+    }
+}
+
+impl RodSolver for ShootingSolver {
+    fn rod(&self) -> &Rod {
+        &self.rod
+    }
+
+    fn name(&self) -> &'static str {
+        "shooting"
+    }
+
+    fn solve_from_current(&mut self, tip_wrench: &Wrench) -> Result<SolveStats, SolveError> {
+        tip_wrench.validate()?;
+        let mut system = BoundaryResidual {
+            eq: self.equations(tip_wrench),
+            integrator: &self.options.integrator,
+            last: None,
+        };
+        let mut x = self.unknowns;
+        let report = newton::solve(&mut system, &mut x, &self.options.newton, &mut self.newton);
+        let last = system.last;
+        self.unknowns = x;
+        self.wrench = *tip_wrench;
+        match last {
+            Some((lx, r, p)) if lx == x => self.base_from_tip = (r, p),
+            _ => self.refresh_tip(),
+        }
+        if report.termination.converged() {
+            Ok(SolveStats {
+                termination: report.termination,
+                iterations: report.iterations,
+                residual_norm: report.residual_norm,
+                residual_evaluations: report.residual_evaluations,
+                jacobian_evaluations: report.jacobian_evaluations,
+                continuation_steps: 0,
+                magnus_bound: None,
+            })
+        } else {
+            Err(SolveError::DidNotConverge {
+                reason: report.termination,
+                iterations: report.iterations,
+                residual_norm: report.residual_norm,
+                last_iterate: x.to_vec(),
+                continuation_tried: false,
+            })
+        }
+    }
+
+    fn reset(&mut self) {
+        self.unknowns = self.rod.precurvature().into();
+        self.wrench = Wrench::zero();
+        self.refresh_tip();
+    }
+
+    fn unknowns(&self) -> &[f64] {
+        &self.unknowns
+    }
+
+    fn set_unknowns(&mut self, x: &[f64]) -> Result<(), ModelError> {
+        if x.len() != 3 {
+            return Err(ModelError::InvalidOption {
+                name: "unknowns length",
+                value: x.len() as f64,
+                requirement: "exactly 3 unknowns [u0x, u0y, u0z]",
+            });
+        }
+        if let Some(v) = x.iter().find(|v| !v.is_finite()) {
+            return Err(ModelError::InvalidParameter {
+                name: "unknowns",
+                value: *v,
+                requirement: "finite",
+            });
+        }
+        self.unknowns.copy_from_slice(x);
+        self.refresh_tip();
+        Ok(())
+    }
+
+    fn tip_wrench(&self) -> Wrench {
+        self.wrench
+    }
+
+    fn world_from_tip(&self) -> IsometryMatrix3<f64> {
+        let (r, p) = &self.base_from_tip;
+        self.world_from_local(r, p)
+    }
+
+    fn sample(&self, s: f64) -> Result<RodSample, ModelError> {
+        let mut out = self.samples(&[s])?;
+        Ok(out.pop().expect("one sample per arc length"))
+    }
+
+    /// Samples in one integration pass (sorted internally; any order is accepted).
+    fn samples(&self, arc_lengths: &[f64]) -> Result<Vec<RodSample>, ModelError> {
+        let mut order: Vec<(usize, f64)> = Vec::with_capacity(arc_lengths.len());
+        for (i, &s) in arc_lengths.iter().enumerate() {
+            order.push((i, self.rod.check_arc_length(s)?));
+        }
+        order.sort_by(|a, b| a.1.total_cmp(&b.1));
+        let sorted: Vec<f64> = order.iter().map(|o| o.1).collect();
+        let eq = self.equations(&self.wrench);
+        let init = State {
+            s: 0.0,
+            r: Matrix3::identity(),
+            y: eq.initial(&Vector3::from(self.unknowns)),
+        };
+        let mut out = vec![None; arc_lengths.len()];
+        let result = integrate(
+            &self.options.integrator,
+            &eq,
+            &init,
+            &sorted,
+            false,
+            |k, st| {
+                out[order[k].0] = Some(self.sample_of(st));
+            },
+        );
+        if result.is_err() {
+            return Err(ModelError::InvalidParameter {
+                name: "unknowns (integration of the current state failed)",
+                value: self.unknowns.iter().fold(0.0, |m: f64, v| m.max(v.abs())),
+                requirement: "a state the integrator can follow to the tip",
+            });
+        }
+        Ok(out
+            .into_iter()
+            .map(|o| o.expect("every target visited"))
+            .collect())
+    }
+}

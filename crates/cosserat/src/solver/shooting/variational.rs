@@ -1,0 +1,136 @@
+//! The shooting ODE (collocation paper eq. 4, generalised) and its variational equations.
+//!
+//! # State
+//! The integrated state is the rotation `R(s) ∈ SO(3)` (kept on the group by the integrators) and
+//! the vector part [`Vector`] `y = (p, u, Θ, P, U)`:
+//!
+//! * `p` (m), `u` (1/m): position and body-frame curvature, **base frame** (the solver integrates
+//!   in the rod's base frame, `R(0) = I`, `p(0) = 0`, and maps the result by `world_from_base`);
+//! * `Θ, P, U` (3 × 3 each, column j for unknown `u_j(0)`): the sensitivities of the body-frame
+//!   rotation perturbation δθ (`R → R exp(δθ^)`), of `p` and of `u` with respect to `u(0)`.
+//!
+//! # Equations
+//! With the base-frame internal force `n(s) = F + f_d (L − s)` (closed form, since tip force and
+//! distributed force are known) and `m_b = K (u − u*)`, `n_b = Rᵀ n`:
+//!
+//! * `p' = R e₃`, `R' = R û`,
+//! * `u' = g(u, R) = −K⁻¹ ( û m_b + ê₃ n_b )`.
+//!
+//! Perturbing `R → R exp(δθ^)`, `u → u + δu` and keeping first-order terms:
+//!
+//! * `δθ' = δu − û δθ`  (from `(R exp(δθ^))' = R exp(δθ^) (u + δu)^`),
+//! * `δp' = R (δθ × e₃) = −R ê₃ δθ`,
+//! * `δu' = ∂g/∂u δu + ∂g/∂θ δθ`, with
+//!   `∂g/∂u = −K⁻¹ ( û K − m̂_b )` (from `δ(u × m_b) = u × K δu + δu × m_b`) and
+//!   `∂g/∂θ = −K⁻¹ ê₃ n̂_b` (from `δ(Rᵀ n) = −δθ × n_b = n_b × δθ`).
+//!
+//! The initial sensitivities are `Θ(0) = P(0) = 0`, `U(0) = I`.
+
+use cosserat_lie::so3::hat;
+use nalgebra::{Matrix3, SVector, Vector3};
+
+/// Length of the vector part `y = (p, u, Θ, P, U)`.
+pub(crate) const VECTOR_DIM: usize = 33;
+
+/// The vector part of the state: `[p (0..3), u (3..6), Θ (6..15), P (15..24), U (24..33)]`, each
+/// 3 × 3 block column-major (column j = derivative with respect to `u_j(0)`).
+pub(crate) type Vector = SVector<f64, VECTOR_DIM>;
+
+/// Offsets of the blocks in [`Vector`].
+pub(crate) const P: usize = 0;
+pub(crate) const U: usize = 3;
+pub(crate) const THETA_SENS: usize = 6;
+pub(crate) const P_SENS: usize = 15;
+pub(crate) const U_SENS: usize = 24;
+
+/// The right-hand side of the shooting ODE for one rod and one load, in the base frame.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct RodEquations {
+    /// Rod length L (m).
+    pub length: f64,
+    /// Diagonal of K (N·m²).
+    pub stiffness: Vector3<f64>,
+    /// Body-frame precurvature u* (1/m).
+    pub precurvature: Vector3<f64>,
+    /// Tip force, base frame (N).
+    pub tip_force: Vector3<f64>,
+    /// Tip moment, base frame (N·m).
+    pub tip_moment: Vector3<f64>,
+    /// Distributed force per length, base frame (N/m).
+    pub distributed_force: Vector3<f64>,
+}
+
+/// Reads the 3 × 3 block at `offset` (column-major).
+#[inline]
+pub(crate) fn block(y: &Vector, offset: usize) -> Matrix3<f64> {
+    Matrix3::from_column_slice(&y.as_slice()[offset..offset + 9])
+}
+
+/// Writes the 3 × 3 block at `offset` (column-major).
+#[inline]
+pub(crate) fn set_block(y: &mut Vector, offset: usize, m: &Matrix3<f64>) {
+    y.as_mut_slice()[offset..offset + 9].copy_from_slice(m.as_slice());
+}
+
+/// Reads the 3-vector at `offset`.
+#[inline]
+pub(crate) fn vec3(y: &Vector, offset: usize) -> Vector3<f64> {
+    Vector3::new(y[offset], y[offset + 1], y[offset + 2])
+}
+
+impl RodEquations {
+    /// Base-frame internal force `n(s) = F + f_d (L − s)`.
+    #[inline]
+    pub fn internal_force(&self, s: f64) -> Vector3<f64> {
+        self.tip_force + self.distributed_force * (self.length - s)
+    }
+
+    /// The initial vector part for `u(0) = u0`: `p = 0`, `Θ = P = 0`, `U = I`.
+    pub fn initial(&self, u0: &Vector3<f64>) -> Vector {
+        let mut y = Vector::zeros();
+        y.fixed_rows_mut::<3>(U).copy_from(u0);
+        set_block(&mut y, U_SENS, &Matrix3::identity());
+        y
+    }
+
+    /// `y' = f(s, R, y)`; the sensitivity blocks are left zero unless `variations` is set.
+    #[inline]
+    pub fn rhs(&self, s: f64, r: &Matrix3<f64>, y: &Vector, variations: bool) -> Vector {
+        let k = &self.stiffness;
+        let u = vec3(y, U);
+        let m_b = k.component_mul(&(u - self.precurvature));
+        let n_b = r.tr_mul(&self.internal_force(s));
+        let e3 = Vector3::z();
+        let du = -(u.cross(&m_b) + e3.cross(&n_b)).component_div(k);
+        let mut dy = Vector::zeros();
+        dy.fixed_rows_mut::<3>(P).copy_from(&r.column(2));
+        dy.fixed_rows_mut::<3>(U).copy_from(&du);
+        if variations {
+            let theta = block(y, THETA_SENS);
+            let us = block(y, U_SENS);
+            let u_hat = hat(&u);
+            let e3_hat = hat(&e3);
+            let k_inv = Matrix3::from_diagonal(&k.map(|x| 1.0 / x));
+            let dg_du = -k_inv * (u_hat * Matrix3::from_diagonal(k) - hat(&m_b));
+            let dg_dtheta = -k_inv * e3_hat * hat(&n_b);
+            set_block(&mut dy, THETA_SENS, &(us - u_hat * theta));
+            set_block(&mut dy, P_SENS, &(-(r * e3_hat) * theta));
+            set_block(&mut dy, U_SENS, &(dg_du * us + dg_dtheta * theta));
+        }
+        dy
+    }
+
+    /// The dimensionless boundary residual `r = L (u(L) − u* − K⁻¹ R(L)ᵀ l)` (tip condition,
+    /// collocation paper eq. 5 with precurvature) and, from the sensitivities, its Jacobian
+    /// `∂r/∂u(0) = L (U(L) − K⁻¹ l̂_b Θ(L))` with `l_b = R(L)ᵀ l` (from
+    /// `δ(Rᵀ l) = −δθ × l_b = l̂_b δθ`).
+    pub fn residual(&self, r_tip: &Matrix3<f64>, y_tip: &Vector) -> (Vector3<f64>, Matrix3<f64>) {
+        let l_b = r_tip.tr_mul(&self.tip_moment);
+        let u_tip = self.precurvature + l_b.component_div(&self.stiffness);
+        let res = (vec3(y_tip, U) - u_tip) * self.length;
+        let k_inv = Matrix3::from_diagonal(&self.stiffness.map(|x| 1.0 / x));
+        let jac =
+            (block(y_tip, U_SENS) - k_inv * hat(&l_b) * block(y_tip, THETA_SENS)) * self.length;
+        (res, jac)
+    }
+}
