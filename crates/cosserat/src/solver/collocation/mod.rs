@@ -1,1 +1,703 @@
-//! Collocation solver (placeholder module, filled in by the collocation work).
+//! Chebyshev orthogonal collocation on the curvature with Magnus-expansion frames (Orekhov &
+//! Simaan, "Solving Cosserat Rod Models via Collocation and the Magnus Expansion", secs. III–VI).
+//!
+//! # Unknowns
+//! The body-frame curvature at the n + 1 zeros `c_0 < … < c_n` of `T_{n+1}` mapped to `[0, L]`
+//! ([`ChebyshevGrid`]), node-major: `x[3k + a] = u_a(c_k)` (1/m), `a ∈ {x, y, z}`; 3(n + 1)
+//! unknowns, as in the paper. Between the nodes, and at 0 and L, `u(s)` is the interpolating
+//! polynomial of degree n (eqs. 8–9, 25–28).
+//!
+//! # Frames
+//! `T(s)` solves `T' = T X(s)`, `X = (u(s), e₃)` (eqs. 2, 4), with `T(0)` the base. It is the
+//! product of Magnus exponentials over the n + 2 steps `0 → c_0 → … → c_n → L` (eq. 24),
+//! `T(c_k) = T(0) Π_{j≤k} exp(Ψ_j)`, each Ψ_j of order 4 or 6 ([`MagnusOrder`], eqs. 19–23) from
+//! ν = 2 or 3 Gauss–Legendre values of the interpolant in the step. The paper's body twist is
+//! `ξ = [u; e₃]` (angular first); here it is a [`Twist`] whose fields are named.
+//!
+//! The rod is solved in its base frame: the world-frame tip force `F`, tip moment `l` and
+//! distributed force `f_d` are rotated into the base frame once per solve, and the world frame is
+//! `world_from_base · T_local(s)` on output.
+//!
+//! # Residual (eq. 13)
+//! The paper removes the last row of `D_n` so that the system is square: the curvature equation
+//! `u' = g(u, R, n)` ([`Rod::curvature_rate`], `n(s) = F + f_d (L − s)`) is collocated at
+//! `c_0 … c_{n−1}` (n nodes, 3n equations) and the tip condition `u(L) = u* + K⁻¹ Rᵀ(L) l` (eq. 5,
+//! [`Rod::tip_curvature`], `u(L)` from the interpolant) closes it (3 equations): 3(n + 1)
+//! equations for 3(n + 1) unknowns. The rows are made dimensionless,
+//!
+//! * `r_k = L² (Σ_j D_kj u(c_j) − g(u(c_k), R(c_k), n(c_k)))`, `k = 0 … n − 1`,
+//! * `r_n = L (u(L) − u* − K⁻¹ Rᵀ(L) l)`,
+//!
+//! node-major like the unknowns (`r[3k + a]`).
+//!
+//! # Gradient
+//! The residual depends on the unknowns directly (`D_n`, `g`'s `u`, `u(L)`) and through the node
+//! rotations, which depend only on the angular parts of the Ψ_j. With `Q_j = exp(ψ_j)`, a change
+//! `δψ_j` gives `δQ_j = Q_j (J_r(ψ_j) δψ_j)^` ([`so3::right_jacobian`]), so the body-frame rotation
+//! perturbation `δR_k = R_k θ̂_k` obeys `θ_k = Q_kᵀ θ_{k−1} + J_r(ψ_k) δψ_k`. The Gauss-point
+//! curvatures, hence the `Y_i` of eq. 21, are linear in the nodal values (interpolation weights
+//! times `V⁻¹`), and `∂ψ/∂Y_i` is closed-form ([`MagnusScheme::rotation_with_derivative`]). Then
+//! `∂g/∂θ = −K⁻¹ ê₃ (Rᵀ n)^`, `∂g/∂u = −K⁻¹ (û K − (K (u − u*))^)`, and
+//! `∂(K⁻¹ Rᵀ l)/∂θ = K⁻¹ (Rᵀ l)^`. The integration tests check it against central differences.
+//!
+//! # Example
+//! ```
+//! use approx::assert_relative_eq;
+//! use cosserat::solver::collocation::{CollocationOptions, CollocationSolver};
+//! use cosserat::{CrossSection, Material, Rod, RodSolver, Wrench};
+//! use nalgebra::Vector3;
+//!
+//! let rod = Rod::builder(0.2, CrossSection::solid(1e-3)?, Material::from_poisson(70e9, 0.3)?).build()?;
+//! let mut solver = CollocationSolver::new(&rod, CollocationOptions::default())?;
+//! // A pure moment about x bends the rod into a circular arc of curvature l / EI.
+//! let l = 0.05;
+//! solver.solve(&Wrench::new(Vector3::zeros(), Vector3::new(l, 0.0, 0.0))).unwrap();
+//! let kappa = l / rod.stiffness().x;
+//! let tip = solver.world_from_tip().translation.vector;
+//! assert_relative_eq!(tip.z, (kappa * 0.2).sin() / kappa, epsilon = 1e-12);
+//! assert_relative_eq!(tip.y, -(1.0 - (kappa * 0.2).cos()) / kappa, epsilon = 1e-12);
+//! # Ok::<(), cosserat::ModelError>(())
+//! ```
+
+mod chebyshev;
+mod magnus;
+
+pub use chebyshev::{ChebyshevGrid, chebyshev_t};
+pub use magnus::{MAX_POINTS, MagnusOrder, MagnusScheme, MagnusTerm};
+
+use super::newton::{self, NewtonOptions, NewtonWorkspace, NonlinearSystem};
+use super::{MagnusBoundWarning, RodSample, RodSolver, SolveStats};
+use crate::{ModelError, Rod, SolveError, Wrench};
+use cosserat_lie::{Twist, se3, so3};
+use nalgebra::{IsometryMatrix3, Matrix3, Vector3};
+use std::f64::consts::PI;
+
+/// Fewest collocation degree n accepted (n + 1 = 3 nodes).
+pub const MIN_NODES: usize = 2;
+/// Largest collocation degree n accepted; beyond it the dense Newton solve is pointless.
+pub const MAX_NODES: usize = 64;
+
+/// Options of [`CollocationSolver`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CollocationOptions {
+    /// Polynomial degree n of the curvature interpolant: n + 1 collocation nodes, the zeros of
+    /// `T_{n+1}`. `MIN_NODES ≤ n ≤ MAX_NODES`; default 10 (the paper's most accurate setting).
+    pub nodes: usize,
+    /// Magnus order of each step; default [`MagnusOrder::Six`].
+    pub magnus_order: MagnusOrder,
+    /// The Newton/LM options (tolerance on the dimensionless residual of the module docs).
+    pub newton: NewtonOptions,
+}
+
+impl Default for CollocationOptions {
+    fn default() -> Self {
+        Self {
+            nodes: 10,
+            magnus_order: MagnusOrder::Six,
+            newton: NewtonOptions::default(),
+        }
+    }
+}
+
+/// The largest Magnus step that guarantees convergence of the expansion when every curvature
+/// component is bounded by `curvature_bound` β (1/m): `h_max = π / √(6β² + 1)` (collocation paper
+/// eq. 33, from `∫ ‖X‖₂ ≤ ∫ ‖X‖_F < π`, eqs. 29–32, with `‖X‖_F = √(2‖u‖² + 1)`, eq. 31).
+///
+/// # Example
+/// ```
+/// use approx::assert_relative_eq;
+/// use cosserat::solver::collocation::max_magnus_step;
+/// assert_relative_eq!(max_magnus_step(50.0), 0.025_65, epsilon = 1e-5); // Table I, r = 1 mm
+/// ```
+pub fn max_magnus_step(curvature_bound: f64) -> f64 {
+    PI / (6.0 * curvature_bound * curvature_bound + 1.0).sqrt()
+}
+
+/// [`max_magnus_step`] for the curvature bound `β = ε / r` of a rod of outer radius `radius` (m)
+/// whose bending strain may not exceed `strain` (collocation paper, Table I). The paper's table
+/// title says 6 % but its numbers are for ε = 5 %, the strain its text quotes for Nitinol:
+/// `max_magnus_step_for_strain(0.05, 1e-3)` is 25.65 mm.
+pub fn max_magnus_step_for_strain(strain: f64, radius: f64) -> f64 {
+    max_magnus_step(strain / radius)
+}
+
+/// Tip and distributed loads rotated into the base frame.
+#[derive(Clone, Copy, Debug, Default)]
+struct BaseLoad {
+    force: Vector3<f64>,
+    distributed: Vector3<f64>,
+    moment: Vector3<f64>,
+}
+
+impl BaseLoad {
+    fn new(rod: &Rod, w: &Wrench) -> Self {
+        let r = rod.world_from_base().rotation;
+        Self {
+            force: r.inverse_transform_vector(&w.force),
+            distributed: r.inverse_transform_vector(&rod.distributed_force()),
+            moment: r.inverse_transform_vector(&w.moment),
+        }
+    }
+
+    /// Base-frame internal force `n(s) = F + f_d (L − s)`.
+    #[inline]
+    fn internal_force(&self, length: f64, s: f64) -> Vector3<f64> {
+        self.force + self.distributed * (length - s)
+    }
+}
+
+/// Everything fixed once the grid and the Magnus order are chosen.
+#[derive(Clone, Debug)]
+struct Tables {
+    grid: ChebyshevGrid,
+    scheme: &'static MagnusScheme,
+    /// `h_j` of the n + 2 steps.
+    step_len: Vec<f64>,
+    /// `y_weights[(j ν + i) m + l]`: the angular part of `Y_i` of step j is `Σ_l · u(c_l)`
+    /// (interpolation to the Gauss points, times `h_j V⁻¹`).
+    y_weights: Vec<f64>,
+    /// `linear_y[j ν + i]`: the linear part of `Y_i` of step j is `· e₃` (`h_j Σ_k V⁻¹_{ik}`).
+    linear_y: Vec<f64>,
+    /// `quad_basis[(j ν + k) m + l]`: `u(q_jk) = Σ_l · u(c_l)` at Gauss point k of step j.
+    quad_basis: Vec<f64>,
+    /// `ℓ_l(L)`: `u(L) = Σ_l · u(c_l)`.
+    tip_basis: Vec<f64>,
+}
+
+impl Tables {
+    fn new(n: usize, length: f64, order: MagnusOrder) -> Self {
+        let grid = ChebyshevGrid::new(n, length);
+        let scheme = order.scheme();
+        let (m, nu, steps) = (n + 1, scheme.points(), grid.step_count());
+        let mut step_len = vec![0.0; steps];
+        let mut y_weights = vec![0.0; steps * nu * m];
+        let mut linear_y = vec![0.0; steps * nu];
+        let mut quad_basis = vec![0.0; steps * nu * m];
+        for j in 0..steps {
+            let a = grid.step_boundary(j);
+            let h = grid.step_boundary(j + 1) - a;
+            step_len[j] = h;
+            for k in 0..nu {
+                let row = (j * nu + k) * m;
+                grid.lagrange_basis(a + scheme.nodes[k] * h, &mut quad_basis[row..row + m]);
+            }
+            for i in 0..nu {
+                let vinv = &scheme.vandermonde_inverse[i * nu..(i + 1) * nu];
+                linear_y[j * nu + i] = h * vinv.iter().sum::<f64>();
+                for l in 0..m {
+                    y_weights[(j * nu + i) * m + l] = h
+                        * (0..nu)
+                            .map(|k| vinv[k] * quad_basis[(j * nu + k) * m + l])
+                            .sum::<f64>();
+                }
+            }
+        }
+        let mut tip_basis = vec![0.0; m];
+        grid.lagrange_basis(length, &mut tip_basis);
+        Self {
+            grid,
+            scheme,
+            step_len,
+            y_weights,
+            linear_y,
+            quad_basis,
+            tip_basis,
+        }
+    }
+
+    fn nodes(&self) -> usize {
+        self.grid.degree() + 1
+    }
+
+    fn steps(&self) -> usize {
+        self.step_len.len()
+    }
+}
+
+#[inline]
+fn node_u(x: &[f64], l: usize) -> Vector3<f64> {
+    Vector3::new(x[3 * l], x[3 * l + 1], x[3 * l + 2])
+}
+
+/// Adds `m` into the 3×3 block at block row `bi`, block column `bj` of the row-major `nn × nn`
+/// matrix `jac`.
+#[inline]
+fn add_block(jac: &mut [f64], nn: usize, bi: usize, bj: usize, m: &Matrix3<f64>) {
+    for a in 0..3 {
+        let row = &mut jac[(3 * bi + a) * nn + 3 * bj..][..3];
+        for b in 0..3 {
+            row[b] += m[(a, b)];
+        }
+    }
+}
+
+/// The dimensionless residual of eq. 13 (module docs) and, optionally, its Jacobian.
+/// `theta` is scratch of n + 1 blocks.
+fn evaluate_residual(
+    rod: &Rod,
+    t: &Tables,
+    load: &BaseLoad,
+    theta: &mut [Matrix3<f64>],
+    x: &[f64],
+    r: &mut [f64],
+    mut jac: Option<&mut [f64]>,
+) {
+    let n = t.grid.degree();
+    let m = n + 1;
+    let nn = 3 * m;
+    let nu = t.scheme.points();
+    let length = rod.length();
+    let l2 = length * length;
+    let d = t.grid.differentiation_matrix();
+    let k = rod.stiffness();
+    let kinv = Matrix3::from_diagonal(&k.map(|v| 1.0 / v));
+    let kmat = Matrix3::from_diagonal(&k);
+    let u_star = rod.precurvature();
+    if let Some(j) = jac.as_deref_mut() {
+        j.fill(0.0);
+        theta.fill(Matrix3::zeros());
+    }
+    let mut rot = Matrix3::identity();
+    for j in 0..t.steps() {
+        let mut a = [Vector3::zeros(); MAX_POINTS];
+        for (i, ai) in a.iter_mut().enumerate().take(nu) {
+            let w = &t.y_weights[(j * nu + i) * m..][..m];
+            for l in 0..m {
+                *ai += node_u(x, l) * w[l];
+            }
+        }
+        let mut dpsi = [Matrix3::zeros(); MAX_POINTS];
+        let psi = t.scheme.rotation_with_derivative(&a[..nu], &mut dpsi);
+        let q = so3::exp_matrix(&psi);
+        rot *= q;
+        if jac.is_some() {
+            let jr = so3::right_jacobian(&psi);
+            let mut b = [Matrix3::zeros(); MAX_POINTS];
+            for i in 0..nu {
+                b[i] = jr * dpsi[i];
+            }
+            let qt = q.transpose();
+            for l in 0..m {
+                let mut th = qt * theta[l];
+                for i in 0..nu {
+                    th += b[i] * t.y_weights[(j * nu + i) * m + l];
+                }
+                theta[l] = th;
+            }
+        }
+        if j < n {
+            // Collocated curvature equation at c_j (step j ends at c_j).
+            let uj = node_u(x, j);
+            let s = t.grid.nodes()[j];
+            let nb = load.internal_force(length, s);
+            let g = rod.curvature_rate(&uj, &rot, &nb);
+            let mut du = Vector3::zeros();
+            for l in 0..m {
+                du += node_u(x, l) * d[j * m + l];
+            }
+            let e = (du - g) * l2;
+            r[3 * j..3 * j + 3].copy_from_slice(e.as_slice());
+            if let Some(jm) = jac.as_deref_mut() {
+                let mb = k.component_mul(&(uj - u_star));
+                let dg_du = -kinv * (so3::hat(&uj) * kmat - so3::hat(&mb));
+                let dg_dth = -kinv * so3::hat(&Vector3::z()) * so3::hat(&rot.tr_mul(&nb));
+                for l in 0..m {
+                    let mut blk = -(dg_dth * theta[l]) * l2;
+                    let dl = d[j * m + l] * l2;
+                    for c in 0..3 {
+                        blk[(c, c)] += dl;
+                    }
+                    if l == j {
+                        blk -= dg_du * l2;
+                    }
+                    add_block(jm, nn, j, l, &blk);
+                }
+            }
+        }
+    }
+    // Tip condition (eq. 5) with u(L) from the interpolant (eqs. 26–28); `rot` is R(L).
+    let mut ul = Vector3::zeros();
+    for l in 0..m {
+        ul += node_u(x, l) * t.tip_basis[l];
+    }
+    let ut = rod.tip_curvature(&rot, &load.moment);
+    let e = (ul - ut) * length;
+    r[3 * n..3 * n + 3].copy_from_slice(e.as_slice());
+    if let Some(jm) = jac {
+        let dut_dth = kinv * so3::hat(&rot.tr_mul(&load.moment));
+        for l in 0..m {
+            let mut blk = -(dut_dth * theta[l]) * length;
+            for c in 0..3 {
+                blk[(c, c)] += t.tip_basis[l] * length;
+            }
+            add_block(jm, nn, n, l, &blk);
+        }
+    }
+}
+
+/// The residual system handed to the Newton kernel.
+struct System<'a> {
+    rod: &'a Rod,
+    tables: &'a Tables,
+    load: BaseLoad,
+    theta: &'a mut [Matrix3<f64>],
+}
+
+impl NonlinearSystem for System<'_> {
+    fn dim(&self) -> usize {
+        3 * self.tables.nodes()
+    }
+
+    fn evaluate(&mut self, x: &[f64], residual: &mut [f64], jacobian: Option<&mut [f64]>) {
+        evaluate_residual(
+            self.rod,
+            self.tables,
+            &self.load,
+            self.theta,
+            x,
+            residual,
+            jacobian,
+        );
+    }
+}
+
+/// The collocation solver of one rod (module docs). Implements [`RodSolver`].
+#[derive(Clone, Debug)]
+pub struct CollocationSolver {
+    rod: Rod,
+    options: CollocationOptions,
+    tables: Tables,
+    theta: Vec<Matrix3<f64>>,
+    x: Vec<f64>,
+    newton: NewtonWorkspace,
+    wrench: Wrench,
+    /// Base-frame poses at the step boundaries `0, c_0, …, c_n, L` of the current state.
+    poses: Vec<IsometryMatrix3<f64>>,
+    /// `∫ ‖X‖_F ds` over each Magnus step of the current state.
+    step_integrals: Vec<f64>,
+}
+
+impl CollocationSolver {
+    /// A solver for `rod` with the given options, in the straight (unloaded) state.
+    ///
+    /// # Errors
+    /// [`ModelError::InvalidOption`] if `options.nodes` is outside `[MIN_NODES, MAX_NODES]` or the
+    /// Newton tolerance is not finite and positive.
+    pub fn new(rod: &Rod, options: CollocationOptions) -> Result<Self, ModelError> {
+        if !(MIN_NODES..=MAX_NODES).contains(&options.nodes) {
+            return Err(ModelError::InvalidOption {
+                name: "nodes",
+                value: options.nodes as f64,
+                requirement: "the collocation degree n must be in [2, 64]",
+            });
+        }
+        let tol = options.newton.residual_tolerance;
+        if !(tol.is_finite() && tol > 0.0) {
+            return Err(ModelError::InvalidOption {
+                name: "newton.residual_tolerance",
+                value: tol,
+                requirement: "finite and > 0",
+            });
+        }
+        let tables = Tables::new(options.nodes, rod.length(), options.magnus_order);
+        let m = tables.nodes();
+        let steps = tables.steps();
+        let mut solver = Self {
+            rod: rod.clone(),
+            options,
+            tables,
+            theta: vec![Matrix3::zeros(); m],
+            x: vec![0.0; 3 * m],
+            newton: NewtonWorkspace::new(3 * m),
+            wrench: Wrench::zero(),
+            poses: vec![IsometryMatrix3::identity(); steps + 1],
+            step_integrals: vec![0.0; steps],
+        };
+        solver.reset();
+        Ok(solver)
+    }
+
+    /// The options this solver was built with.
+    pub fn options(&self) -> &CollocationOptions {
+        &self.options
+    }
+
+    /// The collocation grid (nodes, `D_n`, interpolation).
+    pub fn grid(&self) -> &ChebyshevGrid {
+        &self.tables.grid
+    }
+
+    /// The Magnus scheme of each step.
+    pub fn magnus_scheme(&self) -> &'static MagnusScheme {
+        self.tables.scheme
+    }
+
+    /// `∫ ‖X‖_F ds` over each of the n + 2 Magnus steps of the current state, by the step's
+    /// Gauss–Legendre rule, `‖X‖_F = √(2‖u‖² + 1)` (eq. 31).
+    pub fn step_integrals(&self) -> &[f64] {
+        &self.step_integrals
+    }
+
+    /// The convergence check of eqs. 29–32 on the current state: the first step whose
+    /// `∫ ‖X‖_F ds` reaches π (the sufficient bound of Moan & Niesen), or `None`.
+    pub fn magnus_bound(&self) -> Option<MagnusBoundWarning> {
+        let worst = self.step_integrals.iter().copied().fold(0.0, f64::max);
+        self.step_integrals
+            .iter()
+            .position(|&v| v >= PI || v.is_nan())
+            .map(|step| MagnusBoundWarning {
+                step,
+                integral: self.step_integrals[step],
+                worst_integral: worst,
+            })
+    }
+
+    /// The dimensionless residual of eq. 13 (module docs) at the unknowns `x` for the world-frame
+    /// `tip_wrench`, and optionally its Jacobian (row-major `3(n+1) × 3(n+1)`). Does not change
+    /// the current state; allocation-free.
+    ///
+    /// # Panics
+    /// If a slice length differs from `3(n + 1)` (or its square for the Jacobian).
+    pub fn residual(
+        &mut self,
+        tip_wrench: &Wrench,
+        x: &[f64],
+        residual: &mut [f64],
+        jacobian: Option<&mut [f64]>,
+    ) {
+        let nn = self.x.len();
+        assert!(
+            x.len() == nn && residual.len() == nn,
+            "residual size mismatch"
+        );
+        if let Some(j) = jacobian.as_deref() {
+            assert_eq!(j.len(), nn * nn, "Jacobian size mismatch");
+        }
+        let load = BaseLoad::new(&self.rod, tip_wrench);
+        evaluate_residual(
+            &self.rod,
+            &self.tables,
+            &load,
+            &mut self.theta,
+            x,
+            residual,
+            jacobian,
+        );
+    }
+
+    /// The curvature `u(s)` of the current state (the interpolant; s is not range-checked).
+    fn curvature(&self, s: f64) -> Vector3<f64> {
+        self.tables
+            .grid
+            .interpolate_vector(s, |l| node_u(&self.x, l))
+    }
+
+    /// Recomputes the step poses and the bound integrals of the current unknowns.
+    fn refresh(&mut self) {
+        let t = &self.tables;
+        let (m, nu) = (t.nodes(), t.scheme.points());
+        let mut y = [Twist::default(); MAX_POINTS];
+        for j in 0..t.steps() {
+            for (i, yi) in y.iter_mut().enumerate().take(nu) {
+                let w = &t.y_weights[(j * nu + i) * m..][..m];
+                let mut a = Vector3::zeros();
+                for l in 0..m {
+                    a += node_u(&self.x, l) * w[l];
+                }
+                *yi = Twist::new(a, Vector3::z() * t.linear_y[j * nu + i]);
+            }
+            let psi = t.scheme.psi(&y[..nu]);
+            self.poses[j + 1] = self.poses[j] * se3::exp(&psi);
+            let mut integral = 0.0;
+            for k in 0..nu {
+                let w = &t.quad_basis[(j * nu + k) * m..][..m];
+                let mut u = Vector3::zeros();
+                for l in 0..m {
+                    u += node_u(&self.x, l) * w[l];
+                }
+                integral += t.scheme.weights[k] * (2.0 * u.norm_squared() + 1.0).sqrt();
+            }
+            self.step_integrals[j] = integral * t.step_len[j];
+        }
+    }
+
+    fn stats(&self, report: &newton::NewtonReport) -> SolveStats {
+        SolveStats {
+            termination: report.termination,
+            iterations: report.iterations,
+            residual_norm: report.residual_norm,
+            residual_evaluations: report.residual_evaluations,
+            jacobian_evaluations: report.jacobian_evaluations,
+            continuation_steps: 0,
+            magnus_bound: self.magnus_bound(),
+        }
+    }
+}
+
+impl RodSolver for CollocationSolver {
+    fn rod(&self) -> &Rod {
+        &self.rod
+    }
+
+    fn name(&self) -> &'static str {
+        "collocation"
+    }
+
+    fn solve_from_current(&mut self, tip_wrench: &Wrench) -> Result<SolveStats, SolveError> {
+        tip_wrench.validate()?;
+        let mut system = System {
+            rod: &self.rod,
+            tables: &self.tables,
+            load: BaseLoad::new(&self.rod, tip_wrench),
+            theta: &mut self.theta,
+        };
+        let report = newton::solve(
+            &mut system,
+            &mut self.x,
+            &self.options.newton,
+            &mut self.newton,
+        );
+        self.wrench = *tip_wrench;
+        self.refresh();
+        if report.termination.converged() {
+            Ok(self.stats(&report))
+        } else {
+            Err(SolveError::DidNotConverge {
+                reason: report.termination,
+                iterations: report.iterations,
+                residual_norm: report.residual_norm,
+                last_iterate: self.x.clone(),
+                continuation_tried: false,
+            })
+        }
+    }
+
+    fn reset(&mut self) {
+        let u_star = self.rod.precurvature();
+        for c in self.x.chunks_exact_mut(3) {
+            c.copy_from_slice(u_star.as_slice());
+        }
+        self.wrench = Wrench::zero();
+        self.refresh();
+    }
+
+    fn unknowns(&self) -> &[f64] {
+        &self.x
+    }
+
+    fn set_unknowns(&mut self, x: &[f64]) -> Result<(), ModelError> {
+        if x.len() != self.x.len() {
+            return Err(ModelError::InvalidOption {
+                name: "unknowns (length)",
+                value: x.len() as f64,
+                requirement: "3 (n + 1) curvature values, node-major",
+            });
+        }
+        if let Some(v) = x.iter().find(|v| !v.is_finite()) {
+            return Err(ModelError::InvalidOption {
+                name: "unknowns",
+                value: *v,
+                requirement: "finite",
+            });
+        }
+        self.x.copy_from_slice(x);
+        self.refresh();
+        Ok(())
+    }
+
+    fn tip_wrench(&self) -> Wrench {
+        self.wrench
+    }
+
+    fn world_from_tip(&self) -> IsometryMatrix3<f64> {
+        self.rod.world_from_base() * self.poses[self.tables.steps()]
+    }
+
+    fn sample(&self, s: f64) -> Result<RodSample, ModelError> {
+        let s = self.rod.check_arc_length(s)?;
+        let t = &self.tables;
+        let steps = t.steps();
+        // The step containing s: the last boundary at or below s.
+        let j = (0..steps)
+            .rev()
+            .find(|&j| t.grid.step_boundary(j) <= s)
+            .unwrap_or(0);
+        let a = t.grid.step_boundary(j);
+        let local = if s == a {
+            self.poses[j]
+        } else if s == t.grid.step_boundary(j + 1) {
+            self.poses[j + 1]
+        } else {
+            self.poses[j] * se3::exp(&t.scheme.rod_step(a, s - a, |q| self.curvature(q)))
+        };
+        let world_from_body = self.rod.world_from_base() * local;
+        let curvature = self.curvature(s);
+        Ok(RodSample {
+            s,
+            world_from_body,
+            curvature,
+            internal_moment: self
+                .rod
+                .internal_moment(world_from_body.rotation.matrix(), &curvature),
+            internal_force: self.rod.internal_force(s, &self.wrench.force),
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{CrossSection, Material};
+
+    fn paper_rod() -> Rod {
+        Rod::builder(
+            0.2,
+            CrossSection::solid(1e-3).unwrap(),
+            Material::from_poisson(70e9, 0.3).unwrap(),
+        )
+        .build()
+        .unwrap()
+    }
+
+    #[test]
+    fn rejects_bad_node_counts() {
+        for n in [0, 1, 65] {
+            let o = CollocationOptions {
+                nodes: n,
+                ..Default::default()
+            };
+            assert!(matches!(
+                CollocationSolver::new(&paper_rod(), o),
+                Err(ModelError::InvalidOption { name: "nodes", .. })
+            ));
+        }
+        for n in [2, 64] {
+            let o = CollocationOptions {
+                nodes: n,
+                ..Default::default()
+            };
+            assert!(CollocationSolver::new(&paper_rod(), o).is_ok());
+        }
+    }
+
+    #[test]
+    fn table_i_max_steps() {
+        // Collocation paper, Table I: β (1/m, as printed) → h_max (mm).
+        for (beta, h) in [(50.0, 25.65), (25.0, 51.29), (16.67, 76.92), (12.5, 102.54)] {
+            let got = max_magnus_step(beta) * 1e3;
+            assert!((got - h).abs() < 0.01, "β = {beta}: {got}"); // the table truncates
+        }
+        // β = ε / r with ε = 5 %, r = 1 mm.
+        assert!((max_magnus_step_for_strain(0.05, 1e-3) * 1e3 - 25.65).abs() < 0.006);
+    }
+
+    #[test]
+    fn straight_rod_has_zero_residual_and_no_bound_warning() {
+        let mut s = CollocationSolver::new(&paper_rod(), CollocationOptions::default()).unwrap();
+        let stats = s.solve_from_current(&Wrench::zero()).unwrap();
+        assert_eq!(stats.iterations, 0);
+        assert!(stats.magnus_bound.is_none());
+        let tip = s.world_from_tip();
+        assert!((tip.translation.vector - Vector3::new(0.0, 0.0, 0.2)).norm() < 1e-15);
+    }
+}
