@@ -8,7 +8,7 @@ use cosserat::solver::RodSolver;
 use cosserat::solver::collocation::{CollocationOptions, CollocationSolver, MagnusOrder};
 use cosserat::{Rod, Wrench};
 use nalgebra::{IsometryMatrix3, Rotation3, Translation3, Vector3};
-use support::{general_rod, paper_rod, rk4_shooting};
+use support::{general_rod, integrate_to, paper_rod, rk4_shooting};
 
 fn solve(rod: &Rod, n: usize, order: MagnusOrder, w: &Wrench) -> CollocationSolver {
     let mut s = CollocationSolver::new(
@@ -81,6 +81,25 @@ fn n16_matches_fine_rk4_shooting_on_the_50_degree_load() {
     eprintln!("n = 16 vs RK4: e_p = {ep:.2e} L, ‖ΔR‖_F = {er:.2e}");
     assert!(ep < 1e-9, "{ep:e}");
     assert!(er < 1e-8, "{er:e}");
+    // Between the nodes as well: pose and curvature at interior arc lengths.
+    let (_, _, u0) = rk4_shooting(&rod, &w, s.sample(0.0).unwrap().curvature, 2000).unwrap();
+    for q in [0.037, 0.1, 0.1234, 0.19] {
+        let (pq, rq, uq) = integrate_to(&rod, &w, &u0, q, 2000);
+        let sq = s.sample(q).unwrap();
+        assert!(
+            (sq.world_from_body.translation.vector - pq).norm() < 1e-9 * l,
+            "s = {q}"
+        );
+        assert!(
+            (sq.world_from_body.rotation.matrix() - rq).norm() < 1e-8,
+            "s = {q}"
+        );
+        assert!(
+            (sq.curvature - uq).norm() < 1e-6 * uq.norm(),
+            "s = {q}: {} vs {uq}",
+            sq.curvature
+        );
+    }
     // Tip angle 50° (the elliptic-integral case): the tangent's angle from the base axis.
     let tangent = tip.rotation * Vector3::z();
     let angle = tangent.y.atan2(tangent.z).to_degrees();

@@ -82,13 +82,25 @@ fn integrate(
     u0: &Vector3<f64>,
     steps: usize,
 ) -> (Vector3<f64>, Matrix3<f64>, Vector3<f64>) {
+    integrate_to(rod, w, u0, rod.length(), steps)
+}
+
+/// Integrates from the base with `u(0) = u0` to arc length `end` in `steps` RK4 steps; returns
+/// `(p, R, u)` there.
+pub fn integrate_to(
+    rod: &Rod,
+    w: &Wrench,
+    u0: &Vector3<f64>,
+    end: f64,
+    steps: usize,
+) -> (Vector3<f64>, Matrix3<f64>, Vector3<f64>) {
     let base = rod.world_from_base();
     let mut y = State {
         p: base.translation.vector,
         r: *base.rotation.matrix(),
         u: *u0,
     };
-    let h = rod.length() / steps as f64;
+    let h = end / steps as f64;
     for i in 0..steps {
         let s = i as f64 * h;
         let k1 = rhs(rod, w, s, &y);

@@ -317,6 +317,12 @@ mod tests {
     fn order_four_and_six_against_fine_rk4() {
         for (scheme, ratio) in [(&ORDER_4, 16.0), (&ORDER_6, 64.0)] {
             let e = errors(scheme);
+            let ratios: Vec<f64> = e.windows(2).map(|w| w[0] / w[1]).collect();
+            eprintln!(
+                "order {}: errors {:?}, ratios {ratios:.1?}",
+                scheme.order,
+                e.iter().map(|x| format!("{x:.2e}")).collect::<Vec<_>>()
+            );
             for w in e.windows(2) {
                 let q = w[0] / w[1];
                 assert!(
