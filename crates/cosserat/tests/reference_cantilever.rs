@@ -424,3 +424,34 @@ fn shape_is_consistent_with_the_tip() -> Result<(), ModelError> {
     );
     Ok(())
 }
+
+#[test]
+fn large_loads_follow_the_boundary_layer() -> Result<(), ModelError> {
+    // For P L² / EI → ∞ the rod aligns with the force outside a base layer of width 1/√λ,
+    // λ = P/EI. Integrating the layer (θ' = 2√λ sin((φ − θ)/2), the first integral with θ₀ → φ)
+    // gives the tip at L − 2 (1 − cos(φ/2)) / √λ along d = (sin φ, cos φ) and −2 sin(φ/2) / √λ
+    // along e = (cos φ, −sin φ), up to terms exponentially small in √(λ L²).
+    let beam = ElasticaCantilever::new(1.0, 1.0)?;
+    for phi in [0.4_f64, 1.2, 2.0, 3.0] {
+        for load in [1e3_f64, 1e4, 5e4] {
+            let force = Vector3::new(0.0, phi.sin(), phi.cos()) * load;
+            let sol = beam.with_tip_force(&force)?;
+            let sl = load.sqrt();
+            let along = 1.0 - 2.0 * (1.0 - (0.5 * phi).cos()) / sl;
+            let across = -2.0 * (0.5 * phi).sin() / sl;
+            let expected = Vector3::new(
+                0.0,
+                along * phi.sin() + across * phi.cos(),
+                along * phi.cos() - across * phi.sin(),
+            );
+            assert_relative_eq!(sol.tip_position(), expected, epsilon = 1e-13);
+            // φ − θ₀ ~ 8 exp(−√λ) falls below the spacing of φ itself here.
+            assert!(sol.tip_angle() <= phi && sol.tip_angle() > phi - 1e-9);
+            assert!(sol.complementary_parameter() > 0.0);
+        }
+        // Beyond the resolvable range: an error, not a wrong answer.
+        let absurd = Vector3::new(0.0, phi.sin(), phi.cos()) * 1e6;
+        assert!(beam.with_tip_force(&absurd).is_err());
+    }
+    Ok(())
+}

@@ -67,7 +67,7 @@
 //! # Ok::<(), cosserat::ModelError>(())
 //! ```
 
-use super::elliptic::{incomplete_first_kind, incomplete_second_kind};
+use super::elliptic::first_and_second_kind_complementary as legendre_fe;
 use crate::rod::positive;
 use crate::{ModelError, Rod};
 use nalgebra::{IsometryMatrix3, Rotation3, Translation3, Vector3};
@@ -122,6 +122,8 @@ pub struct ElasticaSolution {
     force_angle: f64,
     force_magnitude: f64,
     parameter: f64,
+    /// `k' = sin((φ − θ₀)/2)`, kept apart from `m` for accuracy near `m = 1`.
+    k_prime: f64,
     tip_position: Vector3<f64>,
     base_curvature_rate: f64,
     /// `√λ = √(P/EI)` (1/m).
@@ -130,10 +132,14 @@ pub struct ElasticaSolution {
     k_cos_g1: f64,
 }
 
-/// The cancellation-free pieces of the closed form for `0 < θ₀ < φ < π` (see the module docs).
+/// The cancellation-free pieces of the closed form for `0 < θ₀ < φ < π` (see the module docs),
+/// from `θ₀` and `δ = φ − θ₀` both, so that the smaller of the two keeps all its digits:
+/// `k' = sin(δ/2)` for large loads, `sin(θ₀/2)` for small ones.
 struct Pieces {
-    /// `m = k²`.
+    /// `m = k² = cos²(δ/2)`.
     m: f64,
+    /// `k' = sin(δ/2)`.
+    k_prime: f64,
     /// `F(γ₂ | m) = √λ L`.
     f2: f64,
     /// `E(γ₂ | m)`.
@@ -146,23 +152,23 @@ struct Pieces {
     k: f64,
 }
 
-fn pieces(theta0: f64, phi: f64) -> Result<Pieces, ModelError> {
-    let half = 0.5 * (phi - theta0);
-    let k = half.cos();
-    let k_prime = half.sin();
-    let m = k * k;
-    let k_cos_g1 = ((phi - 0.5 * theta0).sin() * (0.5 * theta0).sin())
+fn pieces(theta0: f64, delta: f64, phi: f64) -> Result<Pieces, ModelError> {
+    let (k_prime, k) = (0.5 * delta).sin_cos();
+    // φ − θ₀/2 = (φ + δ)/2.
+    let k_cos_g1 = ((0.5 * (phi + delta)).sin() * (0.5 * theta0).sin())
         .max(0.0)
         .sqrt();
     // tan γ₂ = cot γ₁ / k' with cot γ₁ = k cos γ₁ / cos(φ/2).
-    let g2 = k_cos_g1.atan2((0.5 * phi).cos() * k_prime);
-    let f2 = incomplete_first_kind(g2, m)?;
-    let e2 = incomplete_second_kind(g2, m)?;
+    let (a, b) = (k_cos_g1, (0.5 * phi).cos() * k_prime);
+    let h = a.hypot(b);
+    let (sin_g2, cos_g2) = (a / h, b / h);
+    let (f2, e2) = legendre_fe(sin_g2, cos_g2, k_prime * k_prime)?;
     Ok(Pieces {
-        m,
+        m: k * k,
+        k_prime,
         f2,
         e2,
-        sin_g2: g2.sin(),
+        sin_g2,
         k_cos_g1,
         k,
     })
@@ -221,7 +227,7 @@ impl ElasticaCantilever {
     ///
     /// # Errors
     /// [`ModelError::InvalidParameter`] for non-finite angles, `|φ| ≥ π`, a tip angle outside
-    /// the range above, or a tip angle so close to φ that `m = cos²((φ − θ₀)/2)` rounds to 1.
+    /// the range above, or a tip angle within rounding of φ.
     pub fn with_tip_angle(
         &self,
         tip_angle: f64,
@@ -247,24 +253,26 @@ impl ElasticaCantilever {
                 requirement: "of the sign of force_angle and smaller in magnitude (the inflection-free elastica)",
             });
         }
-        let p = pieces(theta0, phi).map_err(|_| ModelError::InvalidParameter {
+        let p = pieces(theta0, phi - theta0, phi).map_err(|_| ModelError::InvalidParameter {
             name: "tip_angle",
             value: tip_angle,
-            requirement: "not so close to force_angle that m = cos²((φ − θ₀)/2) rounds to 1",
+            requirement: "not within rounding of force_angle",
         })?;
         let force = self.bending_stiffness * (p.f2 / self.length).powi(2);
         Ok(self.assemble(theta0, phi, sign, force, &p))
     }
 
     /// The elastica under the world-frame tip force `force` = `(0, f_y, f_z)` (N): the tip angle is
-    /// found by bisection on the monotone map θ₀ ↦ `F(γ₂ | m) = L √(P/EI)` over `(0, φ)`.
+    /// found by bisection on the monotone map `δ = φ − θ₀ ↦ F(γ₂ | m) = L √(P/EI)` over `(0, φ)`
+    /// (bisecting δ rather than θ₀ resolves tip angles arbitrarily close to φ, i.e. large loads).
     ///
     /// A force along +z (tension) leaves the rod straight; so does a zero force.
     ///
     /// # Errors
     /// [`ModelError::InvalidParameter`] for non-finite components, `f_x ≠ 0` (beyond 1e-12 ‖f‖),
     /// a purely compressive force along −z (buckling: no unique planar solution), or a load so
-    /// large (`L² P / EI ≳ 10³`) that the tip angle is within rounding of φ.
+    /// large (`L² P / EI ≳ 7·10⁴`, where `1 − m < 1e-240` is beyond the elliptic-integral
+    /// routines) or so small (`≲ 1e-300`) that the tip angle cannot be resolved.
     pub fn with_tip_force(&self, force: &Vector3<f64>) -> Result<ElasticaSolution, ModelError> {
         if let Some(v) = force.iter().find(|v| !v.is_finite()) {
             return Err(ModelError::InvalidParameter {
@@ -293,30 +301,48 @@ impl ElasticaCantilever {
         let sign = phi_signed.signum();
         let phi = phi_signed * sign;
         let target = self.length * (magnitude / self.bending_stiffness).sqrt();
-        // F(γ₂(θ₀) | m(θ₀)) rises from 0 (θ₀ → 0) to ∞ (θ₀ → φ, m → 1); a failed evaluation
-        // means m rounded to 1, i.e. "too far".
-        let too_far = |theta0: f64| match pieces(theta0, phi) {
-            Ok(p) => p.f2 >= target,
+        // F(γ₂ | m) rises from 0 (θ₀ → 0) to ∞ (δ = φ − θ₀ → 0, m → 1). Bisect on whichever of
+        // θ₀ and δ is the smaller at the root, so that it is resolved to its own last bit (a
+        // failed evaluation means that it underflowed).
+        let half = phi * 0.5;
+        let f2_at_half = pieces(half, phi - half, phi)?.f2;
+        let small_load = f2_at_half >= target;
+        let eval = |x: f64| {
+            if small_load {
+                pieces(x, phi - x, phi)
+            } else {
+                pieces(phi - x, x, phi)
+            }
+        };
+        // With x = θ₀ (small loads) F grows with x; with x = δ it falls.
+        let x_too_small = |x: f64| match eval(x) {
+            Ok(p) => (p.f2 < target) == small_load,
             Err(_) => true,
         };
-        let (mut lo, mut hi) = (0.0_f64, phi);
-        for _ in 0..200 {
+        let (mut lo, mut hi) = (0.0_f64, half);
+        // Enough halvings to reach the smallest normal x and then all 53 bits of it.
+        for _ in 0..1200 {
             let mid = 0.5 * (lo + hi);
             if mid <= lo || mid >= hi {
                 break;
             }
-            if too_far(mid) {
-                hi = mid;
-            } else {
+            if x_too_small(mid) {
                 lo = mid;
+            } else {
+                hi = mid;
             }
         }
-        let theta0 = 0.5 * (lo + hi);
-        let p = pieces(theta0, phi).map_err(|_| ModelError::InvalidParameter {
+        let x = 0.5 * (lo + hi);
+        let unresolved = ModelError::InvalidParameter {
             name: "‖tip force‖",
             value: magnitude,
-            requirement: "small enough that the tip angle is resolvable from the force angle (L² P / EI ≲ 10³)",
-        })?;
+            requirement: "within the resolvable range (about 1e-300 < L² P / EI < 7e4: beyond, 1 − m < 1e-240 and the elliptic integrals fail)",
+        };
+        let p = eval(x).map_err(|_| unresolved.clone())?;
+        if (p.f2 - target).abs() > 1e-12 * target {
+            return Err(unresolved);
+        }
+        let theta0 = if small_load { x } else { phi - x };
         Ok(self.assemble(theta0, phi, sign, magnitude, &p))
     }
 
@@ -328,6 +354,7 @@ impl ElasticaCantilever {
             force_angle,
             force_magnitude,
             parameter: (0.5 * force_angle).cos().powi(2),
+            k_prime: (0.5 * force_angle).sin().abs(),
             tip_position: Vector3::new(0.0, 0.0, self.length),
             base_curvature_rate: 0.0,
             sqrt_lambda: 0.0,
@@ -357,6 +384,7 @@ impl ElasticaCantilever {
             force_angle: sign * phi,
             force_magnitude: force,
             parameter: p.m,
+            k_prime: p.k_prime,
             tip_position: Vector3::new(0.0, sign * y, z),
             base_curvature_rate: sign * 2.0 * p.k_cos_g1 * p.f2 / l,
             sqrt_lambda: p.f2 / l,
@@ -426,6 +454,12 @@ impl ElasticaSolution {
         self.parameter
     }
 
+    /// The complementary parameter `1 − m = sin²((φ − θ₀)/2)`, accurate also where `m` rounds
+    /// to 1.
+    pub fn complementary_parameter(&self) -> f64 {
+        self.k_prime * self.k_prime
+    }
+
     /// The dimensionless load `P L² / EI`.
     pub fn load_index(&self) -> f64 {
         self.force_magnitude * self.length * self.length / self.bending_stiffness
@@ -483,10 +517,16 @@ impl ElasticaSolution {
         }
         let sign = self.tip_angle.signum();
         let (theta0, phi) = (self.tip_angle * sign, self.force_angle * sign);
-        let m = self.parameter;
-        let k = m.sqrt();
-        let g1 = (0.5 * phi).cos().atan2(self.k_cos_g1);
-        let f1 = incomplete_first_kind(g1, m)?;
+        let (k, kp) = (self.parameter.sqrt(), self.k_prime);
+        let mc = kp * kp;
+        // sin γ₁ = cos(φ/2) / k, cos γ₁ = (k cos γ₁) / k.
+        let (s1, c1) = ((0.5 * phi).cos() / k, self.k_cos_g1 / k);
+        let g1 = s1.atan2(c1);
+        let (f1, e1) = legendre_fe(s1.min(1.0), c1.min(1.0), mc)?;
+        let fe = |g: f64| {
+            let (sg, cg) = g.sin_cos();
+            legendre_fe(sg.clamp(0.0, 1.0), cg.clamp(0.0, 1.0), mc)
+        };
         let target = self.sqrt_lambda * s;
         // Bisection for F(γ) − F(γ₁) = √λ s on [γ₁, π/2].
         let (mut lo, mut hi) = (g1, std::f64::consts::FRAC_PI_2);
@@ -496,7 +536,7 @@ impl ElasticaSolution {
                 if mid <= lo || mid >= hi {
                     break;
                 }
-                if incomplete_first_kind(mid, m)? - f1 >= target {
+                if fe(mid)?.0 - f1 >= target {
                     hi = mid;
                 } else {
                     lo = mid;
@@ -506,16 +546,17 @@ impl ElasticaSolution {
             hi = lo;
         }
         let g = 0.5 * (lo + hi);
-        let (f, e) = (incomplete_first_kind(g, m)?, incomplete_second_kind(g, m)?);
-        let e1 = incomplete_second_kind(g1, m)?;
+        let (f, e) = fe(g)?;
         let inv = 1.0 / self.sqrt_lambda;
         let along = -(2.0 * (e - e1) - (f - f1)) * inv;
         let across = -2.0 * k * 2.0 * (0.5 * (g + g1)).sin() * (0.5 * (g - g1)).sin() * inv;
         let (sp, cp) = phi.sin_cos();
         let y = along * sp + across * cp;
         let z = along * cp - across * sp;
-        let theta =
-            (2.0 * (k * g.sin()).min(1.0).asin() - std::f64::consts::PI + phi).clamp(0.0, theta0);
+        // cos((φ − θ)/2) = k sin γ and sin((φ − θ)/2) = Δ(γ) = √(cos²γ + k'² sin²γ).
+        let (sg, cg) = g.sin_cos();
+        let chi = 2.0 * (cg * cg + mc * sg * sg).sqrt().atan2(k * sg);
+        let theta = (phi - chi).clamp(0.0, theta0);
         Ok(IsometryMatrix3::from_parts(
             Translation3::new(0.0, sign * y, z),
             Rotation3::from_axis_angle(&Vector3::x_axis(), -sign * theta),

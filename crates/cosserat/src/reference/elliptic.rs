@@ -139,3 +139,79 @@ pub fn incomplete_second_kind(phi: f64, m: f64) -> Result<f64, ModelError> {
     let m = check_parameter(m)?;
     from_ellip(ellip::ellipeinc(phi, m), m)
 }
+
+/// `(F(φ | m), E(φ | m))` for `φ ∈ [0, π/2]` given `sin φ`, `cos φ` (both ≥ 0) and the
+/// **complementary** parameter `m_c = 1 − m ∈ (0, 1]`, in Carlson's form (DLMF 19.25.5, 19.25.9):
+///
+/// `F = s R_F(c², Δ², 1)`, `E = s R_F(c², Δ², 1) − (m/3) s³ R_D(c², Δ², 1)`,
+/// `Δ² = 1 − m s² = c² + m_c s²`.
+///
+/// Nothing here subtracts from 1, so it stays accurate when `m` is within rounding of 1 (where
+/// passing `m` itself would lose `1 − m`); the elastica needs this for large loads.
+pub(crate) fn first_and_second_kind_complementary(
+    sin_phi: f64,
+    cos_phi: f64,
+    mc: f64,
+) -> Result<(f64, f64), ModelError> {
+    let bad = |name, value, requirement| ModelError::InvalidParameter {
+        name,
+        value,
+        requirement,
+    };
+    if !(mc.is_finite() && mc > 0.0 && mc <= 1.0) {
+        return Err(bad(
+            "m_c",
+            mc,
+            "finite and in (0, 1] (the complementary parameter 1 − m)",
+        ));
+    }
+    for (name, v) in [("sin φ", sin_phi), ("cos φ", cos_phi)] {
+        if !(v.is_finite() && (0.0..=1.0).contains(&v)) {
+            return Err(bad(name, v, "in [0, 1] (an amplitude in [0, π/2])"));
+        }
+    }
+    let (s, c2) = (sin_phi, cos_phi * cos_phi);
+    let d2 = c2 + mc * s * s;
+    let rf = ellip::elliprf(c2, d2, 1.0).map_err(|_| bad("m_c", mc, "accepted by R_F"))?;
+    let rd = ellip::elliprd(c2, d2, 1.0).map_err(|_| bad("m_c", mc, "accepted by R_D"))?;
+    let m = 1.0 - mc;
+    Ok((s * rf, s * rf - m / 3.0 * s * s * s * rd))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn complementary_form_matches_the_parameter_form() {
+        for m in [0.0, 0.3, 0.9, 0.999_999] {
+            for phi in [0.0, 0.2, 1.0, 1.5, std::f64::consts::FRAC_PI_2] {
+                let (f, e) =
+                    first_and_second_kind_complementary(phi.sin(), phi.cos().max(0.0), 1.0 - m)
+                        .unwrap();
+                let f_ref = incomplete_first_kind(phi, m).unwrap();
+                let e_ref = incomplete_second_kind(phi, m).unwrap();
+                assert!(
+                    (f - f_ref).abs() <= 2e-14 * f_ref.abs().max(1.0),
+                    "F({phi}|{m}): {f} vs {f_ref}"
+                );
+                assert!(
+                    (e - e_ref).abs() <= 2e-14 * e_ref.abs().max(1.0),
+                    "E({phi}|{m})"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn complementary_form_near_m_one() {
+        // K(m) ≈ ln(4/k') + (k'²/4)(ln(4/k') − 1) for small k' (DLMF 19.12.1); here k' = 1e-12,
+        // m = 1 − 1e-24 is not representable, but m_c is.
+        let kp: f64 = 1e-12;
+        let (k, e) = first_and_second_kind_complementary(1.0, 0.0, kp * kp).unwrap();
+        assert!((k - (4.0 / kp).ln()).abs() < 1e-14 * k);
+        assert!((e - 1.0).abs() < 1e-14);
+        assert!(first_and_second_kind_complementary(1.0, 0.0, 0.0).is_err());
+        assert!(first_and_second_kind_complementary(1.2, 0.0, 0.5).is_err());
+    }
+}
