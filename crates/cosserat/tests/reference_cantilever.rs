@@ -351,6 +351,8 @@ fn straight_cases() -> Result<(), ModelError> {
     let tension = beam.with_tip_force(&Vector3::new(0.0, 0.0, 5.0))?;
     assert_eq!(tension.tip_angle(), 0.0);
     assert_eq!(tension.force(), Vector3::new(0.0, 0.0, 5.0));
+    assert_eq!(tension.tip_wrench().force, tension.force());
+    assert_eq!(tension.tip_wrench().moment, Vector3::zeros());
     let unloaded = beam.with_tip_angle(0.0, 1.0)?;
     assert_eq!(unloaded.force_magnitude(), 0.0);
     Ok(())

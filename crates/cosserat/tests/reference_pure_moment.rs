@@ -152,6 +152,8 @@ fn curvature_satisfies_the_constitutive_law_and_kinematics() -> Result<(), Model
         assert_relative_eq!(dr, t.rotation.matrix() * hat(&u), epsilon = 1e-8);
         assert_relative_eq!(dp, t.rotation * Vector3::z(), epsilon = 1e-8);
         assert_eq!(rod.internal_moment(), l);
+        assert_eq!(rod.tip_wrench().moment, l);
+        assert_eq!(rod.tip_wrench().force, Vector3::zeros());
     }
     Ok(())
 }

@@ -40,11 +40,16 @@
 //! `P = EI F(γ₂|m)² / L²`, `a = L [1 − 2 (E(γ₂|m) − k cos(φ/2) sin γ₂) / F(γ₂|m)]`,
 //! `b = −2 L k cos γ₁ / F(γ₂|m)`, `θ'(0) = 2 k cos γ₁ F(γ₂|m) / L`.
 //!
+//! For large loads θ₀ → φ and `m → 1`; the integrals are then evaluated in Carlson's form from
+//! `sin γ₂`, `cos γ₂` and `1 − m = k'²` directly (never from `m`), and the inverse map bisects on
+//! `δ = φ − θ₀` rather than θ₀, so that loads up to `P L² / EI ≈ 7·10⁴` keep full accuracy.
+//!
 //! Negative force angles are the mirror image `y → −y` (θ₀ and φ change sign together).
 //!
 //! # The shape
 //! Between base and tip the same substitution gives, for `γ ∈ [γ₁, π/2]`,
-//! `s = (F(γ|m) − F(γ₁|m)) / √λ`, `θ = 2 asin(k sin γ) − π + φ`, and the position
+//! `s = (F(γ|m) − F(γ₁|m)) / √λ`, `θ = φ − 2 atan2(Δ(γ), k sin γ)` with
+//! `Δ(γ) = √(cos²γ + k'² sin²γ)` (that is, `sin(η/2) = k sin γ`), and the position
 //! `a(γ) = −[2 (E(γ|m) − E(γ₁|m)) − (F(γ|m) − F(γ₁|m))] / √λ` along d,
 //! `b(γ) = −2 k (cos γ₁ − cos γ) / √λ` along e. [`ElasticaSolution::world_from_body`] finds the γ of
 //! an arc length `s` by bisection (`s(γ)` is increasing with a bounded slope) and evaluates these.
@@ -69,7 +74,7 @@
 
 use super::elliptic::first_and_second_kind_complementary as legendre_fe;
 use crate::rod::positive;
-use crate::{ModelError, Rod};
+use crate::{ModelError, Rod, Wrench};
 use nalgebra::{IsometryMatrix3, Rotation3, Translation3, Vector3};
 use std::f64::consts::PI;
 
@@ -447,6 +452,11 @@ impl ElasticaSolution {
     pub fn force(&self) -> Vector3<f64> {
         let (s, c) = self.force_angle.sin_cos();
         Vector3::new(0.0, s, c) * self.force_magnitude
+    }
+
+    /// The world-frame tip wrench `(f, 0)`: the load to hand a numerical solver.
+    pub fn tip_wrench(&self) -> Wrench {
+        Wrench::new(self.force(), Vector3::zeros())
     }
 
     /// The elliptic parameter `m = k² = cos²((φ − θ₀)/2)` of the solution.

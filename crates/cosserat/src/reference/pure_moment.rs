@@ -39,7 +39,7 @@
 
 use super::cantilever::require_plain_rod;
 use crate::rod::positive;
-use crate::{ModelError, Rod};
+use crate::{ModelError, Rod, Wrench};
 use cosserat_lie::{Twist, se3, so3};
 use nalgebra::{IsometryMatrix3, Rotation3, Vector3};
 
@@ -138,6 +138,11 @@ impl PureMomentRod {
     /// The world-frame tip moment `l` (N·m), which is also the internal moment `m(s)` everywhere.
     pub fn tip_moment(&self) -> Vector3<f64> {
         self.tip_moment
+    }
+
+    /// The world-frame tip wrench `(0, l)`: the load to hand a numerical solver.
+    pub fn tip_wrench(&self) -> Wrench {
+        Wrench::new(Vector3::zeros(), self.tip_moment)
     }
 
     /// The world-frame internal moment `m(s) = l` (N·m), the same at every `s`.
