@@ -41,7 +41,7 @@ use super::cantilever::require_plain_rod;
 use crate::rod::positive;
 use crate::{ModelError, Rod, Wrench};
 use cosserat_lie::{Twist, se3, so3};
-use nalgebra::{IsometryMatrix3, Rotation3, Vector3};
+use nalgebra::{IsometryMatrix3, Translation3, Vector3};
 
 /// A straight rod (length `L`, `K = diag(a, a, c)`) clamped at its base and loaded by a pure
 /// world-frame tip moment `l`; see the [module docs](self) for the closed form.
@@ -174,31 +174,24 @@ impl PureMomentRod {
         }
     }
 
+    /// `world_from_base · exp(s (w, e₃)) · (Rz(βs), 0)` for an `s` already checked.
+    fn pose(&self, s: f64) -> IsometryMatrix3<f64> {
+        let screw = se3::exp(&Twist::new(self.bend_rate * s, Vector3::z() * s));
+        let spin = so3::exp(&(Vector3::z() * (self.extra_twist_rate * s)));
+        self.world_from_base * screw * IsometryMatrix3::from_parts(Translation3::identity(), spin)
+    }
+
     /// The material frame `world_from_body(s) = world_from_base · exp(s (w, e₃)) · (Rz(βs), 0)`.
     ///
     /// # Errors
     /// [`ModelError::ArcLengthOutOfRange`] unless `s ∈ [0, L]` (1e-12 L slack).
     pub fn world_from_body(&self, s: f64) -> Result<IsometryMatrix3<f64>, ModelError> {
-        let s = self.check_s(s)?;
-        let screw = se3::exp(&Twist::new(self.bend_rate * s, Vector3::z() * s));
-        let spin = IsometryMatrix3::from_parts(
-            nalgebra::Translation3::identity(),
-            so3::exp(&(Vector3::z() * (self.extra_twist_rate * s))),
-        );
-        Ok(self.world_from_base * screw * spin)
+        Ok(self.pose(self.check_s(s)?))
     }
 
     /// The pose of the tip, `world_from_body(L)`.
     pub fn world_from_tip(&self) -> IsometryMatrix3<f64> {
-        let screw = se3::exp(&Twist::new(
-            self.bend_rate * self.length,
-            Vector3::z() * self.length,
-        ));
-        let spin =
-            Rotation3::from_axis_angle(&Vector3::z_axis(), self.extra_twist_rate * self.length);
-        self.world_from_base
-            * screw
-            * IsometryMatrix3::from_parts(nalgebra::Translation3::identity(), spin)
+        self.pose(self.length)
     }
 
     /// Body-frame curvature `u(s) = ((Rz(−βs) l_b)_x / a, (Rz(−βs) l_b)_y / a, l_bz / c)`, equal
