@@ -103,6 +103,7 @@ fn n16_matches_fine_rk4_shooting_on_the_50_degree_load() {
     // Tip angle 50° (the elliptic-integral case): the tangent's angle from the base axis.
     let tangent = tip.rotation * Vector3::z();
     let angle = tangent.y.atan2(tangent.z).to_degrees();
+    eprintln!("tip angle under the 50° elliptic-integral load: {angle:.4}°");
     assert!((angle - 50.0).abs() < 0.1, "{angle}");
 }
 

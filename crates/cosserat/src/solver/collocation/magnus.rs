@@ -353,6 +353,7 @@ mod tests {
         };
         let e = errors(&WRONG_4);
         let q = e[2] / e[3];
+        eprintln!("order 4 with Y' = AY signs: error ratio {q:.2}");
         assert!(q > 3.0 && q < 5.0, "{e:?}");
     }
 
