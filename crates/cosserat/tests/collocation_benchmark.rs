@@ -8,7 +8,8 @@
 //! cargo test --release -p cosserat --test collocation_benchmark -- --ignored --nocapture
 //! ```
 //!
-//! It prints, per (n, Magnus order): mean solves per second, mean Newton iterations, how many
+//! It prints, per (n, Magnus order): solves per second (best of 7 passes over the set, and the
+//! mean over all passes), mean Newton iterations, how many
 //! solves needed the continuation fallback, and the tip errors `e_p` (% of L) and `e_r` (degrees)
 //! of eq. 34 against a fine RK4 shooting reference (2,000 steps), like Tables III–IV.
 
@@ -61,10 +62,11 @@ fn paper_benchmark_2187_solves() {
     );
 
     eprintln!(
-        "{:>3} {:>5} {:>12} {:>9} {:>6} {:>10} {:>10} {:>10} {:>10}",
+        "{:>3} {:>5} {:>9} {:>9} {:>9} {:>6} {:>10} {:>10} {:>10} {:>10}",
         "n",
         "order",
-        "solves/s",
+        "best/s",
+        "mean/s",
         "mean it.",
         "cont.",
         "e_p avg %",
@@ -83,12 +85,15 @@ fn paper_benchmark_2187_solves() {
                 },
             )
             .unwrap();
-            // Timed pass: solves only.
-            let repeats = 5;
+            // Timed passes over the 2,187 solves; the best pass is reported beside the mean, since
+            // a shared machine inflates some passes.
+            let repeats = 7;
             let mut iterations = 0usize;
             let mut continued = 0usize;
-            let start = Instant::now();
+            let mut best = f64::INFINITY;
+            let mut total = 0.0;
             for _ in 0..repeats {
+                let start = Instant::now();
                 for (i, w) in ramp.iter().enumerate() {
                     if i % 3 == 0 {
                         solver.reset();
@@ -97,8 +102,10 @@ fn paper_benchmark_2187_solves() {
                     iterations += stats.iterations;
                     continued += usize::from(stats.continuation_steps > 0);
                 }
+                let t = start.elapsed().as_secs_f64();
+                best = best.min(t);
+                total += t;
             }
-            let elapsed = start.elapsed().as_secs_f64();
             let solves = (repeats * ramp.len()) as f64;
             // Accuracy pass.
             let (mut ep_sum, mut ep_max, mut er_sum, mut er_max, mut count) =
@@ -120,9 +127,10 @@ fn paper_benchmark_2187_solves() {
                 }
             }
             eprintln!(
-                "{n:>3} {:>5} {:>12.0} {:>9.2} {:>6} {:>10.2e} {:>10.2e} {:>10.2e} {:>10.2e}",
+                "{n:>3} {:>5} {:>9.0} {:>9.0} {:>9.2} {:>6} {:>10.2e} {:>10.2e} {:>10.2e} {:>10.2e}",
                 order.as_number(),
-                solves / elapsed,
+                ramp.len() as f64 / best,
+                solves / total,
                 iterations as f64 / solves,
                 continued / repeats,
                 ep_sum / count as f64,

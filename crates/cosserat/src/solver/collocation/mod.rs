@@ -28,7 +28,10 @@
 //! * `r_k = L² (Σ_j D_kj u(c_j) − g(u(c_k), R(c_k), n(c_k)))`, `k = 0 … n − 1`,
 //! * `r_n = L (u(L) − u* − K⁻¹ Rᵀ(L) l)`,
 //!
-//! node-major like the unknowns (`r[3k + a]`).
+//! node-major like the unknowns (`r[3k + a]`). (The paper stacks `vec(E)` column by column, all
+//! x components first; the order changes nothing in the Newton iterates, and node-major keeps each
+//! node's 3 × 3 Jacobian blocks contiguous.) The Newton tolerance
+//! ([`NewtonOptions::residual_tolerance`]) applies to the 2-norm of this dimensionless residual.
 //!
 //! # Gradient
 //! The residual depends on the unknowns directly (`D_n`, `g`'s `u`, `u(L)`) and through the node
