@@ -141,3 +141,24 @@ fn combined_benchmark_load_matches_rk4_shooting() {
     eprintln!("combined load, n = 16: e_p = {ep:.2e} L");
     assert!(ep < 1e-8, "{ep:e}");
 }
+
+#[test]
+fn elliptic_integral_loads_give_20_50_80_degree_tip_angles() {
+    // Collocation paper, sec. VII / Fig. 4a: forces from the elliptic-integral solution for tip
+    // angles 20°, 50°, 80° (printed to three digits, so the angles agree to a few hundredths).
+    let rod = paper_rod();
+    for (fy, fz, angle) in [(1.04, 0.104, 20.0), (3.63, 0.362, 50.0), (18.9, 1.89, 80.0)] {
+        let w = Wrench::new(Vector3::new(0.0, fy, fz), Vector3::zeros());
+        let s = solve(&rod, 10, MagnusOrder::Six, &w);
+        let tangent = s.world_from_tip().rotation * Vector3::z();
+        let got = tangent.y.atan2(tangent.z).to_degrees();
+        let (p, _, _) = rk4_shooting(&rod, &w, s.sample(0.0).unwrap().curvature, 2000).unwrap();
+        let ep = (s.world_from_tip().translation.vector - p).norm() / rod.length();
+        eprintln!(
+            "f = [0, {fy}, {fz}] N: tip angle {got:.4}° (elliptic {angle}°), n = 10 vs RK4 e_p = {ep:.2e} L"
+        );
+        assert!((got - angle).abs() < 0.1, "{got}");
+        // The paper: agreement with shooting within 0.003 % of L for n = 10.
+        assert!(ep < 3e-5, "{ep:e}");
+    }
+}
