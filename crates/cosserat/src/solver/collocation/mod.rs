@@ -43,6 +43,15 @@
 //! `∂g/∂θ = −K⁻¹ ê₃ (Rᵀ n)^`, `∂g/∂u = −K⁻¹ (û K − (K (u − u*))^)`, and
 //! `∂(K⁻¹ Rᵀ l)/∂θ = K⁻¹ (Rᵀ l)^`. The integration tests check it against central differences.
 //!
+//! # Convergence of the Magnus expansion (eqs. 29–33)
+//! The expansion converges on a step if `∫ ‖X‖₂ ds < π` (Moan & Niesen), which holds when
+//! `∫ ‖X‖_F ds < π` with `‖X‖_F = √(2‖u‖² + 1)` (eqs. 30–32). After every solve the solver
+//! evaluates `∫ ‖X‖_F ds` on each step with the step's Gauss–Legendre rule
+//! ([`CollocationSolver::step_integrals`]) and reports the first step at or above π in
+//! [`SolveStats::magnus_bound`]. The bound is sufficient, not necessary (the paper's Table II steps
+//! exceed it without harm), so it is a warning, not an error. [`max_magnus_step`] and
+//! [`max_magnus_step_for_strain`] give eq. 33 and the paper's Table I.
+//!
 //! # Example
 //! ```
 //! use approx::assert_relative_eq;
