@@ -74,7 +74,7 @@ fn n16_matches_fine_rk4_shooting_on_the_50_degree_load() {
     let w = paper_50_degree_load();
     let l = rod.length();
     let s = solve(&rod, 16, MagnusOrder::Six, &w);
-    let (p, r, _) = rk4_shooting(&rod, &w, s.sample(0.0).unwrap().curvature, 2000).unwrap();
+    let (p, r, u0) = rk4_shooting(&rod, &w, s.sample(0.0).unwrap().curvature, 2000).unwrap();
     let tip = s.world_from_tip();
     let ep = (tip.translation.vector - p).norm() / l;
     let er = (tip.rotation.matrix() - r).norm();
@@ -82,7 +82,6 @@ fn n16_matches_fine_rk4_shooting_on_the_50_degree_load() {
     assert!(ep < 1e-9, "{ep:e}");
     assert!(er < 1e-8, "{er:e}");
     // Between the nodes as well: pose and curvature at interior arc lengths.
-    let (_, _, u0) = rk4_shooting(&rod, &w, s.sample(0.0).unwrap().curvature, 2000).unwrap();
     for q in [0.037, 0.1, 0.1234, 0.19] {
         let (pq, rq, uq) = integrate_to(&rod, &w, &u0, q, 2000);
         let sq = s.sample(q).unwrap();
