@@ -74,7 +74,7 @@ fn n16_matches_fine_rk4_shooting_on_the_50_degree_load() {
     let w = paper_50_degree_load();
     let l = rod.length();
     let s = solve(&rod, 16, MagnusOrder::Six, &w);
-    let (p, r, _) = rk4_shooting(&rod, &w, s.sample(0.0).unwrap().curvature, 2000).unwrap();
+    let (p, r, u0) = rk4_shooting(&rod, &w, s.sample(0.0).unwrap().curvature, 2000).unwrap();
     let tip = s.world_from_tip();
     let ep = (tip.translation.vector - p).norm() / l;
     let er = (tip.rotation.matrix() - r).norm();
@@ -82,7 +82,6 @@ fn n16_matches_fine_rk4_shooting_on_the_50_degree_load() {
     assert!(ep < 1e-9, "{ep:e}");
     assert!(er < 1e-8, "{er:e}");
     // Between the nodes as well: pose and curvature at interior arc lengths.
-    let (_, _, u0) = rk4_shooting(&rod, &w, s.sample(0.0).unwrap().curvature, 2000).unwrap();
     for q in [0.037, 0.1, 0.1234, 0.19] {
         let (pq, rq, uq) = integrate_to(&rod, &w, &u0, q, 2000);
         let sq = s.sample(q).unwrap();
@@ -103,6 +102,7 @@ fn n16_matches_fine_rk4_shooting_on_the_50_degree_load() {
     // Tip angle 50° (the elliptic-integral case): the tangent's angle from the base axis.
     let tangent = tip.rotation * Vector3::z();
     let angle = tangent.y.atan2(tangent.z).to_degrees();
+    eprintln!("tip angle under the 50° elliptic-integral load: {angle:.4}°");
     assert!((angle - 50.0).abs() < 0.1, "{angle}");
 }
 
@@ -139,4 +139,25 @@ fn combined_benchmark_load_matches_rk4_shooting() {
     let ep = (s.world_from_tip().translation.vector - p).norm() / rod.length();
     eprintln!("combined load, n = 16: e_p = {ep:.2e} L");
     assert!(ep < 1e-8, "{ep:e}");
+}
+
+#[test]
+fn elliptic_integral_loads_give_20_50_80_degree_tip_angles() {
+    // Collocation paper, sec. VII / Fig. 4a: forces from the elliptic-integral solution for tip
+    // angles 20°, 50°, 80° (printed to three digits, so the angles agree to a few hundredths).
+    let rod = paper_rod();
+    for (fy, fz, angle) in [(1.04, 0.104, 20.0), (3.63, 0.362, 50.0), (18.9, 1.89, 80.0)] {
+        let w = Wrench::new(Vector3::new(0.0, fy, fz), Vector3::zeros());
+        let s = solve(&rod, 10, MagnusOrder::Six, &w);
+        let tangent = s.world_from_tip().rotation * Vector3::z();
+        let got = tangent.y.atan2(tangent.z).to_degrees();
+        let (p, _, _) = rk4_shooting(&rod, &w, s.sample(0.0).unwrap().curvature, 2000).unwrap();
+        let ep = (s.world_from_tip().translation.vector - p).norm() / rod.length();
+        eprintln!(
+            "f = [0, {fy}, {fz}] N: tip angle {got:.4}° (elliptic {angle}°), n = 10 vs RK4 e_p = {ep:.2e} L"
+        );
+        assert!((got - angle).abs() < 0.1, "{got}");
+        // The paper: agreement with shooting within 0.003 % of L for n = 10.
+        assert!(ep < 3e-5, "{ep:e}");
+    }
 }

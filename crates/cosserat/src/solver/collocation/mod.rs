@@ -28,7 +28,10 @@
 //! * `r_k = L² (Σ_j D_kj u(c_j) − g(u(c_k), R(c_k), n(c_k)))`, `k = 0 … n − 1`,
 //! * `r_n = L (u(L) − u* − K⁻¹ Rᵀ(L) l)`,
 //!
-//! node-major like the unknowns (`r[3k + a]`).
+//! node-major like the unknowns (`r[3k + a]`). (The paper stacks `vec(E)` column by column, all
+//! x components first; the order changes nothing in the Newton iterates, and node-major keeps each
+//! node's 3 × 3 Jacobian blocks contiguous.) The Newton tolerance
+//! ([`NewtonOptions::residual_tolerance`]) applies to the 2-norm of this dimensionless residual.
 //!
 //! # Gradient
 //! The residual depends on the unknowns directly (`D_n`, `g`'s `u`, `u(L)`) and through the node
@@ -39,6 +42,15 @@
 //! times `V⁻¹`), and `∂ψ/∂Y_i` is closed-form ([`MagnusScheme::rotation_with_derivative`]). Then
 //! `∂g/∂θ = −K⁻¹ ê₃ (Rᵀ n)^`, `∂g/∂u = −K⁻¹ (û K − (K (u − u*))^)`, and
 //! `∂(K⁻¹ Rᵀ l)/∂θ = K⁻¹ (Rᵀ l)^`. The integration tests check it against central differences.
+//!
+//! # Convergence of the Magnus expansion (eqs. 29–33)
+//! The expansion converges on a step if `∫ ‖X‖₂ ds < π` (Moan & Niesen), which holds when
+//! `∫ ‖X‖_F ds < π` with `‖X‖_F = √(2‖u‖² + 1)` (eqs. 30–32). After every solve the solver
+//! evaluates `∫ ‖X‖_F ds` on each step with the step's Gauss–Legendre rule
+//! ([`CollocationSolver::step_integrals`]) and reports the first step at or above π in
+//! [`SolveStats::magnus_bound`]. The bound is sufficient, not necessary (the paper's Table II steps
+//! exceed it without harm), so it is a warning, not an error. [`max_magnus_step`] and
+//! [`max_magnus_step_for_strain`] give eq. 33 and the paper's Table I.
 //!
 //! # Example
 //! ```
