@@ -7,7 +7,7 @@
 //!   errors, and the Newton/Levenberg–Marquardt kernel; [`solver::shooting`] and
 //!   [`solver::collocation`] are the two independent solvers.
 //! * [`metrics`]: the papers' error metrics and the collocation paper's benchmark load set.
-//! * [`reference`]: analytic oracles (elliptic integrals, the large-deflection cantilever,
+//! * [`reference`](mod@reference): analytic oracles (elliptic integrals, the large-deflection cantilever,
 //!   constant curvature under a pure moment).
 //!
 //! This crate does no file or terminal I/O and never prints; frames, units and orderings follow

@@ -281,8 +281,12 @@ fn failure_reports_the_last_iterate_and_continuation_rescues() {
         }
         other => panic!("expected a failure, got {other:?}"),
     }
+    // From the straight rod the load is stepped in (‖f‖ L²/EI ≈ 2.9 > MAX_LOAD_STEP).
     let stats = s.solve_from_straight(&w).unwrap();
-    assert!(stats.continuation_steps > 0, "{stats:?}");
+    assert!(
+        stats.load_steps > 1 || stats.continuation_steps > 0,
+        "{stats:?}"
+    );
 }
 
 #[test]

@@ -72,8 +72,11 @@ pub struct SolveStats {
     pub residual_evaluations: usize,
     /// Jacobian (residual gradient) evaluations, over all attempts.
     pub jacobian_evaluations: usize,
-    /// 0 when the solve from the current state converged directly; otherwise the number of load
-    /// steps of the continuation from the straight rod that rescued it.
+    /// Equal load steps from the current state's wrench to the requested one (1: a direct
+    /// solve). More than one when the load change is large (see [`MAX_LOAD_STEP`]).
+    pub load_steps: usize,
+    /// 0 when the solve from the current state converged; otherwise the number of load steps of
+    /// the continuation from the straight rod that rescued it.
     pub continuation_steps: usize,
     /// Collocation only: the first Magnus step that exceeded the convergence bound, if any.
     pub magnus_bound: Option<MagnusBoundWarning>,
@@ -105,8 +108,50 @@ pub struct RodSample {
     pub internal_force: Vector3<f64>,
 }
 
-/// Load-step counts tried, in order, by the continuation fallback of [`RodSolver::solve`].
+/// Load-step counts tried, in order, by the continuation fallback of [`RodSolver::solve`] (each
+/// at least the [`load_step_count`] of the full load).
 pub const CONTINUATION_SCHEDULE: [usize; 3] = [4, 16, 64];
+
+/// Largest dimensionless load change [`RodSolver::solve`] takes in one step.
+///
+/// A large load change in one Newton solve can land on another equilibrium branch — the
+/// collocation paper's 80° elliptic case (‖f‖ L² / EI ≈ 14), solved by shooting directly from
+/// the straight rod, converges in 3 iterations to a looped, unstable shape, because that branch
+/// has the smaller base curvature. Stepping the load in changes of at most this size follows the
+/// branch connected to the current state. The paper's 2,187-solve protocol (changes ≤ 1.1) runs
+/// in single steps.
+pub const MAX_LOAD_STEP: f64 = 2.0;
+
+/// The dimensionless size of a tip-load change `Δw` on `rod`:
+/// `max(‖Δf‖ L² / EI, ‖Δl‖ L / EI)` with EI the smaller bending stiffness — about the bending
+/// angle (rad) the change causes in a straight rod.
+pub fn load_change_size(rod: &Rod, from: &Wrench, to: &Wrench) -> f64 {
+    let ei = rod.stiffness().x.min(rod.stiffness().y);
+    let l = rod.length();
+    let df = (to.force - from.force).norm() * l * l / ei;
+    let dm = (to.moment - from.moment).norm() * l / ei;
+    df.max(dm)
+}
+
+/// Load steps [`RodSolver::solve`] takes from `from` to `to`: `⌈size / MAX_LOAD_STEP⌉`, at least
+/// 1 (capped at 1,000).
+pub fn load_step_count(rod: &Rod, from: &Wrench, to: &Wrench) -> usize {
+    let size = load_change_size(rod, from, to);
+    if size.is_finite() {
+        ((size / MAX_LOAD_STEP).ceil() as usize).clamp(1, 1000)
+    } else {
+        1
+    }
+}
+
+/// `from + (to − from) · k / steps`.
+fn interpolate(from: &Wrench, to: &Wrench, k: usize, steps: usize) -> Wrench {
+    let t = k as f64 / steps as f64;
+    Wrench::new(
+        from.force + (to.force - from.force) * t,
+        from.moment + (to.moment - from.moment) * t,
+    )
+}
 
 /// A solver of the single-rod boundary-value problem under a world-frame tip wrench.
 pub trait RodSolver {
@@ -139,60 +184,46 @@ pub trait RodSolver {
     /// The current state at arc length `s ∈ [0, L]`.
     fn sample(&self, s: f64) -> Result<RodSample, ModelError>;
 
-    /// Solves for `tip_wrench`, warm-started from the current state. If that fails, retries from
-    /// the straight rod by load continuation in [`CONTINUATION_SCHEDULE`] equal steps and records
-    /// the step count in [`SolveStats::continuation_steps`]. If that fails as well, returns
+    /// Solves for `tip_wrench`, warm-started from the current state.
+    ///
+    /// A large load change is taken in [`load_step_count`] equal steps, each warm-started from
+    /// the previous one, so the solution stays on the equilibrium branch of the current state
+    /// (see [`MAX_LOAD_STEP`]). If that fails, retries from the straight rod by load continuation
+    /// in [`CONTINUATION_SCHEDULE`] equal steps and records the step count in
+    /// [`SolveStats::continuation_steps`]. If that fails as well, returns
     /// [`SolveError::DidNotConverge`] with the last iterate and `continuation_tried: true`.
     fn solve(&mut self, tip_wrench: &Wrench) -> Result<SolveStats, SolveError> {
         tip_wrench.validate()?;
-        let first = match self.solve_from_current(tip_wrench) {
-            Ok(stats) => return Ok(stats),
-            Err(SolveError::DidNotConverge {
-                reason,
-                iterations,
-                residual_norm,
-                last_iterate,
-                ..
-            }) => (reason, iterations, residual_norm, last_iterate),
-            Err(e) => return Err(e),
-        };
+        let from = self.tip_wrench();
+        let steps = load_step_count(self.rod(), &from, tip_wrench);
         let mut total = SolveStats {
-            termination: first.0,
-            iterations: first.1,
-            residual_norm: first.2,
+            termination: Termination::MaxIterations,
+            iterations: 0,
+            residual_norm: f64::INFINITY,
             residual_evaluations: 0,
             jacobian_evaluations: 0,
+            load_steps: steps,
             continuation_steps: 0,
             magnus_bound: None,
         };
-        let mut last = first.3;
-        for steps in CONTINUATION_SCHEDULE {
+        let mut last = Vec::new();
+        match ramp(self, &from, tip_wrench, steps, &mut total, &mut last) {
+            Ok(()) => return Ok(total),
+            Err(Some(e)) => return Err(e),
+            Err(None) => {}
+        }
+        let straight = Wrench::zero();
+        let minimum = load_step_count(self.rod(), &straight, tip_wrench);
+        for scheduled in CONTINUATION_SCHEDULE {
+            let steps = scheduled.max(minimum);
             self.reset();
-            let mut ok = true;
-            for k in 1..=steps {
-                let w = tip_wrench.scaled(k as f64 / steps as f64);
-                match self.solve_from_current(&w) {
-                    Ok(stats) => total.accumulate(&stats),
-                    Err(SolveError::DidNotConverge {
-                        reason,
-                        iterations,
-                        residual_norm,
-                        last_iterate,
-                        ..
-                    }) => {
-                        total.iterations += iterations;
-                        total.termination = reason;
-                        total.residual_norm = residual_norm;
-                        last = last_iterate;
-                        ok = false;
-                        break;
-                    }
-                    Err(e) => return Err(e),
+            match ramp(self, &straight, tip_wrench, steps, &mut total, &mut last) {
+                Ok(()) => {
+                    total.continuation_steps = steps;
+                    return Ok(total);
                 }
-            }
-            if ok {
-                total.continuation_steps = steps;
-                return Ok(total);
+                Err(Some(e)) => return Err(e),
+                Err(None) => {}
             }
         }
         Err(SolveError::DidNotConverge {
@@ -214,4 +245,42 @@ pub trait RodSolver {
     fn samples(&self, arc_lengths: &[f64]) -> Result<Vec<RodSample>, ModelError> {
         arc_lengths.iter().map(|&s| self.sample(s)).collect()
     }
+}
+
+/// Solves the loads `from + (to − from) k / steps`, k = 1…steps, each from the previous solution,
+/// adding the cost to `total`. `Err(None)`: a step did not converge (its last iterate is in
+/// `last`); `Err(Some(e))`: another error, to be returned as is.
+fn ramp<S: RodSolver + ?Sized>(
+    solver: &mut S,
+    from: &Wrench,
+    to: &Wrench,
+    steps: usize,
+    total: &mut SolveStats,
+    last: &mut Vec<f64>,
+) -> Result<(), Option<SolveError>> {
+    for k in 1..=steps {
+        let load = if k == steps {
+            *to
+        } else {
+            interpolate(from, to, k, steps)
+        };
+        match solver.solve_from_current(&load) {
+            Ok(stats) => total.accumulate(&stats),
+            Err(SolveError::DidNotConverge {
+                reason,
+                iterations,
+                residual_norm,
+                last_iterate,
+                ..
+            }) => {
+                total.iterations += iterations;
+                total.termination = reason;
+                total.residual_norm = residual_norm;
+                *last = last_iterate;
+                return Err(None);
+            }
+            Err(e) => return Err(Some(e)),
+        }
+    }
+    Ok(())
 }

@@ -31,6 +31,10 @@ pub struct NewtonOptions {
     pub max_backtracks: usize,
     /// Levenberg–Marquardt damping increases tried per iteration.
     pub max_damping_steps: usize,
+    /// Largest Newton step, in the ∞-norm of the unknowns (longer steps are shortened to it
+    /// before the line search): a trust-region cap that keeps a cold start from jumping to a
+    /// distant equilibrium branch. `f64::INFINITY` disables it.
+    pub max_step: f64,
 }
 
 impl Default for NewtonOptions {
@@ -40,6 +44,7 @@ impl Default for NewtonOptions {
             max_iterations: 50,
             max_backtracks: 5,
             max_damping_steps: 12,
+            max_step: f64::INFINITY,
         }
     }
 }
@@ -201,7 +206,12 @@ fn newton_step<S: NonlinearSystem + ?Sized>(
         ws.dx[i] = -ws.r[i];
     }
     lu_solve(&ws.lu, &ws.piv, n, &mut ws.dx);
-    let mut alpha = 1.0;
+    let longest = ws.dx.iter().fold(0.0f64, |m, d| m.max(d.abs()));
+    let mut alpha = if longest > options.max_step {
+        options.max_step / longest
+    } else {
+        1.0
+    };
     for _ in 0..=options.max_backtracks {
         if try_point(system, x, alpha, ws, report, |ft| {
             ft <= (1.0 - 1e-4 * alpha) * f

@@ -540,6 +540,7 @@ impl CollocationSolver {
             residual_norm: report.residual_norm,
             residual_evaluations: report.residual_evaluations,
             jacobian_evaluations: report.jacobian_evaluations,
+            load_steps: 1,
             continuation_steps: 0,
             magnus_bound: self.magnus_bound(),
         }

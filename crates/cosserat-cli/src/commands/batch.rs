@@ -1,0 +1,210 @@
+//! `cosserat rod batch`: a sequence of tip loads, each warm-started from the previous solution
+//! (the control-loop case), one JSON object out per line in.
+
+use crate::args::BatchArgs;
+use crate::output::{self, StatsJson};
+use crate::scenario::{Scenario, WrenchSpec};
+use crate::solvers;
+use anyhow::{Context, Result};
+use cosserat::{RodSolver, SolveError};
+use serde::{Deserialize, Serialize};
+use std::io::{BufRead, Write};
+use std::time::Instant;
+
+/// One input line.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct LoadLine {
+    #[serde(default)]
+    force: [f64; 3],
+    #[serde(default)]
+    moment: [f64; 3],
+    /// Start this line from the straight rod instead of the previous solution.
+    #[serde(default)]
+    reset: bool,
+}
+
+/// One output line for a solved input line.
+#[derive(Serialize)]
+struct SolvedLine {
+    line: usize,
+    #[serde(flatten)]
+    stats: StatsJson,
+    solve_seconds: f64,
+    tip_position: [f64; 3],
+    tip_rotation: [[f64; 3]; 3],
+    force: [f64; 3],
+    moment: [f64; 3],
+}
+
+/// An error object in place of an output line.
+#[derive(Serialize)]
+struct ErrorLine {
+    line: usize,
+    converged: bool,
+    error: ErrorJson,
+}
+
+#[derive(Serialize)]
+struct ErrorJson {
+    kind: &'static str,
+    message: String,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    iterations: Option<usize>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    residual_norm: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    solve_seconds: Option<f64>,
+}
+
+/// What a batch did, for the summary and the exit code.
+#[derive(Debug, Default, Clone, PartialEq)]
+pub struct BatchSummary {
+    /// Non-blank input lines.
+    pub lines: usize,
+    /// Lines solved to tolerance.
+    pub converged: usize,
+    /// Lines that could not be parsed or validated.
+    pub malformed: usize,
+    /// Lines whose solve failed (after continuation).
+    pub failed: usize,
+    /// Lines rescued by load continuation.
+    pub continued: usize,
+    /// Solver seconds per converged line, in input order.
+    pub solve_seconds: Vec<f64>,
+}
+
+impl BatchSummary {
+    /// Lines that did not produce a solution.
+    pub fn errors(&self) -> usize {
+        self.malformed + self.failed
+    }
+
+    /// One line for stderr.
+    pub fn line(&self) -> String {
+        let mut t = self.solve_seconds.clone();
+        t.sort_by(f64::total_cmp);
+        let median = if t.is_empty() {
+            f64::NAN
+        } else {
+            t[t.len() / 2]
+        };
+        let total: f64 = t.iter().sum();
+        format!(
+            "batch: {} lines, {} converged ({} by load continuation), {} failed to converge, \
+             {} malformed; median solve {:.1} µs, total solver time {:.3} s",
+            self.lines,
+            self.converged,
+            self.continued,
+            self.failed,
+            self.malformed,
+            median * 1e6,
+            total
+        )
+    }
+}
+
+/// Runs the command, writing JSON lines to `out`.
+pub fn run(args: &BatchArgs, out: &mut dyn Write) -> Result<BatchSummary> {
+    let scenario = Scenario::load(&args.scenario)?;
+    let (_, mut solver) = solvers::from_args(&args.solver, &scenario.rod)?;
+    let file = std::fs::File::open(&args.loads)
+        .with_context(|| format!("cannot read loads {}", args.loads.display()))?;
+    let reader = std::io::BufReader::new(file);
+    let mut summary = BatchSummary::default();
+    for (index, text) in reader.lines().enumerate() {
+        let line = index + 1;
+        let text =
+            text.with_context(|| format!("cannot read line {line} of {}", args.loads.display()))?;
+        if text.trim().is_empty() {
+            continue;
+        }
+        summary.lines += 1;
+        let json = match solve_line(solver.as_mut(), &text, line, &mut summary) {
+            Ok(solved) => serde_json::to_string(&solved)?,
+            Err(error) => serde_json::to_string(&ErrorLine {
+                line,
+                converged: false,
+                error,
+            })?,
+        };
+        writeln!(out, "{json}")?;
+    }
+    out.flush()?;
+    Ok(summary)
+}
+
+fn solve_line(
+    solver: &mut dyn RodSolver,
+    text: &str,
+    line: usize,
+    summary: &mut BatchSummary,
+) -> Result<SolvedLine, ErrorJson> {
+    let malformed = |message: String, summary: &mut BatchSummary| {
+        summary.malformed += 1;
+        ErrorJson {
+            kind: "malformed",
+            message,
+            iterations: None,
+            residual_norm: None,
+            solve_seconds: None,
+        }
+    };
+    let load: LoadLine = match serde_json::from_str(text) {
+        Ok(load) => load,
+        Err(e) => return Err(malformed(format!("line {line}: {e}"), summary)),
+    };
+    let wrench = WrenchSpec {
+        force: load.force,
+        moment: load.moment,
+    }
+    .to_wrench();
+    if let Err(e) = wrench.validate() {
+        return Err(malformed(format!("line {line}: {e}"), summary));
+    }
+    if load.reset {
+        solver.reset();
+    }
+    let start = Instant::now();
+    let result = solver.solve(&wrench);
+    let solve_seconds = start.elapsed().as_secs_f64();
+    match result {
+        Ok(stats) => {
+            summary.converged += 1;
+            if stats.continuation_steps > 0 {
+                summary.continued += 1;
+            }
+            summary.solve_seconds.push(solve_seconds);
+            let (tip_position, tip_rotation) = output::tip_parts(&solver.world_from_tip());
+            Ok(SolvedLine {
+                line,
+                stats: (&stats).into(),
+                solve_seconds,
+                tip_position,
+                tip_rotation,
+                force: load.force,
+                moment: load.moment,
+            })
+        }
+        Err(e) => {
+            summary.failed += 1;
+            // The state is the failed iterate; the next line starts from the straight rod.
+            solver.reset();
+            let (iterations, residual_norm) = match &e {
+                SolveError::DidNotConverge {
+                    iterations,
+                    residual_norm,
+                    ..
+                } => (Some(*iterations), Some(*residual_norm)),
+                SolveError::Model(_) => (None, None),
+            };
+            Err(ErrorJson {
+                kind: "did_not_converge",
+                message: format!("line {line}: {e}"),
+                iterations,
+                residual_norm,
+                solve_seconds: Some(solve_seconds),
+            })
+        }
+    }
+}

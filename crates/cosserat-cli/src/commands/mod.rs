@@ -1,0 +1,6 @@
+//! One module per subcommand: validated arguments in, library calls, rendered output out.
+
+pub mod batch;
+pub mod bench;
+pub mod demo;
+pub mod solve;

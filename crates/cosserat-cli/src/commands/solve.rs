@@ -1,0 +1,68 @@
+//! `cosserat rod solve`: one scenario, one solve, the shape at the requested arc lengths.
+
+use crate::args::{Format, SolveArgs};
+use crate::output::{self, SampleJson, SolveJson};
+use crate::scenario::Scenario;
+use crate::solvers;
+use anyhow::{Context, Result, bail};
+use std::time::Instant;
+
+/// The arc lengths asked for by `--samples K` or `--at s1,s2,…`, validated against the rod.
+pub fn arc_lengths(samples: Option<usize>, at: Option<&[f64]>, length: f64) -> Result<Vec<f64>> {
+    match (samples, at) {
+        (Some(k), _) => {
+            if k < 2 {
+                bail!("--samples must be at least 2 (both ends), got {k}");
+            }
+            Ok((0..k).map(|i| length * i as f64 / (k - 1) as f64).collect())
+        }
+        (None, Some(list)) => {
+            for &s in list {
+                if !(s.is_finite() && (0.0..=length).contains(&s)) {
+                    bail!("--at: arc length {s} m is outside the rod [0, {length}] m");
+                }
+            }
+            Ok(list.to_vec())
+        }
+        (None, None) => Ok(Vec::new()),
+    }
+}
+
+/// Runs the command; returns the text to print.
+pub fn run(args: &SolveArgs) -> Result<String> {
+    let scenario = Scenario::load(&args.scenario)?;
+    let rod = &scenario.rod;
+    let at = arc_lengths(args.samples, args.at.as_deref(), rod.length())?;
+    let (settings, mut solver) = solvers::from_args(&args.solver, rod)?;
+    let start = Instant::now();
+    let stats = solver.solve_from_straight(&scenario.tip_load)?;
+    let solve_seconds = start.elapsed().as_secs_f64();
+    let samples: Vec<SampleJson> = solver.samples(&at)?.iter().map(Into::into).collect();
+    let (tip_position, tip_rotation) = output::tip_parts(&solver.world_from_tip());
+    let report = SolveJson {
+        scenario: scenario.name.clone(),
+        settings,
+        stats: (&stats).into(),
+        solve_seconds,
+        tip_position,
+        tip_rotation,
+        tip_force: output::arr(&scenario.tip_load.force),
+        tip_moment: output::arr(&scenario.tip_load.moment),
+        samples,
+    };
+    if let Some(path) = &args.csv {
+        std::fs::write(path, output::csv(&report.samples))
+            .with_context(|| format!("cannot write {}", path.display()))?;
+    }
+    if let Some(w) = &report.stats.magnus_bound_warning {
+        eprintln!(
+            "warning: Magnus step {} exceeds the convergence bound (∫‖X‖ds = {:.3} > π); \
+             use more nodes",
+            w.step, w.integral
+        );
+    }
+    Ok(match args.format {
+        Format::Json => serde_json::to_string_pretty(&report)? + "\n",
+        Format::Table => output::table(&report),
+    })
+}

@@ -1,0 +1,251 @@
+//! JSON, table and CSV renderings of solve results. Six-vectors and matrices follow
+//! `CONVENTIONS.md`: world frame, SI units, rotation matrices as rows.
+
+use crate::solvers::Settings;
+use cosserat::solver::MagnusBoundWarning;
+use cosserat::{RodSample, SolveStats};
+use nalgebra::{IsometryMatrix3, Matrix3, Vector3};
+use serde::Serialize;
+use std::fmt::Write as _;
+
+/// Rows of a rotation matrix.
+pub fn rows(r: &Matrix3<f64>) -> [[f64; 3]; 3] {
+    [
+        [r[(0, 0)], r[(0, 1)], r[(0, 2)]],
+        [r[(1, 0)], r[(1, 1)], r[(1, 2)]],
+        [r[(2, 0)], r[(2, 1)], r[(2, 2)]],
+    ]
+}
+
+/// A vector as an array.
+pub fn arr(v: &Vector3<f64>) -> [f64; 3] {
+    [v.x, v.y, v.z]
+}
+
+/// The Magnus convergence-bound warning of a collocation solve.
+#[derive(Clone, Debug, Serialize)]
+pub struct MagnusWarningJson {
+    /// First offending step (0: from s = 0 to the first node).
+    pub step: usize,
+    /// `∫‖X‖ ds` over that step.
+    pub integral: f64,
+    /// Largest `∫‖X‖ ds` over all steps.
+    pub worst_integral: f64,
+    /// The bound (π).
+    pub bound: f64,
+}
+
+impl From<MagnusBoundWarning> for MagnusWarningJson {
+    fn from(w: MagnusBoundWarning) -> Self {
+        Self {
+            step: w.step,
+            integral: w.integral,
+            worst_integral: w.worst_integral,
+            bound: std::f64::consts::PI,
+        }
+    }
+}
+
+/// One sample of the shape.
+#[derive(Clone, Debug, Serialize)]
+pub struct SampleJson {
+    /// Arc length (m).
+    pub s: f64,
+    /// Position p(s), world frame (m).
+    pub position: [f64; 3],
+    /// Rotation R(s), rows.
+    pub rotation: [[f64; 3]; 3],
+    /// Body-frame curvature u(s) (1/m).
+    pub curvature: [f64; 3],
+    /// World-frame internal moment m(s) (N·m).
+    pub internal_moment: [f64; 3],
+    /// World-frame internal force n(s) (N).
+    pub internal_force: [f64; 3],
+}
+
+impl From<&RodSample> for SampleJson {
+    fn from(x: &RodSample) -> Self {
+        Self {
+            s: x.s,
+            position: arr(&x.world_from_body.translation.vector),
+            rotation: rows(x.world_from_body.rotation.matrix()),
+            curvature: arr(&x.curvature),
+            internal_moment: arr(&x.internal_moment),
+            internal_force: arr(&x.internal_force),
+        }
+    }
+}
+
+/// The statistics of a solve, flattened into the JSON object.
+#[derive(Clone, Debug, Serialize)]
+pub struct StatsJson {
+    /// Whether the residual tolerance was met.
+    pub converged: bool,
+    /// Why the iteration stopped.
+    pub termination: String,
+    /// Newton/LM iterations (all attempts).
+    pub iterations: usize,
+    /// Scaled residual norm.
+    pub residual_norm: f64,
+    /// Residual evaluations.
+    pub residual_evaluations: usize,
+    /// Jacobian evaluations.
+    pub jacobian_evaluations: usize,
+    /// Load steps of the continuation fallback (0: not needed).
+    pub continuation_steps: usize,
+    /// Collocation: a Magnus step beyond the convergence bound, if any.
+    pub magnus_bound_warning: Option<MagnusWarningJson>,
+}
+
+impl From<&SolveStats> for StatsJson {
+    fn from(s: &SolveStats) -> Self {
+        Self {
+            converged: s.termination.converged(),
+            termination: s.termination.to_string(),
+            iterations: s.iterations,
+            residual_norm: s.residual_norm,
+            residual_evaluations: s.residual_evaluations,
+            jacobian_evaluations: s.jacobian_evaluations,
+            continuation_steps: s.continuation_steps,
+            magnus_bound_warning: s.magnus_bound.map(Into::into),
+        }
+    }
+}
+
+/// The result of `rod solve`.
+#[derive(Clone, Debug, Serialize)]
+pub struct SolveJson {
+    /// Scenario name.
+    pub scenario: String,
+    /// Solver settings.
+    pub settings: Settings,
+    /// Statistics.
+    #[serde(flatten)]
+    pub stats: StatsJson,
+    /// Solver time (s), excluding I/O and sampling.
+    pub solve_seconds: f64,
+    /// Tip position (m).
+    pub tip_position: [f64; 3],
+    /// Tip rotation, rows.
+    pub tip_rotation: [[f64; 3]; 3],
+    /// Tip force (N), world frame.
+    pub tip_force: [f64; 3],
+    /// Tip moment (N·m), world frame.
+    pub tip_moment: [f64; 3],
+    /// Samples, when asked for.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub samples: Vec<SampleJson>,
+}
+
+/// Tip position and rotation rows of a pose.
+pub fn tip_parts(t: &IsometryMatrix3<f64>) -> ([f64; 3], [[f64; 3]; 3]) {
+    (arr(&t.translation.vector), rows(t.rotation.matrix()))
+}
+
+/// A human-readable rendering of a solve.
+pub fn table(report: &SolveJson) -> String {
+    let mut out = String::new();
+    let st = &report.stats;
+    let _ = writeln!(out, "scenario     {}", report.scenario);
+    let _ = writeln!(out, "solver       {}", report.settings);
+    let _ = writeln!(
+        out,
+        "result       {} after {} iterations ({}), residual {:.2e}, {:.1} µs",
+        if st.converged {
+            "converged"
+        } else {
+            "NOT converged"
+        },
+        st.iterations,
+        st.termination,
+        st.residual_norm,
+        report.solve_seconds * 1e6
+    );
+    if st.continuation_steps > 0 {
+        let _ = writeln!(
+            out,
+            "             (rescued by load continuation in {} steps)",
+            st.continuation_steps
+        );
+    }
+    if let Some(w) = &st.magnus_bound_warning {
+        let _ = writeln!(
+            out,
+            "warning      Magnus step {} exceeds the convergence bound: ∫‖X‖ds = {:.3} > π",
+            w.step, w.integral
+        );
+    }
+    let [fx, fy, fz] = report.tip_force;
+    let [mx, my, mz] = report.tip_moment;
+    let _ = writeln!(
+        out,
+        "tip load     f = [{fx:.6}, {fy:.6}, {fz:.6}] N, l = [{mx:.6}, {my:.6}, {mz:.6}] N·m"
+    );
+    let [x, y, z] = report.tip_position;
+    let _ = writeln!(out, "tip position [{x:.9}, {y:.9}, {z:.9}] m");
+    for (i, r) in report.tip_rotation.iter().enumerate() {
+        let label = if i == 0 {
+            "tip rotation"
+        } else {
+            "            "
+        };
+        let _ = writeln!(
+            out,
+            "{label} [{:>12.9}, {:>12.9}, {:>12.9}]",
+            r[0], r[1], r[2]
+        );
+    }
+    if !report.samples.is_empty() {
+        let _ = writeln!(
+            out,
+            "\n{:>9} {:>12} {:>12} {:>12} {:>11} {:>11} {:>11} {:>11} {:>11} {:>11}",
+            "s (m)",
+            "x (m)",
+            "y (m)",
+            "z (m)",
+            "ux (1/m)",
+            "uy (1/m)",
+            "uz (1/m)",
+            "mx (N·m)",
+            "my (N·m)",
+            "mz (N·m)"
+        );
+        for s in &report.samples {
+            let _ = writeln!(
+                out,
+                "{:>9.5} {:>12.8} {:>12.8} {:>12.8} {:>11.5} {:>11.5} {:>11.5} {:>11.3e} {:>11.3e} {:>11.3e}",
+                s.s,
+                s.position[0],
+                s.position[1],
+                s.position[2],
+                s.curvature[0],
+                s.curvature[1],
+                s.curvature[2],
+                s.internal_moment[0],
+                s.internal_moment[1],
+                s.internal_moment[2]
+            );
+        }
+    }
+    out
+}
+
+/// CSV of samples: one row per arc length, SI units, rotation row by row.
+pub fn csv(samples: &[SampleJson]) -> String {
+    let mut out =
+        String::from("s,px,py,pz,r11,r12,r13,r21,r22,r23,r31,r32,r33,ux,uy,uz,mx,my,mz,nx,ny,nz\n");
+    for s in samples {
+        let mut fields = vec![s.s];
+        fields.extend(s.position);
+        for r in &s.rotation {
+            fields.extend(r);
+        }
+        fields.extend(s.curvature);
+        fields.extend(s.internal_moment);
+        fields.extend(s.internal_force);
+        let line: Vec<String> = fields.iter().map(|x| format!("{x:e}")).collect();
+        out.push_str(&line.join(","));
+        out.push('\n');
+    }
+    out
+}

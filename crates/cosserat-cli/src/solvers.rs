@@ -1,0 +1,169 @@
+//! Turns the solver arguments into a validated library solver and a description of its settings.
+
+use crate::args::{IntegratorArg, Method, SolverArgs};
+use anyhow::{Result, bail};
+use cosserat::solver::collocation::{CollocationOptions, CollocationSolver, MagnusOrder};
+use cosserat::solver::shooting::{IntegratorKind, ShootingOptions, ShootingSolver};
+use cosserat::{Rod, RodSolver};
+use serde::Serialize;
+
+/// The settings a solve ran with, as printed in JSON output and tables.
+#[derive(Clone, Debug, Serialize, PartialEq)]
+#[serde(tag = "method", rename_all = "lowercase")]
+pub enum Settings {
+    /// Collocation settings.
+    Collocation {
+        /// Polynomial degree n.
+        nodes: usize,
+        /// Magnus order, 4 or 6.
+        magnus_order: u32,
+    },
+    /// Shooting settings.
+    Shooting {
+        /// `rk4`, `dp45` or `ab4`.
+        integrator: &'static str,
+        /// Fixed-step schemes: the number of steps.
+        #[serde(skip_serializing_if = "Option::is_none")]
+        steps: Option<usize>,
+        /// Dormand–Prince: the local error tolerance.
+        #[serde(skip_serializing_if = "Option::is_none")]
+        tolerance: Option<f64>,
+    },
+}
+
+impl std::fmt::Display for Settings {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Self::Collocation {
+                nodes,
+                magnus_order,
+            } => write!(f, "collocation n = {nodes}, Magnus order {magnus_order}"),
+            Self::Shooting {
+                integrator,
+                steps,
+                tolerance,
+            } => {
+                write!(f, "shooting {integrator}")?;
+                if let Some(n) = steps {
+                    write!(f, ", {n} steps")?;
+                }
+                if let Some(t) = tolerance {
+                    write!(f, ", tolerance {t:e}")?;
+                }
+                Ok(())
+            }
+        }
+    }
+}
+
+/// Dormand–Prince tolerance of the default shooting solve: tight enough that the tip position
+/// is within 1e-8 L of the elliptic-integral solution (tested in `tests/cli_accuracy.rs`).
+pub const DEFAULT_DP45_TOLERANCE: f64 = 1e-12;
+
+/// Fixed-step count used by rk4/ab4 when `--step` is not given.
+pub const DEFAULT_FIXED_STEPS: usize = 200;
+
+/// Validates `args` for `rod` and returns the settings they describe.
+pub fn settings(args: &SolverArgs, rod: &Rod) -> Result<Settings> {
+    Ok(match args.method {
+        Method::Collocation => {
+            if args.step.is_some() || args.tolerance.is_some() {
+                bail!("--step and --tolerance apply to --method shooting only");
+            }
+            if !matches!(args.magnus_order, 4 | 6) {
+                bail!("--magnus-order must be 4 or 6, got {}", args.magnus_order);
+            }
+            Settings::Collocation {
+                nodes: args.nodes,
+                magnus_order: args.magnus_order,
+            }
+        }
+        Method::Shooting => match args.integrator {
+            IntegratorArg::Dp45 => {
+                if let Some(h) = args.step {
+                    bail!("--step {h} applies to the fixed-step integrators (rk4, ab4), not dp45");
+                }
+                let tolerance = args.tolerance.unwrap_or(DEFAULT_DP45_TOLERANCE);
+                if !(tolerance.is_finite() && tolerance > 0.0) {
+                    bail!("--tolerance must be finite and > 0, got {tolerance}");
+                }
+                Settings::Shooting {
+                    integrator: "dp45",
+                    steps: None,
+                    tolerance: Some(tolerance),
+                }
+            }
+            IntegratorArg::Rk4 | IntegratorArg::Ab4 => {
+                if let Some(t) = args.tolerance {
+                    bail!("--tolerance {t} applies to dp45 only; use --step with rk4 and ab4");
+                }
+                let steps = match args.step {
+                    None => DEFAULT_FIXED_STEPS,
+                    Some(h) if h.is_finite() && h > 0.0 => {
+                        let n = (rod.length() / h).ceil();
+                        if n > 1e7 {
+                            bail!("--step {h} gives {n} steps over L = {} m", rod.length());
+                        }
+                        n.max(1.0) as usize
+                    }
+                    Some(h) => bail!("--step must be finite and > 0, got {h}"),
+                };
+                let integrator = if args.integrator == IntegratorArg::Rk4 {
+                    "rk4"
+                } else {
+                    "ab4"
+                };
+                Settings::Shooting {
+                    integrator,
+                    steps: Some(steps),
+                    tolerance: None,
+                }
+            }
+        },
+    })
+}
+
+/// Builds the solver the settings describe.
+pub fn build(settings: &Settings, rod: &Rod) -> Result<Box<dyn RodSolver>> {
+    Ok(match *settings {
+        Settings::Collocation {
+            nodes,
+            magnus_order,
+        } => {
+            let options = CollocationOptions {
+                nodes,
+                magnus_order: if magnus_order == 4 {
+                    MagnusOrder::Four
+                } else {
+                    MagnusOrder::Six
+                },
+                ..CollocationOptions::default()
+            };
+            Box::new(CollocationSolver::new(rod, options)?)
+        }
+        Settings::Shooting {
+            integrator,
+            steps,
+            tolerance,
+        } => {
+            let integrator = match (integrator, steps, tolerance) {
+                ("rk4", Some(steps), _) => IntegratorKind::Rk4 { steps },
+                ("ab4", Some(steps), _) => IntegratorKind::AdamsBashforth4 { steps },
+                (_, _, Some(tolerance)) => IntegratorKind::DormandPrince45 { tolerance },
+                _ => bail!("inconsistent shooting settings {settings}"),
+            };
+            let options = ShootingOptions {
+                integrator,
+                ..ShootingOptions::default()
+            };
+            Box::new(ShootingSolver::new(rod, options)?)
+        }
+    })
+}
+
+/// [`settings`] then [`build`].
+pub fn from_args(args: &SolverArgs, rod: &Rod) -> Result<(Settings, Box<dyn RodSolver>)> {
+    let s = settings(args, rod)?;
+    let solver = build(&s, rod)?;
+    Ok((s, solver))
+}
