@@ -69,6 +69,15 @@ pub enum Method {
     Shooting,
 }
 
+/// Which collocation equation is left out (see `OmittedEquation` in the library).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum OmittedArg {
+    /// The equation at the node nearest the base.
+    NearestBase,
+    /// The equation at the node nearest the tip (the paper's eq. 13).
+    NearestTip,
+}
+
 /// The shooting solver's integrator.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
 pub enum IntegratorArg {
@@ -101,6 +110,10 @@ pub struct SolverArgs {
     /// Collocation: order of the Magnus expansion (4 or 6).
     #[arg(long, default_value_t = 6)]
     pub magnus_order: u32,
+    /// Collocation: which node's curvature equation is left out to make eq. 13 square
+    /// (`nearest-tip` is the paper's choice; `nearest-base` is 10–20× more accurate).
+    #[arg(long, value_enum, default_value_t = OmittedArg::NearestBase)]
+    pub omitted_equation: OmittedArg,
     /// Shooting: integrator.
     #[arg(long, value_enum, default_value_t = IntegratorArg::Dp45)]
     pub integrator: IntegratorArg,

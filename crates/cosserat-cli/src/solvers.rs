@@ -1,8 +1,10 @@
 //! Turns the solver arguments into a validated library solver and a description of its settings.
 
-use crate::args::{IntegratorArg, Method, SolverArgs};
+use crate::args::{IntegratorArg, Method, OmittedArg, SolverArgs};
 use anyhow::{Result, bail};
-use cosserat::solver::collocation::{CollocationOptions, CollocationSolver, MagnusOrder};
+use cosserat::solver::collocation::{
+    CollocationOptions, CollocationSolver, MagnusOrder, OmittedEquation,
+};
 use cosserat::solver::shooting::{IntegratorKind, ShootingOptions, ShootingSolver};
 use cosserat::{Rod, RodSolver};
 use serde::Serialize;
@@ -17,6 +19,8 @@ pub enum Settings {
         nodes: usize,
         /// Magnus order, 4 or 6.
         magnus_order: u32,
+        /// `nearest-base` (default) or `nearest-tip` (the paper's eq. 13).
+        omitted_equation: &'static str,
     },
     /// Shooting settings.
     Shooting {
@@ -31,13 +35,40 @@ pub enum Settings {
     },
 }
 
+impl Settings {
+    /// Collocation with the default omitted equation.
+    pub fn collocation(nodes: usize, magnus_order: u32) -> Self {
+        Self::Collocation {
+            nodes,
+            magnus_order,
+            omitted_equation: "nearest-base",
+        }
+    }
+
+    /// Collocation exactly as the paper's eq. 13 (the equation nearest the tip left out).
+    pub fn paper_collocation(nodes: usize, magnus_order: u32) -> Self {
+        Self::Collocation {
+            nodes,
+            magnus_order,
+            omitted_equation: "nearest-tip",
+        }
+    }
+}
+
 impl std::fmt::Display for Settings {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
             Self::Collocation {
                 nodes,
                 magnus_order,
-            } => write!(f, "collocation n = {nodes}, Magnus order {magnus_order}"),
+                omitted_equation,
+            } => {
+                write!(f, "collocation n = {nodes}, Magnus order {magnus_order}")?;
+                if *omitted_equation == "nearest-tip" {
+                    write!(f, " (paper's eq. 13)")?;
+                }
+                Ok(())
+            }
             Self::Shooting {
                 integrator,
                 steps,
@@ -76,6 +107,10 @@ pub fn settings(args: &SolverArgs, rod: &Rod) -> Result<Settings> {
             Settings::Collocation {
                 nodes: args.nodes,
                 magnus_order: args.magnus_order,
+                omitted_equation: match args.omitted_equation {
+                    OmittedArg::NearestBase => "nearest-base",
+                    OmittedArg::NearestTip => "nearest-tip",
+                },
             }
         }
         Method::Shooting => match args.integrator {
@@ -129,6 +164,7 @@ pub fn build(settings: &Settings, rod: &Rod) -> Result<Box<dyn RodSolver>> {
         Settings::Collocation {
             nodes,
             magnus_order,
+            omitted_equation,
         } => {
             let options = CollocationOptions {
                 nodes,
@@ -136,6 +172,11 @@ pub fn build(settings: &Settings, rod: &Rod) -> Result<Box<dyn RodSolver>> {
                     MagnusOrder::Four
                 } else {
                     MagnusOrder::Six
+                },
+                omitted_equation: if omitted_equation == "nearest-tip" {
+                    OmittedEquation::NearestTip
+                } else {
+                    OmittedEquation::NearestBase
                 },
                 ..CollocationOptions::default()
             };

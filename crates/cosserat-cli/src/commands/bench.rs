@@ -39,11 +39,9 @@ fn configurations() -> Vec<Settings> {
     let mut list = Vec::new();
     for nodes in [6, 10] {
         for magnus_order in [4, 6] {
-            list.push(Settings::Collocation {
-                nodes,
-                magnus_order,
-            });
+            list.push(Settings::collocation(nodes, magnus_order));
         }
+        list.push(Settings::paper_collocation(nodes, 6));
     }
     list.push(Settings::Shooting {
         integrator: "dp45",
@@ -119,7 +117,7 @@ pub fn run(args: &BenchRodArgs, out: &mut dyn Write) -> Result<()> {
     writeln!(out, "reference: {reference_settings}\n")?;
     writeln!(
         out,
-        "{:<38} {:>10} {:>7} {:>10} {:>10} {:>10} {:>10} {:>5}",
+        "{:<52} {:>10} {:>7} {:>10} {:>10} {:>10} {:>10} {:>5}",
         "solver", "solves/s", "iter", "mean e_p%", "max e_p%", "mean e_r°", "max e_r°", "fail"
     )?;
     for settings in configurations() {
@@ -130,7 +128,7 @@ pub fn run(args: &BenchRodArgs, out: &mut dyn Write) -> Result<()> {
         let (ep_mean, ep_max, er_mean, er_max) = sweep::errors(first, &reference, rod.length());
         writeln!(
             out,
-            "{:<38} {:>10.0} {:>7.2} {:>10.2e} {:>10.2e} {:>10.2e} {:>10.2e} {:>5}",
+            "{:<52} {:>10.0} {:>7.2} {:>10.2e} {:>10.2e} {:>10.2e} {:>10.2e} {:>5}",
             settings.to_string(),
             median(runs.iter().map(SetRun::rate).collect()),
             first.mean_iterations(),

@@ -139,10 +139,7 @@ pub fn fig4(path: &Path) -> Result<String> {
     let scenario = Scenario::parse(NITINOL_ROD, "nitinol-rod")?;
     let rod = &scenario.rod;
     let length = rod.length();
-    let collocation_settings = Settings::Collocation {
-        nodes: 10,
-        magnus_order: 6,
-    };
+    let collocation_settings = Settings::collocation(10, 6);
     let shooting_settings = Settings::Shooting {
         integrator: "dp45",
         steps: None,

@@ -270,6 +270,7 @@ fn tables3_4(ctx: &Context) -> Result<Outcome> {
     let mut csv = Table::new(&[
         "magnus_order",
         "n",
+        "omitted_equation",
         "mean_ep_percent",
         "max_ep_percent",
         "mean_er_deg",
@@ -294,53 +295,65 @@ fn tables3_4(ctx: &Context) -> Result<Outcome> {
             "paper",
             "max e_r (°)",
             "paper",
-            "solves/s (1 thread)",
+            "solves/s",
             "paper (Hz)",
             "iter",
+            "default: mean e_p (%)",
+            "max e_p (%)",
+            "mean e_r (°)",
+            "solves/s",
         ]);
         for (n, p) in paper {
-            let settings = Settings::Collocation {
-                nodes: n,
-                magnus_order: order,
-            };
-            let run = measure(ctx, &rod, &settings)?;
+            let run = measure(ctx, &rod, &Settings::paper_collocation(n, order))?;
             let (ep, ep_max, er, er_max) = sweep::errors(&run, &reference, rod.length());
+            let ours = measure(ctx, &rod, &Settings::collocation(n, order))?;
+            let (oep, oep_max, oer, oer_max) = sweep::errors(&ours, &reference, rod.length());
             t.row(vec![
                 n.to_string(),
                 format!("{ep:.3e}"),
-                format!("{:.3}", p[0]),
+                format!("{}", p[0]),
                 format!("{ep_max:.3e}"),
-                format!("{:.3}", p[1]),
+                format!("{}", p[1]),
                 format!("{er:.3e}"),
-                format!("{:.3}", p[2]),
+                format!("{}", p[2]),
                 format!("{er_max:.3e}"),
-                format!("{:.3}", p[3]),
+                format!("{}", p[3]),
                 format!("{:.0}", run.rate()),
-                format!("{:.1}", p[4]),
+                format!("{}", p[4]),
                 format!("{:.2}", run.mean_iterations()),
+                format!("{oep:.3e}"),
+                format!("{oep_max:.3e}"),
+                format!("{oer:.3e}"),
+                format!("{:.0}", ours.rate()),
             ]);
-            csv.row(vec![
-                order.to_string(),
-                n.to_string(),
-                format!("{ep:e}"),
-                format!("{ep_max:e}"),
-                format!("{er:e}"),
-                format!("{er_max:e}"),
-                format!("{:.1}", run.rate()),
-                format!("{:.3}", run.mean_iterations()),
-                run.failures.to_string(),
-                p[0].to_string(),
-                p[1].to_string(),
-                p[2].to_string(),
-                p[3].to_string(),
-                p[4].to_string(),
-            ]);
-            if run.failures > 0 {
-                writeln!(
-                    o.summary,
-                    "order {order}, n = {n}: {} solves failed",
-                    run.failures
-                )?;
+            for (scheme, r, (a, b, c, d)) in [
+                ("nearest-tip", &run, (ep, ep_max, er, er_max)),
+                ("nearest-base", &ours, (oep, oep_max, oer, oer_max)),
+            ] {
+                csv.row(vec![
+                    order.to_string(),
+                    n.to_string(),
+                    scheme.to_string(),
+                    format!("{a:e}"),
+                    format!("{b:e}"),
+                    format!("{c:e}"),
+                    format!("{d:e}"),
+                    format!("{:.1}", r.rate()),
+                    format!("{:.3}", r.mean_iterations()),
+                    r.failures.to_string(),
+                    p[0].to_string(),
+                    p[1].to_string(),
+                    p[2].to_string(),
+                    p[3].to_string(),
+                    p[4].to_string(),
+                ]);
+                if r.failures > 0 {
+                    writeln!(
+                        o.summary,
+                        "order {order}, n = {n}, {scheme}: {} solves failed",
+                        r.failures
+                    )?;
+                }
             }
         }
         writeln!(
@@ -373,9 +386,12 @@ fn tables3_4(ctx: &Context) -> Result<Outcome> {
     )?;
     writeln!(
         o.summary,
-        "Errors against shooting with Dormand–Prince at tolerance {REFERENCE_TOLERANCE:e}; the \
-         paper's reference was MATLAB ode45 + fsolve at 1e-9. Rates are solves per second of \
-         solver time on one thread (each solve timed on the worker thread that ran it)."
+        "Columns 2–12 use the paper's eq. 13 as printed (the curvature equation at the node \
+         nearest the tip left out); the last four use our default, which leaves out the one \
+         nearest the base instead. Errors against shooting with Dormand–Prince at tolerance \
+         {REFERENCE_TOLERANCE:e}; the paper's reference was MATLAB ode45 + fsolve at 1e-9. Rates \
+         are solves per second of solver time on one thread (each solve timed on the worker \
+         thread that ran it; other workers may share the machine)."
     )?;
     o.write(
         ctx,
@@ -389,10 +405,7 @@ fn tables3_4(ctx: &Context) -> Result<Outcome> {
 fn fig5(ctx: &Context) -> Result<Outcome> {
     let rod = nitinol()?;
     let set = paper_load_set();
-    let settings = Settings::Collocation {
-        nodes: 10,
-        magnus_order: 6,
-    };
+    let settings = Settings::collocation(10, 6);
     let mut solver = solvers::build(&settings, &rod)?;
     let arc: Vec<f64> = (0..=40).map(|i| rod.length() * i as f64 / 40.0).collect();
     let mut xz = Panel {
@@ -458,10 +471,7 @@ fn work_precision_families() -> Vec<(String, Vec<Settings>)> {
             format!("collocation, Magnus order {order}"),
             (2..=16)
                 .step_by(2)
-                .map(|n| Settings::Collocation {
-                    nodes: n,
-                    magnus_order: order,
-                })
+                .map(|n| Settings::collocation(n, order))
                 .collect(),
         ));
     }
