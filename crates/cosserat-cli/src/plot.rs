@@ -58,6 +58,8 @@ pub struct Panel {
     pub x_scale: Scale,
     /// Vertical axis scale.
     pub y_scale: Scale,
+    /// Put the legend in the upper right corner instead of the upper left.
+    pub legend_right: bool,
     /// The data.
     pub series: Vec<Series>,
 }
@@ -173,10 +175,14 @@ where
         .x_label_area_size(label_x)
         .y_label_area_size(label_y)
         .build_cartesian_2d(x, y)?;
+    let x_fmt = tick_format(panel.x_scale);
+    let y_fmt = tick_format(panel.y_scale);
     chart
         .configure_mesh()
         .x_desc(&panel.x_label)
         .y_desc(&panel.y_label)
+        .x_label_formatter(&x_fmt)
+        .y_label_formatter(&y_fmt)
         .label_style(("sans-serif", 12))
         .light_line_style(RGBColor(235, 235, 235))
         .draw()?;
@@ -209,13 +215,28 @@ where
     if panel.series.iter().any(|s| !s.label.is_empty()) {
         chart
             .configure_series_labels()
-            .position(SeriesLabelPosition::UpperLeft)
+            .position(if panel.legend_right {
+                SeriesLabelPosition::UpperRight
+            } else {
+                SeriesLabelPosition::UpperLeft
+            })
             .label_font(("sans-serif", 11))
             .background_style(WHITE.mix(0.85))
             .border_style(RGBColor(180, 180, 180))
             .draw()?;
     }
     Ok(())
+}
+
+/// Tick labels: powers of ten on log axes (`1e-5`), shortest round-trip decimals otherwise.
+fn tick_format(scale: Scale) -> impl Fn(&f64) -> String {
+    move |v: &f64| match scale {
+        Scale::Log => format!("{v:.0e}"),
+        Scale::Linear => {
+            let r = (v * 1e6).round() / 1e6;
+            if r == 0.0 { "0".into() } else { format!("{r}") }
+        }
+    }
 }
 
 /// Label areas (x, y) and margin of a panel, in pixels.

@@ -521,6 +521,7 @@ fn work_precision(ctx: &Context) -> Result<Outcome> {
         y_label: "mean tip position error e_p (% of L)".into(),
         x_scale: Scale::Log,
         y_scale: Scale::Log,
+        legend_right: true,
         ..Panel::default()
     };
     for (k, (family, list)) in work_precision_families().into_iter().enumerate() {
