@@ -6,6 +6,7 @@
 //! * [`solver`]: the [`solver::RodSolver`] interface shared by the solvers, their statistics and
 //!   errors, and the Newton/Levenberg–Marquardt kernel; [`solver::shooting`] and
 //!   [`solver::collocation`] are the two independent solvers.
+//! * [`fixtures`]: the papers' test rods and loads, shared by tests, benches and the CLI.
 //! * [`metrics`]: the papers' error metrics and the collocation paper's benchmark load set.
 //! * [`reference`](mod@reference): analytic oracles (elliptic integrals, the large-deflection cantilever,
 //!   constant curvature under a pure moment).
@@ -14,6 +15,7 @@
 //! `CONVENTIONS.md` (SI units, world-frame loads, body-frame curvature, linear-first six-vectors).
 
 pub mod error;
+pub mod fixtures;
 pub mod load;
 pub mod metrics;
 pub mod reference;

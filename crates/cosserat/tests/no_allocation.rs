@@ -1,0 +1,101 @@
+//! A warm solve allocates nothing: a counting global allocator in this test binary records every
+//! allocation made while warm-started solves run, for each solver and integrator.
+//!
+//! The only `unsafe` in the workspace: a `GlobalAlloc` must be an `unsafe impl`.
+#![allow(unsafe_code)]
+
+use cosserat::fixtures::{combined_wrench, paper_rod};
+use cosserat::solver::collocation::{CollocationOptions, CollocationSolver, MagnusOrder};
+use cosserat::solver::shooting::{IntegratorKind, ShootingOptions, ShootingSolver};
+use cosserat::{RodSolver, Wrench};
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::sync::Mutex;
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+struct Counting;
+
+static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
+
+// SAFETY: forwards to the system allocator unchanged; only counts calls.
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        unsafe { System.dealloc(ptr, layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+/// The test harness runs tests on several threads; counting is global, so serialise them.
+static SERIAL: Mutex<()> = Mutex::new(());
+
+fn allocations_during(solver: &mut dyn RodSolver, loads: &[Wrench]) -> usize {
+    let before = ALLOCATIONS.load(Ordering::SeqCst);
+    for w in loads {
+        let stats = solver.solve(w).expect("warm solve converges");
+        assert!(stats.iterations <= 6);
+    }
+    ALLOCATIONS.load(Ordering::SeqCst) - before
+}
+
+fn sequence() -> Vec<Wrench> {
+    let w = combined_wrench();
+    (0..20).map(|k| w.scaled(0.9 + 0.01 * k as f64)).collect()
+}
+
+#[test]
+fn warm_collocation_solves_allocate_nothing() {
+    let _guard = SERIAL.lock().unwrap();
+    let rod = paper_rod();
+    for (nodes, magnus_order) in [(6, MagnusOrder::Four), (10, MagnusOrder::Six)] {
+        let options = CollocationOptions {
+            nodes,
+            magnus_order,
+            ..CollocationOptions::default()
+        };
+        let mut solver = CollocationSolver::new(&rod, options).unwrap();
+        solver.solve(&combined_wrench().scaled(0.9)).unwrap();
+        let n = allocations_during(&mut solver, &sequence());
+        assert_eq!(
+            n, 0,
+            "collocation n = {nodes}: {n} allocations in 20 warm solves"
+        );
+    }
+}
+
+#[test]
+fn warm_shooting_solves_allocate_nothing() {
+    let _guard = SERIAL.lock().unwrap();
+    let rod = paper_rod();
+    for integrator in [
+        IntegratorKind::Rk4 { steps: 50 },
+        IntegratorKind::AdamsBashforth4 { steps: 50 },
+        IntegratorKind::DormandPrince45 { tolerance: 1e-8 },
+    ] {
+        let mut solver =
+            ShootingSolver::new(&rod, ShootingOptions::with_integrator(integrator)).unwrap();
+        solver.solve(&combined_wrench().scaled(0.9)).unwrap();
+        let n = allocations_during(&mut solver, &sequence());
+        assert_eq!(
+            n, 0,
+            "shooting {integrator:?}: {n} allocations in 20 warm solves"
+        );
+    }
+}
+
+#[test]
+fn the_counter_counts() {
+    let _guard = SERIAL.lock().unwrap();
+    let before = ALLOCATIONS.load(Ordering::SeqCst);
+    let v = std::hint::black_box(vec![1.0f64; 16]);
+    assert!(ALLOCATIONS.load(Ordering::SeqCst) > before);
+    drop(v);
+}
