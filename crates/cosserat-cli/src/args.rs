@@ -123,6 +123,9 @@ pub struct SolverArgs {
     /// Shooting with dp45: local error tolerance (relative and absolute).
     #[arg(long)]
     pub tolerance: Option<f64>,
+    /// Newton/Levenberg–Marquardt iterations per attempt (a bound on a control loop's time).
+    #[arg(long, default_value_t = 50)]
+    pub max_iterations: usize,
 }
 
 /// `cosserat rod solve`

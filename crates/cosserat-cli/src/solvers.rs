@@ -2,6 +2,7 @@
 
 use crate::args::{IntegratorArg, Method, OmittedArg, SolverArgs};
 use anyhow::{Result, bail};
+use cosserat::solver::NewtonOptions;
 use cosserat::solver::collocation::{
     CollocationOptions, CollocationSolver, MagnusOrder, OmittedEquation,
 };
@@ -158,8 +159,17 @@ pub fn settings(args: &SolverArgs, rod: &Rod) -> Result<Settings> {
     })
 }
 
-/// Builds the solver the settings describe.
+/// Builds the solver the settings describe, with default Newton options.
 pub fn build(settings: &Settings, rod: &Rod) -> Result<Box<dyn RodSolver>> {
+    build_with(settings, rod, NewtonOptions::default())
+}
+
+/// Builds the solver the settings describe with the given Newton options.
+pub fn build_with(
+    settings: &Settings,
+    rod: &Rod,
+    newton: NewtonOptions,
+) -> Result<Box<dyn RodSolver>> {
     Ok(match *settings {
         Settings::Collocation {
             nodes,
@@ -178,7 +188,7 @@ pub fn build(settings: &Settings, rod: &Rod) -> Result<Box<dyn RodSolver>> {
                 } else {
                     OmittedEquation::NearestBase
                 },
-                ..CollocationOptions::default()
+                newton,
             };
             Box::new(CollocationSolver::new(rod, options)?)
         }
@@ -193,10 +203,7 @@ pub fn build(settings: &Settings, rod: &Rod) -> Result<Box<dyn RodSolver>> {
                 (_, _, Some(tolerance)) => IntegratorKind::DormandPrince45 { tolerance },
                 _ => bail!("inconsistent shooting settings {settings}"),
             };
-            let options = ShootingOptions {
-                integrator,
-                ..ShootingOptions::default()
-            };
+            let options = ShootingOptions { integrator, newton };
             Box::new(ShootingSolver::new(rod, options)?)
         }
     })
@@ -205,6 +212,13 @@ pub fn build(settings: &Settings, rod: &Rod) -> Result<Box<dyn RodSolver>> {
 /// [`settings`] then [`build`].
 pub fn from_args(args: &SolverArgs, rod: &Rod) -> Result<(Settings, Box<dyn RodSolver>)> {
     let s = settings(args, rod)?;
-    let solver = build(&s, rod)?;
+    if args.max_iterations == 0 {
+        bail!("--max-iterations must be at least 1");
+    }
+    let newton = NewtonOptions {
+        max_iterations: args.max_iterations,
+        ..NewtonOptions::default()
+    };
+    let solver = build_with(&s, rod, newton)?;
     Ok((s, solver))
 }

@@ -181,6 +181,85 @@ fn invalid_inputs_give_one_line_errors() {
         &run(&["rod", "solve", "/nonexistent/x.toml"]),
         &["cannot read"],
     );
+    assert_one_line_error(
+        &run(&["rod", "solve", good, "--samples", "1"]),
+        &["--samples"],
+    );
+    assert_one_line_error(
+        &run(&[
+            "rod", "solve", good, "--method", "shooting", "--step", "0.01",
+        ]),
+        &["--step", "dp45"],
+    );
+    assert_one_line_error(
+        &run(&[
+            "rod",
+            "solve",
+            good,
+            "--method",
+            "shooting",
+            "--integrator",
+            "ab4",
+            "--tolerance",
+            "1e-6",
+        ]),
+        &["--tolerance", "dp45"],
+    );
+    assert_one_line_error(
+        &run(&["rod", "solve", good, "--tolerance", "1e-6"]),
+        &["shooting"],
+    );
+    assert_one_line_error(
+        &run(&["rod", "solve", good, "--max-iterations", "0"]),
+        &["--max-iterations"],
+    );
+}
+
+#[test]
+fn non_convergence_is_one_line_and_a_non_zero_exit() {
+    let scenario = scenarios().join("nitinol-rod-50deg.toml");
+    for method in ["collocation", "shooting"] {
+        let out = run(&[
+            "rod",
+            "solve",
+            scenario.to_str().unwrap(),
+            "--method",
+            method,
+            "--max-iterations",
+            "1",
+        ]);
+        assert_one_line_error(&out, &["did not converge", "residual norm", "continuation"]);
+    }
+    // In a batch the failed line gets an error object; the others are solved.
+    let dir = scratch("batch-fail");
+    let loads = dir.join("loads.jsonl");
+    std::fs::write(
+        &loads,
+        "{\"force\": [0, 0.001, 0]}\n{\"force\": [0, 20, 2]}\n{\"force\": [0, 0.002, 0]}\n",
+    )
+    .unwrap();
+    let base = scenarios().join("nitinol-rod.toml");
+    let out = run(&[
+        "rod",
+        "batch",
+        base.to_str().unwrap(),
+        "--loads",
+        loads.to_str().unwrap(),
+        "--max-iterations",
+        "2",
+    ]);
+    assert!(!out.status.success());
+    let lines: Vec<Value> = String::from_utf8_lossy(&out.stdout)
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(lines.len(), 3);
+    assert_eq!(lines[0]["converged"], true);
+    assert_eq!(lines[1]["error"]["kind"], "did_not_converge");
+    assert!(lines[1]["error"]["residual_norm"].as_f64().unwrap() > 0.0);
+    assert_eq!(lines[2]["converged"], true);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(stderr.contains("1 failed to converge"), "{stderr}");
 }
 
 #[test]
