@@ -133,6 +133,14 @@ impl Default for ShootingOptions {
 ///
 /// Unknowns: `[u₀ₓ, u₀ᵧ, u₀𝓏]`, the body-frame curvature at the base (1/m). The straight state
 /// ([`RodSolver::reset`]) is `u(0) = u*`, the unloaded solution. A warm solve allocates nothing.
+///
+/// # Safeguard: an a-priori bound on the base moment
+/// Every equilibrium has `m(0) = l + ∫₀ᴸ p' × n ds`, so with `‖p'‖ = 1` and
+/// `‖n(s)‖ ≤ ‖F‖ + ‖f_d‖ (L − s)`: `‖K (u(0) − u*)‖ = ‖m(0)‖ ≤ M = ‖l‖ + L ‖F‖ + ½ L² ‖f_d‖`.
+/// Newton trial points with `‖K (u(0) − u*)‖ > max(2M, 1.5 ‖K (u_start − u*)‖)` are answered with a
+/// non-finite residual without integrating, so the line search / Levenberg–Marquardt shortens the
+/// step. Without it, a wild first step from the straight rod under a large load (u(0) ~ 10⁵ 1/m,
+/// thousands of radians of twist) costs the adaptive integrator tens of thousands of steps.
 #[derive(Clone, Debug)]
 pub struct ShootingSolver {
     rod: Rod,
@@ -148,6 +156,9 @@ pub struct ShootingSolver {
 struct BoundaryResidual<'a> {
     eq: RodEquations,
     integrator: &'a IntegratorKind,
+    /// Trial points with `‖K (u(0) − u*)‖` above this are rejected (non-finite residual) without
+    /// integrating; see [`ShootingSolver`]'s docs.
+    moment_bound: f64,
     /// The unknowns and base-frame tip pose of the last successful evaluation.
     last: Option<([f64; 3], Matrix3<f64>, Vector3<f64>)>,
 }
@@ -159,7 +170,16 @@ impl NonlinearSystem for BoundaryResidual<'_> {
 
     fn evaluate(&mut self, x: &[f64], residual: &mut [f64], jacobian: Option<&mut [f64]>) {
         let u0 = Vector3::new(x[0], x[1], x[2]);
-        match tip_state(&self.eq, self.integrator, &u0, jacobian.is_some()) {
+        let m0 = self
+            .eq
+            .stiffness
+            .component_mul(&(u0 - self.eq.precurvature));
+        let tip = if m0.norm() <= self.moment_bound {
+            tip_state(&self.eq, self.integrator, &u0, jacobian.is_some())
+        } else {
+            None
+        };
+        match tip {
             Some(tip) => {
                 let (r, j) = self.eq.residual(&tip.r, &tip.y);
                 residual.copy_from_slice(r.as_slice());
@@ -306,12 +326,18 @@ impl RodSolver for ShootingSolver {
 
     fn solve_from_current(&mut self, tip_wrench: &Wrench) -> Result<SolveStats, SolveError> {
         tip_wrench.validate()?;
+        let eq = self.equations(tip_wrench);
+        let mut x = self.unknowns;
+        let start = eq
+            .stiffness
+            .component_mul(&(Vector3::from(x) - eq.precurvature))
+            .norm();
         let mut system = BoundaryResidual {
-            eq: self.equations(tip_wrench),
+            eq,
             integrator: &self.options.integrator,
+            moment_bound: (2.0 * eq.base_moment_bound()).max(1.5 * start),
             last: None,
         };
-        let mut x = self.unknowns;
         let report = newton::solve(&mut system, &mut x, &self.options.newton, &mut self.newton);
         let last = system.last;
         self.unknowns = x;

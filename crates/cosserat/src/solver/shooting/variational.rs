@@ -85,6 +85,13 @@ impl RodEquations {
         self.tip_force + self.distributed_force * (self.length - s)
     }
 
+    /// The a-priori bound `‖l‖ + L ‖F‖ + ½ L² ‖f_d‖` on `‖m(s)‖` of any equilibrium.
+    pub fn base_moment_bound(&self) -> f64 {
+        self.tip_moment.norm()
+            + self.length * self.tip_force.norm()
+            + 0.5 * self.length * self.length * self.distributed_force.norm()
+    }
+
     /// The initial vector part for `u(0) = u0`: `p = 0`, `Θ = P = 0`, `U = I`.
     pub fn initial(&self, u0: &Vector3<f64>) -> Vector {
         let mut y = Vector::zeros();
