@@ -152,6 +152,18 @@ pub struct ShootingSolver {
     newton: NewtonWorkspace,
 }
 
+/// Derivatives of the tip state with respect to the unknowns `u(0)` (columns `u₀ₓ, u₀ᵧ, u₀𝓏`),
+/// from the variational equations; see [`ShootingSolver::tip_sensitivities`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TipSensitivities {
+    /// `Θ(L)`: the tip rotation moves as `R(L) exp((Θ δu₀)^)` (tip body frame, rad per 1/m).
+    pub rotation_in_body: Matrix3<f64>,
+    /// `∂p(L)/∂u(0)`, world frame (m per 1/m).
+    pub position_in_world: Matrix3<f64>,
+    /// `∂u(L)/∂u(0)`, tip body frame (dimensionless).
+    pub curvature: Matrix3<f64>,
+}
+
 /// The residual of one tip wrench, as a [`NonlinearSystem`] over `u(0)`.
 struct BoundaryResidual<'a> {
     eq: RodEquations,
@@ -277,6 +289,25 @@ impl ShootingSolver {
             },
         )?;
         Ok(eq.residual(&tip.r, &tip.y))
+    }
+
+    /// The sensitivities of the tip frame and curvature to `u(0)` at the current state (one
+    /// integration with the variational equations, tip wrench fixed); `None` if the integration
+    /// of the current state fails.
+    pub fn tip_sensitivities(&self) -> Option<TipSensitivities> {
+        let eq = self.equations(&self.wrench);
+        let tip = tip_state(
+            &eq,
+            &self.options.integrator,
+            &Vector3::from(self.unknowns),
+            true,
+        )?;
+        let rb = self.rod.world_from_base().rotation.matrix();
+        Some(TipSensitivities {
+            rotation_in_body: variational::block(&tip.y, variational::THETA_SENS),
+            position_in_world: rb * variational::block(&tip.y, variational::P_SENS),
+            curvature: variational::block(&tip.y, variational::U_SENS),
+        })
     }
 
     /// Re-integrates the current state (no sensitivities) and caches its tip pose.

@@ -93,3 +93,35 @@ fn residual_is_zero_for_the_unloaded_rod() {
         .unwrap();
     assert!(r.norm() < 1e-13, "{r}");
 }
+
+#[test]
+fn tip_sensitivities_match_central_differences() {
+    let mut rng = Lcg(11);
+    let rod = paper_rod(rng.vector(6.0), rng.vector(3.0));
+    let fine = ShootingOptions::with_integrator(IntegratorKind::Rk4 { steps: 200 });
+    let mut s = ShootingSolver::new(&rod, fine).unwrap();
+    let w = Wrench::new(rng.vector(1.0), rng.vector(0.3));
+    s.solve(&w).unwrap();
+    let x0 = Vector3::from_column_slice(s.unknowns());
+    let sens = s.tip_sensitivities().unwrap();
+    let tip0 = s.world_from_tip();
+    let h = 1e-4;
+    for k in 0..3 {
+        let mut tips = [tip0; 2];
+        for (i, sign) in [1.0, -1.0].into_iter().enumerate() {
+            let mut x = x0;
+            x[k] += sign * h;
+            s.set_unknowns(x.as_slice()).unwrap();
+            tips[i] = s.world_from_tip();
+        }
+        let dp = (tips[0].translation.vector - tips[1].translation.vector) / (2.0 * h);
+        // Body-frame rotation derivative: (R₀ᵀ (R₊ − R₋) / 2h)^∨.
+        let dr = tip0.rotation.matrix().transpose()
+            * (tips[0].rotation.matrix() - tips[1].rotation.matrix())
+            / (2.0 * h);
+        let dtheta = cosserat_lie::so3::vee(&dr);
+        let ep = (dp - sens.position_in_world.column(k)).norm() / sens.position_in_world.norm();
+        let et = (dtheta - sens.rotation_in_body.column(k)).norm() / sens.rotation_in_body.norm();
+        assert!(ep < 1e-6 && et < 1e-6, "column {k}: {ep:e} {et:e}");
+    }
+}
