@@ -116,13 +116,36 @@ impl RodEquations {
             let theta = block(y, THETA_SENS);
             let us = block(y, U_SENS);
             let u_hat = hat(&u);
-            let e3_hat = hat(&e3);
-            let k_inv = Matrix3::from_diagonal(&k.map(|x| 1.0 / x));
-            let dg_du = -k_inv * (u_hat * Matrix3::from_diagonal(k) - hat(&m_b));
-            let dg_dtheta = -k_inv * e3_hat * hat(&n_b);
+            // −K⁻¹ (û K − m̂_b): scale the columns of û by K, then the rows by −K⁻¹.
+            let mut dg_du = u_hat;
+            for j in 0..3 {
+                for i in 0..3 {
+                    dg_du[(i, j)] *= k[j];
+                }
+            }
+            dg_du -= hat(&m_b);
+            // ê₃ n̂_b = n_b e₃ᵀ − (e₃ · n_b) I (the BAC–CAB rule for e₃ × (n_b × ·)).
+            let mut e3_nb = Matrix3::zeros();
+            e3_nb.set_column(2, &n_b);
+            for i in 0..3 {
+                e3_nb[(i, i)] -= n_b.z;
+            }
+            let mut du_rhs = dg_du * us + e3_nb * theta;
+            for i in 0..3 {
+                let inv = -1.0 / k[i];
+                for j in 0..3 {
+                    du_rhs[(i, j)] *= inv;
+                }
+            }
+            // −R ê₃ Θ: ê₃ v = (−v_y, v_x, 0).
+            let mut e3_theta = Matrix3::zeros();
+            for j in 0..3 {
+                e3_theta[(0, j)] = -theta[(1, j)];
+                e3_theta[(1, j)] = theta[(0, j)];
+            }
             set_block(&mut dy, THETA_SENS, &(us - u_hat * theta));
-            set_block(&mut dy, P_SENS, &(-(r * e3_hat) * theta));
-            set_block(&mut dy, U_SENS, &(dg_du * us + dg_dtheta * theta));
+            set_block(&mut dy, P_SENS, &(-(r * e3_theta)));
+            set_block(&mut dy, U_SENS, &du_rhs);
         }
         dy
     }
