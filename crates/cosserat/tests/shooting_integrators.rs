@@ -126,7 +126,8 @@ fn dormand_prince_error_follows_its_tolerance() {
     }
 }
 
-/// The default setting against the tight reference: to 1e-10 L (measured 2e-13 L).
+/// The default setting (DP45 at 1e-10) against the tight reference: to 1e-10 L (measured
+/// 2.9e-11 L).
 #[test]
 fn default_integrator_is_accurate() {
     let reference = reference();
