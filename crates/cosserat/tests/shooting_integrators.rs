@@ -134,3 +134,14 @@ fn default_integrator_is_accurate() {
     let e = max_error(&solve(ShootingOptions::default().integrator), &reference);
     assert!(e < 1e-10, "{e:e}");
 }
+
+/// With at most three steps the Adams–Bashforth method never leaves its RKMK4 start-up, so it
+/// equals RKMK4 exactly.
+#[test]
+fn adams_bashforth_with_three_steps_is_rkmk4() {
+    for steps in 1..=3 {
+        let ab = solve(IntegratorKind::AdamsBashforth4 { steps });
+        let rk = solve(IntegratorKind::Rk4 { steps });
+        assert_eq!(ab, rk, "{steps} steps");
+    }
+}
