@@ -72,8 +72,13 @@ pub struct ShootingOptions {
 
 impl ShootingOptions {
     /// The default Dormand–Prince tolerance, chosen so the default solve puts the tip within
-    /// 1e-8 L of the exact elliptic-integral solution (measured about 1e-11 L, see the tests).
-    pub const DEFAULT_TOLERANCE: f64 = 1e-12;
+    /// 1e-8 L of the exact elliptic-integral solution with a wide margin. Measured on the
+    /// collocation paper's rod (cantilever under a perpendicular tip force, tip angles 10°–80°),
+    /// worst tip error / L for tolerance 1e-8, 1e-9, 1e-10, 1e-11, 1e-12:
+    /// 9.3e-10, 7.8e-11, 7.9e-12, 8.5e-13, 3.2e-13, at relative warm-solve costs
+    /// 0.5 : 0.7 : 1 : 1.6 : 2.9; 1e-10 keeps three orders of magnitude in hand at a third of the
+    /// cost of 1e-12.
+    pub const DEFAULT_TOLERANCE: f64 = 1e-10;
 
     /// Options with the given integrator and default Newton options.
     pub fn with_integrator(integrator: IntegratorKind) -> Self {
@@ -133,6 +138,14 @@ impl Default for ShootingOptions {
 ///
 /// Unknowns: `[u₀ₓ, u₀ᵧ, u₀𝓏]`, the body-frame curvature at the base (1/m). The straight state
 /// ([`RodSolver::reset`]) is `u(0) = u*`, the unloaded solution. A warm solve allocates nothing.
+///
+/// # Safeguard: an a-priori bound on the base moment
+/// Every equilibrium has `m(0) = l + ∫₀ᴸ p' × n ds`, so with `‖p'‖ = 1` and
+/// `‖n(s)‖ ≤ ‖F‖ + ‖f_d‖ (L − s)`: `‖K (u(0) − u*)‖ = ‖m(0)‖ ≤ M = ‖l‖ + L ‖F‖ + ½ L² ‖f_d‖`.
+/// Newton trial points with `‖K (u(0) − u*)‖ > max(2M, 1.5 ‖K (u_start − u*)‖)` are answered with a
+/// non-finite residual without integrating, so the line search / Levenberg–Marquardt shortens the
+/// step. Without it, a wild first step from the straight rod under a large load (u(0) ~ 10⁵ 1/m,
+/// thousands of radians of twist) costs the adaptive integrator tens of thousands of steps.
 #[derive(Clone, Debug)]
 pub struct ShootingSolver {
     rod: Rod,
@@ -144,10 +157,25 @@ pub struct ShootingSolver {
     newton: NewtonWorkspace,
 }
 
+/// Derivatives of the tip state with respect to the unknowns `u(0)` (columns `u₀ₓ, u₀ᵧ, u₀𝓏`),
+/// from the variational equations; see [`ShootingSolver::tip_sensitivities`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TipSensitivities {
+    /// `Θ(L)`: the tip rotation moves as `R(L) exp((Θ δu₀)^)` (tip body frame, rad per 1/m).
+    pub rotation_in_body: Matrix3<f64>,
+    /// `∂p(L)/∂u(0)`, world frame (m per 1/m).
+    pub position_in_world: Matrix3<f64>,
+    /// `∂u(L)/∂u(0)`, tip body frame (dimensionless).
+    pub curvature: Matrix3<f64>,
+}
+
 /// The residual of one tip wrench, as a [`NonlinearSystem`] over `u(0)`.
 struct BoundaryResidual<'a> {
     eq: RodEquations,
     integrator: &'a IntegratorKind,
+    /// Trial points with `‖K (u(0) − u*)‖` above this are rejected (non-finite residual) without
+    /// integrating; see [`ShootingSolver`]'s docs.
+    moment_bound: f64,
     /// The unknowns and base-frame tip pose of the last successful evaluation.
     last: Option<([f64; 3], Matrix3<f64>, Vector3<f64>)>,
 }
@@ -159,7 +187,16 @@ impl NonlinearSystem for BoundaryResidual<'_> {
 
     fn evaluate(&mut self, x: &[f64], residual: &mut [f64], jacobian: Option<&mut [f64]>) {
         let u0 = Vector3::new(x[0], x[1], x[2]);
-        match tip_state(&self.eq, self.integrator, &u0, jacobian.is_some()) {
+        let m0 = self
+            .eq
+            .stiffness
+            .component_mul(&(u0 - self.eq.precurvature));
+        let tip = if m0.norm() <= self.moment_bound {
+            tip_state(&self.eq, self.integrator, &u0, jacobian.is_some())
+        } else {
+            None
+        };
+        match tip {
             Some(tip) => {
                 let (r, j) = self.eq.residual(&tip.r, &tip.y);
                 residual.copy_from_slice(r.as_slice());
@@ -259,6 +296,25 @@ impl ShootingSolver {
         Ok(eq.residual(&tip.r, &tip.y))
     }
 
+    /// The sensitivities of the tip frame and curvature to `u(0)` at the current state (one
+    /// integration with the variational equations, tip wrench fixed); `None` if the integration
+    /// of the current state fails.
+    pub fn tip_sensitivities(&self) -> Option<TipSensitivities> {
+        let eq = self.equations(&self.wrench);
+        let tip = tip_state(
+            &eq,
+            &self.options.integrator,
+            &Vector3::from(self.unknowns),
+            true,
+        )?;
+        let rb = self.rod.world_from_base().rotation.matrix();
+        Some(TipSensitivities {
+            rotation_in_body: variational::block(&tip.y, variational::THETA_SENS),
+            position_in_world: rb * variational::block(&tip.y, variational::P_SENS),
+            curvature: variational::block(&tip.y, variational::U_SENS),
+        })
+    }
+
     /// Re-integrates the current state (no sensitivities) and caches its tip pose.
     fn refresh_tip(&mut self) {
         let eq = self.equations(&self.wrench);
@@ -306,12 +362,18 @@ impl RodSolver for ShootingSolver {
 
     fn solve_from_current(&mut self, tip_wrench: &Wrench) -> Result<SolveStats, SolveError> {
         tip_wrench.validate()?;
+        let eq = self.equations(tip_wrench);
+        let mut x = self.unknowns;
+        let start = eq
+            .stiffness
+            .component_mul(&(Vector3::from(x) - eq.precurvature))
+            .norm();
         let mut system = BoundaryResidual {
-            eq: self.equations(tip_wrench),
+            eq,
             integrator: &self.options.integrator,
+            moment_bound: (2.0 * eq.base_moment_bound()).max(1.5 * start),
             last: None,
         };
-        let mut x = self.unknowns;
         let report = newton::solve(&mut system, &mut x, &self.options.newton, &mut self.newton);
         let last = system.last;
         self.unknowns = x;
