@@ -88,9 +88,9 @@ impl std::fmt::Display for Settings {
     }
 }
 
-/// Dormand–Prince tolerance of the default shooting solve: tight enough that the tip position
-/// is within 1e-8 L of the elliptic-integral solution (tested in `tests/cli_accuracy.rs`).
-pub const DEFAULT_DP45_TOLERANCE: f64 = 1e-12;
+/// Dormand–Prince tolerance of the default shooting solve (the library's default: tip within
+/// 1e-8 L of the elliptic-integral solution, mean e_p ≈ 3e-7 % on the paper's benchmark set).
+pub const DEFAULT_DP45_TOLERANCE: f64 = ShootingOptions::DEFAULT_TOLERANCE;
 
 /// Fixed-step count used by rk4/ab4 when `--step` is not given.
 pub const DEFAULT_FIXED_STEPS: usize = 200;

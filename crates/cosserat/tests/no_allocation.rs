@@ -9,24 +9,34 @@ use cosserat::solver::collocation::{CollocationOptions, CollocationSolver, Magnu
 use cosserat::solver::shooting::{IntegratorKind, ShootingOptions, ShootingSolver};
 use cosserat::{RodSolver, Wrench};
 use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::Mutex;
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::cell::Cell;
 
 struct Counting;
 
-static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
+thread_local! {
+    /// Allocations made by this thread (the test harness allocates on its own threads too).
+    static ALLOCATIONS: Cell<usize> = const { Cell::new(0) };
+}
+
+fn count() {
+    let _ = ALLOCATIONS.try_with(|c| c.set(c.get() + 1));
+}
+
+fn allocations() -> usize {
+    ALLOCATIONS.with(Cell::get)
+}
 
 // SAFETY: forwards to the system allocator unchanged; only counts calls.
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        count();
         unsafe { System.alloc(layout) }
     }
     unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
         unsafe { System.dealloc(ptr, layout) }
     }
     unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        count();
         unsafe { System.realloc(ptr, layout, new_size) }
     }
 }
@@ -34,16 +44,13 @@ unsafe impl GlobalAlloc for Counting {
 #[global_allocator]
 static GLOBAL: Counting = Counting;
 
-/// The test harness runs tests on several threads; counting is global, so serialise them.
-static SERIAL: Mutex<()> = Mutex::new(());
-
 fn allocations_during(solver: &mut dyn RodSolver, loads: &[Wrench]) -> usize {
-    let before = ALLOCATIONS.load(Ordering::SeqCst);
+    let before = allocations();
     for w in loads {
         let stats = solver.solve(w).expect("warm solve converges");
         assert!(stats.iterations <= 6);
     }
-    ALLOCATIONS.load(Ordering::SeqCst) - before
+    allocations() - before
 }
 
 fn sequence() -> Vec<Wrench> {
@@ -53,7 +60,6 @@ fn sequence() -> Vec<Wrench> {
 
 #[test]
 fn warm_collocation_solves_allocate_nothing() {
-    let _guard = SERIAL.lock().unwrap();
     let rod = paper_rod();
     for (nodes, magnus_order) in [(6, MagnusOrder::Four), (10, MagnusOrder::Six)] {
         let options = CollocationOptions {
@@ -73,7 +79,6 @@ fn warm_collocation_solves_allocate_nothing() {
 
 #[test]
 fn warm_shooting_solves_allocate_nothing() {
-    let _guard = SERIAL.lock().unwrap();
     let rod = paper_rod();
     for integrator in [
         IntegratorKind::Rk4 { steps: 50 },
@@ -93,9 +98,8 @@ fn warm_shooting_solves_allocate_nothing() {
 
 #[test]
 fn the_counter_counts() {
-    let _guard = SERIAL.lock().unwrap();
-    let before = ALLOCATIONS.load(Ordering::SeqCst);
+    let before = allocations();
     let v = std::hint::black_box(vec![1.0f64; 16]);
-    assert!(ALLOCATIONS.load(Ordering::SeqCst) > before);
+    assert!(allocations() > before);
     drop(v);
 }
