@@ -72,7 +72,9 @@ fn both_solvers_hit_the_elliptic_tip_positions_of_fig_4a() {
     let elastica = ElasticaCantilever::from_rod(&rod).unwrap();
     let phi = force_angle(1.0, 0.1).unwrap();
     let mut c = collocation(&rod, 10, MagnusOrder::Six);
-    let mut s = ShootingSolver::new(&rod, ShootingOptions::default()).unwrap();
+    // Dormand–Prince at a tight tolerance (the single-rod issue's 1e-8 L check); the default
+    // tolerance (1e-8) is checked to the same bound in `shooting_physics.rs`.
+    let mut s = shooting(&rod, 1e-11);
     for degrees in [20.0_f64, 50.0, 80.0] {
         let exact = elastica.with_tip_angle(degrees.to_radians(), phi).unwrap();
         let load = Wrench::new(exact.force(), Vector3::zeros());
@@ -103,7 +105,7 @@ fn both_solvers_hit_the_elliptic_tip_positions_of_fig_4a() {
         }
         assert!(
             es < 1e-8,
-            "{degrees}°: default shooting tip error {es:.3e} L"
+            "{degrees}°: shooting (tolerance 1e-11) tip error {es:.3e} L"
         );
         // The tip rotation too: the tip tangent is turned by the tip angle.
         let er = angle(&c.world_from_tip().rotation, &exact.tip_rotation());

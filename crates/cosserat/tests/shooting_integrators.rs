@@ -126,13 +126,13 @@ fn dormand_prince_error_follows_its_tolerance() {
     }
 }
 
-/// The default setting (DP45 at 1e-10) against the tight reference: to 1e-10 L (measured
-/// 2.9e-11 L).
+/// The default setting (DP45 at 1e-8) against the tight reference on this general 3-D load: to
+/// 1e-8 L (measured 5.0e-9 L; on the elliptic cantilever it is 9.3e-10 L).
 #[test]
 fn default_integrator_is_accurate() {
     let reference = reference();
     let e = max_error(&solve(ShootingOptions::default().integrator), &reference);
-    assert!(e < 1e-10, "{e:e}");
+    assert!(e < 1e-8, "{e:e}");
 }
 
 /// With at most three steps the Adams–Bashforth method never leaves its RKMK4 start-up, so it

@@ -22,8 +22,13 @@ fn paper_rod() -> Rod {
     builder().build().unwrap()
 }
 
+/// Dormand–Prince at a tight tolerance: these tests check the physics to 1e-10.
 fn solver(rod: &Rod) -> ShootingSolver {
-    ShootingSolver::new(rod, ShootingOptions::default()).unwrap()
+    ShootingSolver::new(rod, tight()).unwrap()
+}
+
+fn tight() -> ShootingOptions {
+    ShootingOptions::with_integrator(IntegratorKind::DormandPrince45 { tolerance: 1e-11 })
 }
 
 #[test]
@@ -54,11 +59,11 @@ fn unloaded_straight_rod_is_exact() {
 fn precurved_unloaded_rod_follows_the_closed_form() {
     for u_star in [Vector3::new(10.0, 0.0, 0.0), Vector3::new(4.0, -7.0, 3.0)] {
         let rod = builder().precurvature(u_star).build().unwrap();
-        // (options, tolerance on p / L and R): the default (DP45 at 1e-10) is good to a few 1e-11;
+        // (options, tolerance on p / L and R): DP45 at 1e-11 is good to a few 1e-12;
         // at 50 steps (h |u*| ≈ 0.04) RK4's error is about
         // 1e-9, AB4's (error constant 251/720) about 1e-7.
         for (options, tol) in [
-            (ShootingOptions::default(), 1e-9),
+            (tight(), 1e-9),
             (
                 ShootingOptions::with_integrator(IntegratorKind::Rk4 { steps: 50 }),
                 1e-8,
@@ -159,7 +164,7 @@ fn elliptic_cantilever(ei: f64, tip_angle: f64) -> (f64, f64, f64) {
 fn default_solve_matches_the_elliptic_cantilever_to_1e8_l() {
     let rod = paper_rod();
     let ei = rod.stiffness().x;
-    let mut s = solver(&rod);
+    let mut s = ShootingSolver::new(&rod, ShootingOptions::default()).unwrap();
     for degrees in [20.0f64, 50.0, 80.0] {
         let phi = degrees.to_radians();
         let (p, lateral, axial) = elliptic_cantilever(ei, phi);
