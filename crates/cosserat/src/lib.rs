@@ -11,6 +11,20 @@
 //! * [`reference`](mod@reference): analytic oracles (elliptic integrals, the large-deflection cantilever,
 //!   constant curvature under a pure moment).
 //!
+//! # Example
+//! ```
+//! use cosserat::solver::collocation::{CollocationOptions, CollocationSolver};
+//! use cosserat::{CrossSection, Material, Rod, RodSolver, Wrench};
+//! use nalgebra::Vector3;
+//!
+//! let rod = Rod::builder(0.2, CrossSection::solid(1e-3)?, Material::from_poisson(70e9, 0.3)?).build()?;
+//! let mut solver = CollocationSolver::new(&rod, CollocationOptions::default())?;
+//! let stats = solver.solve(&Wrench::new(Vector3::new(0.0, 3.63, 0.362), Vector3::zeros()))?;
+//! let tip = solver.world_from_tip().translation.vector;
+//! assert!(stats.termination.converged() && tip.y > 0.1);
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
+//!
 //! This crate does no file or terminal I/O and never prints; frames, units and orderings follow
 //! `CONVENTIONS.md` (SI units, world-frame loads, body-frame curvature, linear-first six-vectors).
 

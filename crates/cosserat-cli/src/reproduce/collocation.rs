@@ -111,7 +111,7 @@ fn table1(ctx: &Context) -> Result<Outcome> {
         &t,
     )?;
     o.summary += "h_max = π / √(6β² + 1), β = ε / r with ε = 5 % (the paper's caption says 6 %, \
-                  but its numbers and text use 5 %).\n";
+                  but its numbers and text use 5 %); the paper truncates where we round.\n";
     Ok(o)
 }
 
@@ -139,13 +139,13 @@ fn table2(ctx: &Context) -> Result<Outcome> {
 }
 
 fn fig2(ctx: &Context) -> Result<Outcome> {
-    // The paper does not give the interval; we use s ∈ [0, 1].
+    // The paper does not give the interval; we use s ∈ [0, 1] m (a curvature in 1/m).
     let f = |s: f64| (8.0 * s).sin();
     let fine: Vec<f64> = (0..=400).map(|i| i as f64 / 400.0).collect();
     let mut panel = Panel {
         title: "Chebyshev interpolation of u(s) = sin(8s)".into(),
-        x_label: "s".into(),
-        y_label: "u(s)".into(),
+        x_label: "s (m)".into(),
+        y_label: "u(s) (1/m)".into(),
         ..Panel::default()
     };
     panel.series.push(Series {

@@ -120,7 +120,7 @@ pub fn run(paper: &str, out: &Path, threads: usize, only: &[String]) -> Result<S
         )?;
         writeln!(
             readme,
-            "## {} — {}\n\n{}\n",
+            "## {} — {}\n\n```text\n{}```\n",
             e.name, e.title, outcome.summary
         )?;
         for (file, what) in &outcome.files {
