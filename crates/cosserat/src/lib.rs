@@ -6,6 +6,8 @@
 //! * [`solver`]: the [`solver::RodSolver`] interface shared by the solvers, their statistics and
 //!   errors, and the Newton/Levenberg–Marquardt kernel; [`solver::shooting`] and
 //!   [`solver::collocation`] are the two independent solvers.
+//! * [`jacobian`]: the Jacobian paper's general model form, with BVP/IVP finite differences and
+//!   derivative propagation for spatial Jacobians and compliance matrices along the robot.
 //! * [`metrics`]: the papers' error metrics and the collocation paper's benchmark load set.
 //! * [`reference`]: analytic oracles (elliptic integrals, the large-deflection cantilever,
 //!   constant curvature under a pure moment).
@@ -14,6 +16,7 @@
 //! `CONVENTIONS.md` (SI units, world-frame loads, body-frame curvature, linear-first six-vectors).
 
 pub mod error;
+pub mod jacobian;
 pub mod load;
 pub mod metrics;
 pub mod reference;

@@ -1,0 +1,664 @@
+//! One pass of the model's initial value problem (eq. 5), optionally with derivative
+//! propagation (sec. V, eqs. 13–16): the IVP sensitivities
+//!
+//! ```text
+//! E = [E_q E_w E_u],  E_j = (∂g/∂z_j · g⁻¹)^∨   (spatial, rows [v; ω])
+//! V = [V_q V_w V_u],  V_j = ∂y/∂z_j
+//! ```
+//!
+//! with respect to `z = (q, w, y_u)` are integrated alongside `(g, y)`:
+//!
+//! ```text
+//! E_j′ = Ad_g (∂ξ/∂y) V_j                                        (eq. 13)
+//! V_j′ = (∂f/∂y) V_j + (∂f/∂g) E_j + ∂f/∂z_j                     (eq. 15)
+//! E_j(s₀) = (∂H/∂z_j H⁻¹)^∨,  V_j(s₀) = ∂h/∂z_j                 (eq. 16)
+//! B_j = (∂b/∂y) V_j(ℓ) + (∂b/∂g) E_j(ℓ) + ∂b/∂z_j                (eq. 14)
+//! ```
+//!
+//! (eq. 14 of the paper writes `B′`, a typo: B is evaluated once, at ℓ). Across an interior
+//! breakpoint `s_t` with transition `y⁺ = f_t(y⁻, g, q, w)` and `σ_j = ∂s_t/∂z_j`:
+//!
+//! ```text
+//! Ê_j = E_j⁻ + Ad_g ξ⁻ σ_j,   V̂_j = V_j⁻ + f⁻ σ_j
+//! V_j⁺ = (∂f_t/∂y) V̂_j + (∂f_t/∂g) Ê_j + ∂f_t/∂z_j − f⁺ σ_j
+//! E_j⁺ = Ê_j − Ad_g ξ⁺ σ_j
+//! ```
+//!
+//! which for `σ = 0` is the paper's `V⁺ = (∂f_t/∂y) V⁻` and for a transition that moves
+//! backwards with `D_i` (`σ = −1`) its moving-transition rule `J⁺ = J⁻ − Ad_g ξ⁻ + Ad_g ξ⁺`
+//! (derived from `y⁺(s) = f_t(y⁻(s_t))` evaluated at the perturbed `s_t`). A base that moves
+//! (`σ₀ = ∂s₀/∂q`) gives `E(s₀) = (∂H H⁻¹)^∨ − Ad_g ξ σ₀`, `V(s₀) = ∂h − f σ₀`; a distal end that
+//! moves adds `(∂b/∂y f + ∂b/∂g Ad_g ξ) σ_ℓ` to B and `Ad_g ξ σ_ℓ` to the *tip* sensitivity
+//! (the frame at `ℓ(q)`), while sensitivities at requested arc lengths are at fixed s.
+
+use super::integrate::{IntegrationFailure, Integrator, IntegratorWorkspace, LieSystem};
+use super::model::{BasePartials, Partials, Point, RobotModel};
+use crate::{ModelError, Wrench};
+use cosserat_lie::Twist;
+use nalgebra::{DMatrix, IsometryMatrix3, Matrix3, Rotation3, Translation3, Vector3, Vector6};
+
+/// Which sensitivity columns a pass propagates.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum Columns {
+    /// None: the plain IVP.
+    None,
+    /// Only those of the unknowns y_u (what the shooting Newton step needs: B_u).
+    Unknowns,
+    /// All of `z = (q, w, y_u)`.
+    All,
+}
+
+/// The parameter a sensitivity column belongs to.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Param {
+    Actuator(usize),
+    Wrench(usize),
+    Unknown(usize),
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+struct Layout {
+    n: usize,
+    nq: usize,
+    m: usize,
+    columns: Columns,
+}
+
+impl Layout {
+    fn count(&self) -> usize {
+        match self.columns {
+            Columns::None => 0,
+            Columns::Unknowns => self.m,
+            Columns::All => self.nq + 6 + self.m,
+        }
+    }
+    fn param(&self, j: usize) -> Param {
+        match self.columns {
+            Columns::All if j < self.nq => Param::Actuator(j),
+            Columns::All if j < self.nq + 6 => Param::Wrench(j - self.nq),
+            Columns::All => Param::Unknown(j - self.nq - 6),
+            _ => Param::Unknown(j),
+        }
+    }
+    fn e_offset(&self) -> usize {
+        3 + self.n
+    }
+    fn v_offset(&self) -> usize {
+        3 + self.n + 6 * self.count()
+    }
+    fn dim(&self) -> usize {
+        3 + self.n + (6 + self.n) * self.count()
+    }
+}
+
+/// The result of one pass.
+#[derive(Clone, Debug)]
+pub(crate) struct Shot {
+    /// `g(ℓ)`.
+    pub tip: IsometryMatrix3<f64>,
+    /// `y(ℓ)`.
+    pub tip_state: Vec<f64>,
+    /// `b` (m).
+    pub residual: Vec<f64>,
+    /// `B` (m × columns).
+    pub b: DMatrix<f64>,
+    /// E at the tip frame `g(ℓ(q))` (6 × columns).
+    pub tip_e: DMatrix<f64>,
+    /// Poses at the requested arc lengths, in the requested order.
+    pub sample_poses: Vec<IsometryMatrix3<f64>>,
+    /// E at the requested arc lengths (6 × columns each).
+    pub sample_e: Vec<DMatrix<f64>>,
+}
+
+impl Shot {
+    pub(crate) fn new() -> Self {
+        Self {
+            tip: IsometryMatrix3::identity(),
+            tip_state: Vec::new(),
+            residual: Vec::new(),
+            b: DMatrix::zeros(0, 0),
+            tip_e: DMatrix::zeros(6, 0),
+            sample_poses: Vec::new(),
+            sample_e: Vec::new(),
+        }
+    }
+
+    fn shape(&mut self, n: usize, m: usize, cols: usize, samples: usize) {
+        self.tip_state.resize(n, 0.0);
+        self.residual.resize(m, 0.0);
+        if self.b.shape() != (m, cols) {
+            self.b = DMatrix::zeros(m, cols);
+        }
+        if self.tip_e.ncols() != cols {
+            self.tip_e = DMatrix::zeros(6, cols);
+        }
+        self.sample_poses
+            .resize(samples, IsometryMatrix3::identity());
+        self.sample_e.resize(samples, DMatrix::zeros(6, cols));
+        for e in &mut self.sample_e {
+            if e.ncols() != cols {
+                *e = DMatrix::zeros(6, cols);
+            }
+        }
+    }
+}
+
+/// Why a pass failed.
+#[derive(Clone, Debug, PartialEq)]
+pub(crate) enum ShotFailure {
+    Model(ModelError),
+    Integration(IntegrationFailure),
+}
+
+impl From<ModelError> for ShotFailure {
+    fn from(e: ModelError) -> Self {
+        ShotFailure::Model(e)
+    }
+}
+
+/// The right-hand side of the (augmented) IVP in one segment.
+struct Rhs<'a, M: RobotModel + ?Sized> {
+    model: &'a M,
+    segment: usize,
+    actuators: &'a [f64],
+    wrench: &'a Wrench,
+    layout: Layout,
+    fp: &'a mut Partials,
+    xi_y: &'a mut DMatrix<f64>,
+    /// `Ad_g ∂ξ/∂y`, 6 × n column-major.
+    a: &'a mut Vec<f64>,
+}
+
+fn pose_of(r: &Matrix3<f64>, p: Vector3<f64>) -> IsometryMatrix3<f64> {
+    IsometryMatrix3::from_parts(Translation3::from(p), Rotation3::from_matrix_unchecked(*r))
+}
+
+/// `Ad_g ξ` as a linear-first 6-vector.
+fn adjoint_twist(g: &IsometryMatrix3<f64>, xi: &Twist) -> Vector6<f64> {
+    cosserat_lie::se3::adjoint_act(g, xi).to_linear_first()
+}
+
+impl<M: RobotModel + ?Sized> LieSystem for Rhs<'_, M> {
+    fn rhs(
+        &mut self,
+        s: f64,
+        r: &Matrix3<f64>,
+        x: &[f64],
+        omega: &mut Vector3<f64>,
+        dx: &mut [f64],
+    ) {
+        let n = self.layout.n;
+        let p = Vector3::new(x[0], x[1], x[2]);
+        let y = &x[3..3 + n];
+        let pose = pose_of(r, p);
+        let at = Point {
+            segment: self.segment,
+            s,
+            state: y,
+            world_from_body: &pose,
+            actuators: self.actuators,
+            wrench: self.wrench,
+        };
+        let xi = self.model.body_twist(self.segment, y);
+        *omega = xi.angular;
+        let dp = r * xi.linear;
+        dx[..3].copy_from_slice(dp.as_slice());
+        self.model.derivative(&at, &mut dx[3..3 + n]);
+        let cols = self.layout.count();
+        if cols == 0 {
+            return;
+        }
+        self.fp.clear();
+        self.model.derivative_partials(&at, self.fp);
+        self.xi_y.fill(0.0);
+        self.model.body_twist_jacobian(self.segment, y, self.xi_y);
+        // A = Ad_g ∂ξ/∂y: column c is (R a + p × R b, R b) for ∂ξ/∂y_c = (a, b).
+        for c in 0..n {
+            let a = Vector3::new(self.xi_y[(0, c)], self.xi_y[(1, c)], self.xi_y[(2, c)]);
+            let b = Vector3::new(self.xi_y[(3, c)], self.xi_y[(4, c)], self.xi_y[(5, c)]);
+            let rb = r * b;
+            let top = r * a + p.cross(&rb);
+            self.a[6 * c..6 * c + 3].copy_from_slice(top.as_slice());
+            self.a[6 * c + 3..6 * c + 6].copy_from_slice(rb.as_slice());
+        }
+        let (eo, vo) = (self.layout.e_offset(), self.layout.v_offset());
+        let fy = &self.fp.wrt_state;
+        let fg = &self.fp.wrt_pose;
+        for j in 0..cols {
+            let v = &x[vo + n * j..vo + n * (j + 1)];
+            let e = &x[eo + 6 * j..eo + 6 * (j + 1)];
+            // E_j′ = A V_j
+            let de = &mut dx[eo + 6 * j..eo + 6 * (j + 1)];
+            de.fill(0.0);
+            for c in 0..n {
+                let vc = v[c];
+                if vc != 0.0 {
+                    for r6 in 0..6 {
+                        de[r6] += self.a[6 * c + r6] * vc;
+                    }
+                }
+            }
+            // V_j′ = f_y V_j + f_g E_j + ∂f/∂z_j
+            let dv = &mut dx[vo + n * j..vo + n * (j + 1)];
+            match self.layout.param(j) {
+                Param::Actuator(i) => {
+                    for (k, d) in dv.iter_mut().enumerate() {
+                        *d = self.fp.wrt_actuators[(k, i)];
+                    }
+                }
+                Param::Wrench(i) => {
+                    for (k, d) in dv.iter_mut().enumerate() {
+                        *d = self.fp.wrt_wrench[(k, i)];
+                    }
+                }
+                Param::Unknown(_) => dv.fill(0.0),
+            }
+            for c in 0..n {
+                let vc = v[c];
+                if vc != 0.0 {
+                    let col = fy.column(c);
+                    for (d, f) in dv.iter_mut().zip(col.iter()) {
+                        *d += f * vc;
+                    }
+                }
+            }
+            for c in 0..6 {
+                let ec = e[c];
+                if ec != 0.0 {
+                    let col = fg.column(c);
+                    for (d, f) in dv.iter_mut().zip(col.iter()) {
+                        *d += f * ec;
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// Integrates a model's IVP (with or without sensitivities); owns every buffer it needs.
+#[derive(Clone, Debug)]
+pub(crate) struct Propagator<'m, M: RobotModel + ?Sized> {
+    pub(crate) model: &'m M,
+    pub(crate) integrator: Integrator,
+    pub(crate) n: usize,
+    pub(crate) m: usize,
+    pub(crate) nq: usize,
+    ws: IntegratorWorkspace,
+    breaks: Vec<f64>,
+    sigma: Vec<f64>,
+    x: Vec<f64>,
+    order: Vec<usize>,
+    fp: Partials,
+    tp: Partials,
+    bp: Partials,
+    base: BasePartials,
+    xi_y: DMatrix<f64>,
+    a: Vec<f64>,
+    f_minus: Vec<f64>,
+    f_plus: Vec<f64>,
+    y_plus: Vec<f64>,
+    vhat: Vec<f64>,
+    y_minus: Vec<f64>,
+    /// Plain IVP passes since creation.
+    pub(crate) plain_passes: usize,
+    /// Passes with sensitivities since creation.
+    pub(crate) augmented_passes: usize,
+}
+
+impl<'m, M: RobotModel + ?Sized> Propagator<'m, M> {
+    pub(crate) fn new(model: &'m M, integrator: Integrator) -> Result<Self, ModelError> {
+        integrator.validate()?;
+        let (n, m, nq) = (model.state_dim(), model.unknown_dim(), model.actuator_dim());
+        Ok(Self {
+            model,
+            integrator,
+            n,
+            m,
+            nq,
+            ws: IntegratorWorkspace::new(3 + n),
+            breaks: Vec::new(),
+            sigma: vec![0.0; nq],
+            x: Vec::new(),
+            order: Vec::new(),
+            fp: Partials::zeros(n, n, nq),
+            tp: Partials::zeros(n, n, nq),
+            bp: Partials::zeros(m, n, nq),
+            base: BasePartials::zeros(n, m, nq),
+            xi_y: DMatrix::zeros(6, n),
+            a: vec![0.0; 6 * n],
+            f_minus: vec![0.0; n],
+            f_plus: vec![0.0; n],
+            y_plus: vec![0.0; n],
+            vhat: vec![0.0; n],
+            y_minus: vec![0.0; n],
+            plain_passes: 0,
+            augmented_passes: 0,
+        })
+    }
+
+    /// Right-hand-side evaluations since creation.
+    pub(crate) fn rhs_evaluations(&self) -> usize {
+        self.ws.rhs_evaluations
+    }
+
+    /// The breakpoints for `q`, checked finite and strictly increasing.
+    pub(crate) fn breakpoints(&mut self, q: &[f64]) -> Result<&[f64], ModelError> {
+        self.model.breakpoints(q, &mut self.breaks)?;
+        let ok = self.breaks.len() >= 2
+            && self.breaks.iter().all(|s| s.is_finite())
+            && self.breaks.windows(2).all(|w| w[1] > w[0]);
+        if !ok {
+            return Err(ModelError::InvalidParameter {
+                name: "model breakpoints",
+                value: self.breaks.first().copied().unwrap_or(f64::NAN),
+                requirement: "at least two, finite and strictly increasing",
+            });
+        }
+        Ok(&self.breaks)
+    }
+
+    /// One pass from the unknowns `y_u` with actuators `q` and wrench `w`, recording the poses
+    /// (and sensitivities) at `samples` and at the tip.
+    pub(crate) fn shoot(
+        &mut self,
+        unknowns: &[f64],
+        q: &[f64],
+        w: &Wrench,
+        columns: Columns,
+        samples: &[f64],
+        out: &mut Shot,
+    ) -> Result<(), ShotFailure> {
+        let (n, m, nq) = (self.n, self.m, self.nq);
+        let layout = Layout { n, nq, m, columns };
+        let cols = layout.count();
+        match columns {
+            Columns::None => self.plain_passes += 1,
+            _ => self.augmented_passes += 1,
+        }
+        self.breakpoints(q)?;
+        let (s_first, s_last) = (self.breaks[0], *self.breaks.last().unwrap_or(&0.0));
+        let slack = 1e-12 * (s_last - s_first).abs().max(1.0);
+        for &s in samples {
+            if !(s.is_finite() && s >= s_first - slack && s <= s_last + slack) {
+                return Err(ModelError::ArcLengthOutOfRange { s, length: s_last }.into());
+            }
+        }
+        self.order.clear();
+        self.order.extend(0..samples.len());
+        self.order
+            .sort_by(|&a, &b| samples[a].total_cmp(&samples[b]));
+        out.shape(n, m, cols, samples.len());
+        let dim = layout.dim();
+        self.x.clear();
+        self.x.resize(dim, 0.0);
+        self.ws.resize(dim);
+        if self.a.len() != 6 * n {
+            self.a.resize(6 * n, 0.0);
+        }
+
+        // Base conditions (eqs. 2 and 16).
+        let g0 = self.model.base_pose(unknowns, q, w);
+        let mut rotation = *g0.rotation.matrix();
+        self.x[..3].copy_from_slice(g0.translation.vector.as_slice());
+        self.model.base_state(unknowns, q, w, &mut self.x[3..3 + n]);
+        if cols > 0 {
+            self.base.clear();
+            self.model.base_partials(unknowns, q, w, &mut self.base);
+            self.sigma.fill(0.0);
+            if columns == Columns::All {
+                self.model.breakpoint_gradient(0, q, &mut self.sigma);
+            }
+            let moving = self.sigma.iter().any(|&v| v != 0.0);
+            let mut adxi = Vector6::zeros();
+            if moving {
+                let y0 = &self.x[3..3 + n];
+                adxi = adjoint_twist(&g0, &self.model.body_twist(0, y0));
+                let at = Point {
+                    segment: 0,
+                    s: s_first,
+                    state: y0,
+                    world_from_body: &g0,
+                    actuators: q,
+                    wrench: w,
+                };
+                self.model.derivative(&at, &mut self.f_minus);
+            }
+            let (eo, vo) = (layout.e_offset(), layout.v_offset());
+            for j in 0..cols {
+                let (pose_col, state_col, sig) = match layout.param(j) {
+                    Param::Actuator(i) => (
+                        self.base.pose_wrt_actuators.column(i),
+                        self.base.state_wrt_actuators.column(i),
+                        self.sigma[i],
+                    ),
+                    Param::Wrench(i) => (
+                        self.base.pose_wrt_wrench.column(i),
+                        self.base.state_wrt_wrench.column(i),
+                        0.0,
+                    ),
+                    Param::Unknown(i) => (
+                        self.base.pose_wrt_unknowns.column(i),
+                        self.base.state_wrt_unknowns.column(i),
+                        0.0,
+                    ),
+                };
+                for r6 in 0..6 {
+                    self.x[eo + 6 * j + r6] = pose_col[r6] - adxi[r6] * sig;
+                }
+                for k in 0..n {
+                    self.x[vo + n * j + k] = state_col[k] - self.f_minus[k] * sig;
+                }
+            }
+        }
+
+        let segments = self.breaks.len() - 1;
+        let mut next_sample = 0;
+        for seg in 0..segments {
+            let (s0, s1) = (self.breaks[seg], self.breaks[seg + 1]);
+            if seg > 0 {
+                self.transition(seg, s0, &rotation, q, w, layout);
+            }
+            let mut s = s0;
+            loop {
+                // Record every sample at the current arc length (within the slack).
+                while next_sample < samples.len() && samples[self.order[next_sample]] <= s + slack {
+                    let idx = self.order[next_sample];
+                    self.record(idx, &rotation, layout, out);
+                    next_sample += 1;
+                }
+                let target = if next_sample < samples.len()
+                    && samples[self.order[next_sample]] < s1 - slack
+                {
+                    samples[self.order[next_sample]]
+                } else {
+                    s1
+                };
+                if target <= s {
+                    break;
+                }
+                let mut rhs = Rhs {
+                    model: self.model,
+                    segment: seg,
+                    actuators: q,
+                    wrench: w,
+                    layout,
+                    fp: &mut self.fp,
+                    xi_y: &mut self.xi_y,
+                    a: &mut self.a,
+                };
+                self.ws
+                    .advance(
+                        &self.integrator,
+                        &mut rhs,
+                        s,
+                        target,
+                        &mut rotation,
+                        &mut self.x,
+                    )
+                    .map_err(ShotFailure::Integration)?;
+                s = target;
+                if s >= s1 {
+                    break;
+                }
+            }
+        }
+        while next_sample < samples.len() {
+            let idx = self.order[next_sample];
+            self.record(idx, &rotation, layout, out);
+            next_sample += 1;
+        }
+
+        // Distal end: b, B (eq. 14) and the tip sensitivity.
+        let tip = pose_of(&rotation, Vector3::new(self.x[0], self.x[1], self.x[2]));
+        out.tip = tip;
+        out.tip_state.copy_from_slice(&self.x[3..3 + n]);
+        let last = segments - 1;
+        let y = &self.x[3..3 + n];
+        let at = Point {
+            segment: last,
+            s: s_last,
+            state: y,
+            world_from_body: &tip,
+            actuators: q,
+            wrench: w,
+        };
+        self.model.residual(&at, &mut out.residual);
+        if cols > 0 {
+            self.bp.clear();
+            self.model.residual_partials(&at, &mut self.bp);
+            self.sigma.fill(0.0);
+            if columns == Columns::All {
+                self.model.breakpoint_gradient(segments, q, &mut self.sigma);
+            }
+            let moving = self.sigma.iter().any(|&v| v != 0.0);
+            let mut adxi = Vector6::zeros();
+            if moving {
+                adxi = adjoint_twist(&tip, &self.model.body_twist(last, y));
+                self.model.derivative(&at, &mut self.f_minus);
+            }
+            let (eo, vo) = (layout.e_offset(), layout.v_offset());
+            for j in 0..cols {
+                let e = &self.x[eo + 6 * j..eo + 6 * (j + 1)];
+                let v = &self.x[vo + n * j..vo + n * (j + 1)];
+                let sig = match layout.param(j) {
+                    Param::Actuator(i) => self.sigma[i],
+                    _ => 0.0,
+                };
+                for r6 in 0..6 {
+                    out.tip_e[(r6, j)] = e[r6] + adxi[r6] * sig;
+                }
+                for r in 0..m {
+                    let mut acc = match layout.param(j) {
+                        Param::Actuator(i) => self.bp.wrt_actuators[(r, i)],
+                        Param::Wrench(i) => self.bp.wrt_wrench[(r, i)],
+                        Param::Unknown(_) => 0.0,
+                    };
+                    for c in 0..n {
+                        acc += self.bp.wrt_state[(r, c)] * (v[c] + self.f_minus[c] * sig);
+                    }
+                    for c in 0..6 {
+                        acc += self.bp.wrt_pose[(r, c)] * (e[c] + adxi[c] * sig);
+                    }
+                    out.b[(r, j)] = acc;
+                }
+            }
+        }
+        if out.residual.iter().all(|v| v.is_finite()) {
+            Ok(())
+        } else {
+            Err(ShotFailure::Integration(IntegrationFailure::NonFinite))
+        }
+    }
+
+    fn record(&self, idx: usize, rotation: &Matrix3<f64>, layout: Layout, out: &mut Shot) {
+        out.sample_poses[idx] = pose_of(rotation, Vector3::new(self.x[0], self.x[1], self.x[2]));
+        let eo = layout.e_offset();
+        for j in 0..layout.count() {
+            for r6 in 0..6 {
+                out.sample_e[idx][(r6, j)] = self.x[eo + 6 * j + r6];
+            }
+        }
+    }
+
+    /// Applies the transition at interior breakpoint `k` (entering segment k).
+    fn transition(
+        &mut self,
+        k: usize,
+        s: f64,
+        rotation: &Matrix3<f64>,
+        q: &[f64],
+        w: &Wrench,
+        layout: Layout,
+    ) {
+        let n = self.n;
+        let pose = pose_of(rotation, Vector3::new(self.x[0], self.x[1], self.x[2]));
+        self.y_minus.copy_from_slice(&self.x[3..3 + n]);
+        let y_minus = &self.y_minus;
+        let at = Point {
+            segment: k - 1,
+            s,
+            state: y_minus,
+            world_from_body: &pose,
+            actuators: q,
+            wrench: w,
+        };
+        self.model.transition(k, &at, &mut self.y_plus);
+        let cols = layout.count();
+        if cols > 0 {
+            self.tp.clear();
+            self.model.transition_partials(k, &at, &mut self.tp);
+            self.sigma.fill(0.0);
+            if layout.columns == Columns::All {
+                self.model.breakpoint_gradient(k, q, &mut self.sigma);
+            }
+            let moving = self.sigma.iter().any(|&v| v != 0.0);
+            let (mut ad_minus, mut ad_plus) = (Vector6::zeros(), Vector6::zeros());
+            if moving {
+                self.model.derivative(&at, &mut self.f_minus);
+                ad_minus = adjoint_twist(&pose, &self.model.body_twist(k - 1, y_minus));
+                let at_plus = Point {
+                    segment: k,
+                    state: &self.y_plus,
+                    ..at
+                };
+                self.model.derivative(&at_plus, &mut self.f_plus);
+                ad_plus = adjoint_twist(&pose, &self.model.body_twist(k, &self.y_plus));
+            } else {
+                self.f_minus.fill(0.0);
+                self.f_plus.fill(0.0);
+            }
+            let (eo, vo) = (layout.e_offset(), layout.v_offset());
+            for j in 0..cols {
+                let sig = match layout.param(j) {
+                    Param::Actuator(i) => self.sigma[i],
+                    _ => 0.0,
+                };
+                let mut ehat = Vector6::zeros();
+                for r6 in 0..6 {
+                    ehat[r6] = self.x[eo + 6 * j + r6] + ad_minus[r6] * sig;
+                }
+                for c in 0..n {
+                    self.vhat[c] = self.x[vo + n * j + c] + self.f_minus[c] * sig;
+                }
+                for r in 0..n {
+                    let mut acc = match layout.param(j) {
+                        Param::Actuator(i) => self.tp.wrt_actuators[(r, i)],
+                        Param::Wrench(i) => self.tp.wrt_wrench[(r, i)],
+                        Param::Unknown(_) => 0.0,
+                    };
+                    for c in 0..n {
+                        acc += self.tp.wrt_state[(r, c)] * self.vhat[c];
+                    }
+                    for c in 0..6 {
+                        acc += self.tp.wrt_pose[(r, c)] * ehat[c];
+                    }
+                    self.x[vo + n * j + r] = acc - self.f_plus[r] * sig;
+                }
+                for r6 in 0..6 {
+                    self.x[eo + 6 * j + r6] = ehat[r6] - ad_plus[r6] * sig;
+                }
+            }
+        }
+        self.x[3..3 + n].copy_from_slice(&self.y_plus);
+    }
+}

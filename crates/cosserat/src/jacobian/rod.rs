@@ -1,0 +1,191 @@
+//! The single Kirchhoff rod ([`Rod`]) in the general model form, with its base pose as the
+//! actuator.
+//!
+//! * states `y = u` (body-frame curvature, 3), all unknown at the base: `y_u = u(0)`;
+//! * body twist `ξ = [v; ω] = [e₃; u]`;
+//! * `f = u′ = −K⁻¹ ( û K (u − u*) + ê₃ Rᵀ n(s) )`, `n(s) = F + f_d (L − s)` (the rod's
+//!   [`Rod::curvature_rate`]);
+//! * actuators `q = [v; ω]` (6), a world-frame twist that moves the base:
+//!   `H(q) = (exp(ω̂) R_b, exp(ω̂) p_b + v)` — rotate about the world origin, then translate — so
+//!   at `q = 0` the columns of `J^s` are the spatial twists produced by a world-frame base twist,
+//!   and `(∂H/∂q H⁻¹)^∨ = [[I, v̂ J_l(ω)], [0, J_l(ω)]]` exactly (`J_l` the SO(3) left Jacobian);
+//! * `b = u(L) − u* − K⁻¹ R(L)ᵀ l` (the tip moment condition), m = 3.
+//!
+//! Partials (spatial pose perturbation `R ↦ (I + δω̂) R`, so `δ(Rᵀ a) = Rᵀ â δω`):
+//! `∂f/∂u = −K⁻¹ (û K − (K(u − u*))^)`, `∂f/∂g = [0 | −K⁻¹ ê₃ Rᵀ n̂]`,
+//! `∂f/∂F = −K⁻¹ ê₃ Rᵀ`, `∂b/∂u = I`, `∂b/∂g = [0 | −K⁻¹ Rᵀ l̂]`, `∂b/∂l = −K⁻¹ Rᵀ`.
+
+use super::model::{BasePartials, Partials, Point, RobotModel};
+use super::{JacobianMethod, JacobianOptions, JacobianResult, JacobianSolver};
+use crate::{ModelError, Rod, SolveError, Wrench};
+use cosserat_lie::{Twist, so3};
+use nalgebra::{DMatrix, IsometryMatrix3, Matrix3, Translation3, Vector3};
+
+/// The rod as a [`RobotModel`] (see the module docs).
+#[derive(Clone, Debug, PartialEq)]
+pub struct RodModel {
+    rod: Rod,
+}
+
+impl RodModel {
+    /// The model of `rod`.
+    pub fn new(rod: Rod) -> Self {
+        Self { rod }
+    }
+
+    /// The rod.
+    pub fn rod(&self) -> &Rod {
+        &self.rod
+    }
+
+    fn k_inv(&self) -> Matrix3<f64> {
+        Matrix3::from_diagonal(&self.rod.stiffness().map(|k| 1.0 / k))
+    }
+}
+
+fn vec3(s: &[f64]) -> Vector3<f64> {
+    Vector3::new(s[0], s[1], s[2])
+}
+
+fn set_block(m: &mut DMatrix<f64>, r0: usize, c0: usize, b: &Matrix3<f64>) {
+    for i in 0..3 {
+        for j in 0..3 {
+            m[(r0 + i, c0 + j)] = b[(i, j)];
+        }
+    }
+}
+
+impl RobotModel for RodModel {
+    fn state_dim(&self) -> usize {
+        3
+    }
+
+    fn unknown_dim(&self) -> usize {
+        3
+    }
+
+    fn actuator_dim(&self) -> usize {
+        6
+    }
+
+    fn breakpoints(&self, _actuators: &[f64], out: &mut Vec<f64>) -> Result<(), ModelError> {
+        out.clear();
+        out.extend_from_slice(&[0.0, self.rod.length()]);
+        Ok(())
+    }
+
+    fn body_twist(&self, _segment: usize, state: &[f64]) -> Twist {
+        Twist::new(vec3(state), Vector3::z())
+    }
+
+    fn body_twist_jacobian(&self, _segment: usize, _state: &[f64], out: &mut DMatrix<f64>) {
+        for i in 0..3 {
+            out[(3 + i, i)] = 1.0;
+        }
+    }
+
+    fn base_pose(&self, _u: &[f64], q: &[f64], _w: &Wrench) -> IsometryMatrix3<f64> {
+        let v = vec3(&q[..3]);
+        let rot = so3::exp(&vec3(&q[3..6]));
+        let b = self.rod.world_from_base();
+        IsometryMatrix3::from_parts(
+            Translation3::from(rot * b.translation.vector + v),
+            rot * b.rotation,
+        )
+    }
+
+    fn base_state(&self, unknowns: &[f64], _q: &[f64], _w: &Wrench, out: &mut [f64]) {
+        out.copy_from_slice(unknowns);
+    }
+
+    fn base_partials(&self, _u: &[f64], q: &[f64], _w: &Wrench, out: &mut BasePartials) {
+        let jl = so3::left_jacobian(&vec3(&q[3..6]));
+        let vj = so3::hat(&vec3(&q[..3])) * jl;
+        set_block(&mut out.pose_wrt_actuators, 0, 0, &Matrix3::identity());
+        set_block(&mut out.pose_wrt_actuators, 0, 3, &vj);
+        set_block(&mut out.pose_wrt_actuators, 3, 3, &jl);
+        set_block(&mut out.state_wrt_unknowns, 0, 0, &Matrix3::identity());
+    }
+
+    fn derivative(&self, at: &Point<'_>, out: &mut [f64]) {
+        let u = vec3(at.state);
+        let n = self.rod.internal_force(at.s, &at.wrench.force);
+        let du = self
+            .rod
+            .curvature_rate(&u, at.world_from_body.rotation.matrix(), &n);
+        out.copy_from_slice(du.as_slice());
+    }
+
+    fn derivative_partials(&self, at: &Point<'_>, out: &mut Partials) {
+        let u = vec3(at.state);
+        let k = self.rod.stiffness();
+        let k_inv = self.k_inv();
+        let r = at.world_from_body.rotation.matrix();
+        let m_body = k.component_mul(&(u - self.rod.precurvature()));
+        let n = self.rod.internal_force(at.s, &at.wrench.force);
+        let e3 = so3::hat(&Vector3::z());
+        let fy = -k_inv * (so3::hat(&u) * Matrix3::from_diagonal(&k) - so3::hat(&m_body));
+        let fg = -k_inv * e3 * r.transpose() * so3::hat(&n);
+        let ff = -k_inv * e3 * r.transpose();
+        set_block(&mut out.wrt_state, 0, 0, &fy);
+        set_block(&mut out.wrt_pose, 0, 3, &fg);
+        set_block(&mut out.wrt_wrench, 0, 0, &ff);
+    }
+
+    fn residual(&self, at: &Point<'_>, out: &mut [f64]) {
+        let u = vec3(at.state);
+        let u_tip = self
+            .rod
+            .tip_curvature(at.world_from_body.rotation.matrix(), &at.wrench.moment);
+        out.copy_from_slice((u - u_tip).as_slice());
+    }
+
+    fn residual_partials(&self, at: &Point<'_>, out: &mut Partials) {
+        let k_inv = self.k_inv();
+        let rt = at.world_from_body.rotation.matrix().transpose();
+        set_block(&mut out.wrt_state, 0, 0, &Matrix3::identity());
+        set_block(
+            &mut out.wrt_pose,
+            0,
+            3,
+            &(-k_inv * rt * so3::hat(&at.wrench.moment)),
+        );
+        set_block(&mut out.wrt_wrench, 0, 3, &(-k_inv * rt));
+    }
+
+    fn unknown_scales(&self, out: &mut [f64]) {
+        out.fill(1.0 / self.rod.length());
+    }
+
+    fn actuator_scales(&self, out: &mut [f64]) {
+        let l = self.rod.length();
+        out.copy_from_slice(&[l, l, l, 1.0, 1.0, 1.0]);
+    }
+
+    fn wrench_scales(&self) -> [f64; 6] {
+        let l = self.rod.length();
+        let ei = self.rod.stiffness().x;
+        let f = ei / (l * l);
+        let m = ei / l;
+        [f, f, f, m, m, m]
+    }
+}
+
+/// The tip (and [`JacobianOptions::arc_lengths`]) Jacobian with respect to a world-frame twist
+/// of the base (`q = 0`) and the compliance with respect to the world-frame tip wrench, at the
+/// BVP solution for `wrench`, by `method`. The BVP is solved from the straight (precurved) rod
+/// (with load continuation if needed).
+///
+/// This is what the collocation solver's implicit-function-theorem compliance is compared
+/// with: `result.tip.compliance` (rows `[v; ω]`, columns `f_x … l_z`).
+pub fn rod_compliance(
+    rod: &Rod,
+    wrench: &Wrench,
+    method: JacobianMethod,
+    options: &JacobianOptions,
+) -> Result<JacobianResult, SolveError> {
+    let model = RodModel::new(rod.clone());
+    let mut solver = JacobianSolver::new(&model, options.clone())?;
+    solver.set_unknowns(rod.precurvature().as_slice())?;
+    solver.compute(method, &[0.0; 6], wrench)
+}

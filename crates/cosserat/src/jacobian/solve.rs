@@ -1,0 +1,593 @@
+//! The shooting BVP solve and the three Jacobian methods, over one reusable workspace.
+
+use super::fd::{assemble, boundary_solve, twist_difference};
+use super::propagation::{Columns, Propagator, Shot, ShotFailure};
+use super::{
+    DifferenceScheme, JacobianMethod, JacobianOptions, JacobianResult, JacobianStats,
+    PointSensitivity, RobotModel, ShootingJacobian,
+};
+use crate::solver::newton::{self, NewtonReport, NewtonWorkspace, NonlinearSystem};
+use crate::solver::{CONTINUATION_SCHEDULE, Termination};
+use crate::{ModelError, SolveError, Wrench};
+use nalgebra::{DMatrix, IsometryMatrix3};
+
+/// Forward-difference step (relative to the unknowns' scales) of the finite-difference shooting
+/// Jacobian.
+const SHOOTING_FD_STEP: f64 = 1e-7;
+
+/// Solves a [`RobotModel`]'s BVP by shooting and computes its Jacobians and compliance
+/// matrices; holds every buffer, so repeated calls (a control loop) reuse them.
+///
+/// Its *current unknowns* `y_u` are the last solution (zero at creation); [`Self::solve`]
+/// starts from them.
+#[derive(Clone, Debug)]
+pub struct JacobianSolver<'m, M: RobotModel + ?Sized> {
+    prop: Propagator<'m, M>,
+    options: JacobianOptions,
+    unknowns: Vec<f64>,
+    start: Vec<f64>,
+    shot: Shot,
+    probe: Shot,
+    plus: Shot,
+    minus: Shot,
+    newton_ws: NewtonWorkspace,
+    unknown_scales: Vec<f64>,
+    actuator_scales: Vec<f64>,
+    x_probe: Vec<f64>,
+    q_work: Vec<f64>,
+    u_work: Vec<f64>,
+    bvp_solves: usize,
+    newton_iterations: usize,
+}
+
+/// The shooting residual `b(y_u)` and its Jacobian `B_u`.
+struct Shooting<'a, 'm, M: RobotModel + ?Sized> {
+    prop: &'a mut Propagator<'m, M>,
+    q: &'a [f64],
+    w: &'a Wrench,
+    samples: &'a [f64],
+    mode: ShootingJacobian,
+    scales: &'a [f64],
+    shot: &'a mut Shot,
+    probe: &'a mut Shot,
+    x_probe: &'a mut Vec<f64>,
+    failure: Option<ShotFailure>,
+}
+
+impl<M: RobotModel + ?Sized> NonlinearSystem for Shooting<'_, '_, M> {
+    fn dim(&self) -> usize {
+        self.prop.m
+    }
+
+    fn evaluate(&mut self, x: &[f64], residual: &mut [f64], jacobian: Option<&mut [f64]>) {
+        let m = self.prop.m;
+        let columns = match (&jacobian, self.mode) {
+            (Some(_), ShootingJacobian::Propagation) => Columns::Unknowns,
+            _ => Columns::None,
+        };
+        if let Err(e) = self
+            .prop
+            .shoot(x, self.q, self.w, columns, self.samples, self.shot)
+        {
+            residual.fill(f64::NAN);
+            self.failure = Some(e);
+            return;
+        }
+        residual.copy_from_slice(&self.shot.residual);
+        let Some(jac) = jacobian else { return };
+        match self.mode {
+            ShootingJacobian::Propagation => {
+                for r in 0..m {
+                    for c in 0..m {
+                        jac[r * m + c] = self.shot.b[(r, c)];
+                    }
+                }
+            }
+            ShootingJacobian::FiniteDifference => {
+                for c in 0..m {
+                    self.x_probe.clear();
+                    self.x_probe.extend_from_slice(x);
+                    let h = SHOOTING_FD_STEP * self.scales[c];
+                    self.x_probe[c] += h;
+                    if let Err(e) = self.prop.shoot(
+                        self.x_probe,
+                        self.q,
+                        self.w,
+                        Columns::None,
+                        self.samples,
+                        self.probe,
+                    ) {
+                        residual.fill(f64::NAN);
+                        self.failure = Some(e);
+                        return;
+                    }
+                    for r in 0..m {
+                        jac[r * m + c] = (self.probe.residual[r] - residual[r]) / h;
+                    }
+                }
+            }
+        }
+    }
+}
+
+fn shot_error(e: ShotFailure, last: &[f64]) -> SolveError {
+    match e {
+        ShotFailure::Model(e) => SolveError::Model(e),
+        ShotFailure::Integration(_) => SolveError::DidNotConverge {
+            reason: Termination::NonFinite,
+            iterations: 0,
+            residual_norm: f64::NAN,
+            last_iterate: last.to_vec(),
+            continuation_tried: false,
+        },
+    }
+}
+
+impl<'m, M: RobotModel + ?Sized> JacobianSolver<'m, M> {
+    /// A solver for `model` with validated `options`; the current unknowns start at zero.
+    pub fn new(model: &'m M, options: JacobianOptions) -> Result<Self, ModelError> {
+        options.validate()?;
+        let prop = Propagator::new(model, options.integrator)?;
+        let (m, nq) = (prop.m, prop.nq);
+        let mut unknown_scales = vec![1.0; m];
+        model.unknown_scales(&mut unknown_scales);
+        let mut actuator_scales = vec![1.0; nq];
+        model.actuator_scales(&mut actuator_scales);
+        Ok(Self {
+            prop,
+            options,
+            unknowns: vec![0.0; m],
+            start: vec![0.0; m],
+            shot: Shot::new(),
+            probe: Shot::new(),
+            plus: Shot::new(),
+            minus: Shot::new(),
+            newton_ws: NewtonWorkspace::new(m),
+            unknown_scales,
+            actuator_scales,
+            x_probe: Vec::with_capacity(m),
+            q_work: vec![0.0; nq],
+            u_work: vec![0.0; m],
+            bvp_solves: 0,
+            newton_iterations: 0,
+        })
+    }
+
+    /// The model.
+    pub fn model(&self) -> &'m M {
+        self.prop.model
+    }
+
+    /// The options.
+    pub fn options(&self) -> &JacobianOptions {
+        &self.options
+    }
+
+    /// The current unknowns `y_u` (the last solution).
+    pub fn unknowns(&self) -> &[f64] {
+        &self.unknowns
+    }
+
+    /// Overwrites the current unknowns (e.g. a guess, or a saved solution).
+    pub fn set_unknowns(&mut self, unknowns: &[f64]) -> Result<(), ModelError> {
+        if unknowns.len() != self.unknowns.len() {
+            return Err(ModelError::InvalidParameter {
+                name: "number of unknowns",
+                value: unknowns.len() as f64,
+                requirement: "equal to the model's unknown_dim()",
+            });
+        }
+        self.unknowns.copy_from_slice(unknowns);
+        Ok(())
+    }
+
+    fn check_inputs(&self, q: &[f64], w: &Wrench) -> Result<(), ModelError> {
+        w.validate()?;
+        if q.len() != self.prop.nq {
+            return Err(ModelError::InvalidParameter {
+                name: "number of actuators",
+                value: q.len() as f64,
+                requirement: "equal to the model's actuator_dim()",
+            });
+        }
+        if let Some(v) = q.iter().find(|v| !v.is_finite()) {
+            return Err(ModelError::InvalidParameter {
+                name: "actuator value",
+                value: *v,
+                requirement: "finite",
+            });
+        }
+        Ok(())
+    }
+
+    /// One Newton solve of `b(y_u) = 0` from the current unknowns, leaving the result (or the
+    /// last iterate) in them and the last pass in `self.shot`.
+    fn newton(&mut self, q: &[f64], w: &Wrench) -> Result<NewtonReport, SolveError> {
+        self.bvp_solves += 1;
+        let mut sys = Shooting {
+            prop: &mut self.prop,
+            q,
+            w,
+            samples: &self.options.arc_lengths,
+            mode: self.options.shooting_jacobian,
+            scales: &self.unknown_scales,
+            shot: &mut self.shot,
+            probe: &mut self.probe,
+            x_probe: &mut self.x_probe,
+            failure: None,
+        };
+        let report = newton::solve(
+            &mut sys,
+            &mut self.unknowns,
+            &self.options.newton,
+            &mut self.newton_ws,
+        );
+        self.newton_iterations += report.iterations;
+        if let Some(ShotFailure::Model(e)) = sys.failure {
+            return Err(SolveError::Model(e));
+        }
+        if report.termination.converged() {
+            // The last evaluation is the accepted iterate unless a rejected trial came after it
+            // (never on convergence: convergence is tested right after an accepted step).
+            Ok(report)
+        } else {
+            Err(SolveError::DidNotConverge {
+                reason: report.termination,
+                iterations: report.iterations,
+                residual_norm: report.residual_norm,
+                last_iterate: self.unknowns.clone(),
+                continuation_tried: false,
+            })
+        }
+    }
+
+    /// Solves the BVP for actuators `q` and tip wrench `w`, warm-started from the current
+    /// unknowns; if that fails, retries from the same start with the wrench ramped in
+    /// [`CONTINUATION_SCHEDULE`] equal steps.
+    pub fn solve(&mut self, q: &[f64], w: &Wrench) -> Result<NewtonReport, SolveError> {
+        self.check_inputs(q, w)?;
+        self.start.copy_from_slice(&self.unknowns);
+        match self.newton(q, w) {
+            Ok(r) => return Ok(r),
+            Err(SolveError::DidNotConverge { .. }) => (),
+            Err(e) => return Err(e),
+        }
+        let mut last_err = None;
+        for steps in CONTINUATION_SCHEDULE {
+            self.unknowns.copy_from_slice(&self.start);
+            let mut ok = None;
+            for k in 1..=steps {
+                match self.newton(q, &w.scaled(k as f64 / steps as f64)) {
+                    Ok(r) => ok = Some(r),
+                    Err(e) => {
+                        last_err = Some(e);
+                        ok = None;
+                        break;
+                    }
+                }
+            }
+            if let Some(r) = ok {
+                return Ok(r);
+            }
+        }
+        Err(match last_err {
+            Some(SolveError::DidNotConverge {
+                reason,
+                iterations,
+                residual_norm,
+                last_iterate,
+                ..
+            }) => SolveError::DidNotConverge {
+                reason,
+                iterations,
+                residual_norm,
+                last_iterate,
+                continuation_tried: true,
+            },
+            Some(e) => e,
+            None => SolveError::DidNotConverge {
+                reason: Termination::Stalled,
+                iterations: 0,
+                residual_norm: f64::NAN,
+                last_iterate: self.unknowns.clone(),
+                continuation_tried: true,
+            },
+        })
+    }
+
+    /// [`Self::solve`] then [`Self::jacobian_at_solution`].
+    pub fn compute(
+        &mut self,
+        method: JacobianMethod,
+        q: &[f64],
+        w: &Wrench,
+    ) -> Result<JacobianResult, SolveError> {
+        let before = self.counters();
+        self.solve(q, w)?;
+        let mut r = self.jacobian_at_solution(method, q, w)?;
+        r.stats = self.stats_since(method, before);
+        Ok(r)
+    }
+
+    fn counters(&self) -> (usize, usize, usize, usize, usize) {
+        (
+            self.prop.plain_passes,
+            self.prop.augmented_passes,
+            self.bvp_solves,
+            self.newton_iterations,
+            self.prop.rhs_evaluations(),
+        )
+    }
+
+    fn stats_since(
+        &self,
+        method: JacobianMethod,
+        before: (usize, usize, usize, usize, usize),
+    ) -> JacobianStats {
+        let now = self.counters();
+        JacobianStats {
+            method,
+            ivp_integrations: now.0 - before.0,
+            augmented_integrations: now.1 - before.1,
+            bvp_solves: now.2 - before.2,
+            newton_iterations: now.3 - before.3,
+            rhs_evaluations: now.4 - before.4,
+        }
+    }
+
+    /// `J^s`, `C^s` and the point Jacobians at the tip and at the requested arc lengths, for a
+    /// configuration whose BVP the current unknowns already solve (after [`Self::solve`]).
+    /// BVP finite differences warm-start each perturbed solve from them and leave them as they
+    /// were.
+    pub fn jacobian_at_solution(
+        &mut self,
+        method: JacobianMethod,
+        q: &[f64],
+        w: &Wrench,
+    ) -> Result<JacobianResult, SolveError> {
+        self.check_inputs(q, w)?;
+        let before = self.counters();
+        let (tip, samples) = match method {
+            JacobianMethod::DerivativePropagation => self.propagation(q, w)?,
+            JacobianMethod::IvpFiniteDifferences => self.ivp_differences(q, w)?,
+            JacobianMethod::BvpFiniteDifferences => self.bvp_differences(q, w)?,
+        };
+        Ok(JacobianResult {
+            tip,
+            samples,
+            unknowns: self.unknowns.clone(),
+            stats: self.stats_since(method, before),
+        })
+    }
+
+    fn tip_arc_length(&mut self, q: &[f64]) -> Result<f64, SolveError> {
+        Ok(*self.prop.breakpoints(q)?.last().unwrap_or(&0.0))
+    }
+
+    /// Derivative propagation: one augmented pass, then eqs. 8–9.
+    fn propagation(
+        &mut self,
+        q: &[f64],
+        w: &Wrench,
+    ) -> Result<(PointSensitivity, Vec<PointSensitivity>), SolveError> {
+        let (nq, m) = (self.prop.nq, self.prop.m);
+        self.prop
+            .shoot(
+                &self.unknowns,
+                q,
+                w,
+                Columns::All,
+                &self.options.arc_lengths,
+                &mut self.shot,
+            )
+            .map_err(|e| shot_error(e, &self.unknowns))?;
+        let x = boundary_solve(&self.shot.b, nq, m)?;
+        let ell = self.tip_arc_length(q)?;
+        let tip = assemble(ell, &self.shot.tip, &self.shot.tip_e, &x, nq, m);
+        let samples = self
+            .options
+            .arc_lengths
+            .iter()
+            .enumerate()
+            .map(|(i, &s)| {
+                assemble(
+                    s,
+                    &self.shot.sample_poses[i],
+                    &self.shot.sample_e[i],
+                    &x,
+                    nq,
+                    m,
+                )
+            })
+            .collect();
+        Ok((tip, samples))
+    }
+
+    /// The step of parameter j of `z = (q, w, y_u)`.
+    fn step(&self, j: usize) -> f64 {
+        let (nq, rel) = (self.prop.nq, self.options.finite_difference.relative_step);
+        let scale = if j < nq {
+            self.actuator_scales[j]
+        } else if j < nq + 6 {
+            self.prop.model.wrench_scales()[j - nq]
+        } else {
+            self.unknown_scales[j - nq - 6]
+        };
+        rel * scale
+    }
+
+    /// `(q, w, y_u)` with parameter j moved by `delta`, into the work buffers.
+    fn perturbed(&mut self, q: &[f64], w: &Wrench, j: usize, delta: f64) -> Wrench {
+        let nq = self.prop.nq;
+        self.q_work.copy_from_slice(q);
+        self.u_work.copy_from_slice(&self.unknowns);
+        let mut wv = w.to_force_first();
+        if j < nq {
+            self.q_work[j] += delta;
+        } else if j < nq + 6 {
+            wv[j - nq] += delta;
+        } else {
+            self.u_work[j - nq - 6] += delta;
+        }
+        Wrench::from_force_first(&wv)
+    }
+
+    /// IVP finite differences (sec. IV): E and B column by column from perturbed IVPs.
+    fn ivp_differences(
+        &mut self,
+        q: &[f64],
+        w: &Wrench,
+    ) -> Result<(PointSensitivity, Vec<PointSensitivity>), SolveError> {
+        let (nq, m) = (self.prop.nq, self.prop.m);
+        let nz = nq + 6 + m;
+        let ns = self.options.arc_lengths.len();
+        let samples = std::mem::take(&mut self.options.arc_lengths);
+        let result = (|| {
+            self.prop
+                .shoot(
+                    &self.unknowns,
+                    q,
+                    w,
+                    Columns::None,
+                    &samples,
+                    &mut self.shot,
+                )
+                .map_err(|e| shot_error(e, &self.unknowns))?;
+            let mut b = DMatrix::zeros(m, nz);
+            let mut e_tip = DMatrix::zeros(6, nz);
+            let mut e_samples = vec![DMatrix::zeros(6, nz); ns];
+            let central = self.options.finite_difference.scheme == DifferenceScheme::Central;
+            for j in 0..nz {
+                let h = self.step(j);
+                let wp = self.perturbed(q, w, j, h);
+                self.prop
+                    .shoot(
+                        &self.u_work,
+                        &self.q_work,
+                        &wp,
+                        Columns::None,
+                        &samples,
+                        &mut self.plus,
+                    )
+                    .map_err(|e| shot_error(e, &self.unknowns))?;
+                let minus = if central {
+                    let wm = self.perturbed(q, w, j, -h);
+                    self.prop
+                        .shoot(
+                            &self.u_work,
+                            &self.q_work,
+                            &wm,
+                            Columns::None,
+                            &samples,
+                            &mut self.minus,
+                        )
+                        .map_err(|e| shot_error(e, &self.unknowns))?;
+                    &self.minus
+                } else {
+                    &self.shot
+                };
+                let d = if central { 2.0 * h } else { h };
+                let col = twist_difference(&self.plus.tip, &minus.tip, &self.shot.tip, d);
+                e_tip.column_mut(j).copy_from(&col);
+                for i in 0..ns {
+                    let col = twist_difference(
+                        &self.plus.sample_poses[i],
+                        &minus.sample_poses[i],
+                        &self.shot.sample_poses[i],
+                        d,
+                    );
+                    e_samples[i].column_mut(j).copy_from(&col);
+                }
+                for r in 0..m {
+                    b[(r, j)] = (self.plus.residual[r] - minus.residual[r]) / d;
+                }
+            }
+            let x = boundary_solve(&b, nq, m)?;
+            let ell = self.tip_arc_length(q)?;
+            let tip = assemble(ell, &self.shot.tip, &e_tip, &x, nq, m);
+            let out = samples
+                .iter()
+                .enumerate()
+                .map(|(i, &s)| assemble(s, &self.shot.sample_poses[i], &e_samples[i], &x, nq, m))
+                .collect();
+            Ok((tip, out))
+        })();
+        self.options.arc_lengths = samples;
+        result
+    }
+
+    /// BVP finite differences (eq. 4): the BVP re-solved for each perturbed `q_i`, `w_i`.
+    fn bvp_differences(
+        &mut self,
+        q: &[f64],
+        w: &Wrench,
+    ) -> Result<(PointSensitivity, Vec<PointSensitivity>), SolveError> {
+        let nq = self.prop.nq;
+        let ns = self.options.arc_lengths.len();
+        let nominal_unknowns = self.unknowns.clone();
+        self.prop
+            .shoot(
+                &self.unknowns,
+                q,
+                w,
+                Columns::None,
+                &self.options.arc_lengths,
+                &mut self.shot,
+            )
+            .map_err(|e| shot_error(e, &self.unknowns))?;
+        let nominal_tip = self.shot.tip;
+        let nominal_samples: Vec<IsometryMatrix3<f64>> = self.shot.sample_poses.clone();
+        let central = self.options.finite_difference.scheme == DifferenceScheme::Central;
+        let mut cols_tip = DMatrix::zeros(6, nq + 6);
+        let mut cols_samples = vec![DMatrix::zeros(6, nq + 6); ns];
+        let result = (|| {
+            for j in 0..nq + 6 {
+                let h = self.step(j);
+                let wp = self.perturbed(q, w, j, h);
+                let qp = self.q_work.clone();
+                self.unknowns.copy_from_slice(&nominal_unknowns);
+                self.newton(&qp, &wp)?;
+                std::mem::swap(&mut self.plus, &mut self.shot);
+                if central {
+                    let wm = self.perturbed(q, w, j, -h);
+                    let qm = self.q_work.clone();
+                    self.unknowns.copy_from_slice(&nominal_unknowns);
+                    self.newton(&qm, &wm)?;
+                    std::mem::swap(&mut self.minus, &mut self.shot);
+                }
+                let d = if central { 2.0 * h } else { h };
+                let (minus_tip, minus_samples) = if central {
+                    (&self.minus.tip, &self.minus.sample_poses)
+                } else {
+                    (&nominal_tip, &nominal_samples)
+                };
+                let col = twist_difference(&self.plus.tip, minus_tip, &nominal_tip, d);
+                cols_tip.column_mut(j).copy_from(&col);
+                for i in 0..ns {
+                    let col = twist_difference(
+                        &self.plus.sample_poses[i],
+                        &minus_samples[i],
+                        &nominal_samples[i],
+                        d,
+                    );
+                    cols_samples[i].column_mut(j).copy_from(&col);
+                }
+            }
+            Ok::<(), SolveError>(())
+        })();
+        self.unknowns.copy_from_slice(&nominal_unknowns);
+        result?;
+        // Direct differences give J and C without eqs. 8–9: assemble with an empty E_u.
+        let zero_x = DMatrix::zeros(0, nq + 6);
+        let ell = self.tip_arc_length(q)?;
+        let tip = assemble(ell, &nominal_tip, &cols_tip, &zero_x, nq, 0);
+        let samples = self
+            .options
+            .arc_lengths
+            .iter()
+            .enumerate()
+            .map(|(i, &s)| assemble(s, &nominal_samples[i], &cols_samples[i], &zero_x, nq, 0))
+            .collect();
+        Ok((tip, samples))
+    }
+}
