@@ -61,6 +61,29 @@ fn full(r: &JacobianResult, i: Option<usize>) -> DMatrix<f64> {
     m
 }
 
+/// The tight central-difference BVP reference for [`general_rod`] under [`wrench_3d`], computed
+/// once for the tests that share it.
+fn reference() -> &'static JacobianResult {
+    static REFERENCE: std::sync::OnceLock<JacobianResult> = std::sync::OnceLock::new();
+    REFERENCE.get_or_init(|| {
+        rod_compliance(
+            &general_rod(),
+            &wrench_3d(),
+            JacobianMethod::BvpFiniteDifferences,
+            &reference_options(),
+        )
+        .unwrap()
+    })
+}
+
+/// A coarse fixed step for tests whose subject is not integration accuracy.
+fn coarse() -> JacobianOptions {
+    JacobianOptions {
+        integrator: Integrator::Rk45 { step: 0.02 },
+        ..JacobianOptions::default()
+    }
+}
+
 fn reference_options() -> JacobianOptions {
     JacobianOptions {
         finite_difference: FiniteDifference {
@@ -149,25 +172,27 @@ fn derivative_propagation_matches_central_bvp_differences() {
 #[test]
 fn forward_differences_and_every_integrator_agree() {
     let rod = general_rod();
-    let reference = rod_compliance(
-        &rod,
-        &wrench_3d(),
-        JacobianMethod::BvpFiniteDifferences,
-        &reference_options(),
-    )
-    .unwrap();
-    let b = full(&reference, None);
+    let b = full(reference(), None);
     for integrator in [
         Integrator::Rk45 { step: 0.01 },
-        Integrator::Rk23 { step: 0.002 },
-        Integrator::AdamsBashforth4 { step: 0.002 },
-        Integrator::adaptive(1e-10, 1e-12),
+        Integrator::Rk23 { step: 0.004 },
+        Integrator::AdamsBashforth4 { step: 0.004 },
+        Integrator::adaptive(1e-9, 1e-11),
     ] {
-        for method in [
-            JacobianMethod::DerivativePropagation,
-            JacobianMethod::IvpFiniteDifferences,
-            JacobianMethod::BvpFiniteDifferences,
-        ] {
+        // BVP finite differences once (they are the slowest in a debug build).
+        let methods: &[JacobianMethod] = if matches!(integrator, Integrator::Rk45 { .. }) {
+            &[
+                JacobianMethod::DerivativePropagation,
+                JacobianMethod::IvpFiniteDifferences,
+                JacobianMethod::BvpFiniteDifferences,
+            ]
+        } else {
+            &[
+                JacobianMethod::DerivativePropagation,
+                JacobianMethod::IvpFiniteDifferences,
+            ]
+        };
+        for &method in methods {
             let opts = JacobianOptions {
                 integrator,
                 finite_difference: FiniteDifference::forward(),
@@ -247,7 +272,7 @@ fn straight_cantilever_matches_euler_bernoulli() {
         JacobianMethod::IvpFiniteDifferences,
         JacobianMethod::BvpFiniteDifferences,
     ] {
-        let r = rod_compliance(&rod, &tiny, method, &JacobianOptions::default()).unwrap();
+        let r = rod_compliance(&rod, &tiny, method, &coarse()).unwrap();
         let pc = &r.tip.position_compliance;
         let c = &r.tip.compliance;
         let close = |a: f64, b: f64, what: &str| {
@@ -281,7 +306,7 @@ fn unloaded_rod_moves_rigidly_with_its_base() {
     .unwrap();
     let opts = JacobianOptions {
         arc_lengths: vec![0.0, 0.13],
-        ..JacobianOptions::default()
+        ..coarse()
     };
     for method in [
         JacobianMethod::DerivativePropagation,

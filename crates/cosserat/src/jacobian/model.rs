@@ -69,10 +69,10 @@ impl Partials {
 
     /// Sets every entry to zero.
     pub fn clear(&mut self) {
-        self.wrt_state.fill(0.0);
-        self.wrt_pose.fill(0.0);
-        self.wrt_actuators.fill(0.0);
-        self.wrt_wrench.fill(0.0);
+        self.wrt_state.as_mut_slice().fill(0.0);
+        self.wrt_pose.as_mut_slice().fill(0.0);
+        self.wrt_actuators.as_mut_slice().fill(0.0);
+        self.wrt_wrench.as_mut_slice().fill(0.0);
     }
 }
 
@@ -117,7 +117,7 @@ impl BasePartials {
             &mut self.state_wrt_actuators,
             &mut self.state_wrt_wrench,
         ] {
-            m.fill(0.0);
+            m.as_mut_slice().fill(0.0);
         }
     }
 }

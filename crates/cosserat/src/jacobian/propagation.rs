@@ -83,11 +83,26 @@ impl Layout {
     fn e_offset(&self) -> usize {
         3 + self.n
     }
+    /// Row stride of E and V (the column count; padding to SIMD width measured no faster).
+    fn stride(&self) -> usize {
+        self.count()
+    }
     fn v_offset(&self) -> usize {
-        3 + self.n + 6 * self.count()
+        3 + self.n + 6 * self.stride()
     }
     fn dim(&self) -> usize {
-        3 + self.n + (6 + self.n) * self.count()
+        3 + self.n + (6 + self.n) * self.stride()
+    }
+    /// Index of `E[r, j]`: E and V are stored row by row (a row holds one component for every
+    /// column), so the column updates of the right-hand side are long, vectorisable axpys.
+    #[inline]
+    fn e(&self, r: usize, j: usize) -> usize {
+        self.e_offset() + r * self.stride() + j
+    }
+    /// Index of `V[r, j]`.
+    #[inline]
+    fn v(&self, r: usize, j: usize) -> usize {
+        self.v_offset() + r * self.stride() + j
     }
 }
 
@@ -210,7 +225,7 @@ impl<M: RobotModel + ?Sized> LieSystem for Rhs<'_, M> {
         }
         self.fp.clear();
         self.model.derivative_partials(&at, self.fp);
-        self.xi_y.fill(0.0);
+        self.xi_y.as_mut_slice().fill(0.0);
         self.model.body_twist_jacobian(self.segment, y, self.xi_y);
         // A = Ad_g ∂ξ/∂y: column c is (R a + p × R b, R b) for ∂ξ/∂y_c = (a, b).
         for c in 0..n {
@@ -221,57 +236,62 @@ impl<M: RobotModel + ?Sized> LieSystem for Rhs<'_, M> {
             self.a[6 * c..6 * c + 3].copy_from_slice(top.as_slice());
             self.a[6 * c + 3..6 * c + 6].copy_from_slice(rb.as_slice());
         }
-        let (eo, vo) = (self.layout.e_offset(), self.layout.v_offset());
-        let fy = &self.fp.wrt_state;
-        let fg = &self.fp.wrt_pose;
-        for j in 0..cols {
-            let v = &x[vo + n * j..vo + n * (j + 1)];
-            let e = &x[eo + 6 * j..eo + 6 * (j + 1)];
-            // E_j′ = A V_j
-            let de = &mut dx[eo + 6 * j..eo + 6 * (j + 1)];
+        // Row-wise updates over all columns j at once:
+        //   dE[r, :] = Σ_c A[r, c] V[c, :]
+        //   dV[r, :] = ∂f/∂z[r, :] + Σ_c f_y[r, c] V[c, :] + Σ_c f_g[r, c] E[c, :]
+        let eo = self.layout.e_offset();
+        let cols = self.layout.stride();
+        let (e_rows, v_rows) = x[eo..].split_at(6 * cols);
+        let (de_rows, dv_rows) = dx[eo..].split_at_mut(6 * cols);
+        for r6 in 0..6 {
+            let de = &mut de_rows[r6 * cols..(r6 + 1) * cols];
             de.fill(0.0);
             for c in 0..n {
-                let vc = v[c];
-                if vc != 0.0 {
-                    for r6 in 0..6 {
-                        de[r6] += self.a[6 * c + r6] * vc;
-                    }
-                }
-            }
-            // V_j′ = f_y V_j + f_g E_j + ∂f/∂z_j
-            let dv = &mut dx[vo + n * j..vo + n * (j + 1)];
-            match self.layout.param(j) {
-                Param::Actuator(i) => {
-                    for (k, d) in dv.iter_mut().enumerate() {
-                        *d = self.fp.wrt_actuators[(k, i)];
-                    }
-                }
-                Param::Wrench(i) => {
-                    for (k, d) in dv.iter_mut().enumerate() {
-                        *d = self.fp.wrt_wrench[(k, i)];
-                    }
-                }
-                Param::Unknown(_) => dv.fill(0.0),
-            }
-            for c in 0..n {
-                let vc = v[c];
-                if vc != 0.0 {
-                    let col = fy.column(c);
-                    for (d, f) in dv.iter_mut().zip(col.iter()) {
-                        *d += f * vc;
-                    }
-                }
-            }
-            for c in 0..6 {
-                let ec = e[c];
-                if ec != 0.0 {
-                    let col = fg.column(c);
-                    for (d, f) in dv.iter_mut().zip(col.iter()) {
-                        *d += f * ec;
-                    }
+                let a = self.a[6 * c + r6];
+                if a != 0.0 {
+                    axpy(de, a, &v_rows[c * cols..(c + 1) * cols]);
                 }
             }
         }
+        let fy = self.fp.wrt_state.as_slice();
+        let fg = self.fp.wrt_pose.as_slice();
+        let nq = self.layout.nq;
+        for r in 0..n {
+            let dv = &mut dv_rows[r * cols..(r + 1) * cols];
+            if self.layout.columns == Columns::All {
+                let fq = self.fp.wrt_actuators.as_slice();
+                let fw = self.fp.wrt_wrench.as_slice();
+                for i in 0..nq {
+                    dv[i] = fq[i * n + r];
+                }
+                for i in 0..6 {
+                    dv[nq + i] = fw[i * n + r];
+                }
+                dv[nq + 6..].fill(0.0);
+            } else {
+                dv.fill(0.0);
+            }
+            for c in 0..n {
+                let f = fy[c * n + r];
+                if f != 0.0 {
+                    axpy(dv, f, &v_rows[c * cols..(c + 1) * cols]);
+                }
+            }
+            for c in 0..6 {
+                let f = fg[c * n + r];
+                if f != 0.0 {
+                    axpy(dv, f, &e_rows[c * cols..(c + 1) * cols]);
+                }
+            }
+        }
+    }
+}
+
+/// `y += a x`.
+#[inline]
+fn axpy(y: &mut [f64], a: f64, x: &[f64]) {
+    for (yi, xi) in y.iter_mut().zip(x) {
+        *yi += a * xi;
     }
 }
 
@@ -423,7 +443,6 @@ impl<'m, M: RobotModel + ?Sized> Propagator<'m, M> {
                 };
                 self.model.derivative(&at, &mut self.f_minus);
             }
-            let (eo, vo) = (layout.e_offset(), layout.v_offset());
             for j in 0..cols {
                 let (pose_col, state_col, sig) = match layout.param(j) {
                     Param::Actuator(i) => (
@@ -443,10 +462,10 @@ impl<'m, M: RobotModel + ?Sized> Propagator<'m, M> {
                     ),
                 };
                 for r6 in 0..6 {
-                    self.x[eo + 6 * j + r6] = pose_col[r6] - adxi[r6] * sig;
+                    self.x[layout.e(r6, j)] = pose_col[r6] - adxi[r6] * sig;
                 }
                 for k in 0..n {
-                    self.x[vo + n * j + k] = state_col[k] - self.f_minus[k] * sig;
+                    self.x[layout.v(k, j)] = state_col[k] - self.f_minus[k] * sig;
                 }
             }
         }
@@ -536,16 +555,15 @@ impl<'m, M: RobotModel + ?Sized> Propagator<'m, M> {
                 adxi = adjoint_twist(&tip, &self.model.body_twist(last, y));
                 self.model.derivative(&at, &mut self.f_minus);
             }
-            let (eo, vo) = (layout.e_offset(), layout.v_offset());
             for j in 0..cols {
-                let e = &self.x[eo + 6 * j..eo + 6 * (j + 1)];
-                let v = &self.x[vo + n * j..vo + n * (j + 1)];
+                let e = |r: usize| self.x[layout.e(r, j)];
+                let v = |r: usize| self.x[layout.v(r, j)];
                 let sig = match layout.param(j) {
                     Param::Actuator(i) => self.sigma[i],
                     _ => 0.0,
                 };
                 for r6 in 0..6 {
-                    out.tip_e[(r6, j)] = e[r6] + adxi[r6] * sig;
+                    out.tip_e[(r6, j)] = e(r6) + adxi[r6] * sig;
                 }
                 for r in 0..m {
                     let mut acc = match layout.param(j) {
@@ -554,10 +572,10 @@ impl<'m, M: RobotModel + ?Sized> Propagator<'m, M> {
                         Param::Unknown(_) => 0.0,
                     };
                     for c in 0..n {
-                        acc += self.bp.wrt_state[(r, c)] * (v[c] + self.f_minus[c] * sig);
+                        acc += self.bp.wrt_state[(r, c)] * (v(c) + self.f_minus[c] * sig);
                     }
                     for c in 0..6 {
-                        acc += self.bp.wrt_pose[(r, c)] * (e[c] + adxi[c] * sig);
+                        acc += self.bp.wrt_pose[(r, c)] * (e(c) + adxi[c] * sig);
                     }
                     out.b[(r, j)] = acc;
                 }
@@ -572,10 +590,9 @@ impl<'m, M: RobotModel + ?Sized> Propagator<'m, M> {
 
     fn record(&self, idx: usize, rotation: &Matrix3<f64>, layout: Layout, out: &mut Shot) {
         out.sample_poses[idx] = pose_of(rotation, Vector3::new(self.x[0], self.x[1], self.x[2]));
-        let eo = layout.e_offset();
         for j in 0..layout.count() {
             for r6 in 0..6 {
-                out.sample_e[idx][(r6, j)] = self.x[eo + 6 * j + r6];
+                out.sample_e[idx][(r6, j)] = self.x[layout.e(r6, j)];
             }
         }
     }
@@ -627,7 +644,6 @@ impl<'m, M: RobotModel + ?Sized> Propagator<'m, M> {
                 self.f_minus.fill(0.0);
                 self.f_plus.fill(0.0);
             }
-            let (eo, vo) = (layout.e_offset(), layout.v_offset());
             for j in 0..cols {
                 let sig = match layout.param(j) {
                     Param::Actuator(i) => self.sigma[i],
@@ -635,10 +651,10 @@ impl<'m, M: RobotModel + ?Sized> Propagator<'m, M> {
                 };
                 let mut ehat = Vector6::zeros();
                 for r6 in 0..6 {
-                    ehat[r6] = self.x[eo + 6 * j + r6] + ad_minus[r6] * sig;
+                    ehat[r6] = self.x[layout.e(r6, j)] + ad_minus[r6] * sig;
                 }
                 for c in 0..n {
-                    self.vhat[c] = self.x[vo + n * j + c] + self.f_minus[c] * sig;
+                    self.vhat[c] = self.x[layout.v(c, j)] + self.f_minus[c] * sig;
                 }
                 for r in 0..n {
                     let mut acc = match layout.param(j) {
@@ -652,10 +668,10 @@ impl<'m, M: RobotModel + ?Sized> Propagator<'m, M> {
                     for c in 0..6 {
                         acc += self.tp.wrt_pose[(r, c)] * ehat[c];
                     }
-                    self.x[vo + n * j + r] = acc - self.f_plus[r] * sig;
+                    self.x[layout.v(r, j)] = acc - self.f_plus[r] * sig;
                 }
                 for r6 in 0..6 {
-                    self.x[eo + 6 * j + r6] = ehat[r6] - ad_plus[r6] * sig;
+                    self.x[layout.e(r6, j)] = ehat[r6] - ad_plus[r6] * sig;
                 }
             }
         }
