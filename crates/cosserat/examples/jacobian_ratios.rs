@@ -56,8 +56,62 @@ fn main() {
         }
     }
     let repeats = 30;
+    let cpu = std::fs::read_to_string("/proc/cpuinfo")
+        .ok()
+        .and_then(|t| {
+            t.lines()
+                .find(|l| l.starts_with("model name"))
+                .map(|l| l.split(':').nth(1).unwrap_or("").trim().to_string())
+        })
+        .unwrap_or_else(|| std::env::consts::ARCH.to_string());
+    let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
+    println!("# machine: {cpu}, {threads} hardware threads (single-threaded timings)");
+
+    // Accuracy at the default tight setting: derivative propagation against central BVP
+    // differences (relative Frobenius norm of [J | C] at the tip), worst over the configurations.
+    let tight = JacobianOptions::default();
+    let mut worst = 0.0f64;
+    for w in &wrenches {
+        let mut s = JacobianSolver::new(&model, tight.clone()).expect("options");
+        let dp = s
+            .compute(JacobianMethod::DerivativePropagation, &q, w)
+            .expect("solves");
+        let bvp = s
+            .jacobian_at_solution(JacobianMethod::BvpFiniteDifferences, &q, w)
+            .expect("solves");
+        let stack = |r: &cosserat::jacobian::JacobianResult| {
+            let mut m = DMatrix::zeros(6, 12);
+            m.columns_mut(0, 6).copy_from(&r.tip.jacobian);
+            m.columns_mut(6, 6).copy_from(&r.tip.compliance);
+            m
+        };
+        let (a, b) = (stack(&dp), stack(&bvp));
+        worst = worst.max((&a - &b).norm() / b.norm());
+    }
     println!(
-        "# Jacobian cost ratios (single rod, {} configurations × {repeats} repeats)",
+        "# accuracy: DP vs central BVP-FD (rel. step 1e-4), {}, step 1 mm: worst ‖Δ[J C]‖_F/‖[J C]‖_F = {worst:.2e}",
+        tight.integrator.name()
+    );
+    let rod = model.rod();
+    let (l, ei) = (rod.length(), rod.stiffness().x);
+    let tiny = Wrench::new(Vector3::new(1e-7, 0.0, 0.0), Vector3::zeros());
+    let eb = cosserat::jacobian::rod_compliance(
+        rod,
+        &tiny,
+        JacobianMethod::DerivativePropagation,
+        &tight,
+    )
+    .expect("solves");
+    let rel = |a: f64, b: f64| (a - b).abs() / b.abs();
+    println!(
+        "# Euler–Bernoulli (tiny load), DP: ∂p_x/∂f_x rel. err {:.1e}, ∂θ_y/∂f_x {:.1e}, ∂θ_y/∂l_y {:.1e}",
+        rel(eb.tip.position_compliance[(0, 0)], l.powi(3) / (3.0 * ei)),
+        rel(eb.tip.compliance[(4, 0)], l * l / (2.0 * ei)),
+        rel(eb.tip.compliance[(4, 4)], l / ei),
+    );
+
+    println!(
+        "# Jacobian cost ratios (single rod, {} configurations × {repeats} rounds)",
         wrenches.len()
     );
     println!(
@@ -93,49 +147,65 @@ fn main() {
                     .expect("options");
             let mut dp_newton = JacobianSolver::new(&model, options(ShootingJacobian::Propagation))
                 .expect("options");
-            let mut times = [Vec::new(), Vec::new(), Vec::new(), Vec::new()];
-            let mut worst_dp_vs_ivp = 0.0f64;
+            // Solve every configuration once (not timed), keeping each solver's unknowns.
+            let mut solved = Vec::new();
             for w in &wrenches {
-                for s in [&mut fd_newton, &mut dp_newton] {
+                let mut pair = [Vec::new(), Vec::new()];
+                for (k, s) in [&mut dp_newton, &mut fd_newton].into_iter().enumerate() {
                     s.set_unknowns(&[0.0; 3]).expect("size");
                     s.solve(&q, w).expect("configuration solves");
+                    pair[k] = s.unknowns().to_vec();
                 }
-                let mut results: Vec<DMatrix<f64>> = Vec::new();
-                for (k, (which, method)) in [
-                    (0usize, JacobianMethod::DerivativePropagation),
-                    (1, JacobianMethod::IvpFiniteDifferences),
-                    (1, JacobianMethod::BvpFiniteDifferences),
-                    (0, JacobianMethod::BvpFiniteDifferences),
-                ]
-                .into_iter()
-                .enumerate()
-                {
+                solved.push(pair);
+            }
+            // As in the paper's Table II, each method computes the Jacobian at every
+            // configuration in turn; the mean time per Jacobian of such a round is one sample,
+            // and rounds of the four computations alternate so that machine noise hits them
+            // alike. Reported: the median over rounds.
+            let plan = [
+                (0usize, JacobianMethod::DerivativePropagation),
+                (1, JacobianMethod::IvpFiniteDifferences),
+                (1, JacobianMethod::BvpFiniteDifferences),
+                (0, JacobianMethod::BvpFiniteDifferences),
+            ];
+            let mut times = [Vec::new(), Vec::new(), Vec::new(), Vec::new()];
+            let mut worst_dp_vs_ivp = 0.0f64;
+            let mut tips: Vec<Vec<DMatrix<f64>>> = vec![Vec::new(); 4];
+            for round in 0..repeats {
+                for (k, &(which, method)) in plan.iter().enumerate() {
                     let solver = if which == 0 {
                         &mut dp_newton
                     } else {
                         &mut fd_newton
                     };
-                    let mut last = None;
-                    for _ in 0..repeats {
+                    let mut total = 0.0;
+                    for (c, w) in wrenches.iter().enumerate() {
+                        solver.set_unknowns(&solved[c][which]).expect("size");
                         let t = Instant::now();
                         let r = solver
                             .jacobian_at_solution(method, &q, w)
                             .expect("jacobian");
-                        times[k].push(t.elapsed().as_secs_f64() * 1e6);
-                        last = Some(r);
+                        total += t.elapsed().as_secs_f64();
+                        if round == 0 {
+                            let mut m = DMatrix::zeros(6, 12);
+                            m.columns_mut(0, 6).copy_from(&r.tip.jacobian);
+                            m.columns_mut(6, 6).copy_from(&r.tip.compliance);
+                            tips[k].push(m);
+                        }
                     }
-                    let r = last.expect("repeats > 0");
-                    let mut m = DMatrix::zeros(6, 12);
-                    m.columns_mut(0, 6).copy_from(&r.tip.jacobian);
-                    m.columns_mut(6, 6).copy_from(&r.tip.compliance);
-                    results.push(m);
+                    times[k].push(total / wrenches.len() as f64 * 1e6);
                 }
-                worst_dp_vs_ivp =
-                    worst_dp_vs_ivp.max((&results[0] - &results[1]).norm() / results[1].norm());
             }
+            for c in 0..wrenches.len() {
+                worst_dp_vs_ivp =
+                    worst_dp_vs_ivp.max((&tips[0][c] - &tips[1][c]).norm() / tips[1][c].norm());
+            }
+            let minima = times
+                .clone()
+                .map(|v| v.into_iter().fold(f64::INFINITY, f64::min));
             let [dp, ivp, bvp, bvp_star] = times.map(median);
             println!(
-                "{:<42} {:>9} {:>12.1} {:>12.1} {:>12.1} {:>9.2} {:>9.2} {:>12.1} {:>9.2}   (DP vs IVP-FD: {:.1e})",
+                "{:<42} {:>9} {:>12.1} {:>12.1} {:>12.1} {:>9.2} {:>9.2} {:>12.1} {:>9.2}   (minima: {:.2}, {:.2}, {:.2}; DP vs IVP-FD: {:.1e})",
                 integrator.name(),
                 step,
                 dp,
@@ -145,12 +215,17 @@ fn main() {
                 bvp / dp,
                 bvp_star,
                 bvp_star / dp,
+                minima[1] / minima[0],
+                minima[2] / minima[0],
+                minima[3] / minima[0],
                 worst_dp_vs_ivp
             );
         }
     }
     println!(
-        "# BVP-FD: Newton Jacobian by forward differences (m extra IVPs); BVP-FD*: B_u by propagation."
+        "# BVP-FD: Newton Jacobian by forward differences (m extra IVPs); BVP-FD*: B_u by propagation.\n\
+         # ratios are of the medians over rounds; 'minima' gives IVP/DP, BVP/DP, BVP*/DP from the\n\
+         # fastest round of each (the estimate least affected by other load on the machine)."
     );
     println!("# paper (Table II, CTR, MATLAB): IVP/DP ≈ 3.3–4, BVP/DP ≈ 19–23");
 }

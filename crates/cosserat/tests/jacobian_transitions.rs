@@ -12,7 +12,8 @@ use cosserat::{ModelError, Wrench};
 use cosserat_lie::{Twist, so3};
 use nalgebra::{DMatrix, IsometryMatrix3, Matrix3, Rotation3, Translation3, Vector3};
 
-/// A rod whose stiffness and precurvature step at `s_t = q₀`, with its tip at `ℓ = q₁` and a
+/// A rod whose stiffness and precurvature step at `s_t = q₀`, with its tip at `ℓ = q₁`, its
+/// base (the identity pose) at `s₀ = q₂` (a base that moves along s), and a
 /// distributed force `f_d`: `u′ = −K_k⁻¹(û K_k (u − u*_k) + ê₃ Rᵀ n)`, `n = F + f_d (ℓ − s)`;
 /// moment continuity at `s_t`: `u⁺ = u*₂ + K₂⁻¹ K₁ (u⁻ − u*₁)`; tip: `u = u*₂ + K₂⁻¹ Rᵀ l`.
 struct SteppedRod {
@@ -61,10 +62,10 @@ impl RobotModel for SteppedRod {
         3
     }
     fn actuator_dim(&self) -> usize {
-        2
+        3
     }
     fn breakpoints(&self, q: &[f64], out: &mut Vec<f64>) -> Result<(), ModelError> {
-        if !(q[0] > 0.0 && q[1] > q[0]) {
+        if !(q[0] > q[2] && q[1] > q[0]) {
             return Err(ModelError::InvalidParameter {
                 name: "transition arc length",
                 value: q[0],
@@ -72,14 +73,14 @@ impl RobotModel for SteppedRod {
             });
         }
         out.clear();
-        out.extend_from_slice(&[0.0, q[0], q[1]]);
+        out.extend_from_slice(&[q[2], q[0], q[1]]);
         Ok(())
     }
     fn breakpoint_gradient(&self, k: usize, _q: &[f64], gradient: &mut [f64]) {
-        if k == 1 {
-            gradient[0] = 1.0;
-        } else if k == 2 {
-            gradient[1] = 1.0;
+        match k {
+            0 => gradient[2] = 1.0,
+            1 => gradient[0] = 1.0,
+            _ => gradient[1] = 1.0,
         }
     }
     fn body_twist(&self, _segment: usize, y: &[f64]) -> Twist {
@@ -167,7 +168,7 @@ impl RobotModel for SteppedRod {
     }
 }
 
-const Q: [f64; 2] = [0.08, 0.2];
+const Q: [f64; 3] = [0.08, 0.2, -0.01];
 
 fn wrench() -> Wrench {
     Wrench::new(
@@ -178,9 +179,9 @@ fn wrench() -> Wrench {
 
 fn stack(r: &JacobianResult, i: Option<usize>) -> DMatrix<f64> {
     let p = i.map_or(&r.tip, |i| &r.samples[i]);
-    let mut m = DMatrix::zeros(6, 8);
-    m.columns_mut(0, 2).copy_from(&p.jacobian);
-    m.columns_mut(2, 6).copy_from(&p.compliance);
+    let mut m = DMatrix::zeros(6, 9);
+    m.columns_mut(0, 3).copy_from(&p.jacobian);
+    m.columns_mut(3, 6).copy_from(&p.compliance);
     m
 }
 
@@ -250,7 +251,7 @@ fn moving_transition_and_tip_match_bvp_differences() {
 fn invalid_actuators_are_reported() {
     let model = SteppedRod::new();
     let mut solver = JacobianSolver::new(&model, JacobianOptions::default()).unwrap();
-    let err = solver.solve(&[0.3, 0.2], &wrench()).unwrap_err();
+    let err = solver.solve(&[0.3, 0.2, 0.0], &wrench()).unwrap_err();
     assert!(
         matches!(
             err,

@@ -245,12 +245,23 @@ impl<M: RobotModel + ?Sized> LieSystem for Rhs<'_, M> {
         let (de_rows, dv_rows) = dx[eo..].split_at_mut(6 * cols);
         for r6 in 0..6 {
             let de = &mut de_rows[r6 * cols..(r6 + 1) * cols];
-            de.fill(0.0);
+            let mut assigned = false;
             for c in 0..n {
                 let a = self.a[6 * c + r6];
                 if a != 0.0 {
-                    axpy(de, a, &v_rows[c * cols..(c + 1) * cols]);
+                    let v = &v_rows[c * cols..(c + 1) * cols];
+                    if assigned {
+                        axpy(de, a, v);
+                    } else {
+                        for (d, vi) in de.iter_mut().zip(v) {
+                            *d = a * vi;
+                        }
+                        assigned = true;
+                    }
                 }
+            }
+            if !assigned {
+                de.fill(0.0);
             }
         }
         let fy = self.fp.wrt_state.as_slice();

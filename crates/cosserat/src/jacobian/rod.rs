@@ -117,19 +117,32 @@ impl RobotModel for RodModel {
     }
 
     fn derivative_partials(&self, at: &Point<'_>, out: &mut Partials) {
+        // Written out entry by entry (K diagonal, ê₃ a row swap) — this runs at every stage of
+        // derivative propagation.
         let u = vec3(at.state);
         let k = self.rod.stiffness();
-        let k_inv = self.k_inv();
         let r = at.world_from_body.rotation.matrix();
-        let m_body = k.component_mul(&(u - self.rod.precurvature()));
+        let m = k.component_mul(&(u - self.rod.precurvature()));
         let n = self.rod.internal_force(at.s, &at.wrench.force);
-        let e3 = so3::hat(&Vector3::z());
-        let fy = -k_inv * (so3::hat(&u) * Matrix3::from_diagonal(&k) - so3::hat(&m_body));
-        let fg = -k_inv * e3 * r.transpose() * so3::hat(&n);
-        let ff = -k_inv * e3 * r.transpose();
-        set_block(&mut out.wrt_state, 0, 0, &fy);
-        set_block(&mut out.wrt_pose, 0, 3, &fg);
-        set_block(&mut out.wrt_wrench, 0, 0, &ff);
+        // ∂f/∂u = −K⁻¹ (û K − m̂)
+        let uk = so3::hat(&u) * Matrix3::from_diagonal(&k) - so3::hat(&m);
+        for i in 0..3 {
+            for j in 0..3 {
+                out.wrt_state[(i, j)] = -uk[(i, j)] / k[i];
+            }
+        }
+        // ∂f/∂F = −K⁻¹ ê₃ Rᵀ: rows (R e₂)ᵀ/k₁, −(R e₁)ᵀ/k₂, 0; ∂f/∂ω = (∂f/∂F) n̂, row-wise
+        // `a n̂ = (a × n)ᵀ`.
+        let row0 = r.column(1).into_owned() / k[0];
+        let row1 = -r.column(0).into_owned() / k[1];
+        let g0 = row0.cross(&n);
+        let g1 = row1.cross(&n);
+        for j in 0..3 {
+            out.wrt_wrench[(0, j)] = row0[j];
+            out.wrt_wrench[(1, j)] = row1[j];
+            out.wrt_pose[(0, 3 + j)] = g0[j];
+            out.wrt_pose[(1, 3 + j)] = g1[j];
+        }
     }
 
     fn residual(&self, at: &Point<'_>, out: &mut [f64]) {
