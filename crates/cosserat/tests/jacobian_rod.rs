@@ -272,7 +272,11 @@ fn straight_cantilever_matches_euler_bernoulli() {
         JacobianMethod::IvpFiniteDifferences,
         JacobianMethod::BvpFiniteDifferences,
     ] {
-        let r = rod_compliance(&rod, &tiny, method, &coarse()).unwrap();
+        let opts = JacobianOptions {
+            arc_lengths: vec![0.05, 0.1],
+            ..coarse()
+        };
+        let r = rod_compliance(&rod, &tiny, method, &opts).unwrap();
         let pc = &r.tip.position_compliance;
         let c = &r.tip.compliance;
         let close = |a: f64, b: f64, what: &str| {
@@ -291,6 +295,17 @@ fn straight_cantilever_matches_euler_bernoulli() {
         close(c[(3, 3)], l / ei, "∂θ_x/∂l_x = L/EI");
         close(c[(5, 5)], l / gj, "∂θ_z/∂l_z = L/GJ");
         assert!(pc[(2, 2)].abs() < 1e-9 * l.powi(3) / ei, "inextensible");
+        // At an interior point s, a tip force F deflects it by F s² (3L − s) / (6EI) and a tip
+        // moment M by M s² / (2EI).
+        for (i, s) in [0.05, 0.1].into_iter().enumerate() {
+            let p = &r.samples[i].position_compliance;
+            close(
+                p[(0, 0)],
+                s * s * (3.0 * l - s) / (6.0 * ei),
+                "interior ∂p_x/∂f_x",
+            );
+            close(p[(0, 4)], s * s / (2.0 * ei), "interior ∂p_x/∂l_y");
+        }
     }
 }
 

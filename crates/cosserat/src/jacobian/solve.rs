@@ -20,6 +20,38 @@ const SHOOTING_FD_STEP: f64 = 1e-7;
 ///
 /// Its *current unknowns* `y_u` are the last solution (zero at creation); [`Self::solve`]
 /// starts from them.
+///
+/// Requested arc lengths ([`JacobianOptions::arc_lengths`]) are fixed values of s: they must lie
+/// in the model's domain `[s₀(q), ℓ(q)]`, also for the perturbed actuators of the
+/// finite-difference methods (keep them off a moving end). At a moving interior breakpoint the
+/// sensitivity is the one of the distal segment (g(s) at fixed s has a kink there).
+///
+/// # Example
+/// A control loop: the solver is built once, each step warm-starts from the last solution.
+/// ```
+/// use cosserat::jacobian::{JacobianMethod, JacobianOptions, JacobianSolver, RodModel};
+/// use cosserat::{CrossSection, Material, Rod, Wrench};
+/// use nalgebra::Vector3;
+///
+/// let rod = Rod::builder(0.2, CrossSection::solid(1e-3)?, Material::from_poisson(70e9, 0.3)?).build()?;
+/// let model = RodModel::new(rod);
+/// let options = JacobianOptions { arc_lengths: vec![0.1], ..JacobianOptions::default() };
+/// let mut solver = JacobianSolver::new(&model, options)?;
+/// let q = [0.0; 6]; // base twist (the rod model's actuators)
+/// for k in 1..=3 {
+///     let w = Wrench::new(Vector3::new(0.2 * k as f64, 0.0, 0.0), Vector3::zeros());
+///     let r = solver.compute(JacobianMethod::DerivativePropagation, &q, &w)?;
+///     assert_eq!((r.stats.bvp_solves, r.stats.ivp_integrations), (1, 0));
+///     // The tip moves as C^s says: compare with a re-solve under a slightly larger force.
+///     let dp_dfx = r.tip.position_compliance.column(0).into_owned();
+///     let h = 1e-6;
+///     let w2 = Wrench::new(w.force + Vector3::x() * h, w.moment);
+///     let r2 = solver.compute(JacobianMethod::DerivativePropagation, &q, &w2)?;
+///     let fd = (r2.tip.world_from_body.translation.vector - r.tip.world_from_body.translation.vector) / h;
+///     assert!((fd - dp_dfx).norm() < 1e-4 * dp_dfx.norm());
+/// }
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
 #[derive(Clone, Debug)]
 pub struct JacobianSolver<'m, M: RobotModel + ?Sized> {
     prop: Propagator<'m, M>,
