@@ -13,8 +13,8 @@
 //! IVPs, the paper's sec. IV cost model) and, on a second line, with B_u from propagation.
 
 use cosserat::jacobian::{
-    FiniteDifference, Integrator, JacobianMethod, JacobianOptions, JacobianSolver, RodModel,
-    ShootingJacobian,
+    FiniteDifference, Integrator, JacobianMethod, JacobianOptions, JacobianResult, JacobianSolver,
+    RodModel, ShootingJacobian,
 };
 use cosserat::{CrossSection, Material, Rod, Wrench};
 use nalgebra::{DMatrix, Vector3};
@@ -171,6 +171,18 @@ fn main() {
             let mut times = [Vec::new(), Vec::new(), Vec::new(), Vec::new()];
             let mut worst_dp_vs_ivp = 0.0f64;
             let mut tips: Vec<Vec<DMatrix<f64>>> = vec![Vec::new(); 4];
+            // One result per computation, reused (derivative propagation then allocates nothing).
+            let mut results: Vec<JacobianResult> = (0..4)
+                .map(|_| {
+                    dp_newton
+                        .jacobian_at_solution(
+                            JacobianMethod::DerivativePropagation,
+                            &q,
+                            &wrenches[0],
+                        )
+                        .expect("jacobian")
+                })
+                .collect();
             for round in 0..repeats {
                 for (k, &(which, method)) in plan.iter().enumerate() {
                     let solver = if which == 0 {
@@ -181,9 +193,10 @@ fn main() {
                     let mut total = 0.0;
                     for (c, w) in wrenches.iter().enumerate() {
                         solver.set_unknowns(&solved[c][which]).expect("size");
+                        let r = &mut results[k];
                         let t = Instant::now();
-                        let r = solver
-                            .jacobian_at_solution(method, &q, w)
+                        solver
+                            .jacobian_at_solution_into(method, &q, w, r)
                             .expect("jacobian");
                         total += t.elapsed().as_secs_f64();
                         if round == 0 {

@@ -396,3 +396,32 @@ fn invalid_inputs_are_errors_not_panics() {
     assert!(solver.solve(&[0.0; 5], &w).is_err());
     assert!(solver.set_unknowns(&[0.0; 2]).is_err());
 }
+
+#[test]
+fn in_place_results_equal_fresh_ones() {
+    let model = RodModel::new(general_rod());
+    let opts = JacobianOptions {
+        arc_lengths: vec![0.1, 0.03],
+        ..coarse()
+    };
+    let mut solver = JacobianSolver::new(&model, opts).unwrap();
+    let q = [0.0; 6];
+    let fresh = solver
+        .compute(JacobianMethod::DerivativePropagation, &q, &wrench_3d())
+        .unwrap();
+    let mut reused = solver
+        .jacobian_at_solution(JacobianMethod::IvpFiniteDifferences, &q, &wrench_3d())
+        .unwrap();
+    solver
+        .jacobian_at_solution_into(
+            JacobianMethod::DerivativePropagation,
+            &q,
+            &wrench_3d(),
+            &mut reused,
+        )
+        .unwrap();
+    assert_eq!(reused.tip, fresh.tip);
+    assert_eq!(reused.samples, fresh.samples);
+    assert_eq!(reused.stats.augmented_integrations, 1);
+    assert_eq!(reused.samples[1].s, 0.03);
+}

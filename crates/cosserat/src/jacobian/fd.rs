@@ -21,30 +21,152 @@ pub(crate) fn twist_difference(
     Vector6::new(v.x, v.y, v.z, w.x, w.y, w.z)
 }
 
-/// `X = B_u⁻¹ [B_q B_w]` for `B = [B_q B_w B_u]` (m × (n_q + 6 + m)).
+/// `X = B_u⁻¹ [B_q B_w]` for `B = [B_q B_w B_u]` (m × (n_q + 6 + m)), by an in-place LU with
+/// partial pivoting in the caller's buffers (`lu`: m × m, `x`: m × (n_q + 6); reshaped only if
+/// their shapes differ).
+pub(crate) fn boundary_solve_into(
+    b: &DMatrix<f64>,
+    nq: usize,
+    m: usize,
+    lu: &mut DMatrix<f64>,
+    piv: &mut Vec<usize>,
+    x: &mut DMatrix<f64>,
+) -> Result<(), ModelError> {
+    if lu.shape() != (m, m) {
+        *lu = DMatrix::zeros(m, m);
+    }
+    if x.shape() != (m, nq + 6) {
+        *x = DMatrix::zeros(m, nq + 6);
+    }
+    piv.clear();
+    piv.extend(0..m);
+    for c in 0..m {
+        for r in 0..m {
+            lu[(r, c)] = b[(r, nq + 6 + c)];
+        }
+    }
+    for c in 0..nq + 6 {
+        for r in 0..m {
+            x[(r, c)] = b[(r, c)];
+        }
+    }
+    let scale = lu.amax();
+    let singular = ModelError::InvalidParameter {
+        name: "shooting Jacobian B_u (singular: the BVP solution is not locally unique)",
+        value: scale,
+        requirement: "non-singular",
+    };
+    let tiny = scale * f64::EPSILON * m as f64;
+    for k in 0..m {
+        let mut p = k;
+        for i in k + 1..m {
+            if lu[(i, k)].abs() > lu[(p, k)].abs() {
+                p = i;
+            }
+        }
+        let pivot = lu[(p, k)];
+        if !(pivot.abs() > tiny && pivot.is_finite()) {
+            return Err(singular);
+        }
+        if p != k {
+            lu.swap_rows(p, k);
+            x.swap_rows(p, k);
+            piv.swap(p, k);
+        }
+        for i in k + 1..m {
+            let l = lu[(i, k)] / pivot;
+            lu[(i, k)] = l;
+            for j in k + 1..m {
+                lu[(i, j)] -= l * lu[(k, j)];
+            }
+            for j in 0..nq + 6 {
+                x[(i, j)] -= l * x[(k, j)];
+            }
+        }
+    }
+    for j in 0..nq + 6 {
+        for i in (0..m).rev() {
+            let mut v = x[(i, j)];
+            for c in i + 1..m {
+                v -= lu[(i, c)] * x[(c, j)];
+            }
+            x[(i, j)] = v / lu[(i, i)];
+        }
+    }
+    if x.iter().all(|v| v.is_finite()) {
+        Ok(())
+    } else {
+        Err(singular)
+    }
+}
+
+/// `J^s = E_q − E_u X_q`, `C^s = E_w − E_u X_w` (eqs. 8–9) and the point Jacobians, written
+/// into `out` (its matrices reshaped only if their shapes differ).
+pub(crate) fn assemble_into(
+    s: f64,
+    pose: &IsometryMatrix3<f64>,
+    e: &DMatrix<f64>,
+    x: &DMatrix<f64>,
+    nq: usize,
+    m: usize,
+    out: &mut PointSensitivity,
+) {
+    if out.jacobian.shape() != (6, nq) {
+        out.jacobian = DMatrix::zeros(6, nq);
+    }
+    if out.position_jacobian.shape() != (3, nq) {
+        out.position_jacobian = DMatrix::zeros(3, nq);
+    }
+    out.s = s;
+    out.world_from_body = *pose;
+    let p = pose.translation.vector;
+    for c in 0..nq + 6 {
+        let mut col = Vector6::zeros();
+        for r in 0..6 {
+            let mut v = e[(r, c)];
+            for k in 0..m {
+                v -= e[(r, nq + 6 + k)] * x[(k, c)];
+            }
+            col[r] = v;
+        }
+        let w = Vector3::new(col[3], col[4], col[5]);
+        let dp = Vector3::new(col[0], col[1], col[2]) + w.cross(&p);
+        if c < nq {
+            out.jacobian.column_mut(c).copy_from(&col);
+            out.position_jacobian.column_mut(c).copy_from(&dp);
+        } else {
+            out.compliance.column_mut(c - nq).copy_from(&col);
+            out.position_compliance.column_mut(c - nq).copy_from(&dp);
+        }
+    }
+}
+
+impl PointSensitivity {
+    /// An empty value for [`assemble_into`] to fill.
+    pub(crate) fn empty() -> Self {
+        Self {
+            s: 0.0,
+            world_from_body: IsometryMatrix3::identity(),
+            jacobian: DMatrix::zeros(6, 0),
+            compliance: Matrix6::zeros(),
+            position_jacobian: DMatrix::zeros(3, 0),
+            position_compliance: Matrix3x6::zeros(),
+        }
+    }
+}
+
+/// `X = B_u⁻¹ [B_q B_w]`, allocating.
 pub(crate) fn boundary_solve(
     b: &DMatrix<f64>,
     nq: usize,
     m: usize,
 ) -> Result<DMatrix<f64>, ModelError> {
-    let bu = b.columns(nq + 6, m).into_owned();
-    let rhs = b.columns(0, nq + 6).into_owned();
-    let scale = bu.amax();
-    let lu = bu.lu();
-    let singular = || ModelError::InvalidParameter {
-        name: "shooting Jacobian B_u (singular: the BVP solution is not locally unique)",
-        value: scale,
-        requirement: "non-singular",
-    };
-    let x = lu.solve(&rhs).ok_or_else(singular)?;
-    if x.iter().all(|v| v.is_finite()) {
-        Ok(x)
-    } else {
-        Err(singular())
-    }
+    let (mut lu, mut piv, mut x) = (DMatrix::zeros(m, m), Vec::new(), DMatrix::zeros(m, nq + 6));
+    boundary_solve_into(b, nq, m, &mut lu, &mut piv, &mut x)?;
+    Ok(x)
 }
 
-/// `J^s = E_q − E_u X_q`, `C^s = E_w − E_u X_w` (eqs. 8–9) and the point Jacobians.
+/// [`assemble_into`], allocating.
 pub(crate) fn assemble(
     s: f64,
     pose: &IsometryMatrix3<f64>,
@@ -53,35 +175,7 @@ pub(crate) fn assemble(
     nq: usize,
     m: usize,
 ) -> PointSensitivity {
-    let eu = e.columns(nq + 6, m);
-    let full = e.columns(0, nq + 6) - eu * x;
-    let jacobian = full.columns(0, nq).into_owned();
-    let mut compliance = Matrix6::zeros();
-    compliance.copy_from(&full.columns(nq, 6));
-    let p = pose.translation.vector;
-    let point = |col: &[f64]| -> Vector3<f64> {
-        let v = Vector3::new(col[0], col[1], col[2]);
-        let w = Vector3::new(col[3], col[4], col[5]);
-        v + w.cross(&p)
-    };
-    let mut position_jacobian = DMatrix::zeros(3, nq);
-    for i in 0..nq {
-        let c = point(jacobian.column(i).as_slice());
-        position_jacobian.column_mut(i).copy_from(&c);
-    }
-    let mut position_compliance = Matrix3x6::zeros();
-    for i in 0..6 {
-        let col: Vector6<f64> = compliance.column(i).into_owned();
-        position_compliance
-            .column_mut(i)
-            .copy_from(&point(col.as_slice()));
-    }
-    PointSensitivity {
-        s,
-        world_from_body: *pose,
-        jacobian,
-        compliance,
-        position_jacobian,
-        position_compliance,
-    }
+    let mut out = PointSensitivity::empty();
+    assemble_into(s, pose, e, x, nq, m, &mut out);
+    out
 }

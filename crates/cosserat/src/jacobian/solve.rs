@@ -1,6 +1,6 @@
 //! The shooting BVP solve and the three Jacobian methods, over one reusable workspace.
 
-use super::fd::{assemble, boundary_solve, twist_difference};
+use super::fd::{assemble, assemble_into, boundary_solve, boundary_solve_into, twist_difference};
 use super::propagation::{Columns, Propagator, Shot, ShotFailure};
 use super::{
     DifferenceScheme, JacobianMethod, JacobianOptions, JacobianResult, JacobianStats,
@@ -70,6 +70,9 @@ pub struct JacobianSolver<'m, M: RobotModel + ?Sized> {
     u_work: Vec<f64>,
     bvp_solves: usize,
     newton_iterations: usize,
+    lu: DMatrix<f64>,
+    piv: Vec<usize>,
+    x_bc: DMatrix<f64>,
 }
 
 /// The shooting residual `b(y_u)` and its Jacobian `B_u`.
@@ -182,6 +185,9 @@ impl<'m, M: RobotModel + ?Sized> JacobianSolver<'m, M> {
             u_work: vec![0.0; m],
             bvp_solves: 0,
             newton_iterations: 0,
+            lu: DMatrix::zeros(m, m),
+            piv: Vec::with_capacity(m),
+            x_bc: DMatrix::zeros(m, nq + 6),
         })
     }
 
@@ -377,31 +383,57 @@ impl<'m, M: RobotModel + ?Sized> JacobianSolver<'m, M> {
         q: &[f64],
         w: &Wrench,
     ) -> Result<JacobianResult, SolveError> {
+        let mut out = JacobianResult {
+            tip: PointSensitivity::empty(),
+            samples: Vec::new(),
+            unknowns: Vec::new(),
+            stats: self.stats_since(method, self.counters()),
+        };
+        self.jacobian_at_solution_into(method, q, w, &mut out)?;
+        Ok(out)
+    }
+
+    /// [`Self::jacobian_at_solution`] into an existing result: with derivative propagation
+    /// and a result of the same shape (the previous call's), nothing is allocated.
+    pub fn jacobian_at_solution_into(
+        &mut self,
+        method: JacobianMethod,
+        q: &[f64],
+        w: &Wrench,
+        out: &mut JacobianResult,
+    ) -> Result<(), SolveError> {
         self.check_inputs(q, w)?;
         let before = self.counters();
-        let (tip, samples) = match method {
-            JacobianMethod::DerivativePropagation => self.propagation(q, w)?,
-            JacobianMethod::IvpFiniteDifferences => self.ivp_differences(q, w)?,
-            JacobianMethod::BvpFiniteDifferences => self.bvp_differences(q, w)?,
-        };
-        Ok(JacobianResult {
-            tip,
-            samples,
-            unknowns: self.unknowns.clone(),
-            stats: self.stats_since(method, before),
-        })
+        match method {
+            JacobianMethod::DerivativePropagation => self.propagation(q, w, out)?,
+            JacobianMethod::IvpFiniteDifferences => {
+                let (tip, samples) = self.ivp_differences(q, w)?;
+                out.tip = tip;
+                out.samples = samples;
+            }
+            JacobianMethod::BvpFiniteDifferences => {
+                let (tip, samples) = self.bvp_differences(q, w)?;
+                out.tip = tip;
+                out.samples = samples;
+            }
+        }
+        out.unknowns.clear();
+        out.unknowns.extend_from_slice(&self.unknowns);
+        out.stats = self.stats_since(method, before);
+        Ok(())
     }
 
     fn tip_arc_length(&mut self, q: &[f64]) -> Result<f64, SolveError> {
         Ok(*self.prop.breakpoints(q)?.last().unwrap_or(&0.0))
     }
 
-    /// Derivative propagation: one augmented pass, then eqs. 8–9.
+    /// Derivative propagation: one augmented pass, then eqs. 8–9, into `out`.
     fn propagation(
         &mut self,
         q: &[f64],
         w: &Wrench,
-    ) -> Result<(PointSensitivity, Vec<PointSensitivity>), SolveError> {
+        out: &mut JacobianResult,
+    ) -> Result<(), SolveError> {
         let (nq, m) = (self.prop.nq, self.prop.m);
         self.prop
             .shoot(
@@ -413,26 +445,41 @@ impl<'m, M: RobotModel + ?Sized> JacobianSolver<'m, M> {
                 &mut self.shot,
             )
             .map_err(|e| shot_error(e, &self.unknowns))?;
-        let x = boundary_solve(&self.shot.b, nq, m)?;
+        boundary_solve_into(
+            &self.shot.b,
+            nq,
+            m,
+            &mut self.lu,
+            &mut self.piv,
+            &mut self.x_bc,
+        )?;
         let ell = self.tip_arc_length(q)?;
-        let tip = assemble(ell, &self.shot.tip, &self.shot.tip_e, &x, nq, m);
-        let samples = self
-            .options
-            .arc_lengths
-            .iter()
-            .enumerate()
-            .map(|(i, &s)| {
-                assemble(
-                    s,
-                    &self.shot.sample_poses[i],
-                    &self.shot.sample_e[i],
-                    &x,
-                    nq,
-                    m,
-                )
-            })
-            .collect();
-        Ok((tip, samples))
+        assemble_into(
+            ell,
+            &self.shot.tip,
+            &self.shot.tip_e,
+            &self.x_bc,
+            nq,
+            m,
+            &mut out.tip,
+        );
+        let ns = self.options.arc_lengths.len();
+        out.samples.truncate(ns);
+        while out.samples.len() < ns {
+            out.samples.push(PointSensitivity::empty());
+        }
+        for (i, &s) in self.options.arc_lengths.iter().enumerate() {
+            assemble_into(
+                s,
+                &self.shot.sample_poses[i],
+                &self.shot.sample_e[i],
+                &self.x_bc,
+                nq,
+                m,
+                &mut out.samples[i],
+            );
+        }
+        Ok(())
     }
 
     /// The step of parameter j of `z = (q, w, y_u)`.
