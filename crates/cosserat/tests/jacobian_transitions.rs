@@ -260,3 +260,31 @@ fn invalid_actuators_are_reported() {
         "{err:?}"
     );
 }
+
+#[test]
+fn every_integrator_handles_the_transitions() {
+    let model = SteppedRod::new();
+    for integrator in [
+        Integrator::Rk23 { step: 0.004 },
+        Integrator::AdamsBashforth4 { step: 0.004 },
+        Integrator::adaptive(1e-9, 1e-11),
+    ] {
+        let opts = JacobianOptions {
+            integrator,
+            arc_lengths: vec![0.05, 0.15],
+            ..JacobianOptions::default()
+        };
+        let mut solver = JacobianSolver::new(&model, opts).unwrap();
+        let dp = solver
+            .compute(JacobianMethod::DerivativePropagation, &Q, &wrench())
+            .unwrap();
+        let ivp = solver
+            .jacobian_at_solution(JacobianMethod::IvpFiniteDifferences, &Q, &wrench())
+            .unwrap();
+        for i in [None, Some(0), Some(1)] {
+            let (d, v) = (stack(&dp, i), stack(&ivp, i));
+            let e = (&d - &v).norm() / v.norm();
+            assert!(e < 1e-4, "{}: {i:?}: DP vs IVP-FD {e:e}", integrator.name());
+        }
+    }
+}

@@ -9,7 +9,13 @@
 //! generalised to several segments `[s_k, s_{k+1}]` along s (breakpoints that may move with the
 //! actuators `q`), each with its own `f`, and transition maps `y⁺ = f_t(y⁻, g, q, w)` at the
 //! interior breakpoints (the concentric-tube robot's tube ends and curvature steps). A model may
-//! keep states that are inactive in a segment constant there (zero rows of `f`).
+//! keep states that are inactive in a segment constant there (zero rows of `f`). That is also how
+//! conditions at interior points enter `b`, which is evaluated at `ℓ` only: the concentric-tube
+//! robot's `u_{i,z}(ℓ_i) = u*_{i,z}` at the end `ℓ_i` of tube i reads a `u_{i,z}` that is frozen
+//! past `ℓ_i` — and the moving-transition rule of derivative propagation then gives the
+//! sensitivity of `u_{i,z}(ℓ_i(q))` exactly.
+//!
+//! The trait is object safe (`&dyn RobotModel` works wherever a model is taken).
 //!
 //! Conventions of every partial derivative here:
 //! * a derivative *with respect to the pose* `g` is taken along a **spatial** (world-frame)
