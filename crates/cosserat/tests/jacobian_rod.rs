@@ -358,6 +358,11 @@ fn shooting_with_propagated_b_u_converges_quadratically() {
     let again = solver.solve(&[0.0; 6], &wrench_3d()).unwrap();
     assert_eq!(again.iterations, 0);
     assert_eq!(model.unknown_dim(), solver.unknowns().len());
+    // The trait is object safe: the same through `&dyn RobotModel`.
+    let dyn_model: &dyn RobotModel = &model;
+    let mut dyn_solver = JacobianSolver::new(dyn_model, JacobianOptions::default()).unwrap();
+    dyn_solver.solve(&[0.0; 6], &wrench_3d()).unwrap();
+    assert_eq!(dyn_solver.unknowns(), solver.unknowns());
 }
 
 #[test]

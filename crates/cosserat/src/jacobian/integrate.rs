@@ -291,6 +291,12 @@ impl IntegratorWorkspace {
         }
     }
 
+    /// Forgets the adaptive step carried from interval to interval, so that a pass depends on
+    /// its inputs only (not on the passes before it).
+    pub(crate) fn reset_adaptive_step(&mut self) {
+        self.last_adaptive_step = 0.0;
+    }
+
     /// Resizes the buffers for systems of dimension `n` (no allocation when it shrinks or
     /// stays).
     pub(crate) fn resize(&mut self, n: usize) {

@@ -423,6 +423,7 @@ impl<'m, M: RobotModel + ?Sized> Propagator<'m, M> {
         self.x.clear();
         self.x.resize(dim, 0.0);
         self.ws.resize(dim);
+        self.ws.reset_adaptive_step();
         if self.a.len() != 6 * n {
             self.a.resize(6 * n, 0.0);
         }
