@@ -16,6 +16,15 @@
 //!   [`rod_compliance`].
 //! * [`check_model_partials`]: every model partial against central differences.
 //!
+//! Code map: `model.rs` (trait, partial-derivative holders) → `integrate.rs` (methods, tableaus)
+//! → `propagation.rs` (one IVP pass, plain or augmented, segments and transitions) →
+//! `solve.rs` (Newton shooting, the three methods) with `fd.rs` (finite-difference twists,
+//! eqs. 8–9) → `rod.rs` (the single rod) and `check.rs` (partials against finite differences).
+//! Invariants: no I/O; nothing panics on user input (options, actuators, wrench and arc lengths
+//! are validated into [`crate::ModelError`]); after the first call of a given shape, the shooting
+//! solve and derivative propagation ([`JacobianSolver::jacobian_at_solution_into`]) allocate
+//! nothing.
+//!
 //! Frames and orderings (`CONVENTIONS.md`): `J^s` column i is `(∂g/∂q_i · g⁻¹)^∨` with rows
 //! `[v; ω]`, `ω = (∂R/∂q_i Rᵀ)^∨`, `v = ∂p/∂q_i − ω × p`; `C^s` the same with respect to the
 //! world-frame tip wrench, columns `f_x, f_y, f_z, l_x, l_y, l_z`.

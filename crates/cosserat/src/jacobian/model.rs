@@ -153,6 +153,12 @@ pub trait RobotModel {
 
     /// `∂s_k/∂q` of breakpoint k, written into `gradient` (length n_q, zeroed first). The
     /// default leaves it zero: breakpoints that do not move.
+    ///
+    /// Meaning of a moving breakpoint in derivative propagation: k = 0 moves the base (the pose
+    /// there is still `H`, so the rod ahead of a fixed s shortens or lengthens); an interior k
+    /// moves a transition (the paper's moving-transition rule); k = K moves the distal end, where
+    /// `b` is evaluated, and the *tip* sensitivity is then that of `g(ℓ(q))`. Sensitivities at
+    /// requested arc lengths are always at fixed s.
     fn breakpoint_gradient(&self, k: usize, actuators: &[f64], gradient: &mut [f64]) {
         let _ = (k, actuators, gradient);
     }

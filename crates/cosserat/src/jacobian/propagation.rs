@@ -149,7 +149,10 @@ impl Shot {
         }
         self.sample_poses
             .resize(samples, IsometryMatrix3::identity());
-        self.sample_e.resize(samples, DMatrix::zeros(6, cols));
+        self.sample_e.truncate(samples);
+        while self.sample_e.len() < samples {
+            self.sample_e.push(DMatrix::zeros(6, cols));
+        }
         for e in &mut self.sample_e {
             if e.ncols() != cols {
                 *e = DMatrix::zeros(6, cols);

@@ -59,6 +59,7 @@ pub struct JacobianSolver<'m, M: RobotModel + ?Sized> {
     unknowns: Vec<f64>,
     start: Vec<f64>,
     shot: Shot,
+    full: Shot,
     probe: Shot,
     plus: Shot,
     minus: Shot,
@@ -174,6 +175,7 @@ impl<'m, M: RobotModel + ?Sized> JacobianSolver<'m, M> {
             unknowns: vec![0.0; m],
             start: vec![0.0; m],
             shot: Shot::new(),
+            full: Shot::new(),
             probe: Shot::new(),
             plus: Shot::new(),
             minus: Shot::new(),
@@ -442,11 +444,11 @@ impl<'m, M: RobotModel + ?Sized> JacobianSolver<'m, M> {
                 w,
                 Columns::All,
                 &self.options.arc_lengths,
-                &mut self.shot,
+                &mut self.full,
             )
             .map_err(|e| shot_error(e, &self.unknowns))?;
         boundary_solve_into(
-            &self.shot.b,
+            &self.full.b,
             nq,
             m,
             &mut self.lu,
@@ -456,8 +458,8 @@ impl<'m, M: RobotModel + ?Sized> JacobianSolver<'m, M> {
         let ell = self.tip_arc_length(q)?;
         assemble_into(
             ell,
-            &self.shot.tip,
-            &self.shot.tip_e,
+            &self.full.tip,
+            &self.full.tip_e,
             &self.x_bc,
             nq,
             m,
@@ -471,8 +473,8 @@ impl<'m, M: RobotModel + ?Sized> JacobianSolver<'m, M> {
         for (i, &s) in self.options.arc_lengths.iter().enumerate() {
             assemble_into(
                 s,
-                &self.shot.sample_poses[i],
-                &self.shot.sample_e[i],
+                &self.full.sample_poses[i],
+                &self.full.sample_e[i],
                 &self.x_bc,
                 nq,
                 m,
