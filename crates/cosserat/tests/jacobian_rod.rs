@@ -430,3 +430,46 @@ fn in_place_results_equal_fresh_ones() {
     assert_eq!(reused.stats.augmented_integrations, 1);
     assert_eq!(reused.samples[1].s, 0.03);
 }
+
+#[test]
+fn rotating_the_whole_problem_rotates_j_and_c() {
+    // Rotating base pose, tip wrench and gravity by Q about the world origin maps every spatial
+    // twist and world wrench by D = diag(Q, Q): J′ = D J Dᵀ and C′ = D C Dᵀ.
+    let q_rot = Rotation3::new(Vector3::new(0.7, -0.4, 1.9));
+    let base = IsometryMatrix3::from_parts(
+        Translation3::new(0.01, -0.02, 0.03),
+        Rotation3::new(Vector3::new(0.3, -0.2, 0.4)),
+    );
+    let make = |rot: &Rotation3<f64>| {
+        Rod::builder(
+            0.2,
+            CrossSection::solid(1e-3).unwrap(),
+            Material::from_poisson(70e9, 0.3).unwrap(),
+        )
+        .precurvature(Vector3::new(2.0, -1.0, 0.5))
+        .gravity(6450.0, rot * Vector3::new(0.0, 0.0, -9.81))
+        .base_pose(IsometryMatrix3::from_parts(
+            Translation3::from(rot * base.translation.vector),
+            rot * base.rotation,
+        ))
+        .build()
+        .unwrap()
+    };
+    let w = wrench_3d();
+    let w_rot = Wrench::new(q_rot * w.force, q_rot * w.moment);
+    let opts = coarse();
+    let m = JacobianMethod::DerivativePropagation;
+    let a = rod_compliance(&make(&Rotation3::identity()), &w, m, &opts).unwrap();
+    let b = rod_compliance(&make(&q_rot), &w_rot, m, &opts).unwrap();
+    let mut d = DMatrix::zeros(6, 6);
+    d.view_mut((0, 0), (3, 3)).copy_from(q_rot.matrix());
+    d.view_mut((3, 3), (3, 3)).copy_from(q_rot.matrix());
+    let c_a = DMatrix::from_column_slice(6, 6, a.tip.compliance.as_slice());
+    let c_b = DMatrix::from_column_slice(6, 6, b.tip.compliance.as_slice());
+    let c_expected = &d * &c_a * d.transpose();
+    assert!((&c_b - &c_expected).norm() < 1e-9 * c_a.norm());
+    let j_expected = &d * &a.tip.jacobian * d.transpose();
+    assert!((&b.tip.jacobian - &j_expected).norm() < 1e-9 * a.tip.jacobian.norm());
+    // And the frames are not trivially aligned: the compliance is far from diagonal.
+    assert!((&c_a - DMatrix::from_diagonal(&c_a.diagonal())).norm() > 0.1 * c_a.norm());
+}
