@@ -113,7 +113,8 @@ fn rod_model_partials_match_finite_differences() {
         actuators: &q,
         wrench: &w,
     };
-    let check = check_model_partials(&model, &at, &[1.0, 2.0, -0.5], 1e-6);
+    let check = check_model_partials(&model, &at, &[1.0, 2.0, -0.5], 1e-6).unwrap();
+    assert!(check_model_partials(&model, &at, &[1.0], 1e-6).is_err());
     assert!(check.max() < 1e-7, "{check:?}");
 }
 

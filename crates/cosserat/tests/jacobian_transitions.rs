@@ -203,7 +203,7 @@ fn stepped_rod_partials_match_finite_differences() {
             actuators: &Q,
             wrench: &w,
         };
-        let c = check_model_partials(&model, &at, &[1.0, 0.5, -0.2], 1e-6);
+        let c = check_model_partials(&model, &at, &[1.0, 0.5, -0.2], 1e-6).unwrap();
         assert!(c.max() < 1e-7, "segment {segment}: {c:?}");
         assert!(c.transition < 1e-7);
     }

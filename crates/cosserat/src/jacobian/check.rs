@@ -2,7 +2,7 @@
 
 use super::fd::twist_difference;
 use super::model::{BasePartials, Partials, Point, RobotModel};
-use crate::Wrench;
+use crate::{ModelError, Wrench};
 use cosserat_lie::{Twist, se3};
 use nalgebra::{DMatrix, IsometryMatrix3, Vector3};
 
@@ -166,13 +166,35 @@ fn check_function<M: RobotModel + ?Sized>(
 /// `at.segment` is the segment of `f`, the residual is checked at the same point in the last
 /// segment, each transition at the same point with segment `k − 1`) and of the base maps at
 /// `unknowns`, with central differences of relative step `step` (about 1e-6 suits `f64`).
+///
+/// Errors if a slice's length differs from the model's sizes or `step` is not in (0, 1).
 pub fn check_model_partials<M: RobotModel + ?Sized>(
     model: &M,
     at: &Point<'_>,
     unknowns: &[f64],
     step: f64,
-) -> PartialsCheck {
+) -> Result<PartialsCheck, ModelError> {
     let (n, m, nq) = (model.state_dim(), model.unknown_dim(), model.actuator_dim());
+    for (name, len, want) in [
+        ("state length", at.state.len(), n),
+        ("unknowns length", unknowns.len(), m),
+        ("actuators length", at.actuators.len(), nq),
+    ] {
+        if len != want {
+            return Err(ModelError::InvalidParameter {
+                name,
+                value: len as f64,
+                requirement: "equal to the model's dimension",
+            });
+        }
+    }
+    if !(step.is_finite() && step > 0.0 && step < 1.0) {
+        return Err(ModelError::InvalidOption {
+            name: "step",
+            value: step,
+            requirement: "finite and in (0, 1)",
+        });
+    }
 
     // ξ(y)
     let mut xi_y = DMatrix::zeros(6, n);
@@ -293,11 +315,11 @@ pub fn check_model_partials<M: RobotModel + ?Sized>(
         (&base.state_wrt_wrench, &fd.state_wrt_wrench),
     ]);
 
-    PartialsCheck {
+    Ok(PartialsCheck {
         body_twist,
         derivative,
         base: base_err,
         residual,
         transition,
-    }
+    })
 }
