@@ -7,6 +7,8 @@
 //!   errors, and the Newton/Levenberg–Marquardt kernel; [`solver::shooting`] and
 //!   [`solver::collocation`] are the two independent solvers.
 //! * [`fixtures`]: the papers' test rods and loads, shared by tests, benches and the CLI.
+//! * [`jacobian`]: the Jacobian paper's general model form, with BVP/IVP finite differences and
+//!   derivative propagation for spatial Jacobians and compliance matrices along the robot.
 //! * [`metrics`]: the papers' error metrics and the collocation paper's benchmark load set.
 //! * [`reference`](mod@reference): analytic oracles (elliptic integrals, the large-deflection cantilever,
 //!   constant curvature under a pure moment).
@@ -30,6 +32,7 @@
 
 pub mod error;
 pub mod fixtures;
+pub mod jacobian;
 pub mod load;
 pub mod metrics;
 pub mod reference;
