@@ -89,6 +89,17 @@ pub enum IntegratorArg {
     Ab4,
 }
 
+/// A Jacobian paper method for `--compliance`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum ComplianceArg {
+    /// Derivative propagation (one augmented integration).
+    Dp,
+    /// IVP finite differences (perturbed initial-value problems, eqs. 8–9).
+    IvpFd,
+    /// BVP finite differences (re-solve per perturbed wrench component, eq. 4).
+    BvpFd,
+}
+
 /// Output format of `rod solve`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
 pub enum Format {
@@ -148,6 +159,9 @@ pub struct SolveArgs {
     /// Also write the samples as CSV to this file.
     #[arg(long)]
     pub csv: Option<PathBuf>,
+    /// Add the compliance (6 × 6, rows [v; ω], columns [f; l]) at the tip and at each sample.
+    #[arg(long, value_enum)]
+    pub compliance: Option<ComplianceArg>,
 }
 
 /// `cosserat rod batch`
@@ -161,6 +175,9 @@ pub struct BatchArgs {
     /// Solver selection and settings.
     #[command(flatten)]
     pub solver: SolverArgs,
+    /// Add each line's tip compliance (6 × 6 rows); `solve_seconds` then includes it.
+    #[arg(long, value_enum)]
+    pub compliance: Option<ComplianceArg>,
 }
 
 /// `cosserat demo`

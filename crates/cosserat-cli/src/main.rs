@@ -6,6 +6,7 @@
 
 mod args;
 mod commands;
+mod compliance;
 mod output;
 mod plot;
 mod reproduce;

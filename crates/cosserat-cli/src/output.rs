@@ -61,6 +61,9 @@ pub struct SampleJson {
     pub internal_moment: [f64; 3],
     /// World-frame internal force n(s) (N).
     pub internal_force: [f64; 3],
+    /// Compliance at s (6 × 6 rows), with `--compliance`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub compliance: Option<[[f64; 6]; 6]>,
 }
 
 impl From<&RodSample> for SampleJson {
@@ -72,6 +75,7 @@ impl From<&RodSample> for SampleJson {
             curvature: arr(&x.curvature),
             internal_moment: arr(&x.internal_moment),
             internal_force: arr(&x.internal_force),
+            compliance: None,
         }
     }
 }
@@ -91,6 +95,8 @@ pub struct StatsJson {
     pub residual_evaluations: usize,
     /// Jacobian evaluations.
     pub jacobian_evaluations: usize,
+    /// Equal load steps taken from the previous state (1: direct).
+    pub load_steps: usize,
     /// Load steps of the continuation fallback (0: not needed).
     pub continuation_steps: usize,
     /// Collocation: a Magnus step beyond the convergence bound, if any.
@@ -106,6 +112,7 @@ impl From<&SolveStats> for StatsJson {
             residual_norm: s.residual_norm,
             residual_evaluations: s.residual_evaluations,
             jacobian_evaluations: s.jacobian_evaluations,
+            load_steps: s.load_steps,
             continuation_steps: s.continuation_steps,
             magnus_bound_warning: s.magnus_bound.map(Into::into),
         }
@@ -132,6 +139,15 @@ pub struct SolveJson {
     pub tip_force: [f64; 3],
     /// Tip moment (N·m), world frame.
     pub tip_moment: [f64; 3],
+    /// Tip compliance (6 × 6 rows `[v; ω]`, columns `[f; l]`), with `--compliance`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub compliance: Option<[[f64; 6]; 6]>,
+    /// The method that computed it (`dp`, `ivp-fd`, `bvp-fd`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub compliance_method: Option<&'static str>,
+    /// Time of the compliance computation (s).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub compliance_seconds: Option<f64>,
     /// Samples, when asked for.
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub samples: Vec<SampleJson>,
@@ -194,6 +210,16 @@ pub fn table(report: &SolveJson) -> String {
             "{label} [{:>12.9}, {:>12.9}, {:>12.9}]",
             r[0], r[1], r[2]
         );
+    }
+    if let (Some(c), Some(method)) = (&report.compliance, report.compliance_method) {
+        let _ = writeln!(
+            out,
+            "compliance   ({method}; rows [v; ω], columns [f; l], SI units)"
+        );
+        for row in c {
+            let cells: Vec<String> = row.iter().map(|x| format!("{x:>11.4e}")).collect();
+            let _ = writeln!(out, "             {}", cells.join(" "));
+        }
     }
     if !report.samples.is_empty() {
         let _ = writeln!(

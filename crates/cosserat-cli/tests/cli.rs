@@ -387,3 +387,90 @@ fn demo_writes_the_figure_and_prints_its_path() {
     let svg = std::fs::read_to_string(&path).unwrap();
     assert!(svg.contains("y (mm)") && svg.contains("z (mm)") && svg.contains("<polyline"));
 }
+
+fn matrix6(v: &Value) -> Vec<Vec<f64>> {
+    let rows = v.as_array().expect("rows");
+    assert_eq!(rows.len(), 6);
+    rows.iter()
+        .map(|r| {
+            let r = r.as_array().expect("row");
+            assert_eq!(r.len(), 6);
+            r.iter().map(|x| x.as_f64().unwrap()).collect()
+        })
+        .collect()
+}
+
+fn relative_frobenius(a: &[Vec<f64>], b: &[Vec<f64>]) -> f64 {
+    let (mut d, mut n) = (0.0, 0.0);
+    for (ra, rb) in a.iter().zip(b) {
+        for (x, y) in ra.iter().zip(rb) {
+            d += (x - y) * (x - y);
+            n += y * y;
+        }
+    }
+    (d / n).sqrt()
+}
+
+#[test]
+fn the_three_compliance_methods_agree_through_the_cli() {
+    let scenario = scenarios().join("nitinol-rod-50deg.toml");
+    let s = scenario.to_str().unwrap();
+    let mut results = Vec::new();
+    for method in ["dp", "ivp-fd", "bvp-fd"] {
+        for solver in ["collocation", "shooting"] {
+            let json = stdout_json(&run(&[
+                "rod",
+                "solve",
+                s,
+                "--method",
+                solver,
+                "--compliance",
+                method,
+                "--at",
+                "0.05,0.2",
+            ]));
+            assert_eq!(json["compliance_method"], method);
+            let tip = matrix6(&json["compliance"]);
+            // The sample at s = L carries the tip's compliance.
+            let at_tip = matrix6(&json["samples"][1]["compliance"]);
+            assert!(relative_frobenius(&at_tip, &tip) < 1e-9);
+            let inner = matrix6(&json["samples"][0]["compliance"]);
+            assert!(
+                relative_frobenius(&inner, &tip) > 0.1,
+                "s = 0.05 differs from the tip"
+            );
+            results.push(tip);
+        }
+    }
+    for r in &results[1..] {
+        let e = relative_frobenius(r, &results[0]);
+        assert!(e < 1e-5, "methods disagree by {e:.2e}");
+    }
+    // Batch: every line carries its compliance.
+    let dir = scratch("batch-compliance");
+    let loads = dir.join("loads.jsonl");
+    std::fs::write(
+        &loads,
+        "{\"force\": [0, 1, 0]}\n{\"force\": [0, 1.1, 0.2]}\n",
+    )
+    .unwrap();
+    let base = scenarios().join("nitinol-rod.toml");
+    let out = run(&[
+        "rod",
+        "batch",
+        base.to_str().unwrap(),
+        "--loads",
+        loads.to_str().unwrap(),
+        "--compliance",
+        "dp",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    for line in String::from_utf8_lossy(&out.stdout).lines() {
+        let v: Value = serde_json::from_str(line).unwrap();
+        matrix6(&v["compliance"]);
+    }
+}

@@ -2,10 +2,12 @@
 //! (the control-loop case), one JSON object out per line in.
 
 use crate::args::BatchArgs;
+use crate::args::ComplianceArg;
 use crate::output::{self, StatsJson};
 use crate::scenario::{Scenario, WrenchSpec};
-use crate::solvers;
+use crate::{compliance, solvers};
 use anyhow::{Context, Result};
+use cosserat::jacobian::{JacobianSolver, RodModel};
 use cosserat::{RodSolver, SolveError};
 use serde::{Deserialize, Serialize};
 use std::io::{BufRead, Write};
@@ -35,6 +37,9 @@ struct SolvedLine {
     tip_rotation: [[f64; 3]; 3],
     force: [f64; 3],
     moment: [f64; 3],
+    /// Tip compliance (6 × 6 rows), with `--compliance`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    compliance: Option<[[f64; 6]; 6]>,
 }
 
 /// An error object in place of an output line.
@@ -108,6 +113,12 @@ impl BatchSummary {
 pub fn run(args: &BatchArgs, out: &mut dyn Write) -> Result<BatchSummary> {
     let scenario = Scenario::load(&args.scenario)?;
     let (_, mut solver) = solvers::from_args(&args.solver, &scenario.rod)?;
+    let model = RodModel::new(scenario.rod.clone());
+    let mut jacobian = match args.compliance {
+        Some(_) => Some(JacobianSolver::new(&model, compliance::options(&[]))?),
+        None => None,
+    };
+    let mut want = args.compliance.zip(jacobian.as_mut());
     let file = std::fs::File::open(&args.loads)
         .with_context(|| format!("cannot read loads {}", args.loads.display()))?;
     let reader = std::io::BufReader::new(file);
@@ -120,7 +131,13 @@ pub fn run(args: &BatchArgs, out: &mut dyn Write) -> Result<BatchSummary> {
             continue;
         }
         summary.lines += 1;
-        let json = match solve_line(solver.as_mut(), &text, line, &mut summary) {
+        let json = match solve_line(
+            solver.as_mut(),
+            want_ref(&mut want),
+            &text,
+            line,
+            &mut summary,
+        ) {
             Ok(solved) => serde_json::to_string(&solved)?,
             Err(error) => serde_json::to_string(&ErrorLine {
                 line,
@@ -134,8 +151,17 @@ pub fn run(args: &BatchArgs, out: &mut dyn Write) -> Result<BatchSummary> {
     Ok(summary)
 }
 
+type Compliance<'a, 'm> = Option<(ComplianceArg, &'a mut JacobianSolver<'m, RodModel>)>;
+
+fn want_ref<'a, 'm>(
+    want: &'a mut Option<(ComplianceArg, &mut JacobianSolver<'m, RodModel>)>,
+) -> Compliance<'a, 'm> {
+    want.as_mut().map(|(m, j)| (*m, &mut **j))
+}
+
 fn solve_line(
     solver: &mut dyn RodSolver,
+    compliance: Compliance<'_, '_>,
     text: &str,
     line: usize,
     summary: &mut BatchSummary,
@@ -167,9 +193,30 @@ fn solve_line(
     }
     let start = Instant::now();
     let result = solver.solve(&wrench);
-    let solve_seconds = start.elapsed().as_secs_f64();
+    let mut solve_seconds = start.elapsed().as_secs_f64();
     match result {
         Ok(stats) => {
+            let compliance = match compliance {
+                Some((method, jacobian)) => {
+                    let start = Instant::now();
+                    let c = compliance::compute(jacobian, method, solver, &wrench);
+                    solve_seconds += start.elapsed().as_secs_f64();
+                    match c {
+                        Ok(result) => Some(compliance::rows6(&result.tip.compliance)),
+                        Err(e) => {
+                            summary.failed += 1;
+                            return Err(ErrorJson {
+                                kind: "compliance_failed",
+                                message: format!("line {line}: {e:#}"),
+                                iterations: None,
+                                residual_norm: None,
+                                solve_seconds: Some(solve_seconds),
+                            });
+                        }
+                    }
+                }
+                None => None,
+            };
             summary.converged += 1;
             if stats.continuation_steps > 0 {
                 summary.continued += 1;
@@ -184,6 +231,7 @@ fn solve_line(
                 tip_rotation,
                 force: load.force,
                 moment: load.moment,
+                compliance,
             })
         }
         Err(e) => {

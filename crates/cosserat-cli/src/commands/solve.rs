@@ -3,8 +3,9 @@
 use crate::args::{Format, SolveArgs};
 use crate::output::{self, SampleJson, SolveJson};
 use crate::scenario::Scenario;
-use crate::solvers;
+use crate::{compliance, solvers};
 use anyhow::{Context, Result, bail};
+use cosserat::jacobian::{JacobianSolver, RodModel};
 use std::time::Instant;
 
 /// The arc lengths asked for by `--samples K` or `--at s1,s2,…`, validated against the rod.
@@ -37,8 +38,21 @@ pub fn run(args: &SolveArgs) -> Result<String> {
     let start = Instant::now();
     let stats = solver.solve_from_straight(&scenario.tip_load)?;
     let solve_seconds = start.elapsed().as_secs_f64();
-    let samples: Vec<SampleJson> = solver.samples(&at)?.iter().map(Into::into).collect();
+    let mut samples: Vec<SampleJson> = solver.samples(&at)?.iter().map(Into::into).collect();
     let (tip_position, tip_rotation) = output::tip_parts(&solver.world_from_tip());
+    let (mut compliance, mut compliance_seconds) = (None, None);
+    if let Some(method) = args.compliance {
+        let model = RodModel::new(rod.clone());
+        let mut jacobian = JacobianSolver::new(&model, compliance::options(&at))?;
+        let start = Instant::now();
+        let result =
+            compliance::compute(&mut jacobian, method, solver.as_ref(), &scenario.tip_load)?;
+        compliance_seconds = Some(start.elapsed().as_secs_f64());
+        compliance = Some(compliance::rows6(&result.tip.compliance));
+        for (sample, point) in samples.iter_mut().zip(&result.samples) {
+            sample.compliance = Some(compliance::rows6(&point.compliance));
+        }
+    }
     let report = SolveJson {
         scenario: scenario.name.clone(),
         settings,
@@ -48,6 +62,9 @@ pub fn run(args: &SolveArgs) -> Result<String> {
         tip_rotation,
         tip_force: output::arr(&scenario.tip_load.force),
         tip_moment: output::arr(&scenario.tip_load.moment),
+        compliance,
+        compliance_method: args.compliance.map(|c| c.name()),
+        compliance_seconds,
         samples,
     };
     if let Some(path) = &args.csv {
