@@ -64,6 +64,19 @@ pub enum SolveError {
         /// Whether load continuation from the straight rod was attempted too.
         continuation_tried: bool,
     },
+    /// The shooting Jacobian `B_u = ∂b/∂y_u` at the solution is singular, so the BVP solution is
+    /// not locally unique (a bifurcation or buckling point) and `J = E_q − E_u B_u⁻¹ B_q` does
+    /// not exist.
+    #[error(
+        "the shooting Jacobian B_u is singular (pivot {pivot:.3e} against largest entry \
+         {largest_entry:.3e}): the equilibrium is not locally unique"
+    )]
+    SingularShootingJacobian {
+        /// The offending pivot of the LU factorisation.
+        pivot: f64,
+        /// The largest entry of `B_u` (the scale the pivot is compared with).
+        largest_entry: f64,
+    },
     /// The load or model handed to the solver is invalid.
     #[error(transparent)]
     Model(#[from] ModelError),

@@ -244,7 +244,7 @@ fn solve_line(
                     residual_norm,
                     ..
                 } => (Some(*iterations), Some(*residual_norm)),
-                SolveError::Model(_) => (None, None),
+                SolveError::Model(_) | SolveError::SingularShootingJacobian { .. } => (None, None),
             };
             Err(ErrorJson {
                 kind: "did_not_converge",

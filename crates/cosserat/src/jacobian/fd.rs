@@ -2,7 +2,7 @@
 //! the IVP matrices (eqs. 8–9).
 
 use super::PointSensitivity;
-use crate::ModelError;
+use crate::SolveError;
 use cosserat_lie::so3;
 use nalgebra::{DMatrix, IsometryMatrix3, Matrix3x6, Matrix6, Vector3, Vector6};
 
@@ -31,7 +31,7 @@ pub(crate) fn boundary_solve_into(
     lu: &mut DMatrix<f64>,
     piv: &mut Vec<usize>,
     x: &mut DMatrix<f64>,
-) -> Result<(), ModelError> {
+) -> Result<(), SolveError> {
     if lu.shape() != (m, m) {
         *lu = DMatrix::zeros(m, m);
     }
@@ -51,11 +51,6 @@ pub(crate) fn boundary_solve_into(
         }
     }
     let scale = lu.amax();
-    let singular = ModelError::InvalidParameter {
-        name: "shooting Jacobian B_u (singular: the BVP solution is not locally unique)",
-        value: scale,
-        requirement: "non-singular",
-    };
     let tiny = scale * f64::EPSILON * m as f64;
     for k in 0..m {
         let mut p = k;
@@ -66,7 +61,10 @@ pub(crate) fn boundary_solve_into(
         }
         let pivot = lu[(p, k)];
         if !(pivot.abs() > tiny && pivot.is_finite()) {
-            return Err(singular);
+            return Err(SolveError::SingularShootingJacobian {
+                pivot,
+                largest_entry: scale,
+            });
         }
         if p != k {
             lu.swap_rows(p, k);
@@ -96,7 +94,13 @@ pub(crate) fn boundary_solve_into(
     if x.iter().all(|v| v.is_finite()) {
         Ok(())
     } else {
-        Err(singular)
+        let smallest = (0..m)
+            .map(|i| lu[(i, i)].abs())
+            .fold(f64::INFINITY, f64::min);
+        Err(SolveError::SingularShootingJacobian {
+            pivot: smallest,
+            largest_entry: scale,
+        })
     }
 }
 
@@ -160,7 +164,7 @@ pub(crate) fn boundary_solve(
     b: &DMatrix<f64>,
     nq: usize,
     m: usize,
-) -> Result<DMatrix<f64>, ModelError> {
+) -> Result<DMatrix<f64>, SolveError> {
     let (mut lu, mut piv, mut x) = (DMatrix::zeros(m, m), Vec::new(), DMatrix::zeros(m, nq + 6));
     boundary_solve_into(b, nq, m, &mut lu, &mut piv, &mut x)?;
     Ok(x)
@@ -178,4 +182,34 @@ pub(crate) fn assemble(
     let mut out = PointSensitivity::empty();
     assemble_into(s, pose, e, x, nq, m, &mut out);
     out
+}
+
+#[cfg(test)]
+mod singular_tests {
+    use super::*;
+
+    #[test]
+    fn a_singular_shooting_jacobian_is_a_typed_error() {
+        // m = 2, n_q = 1: B = [B_q (2×1) | B_w (2×6) | B_u (2×2)], B_u of rank 1.
+        let (nq, m) = (1, 2);
+        let mut b = DMatrix::zeros(m, nq + 6 + m);
+        b[(0, 0)] = 1.0;
+        b[(0, nq + 6)] = 1.0;
+        b[(0, nq + 7)] = 2.0;
+        b[(1, nq + 6)] = 2.0;
+        b[(1, nq + 7)] = 4.0;
+        match boundary_solve(&b, nq, m) {
+            Err(SolveError::SingularShootingJacobian { largest_entry, .. }) => {
+                assert_eq!(largest_entry, 4.0)
+            }
+            other => panic!("expected a singular-Jacobian error, got {other:?}"),
+        }
+        // Full rank solves: B_u = I gives X = [B_q B_w].
+        b[(0, nq + 7)] = 0.0;
+        b[(1, nq + 6)] = 0.0;
+        b[(1, nq + 7)] = 1.0;
+        b[(0, nq + 6)] = 1.0;
+        let x = boundary_solve(&b, nq, m).unwrap();
+        assert_eq!(x[(0, 0)], 1.0);
+    }
 }
