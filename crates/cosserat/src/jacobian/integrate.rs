@@ -13,6 +13,7 @@
 //!   weights ([`DORMAND_PRINCE_54`]);
 //! * [`Integrator::Rk23`]: the Bogacki–Shampine 3(2) pair at a fixed step, 3rd-order weights
 //!   ([`BOGACKI_SHAMPINE_32`]);
+//! * [`Integrator::Rk4`]: classical RK4 ([`CLASSICAL_RK4`]) at a fixed step.
 //! * [`Integrator::AdamsBashforth4`]: 4-step Adams–Bashforth, started by classical RK4
 //!   ([`CLASSICAL_RK4`]); on SO(3) in the coordinates `θ` centred at the current point, the past
 //!   rates mapped by `θ_{n−j} = log(R_nᵀ R_{n−j})` and `J_r⁻¹(θ_{n−j})` (variable-coordinate
@@ -148,6 +149,12 @@ pub enum Integrator {
         /// Maximum step (m).
         step: f64,
     },
+    /// Classical 4th-order Runge–Kutta at a fixed step (not in the paper's Table II; the scheme
+    /// of most CTR codes).
+    Rk4 {
+        /// Maximum step (m).
+        step: f64,
+    },
     /// Adams–Bashforth 4 at a fixed step, started by classical RK4 (the paper's "AB 4").
     AdamsBashforth4 {
         /// Maximum step (m).
@@ -186,6 +193,7 @@ impl Integrator {
         match self {
             Integrator::Rk45 { .. } => "RK 4/5 (Dormand–Prince 5, fixed step)",
             Integrator::Rk23 { .. } => "RK 2/3 (Bogacki–Shampine 3, fixed step)",
+            Integrator::Rk4 { .. } => "RK 4 (classical, fixed step)",
             Integrator::AdamsBashforth4 { .. } => "AB 4 (Adams–Bashforth 4, fixed step)",
             Integrator::AdaptiveDormandPrince { .. } => "adaptive Dormand–Prince 5(4)",
         }
@@ -203,6 +211,7 @@ impl Integrator {
         match *self {
             Integrator::Rk45 { step }
             | Integrator::Rk23 { step }
+            | Integrator::Rk4 { step }
             | Integrator::AdamsBashforth4 { step } => {
                 if !(step.is_finite() && step > 0.0) {
                     return bad("integrator step", step, "finite and > 0");
@@ -413,6 +422,9 @@ impl IntegratorWorkspace {
             }
             Integrator::Rk23 { step } => {
                 self.fixed_rk(sys, &BOGACKI_SHAMPINE_32, step, s0, s1, rotation, x)
+            }
+            Integrator::Rk4 { step } => {
+                self.fixed_rk(sys, &CLASSICAL_RK4, step, s0, s1, rotation, x)
             }
             Integrator::AdamsBashforth4 { step } => {
                 self.adams_bashforth(sys, step, s0, s1, rotation, x)
@@ -643,11 +655,13 @@ mod tests {
         for (make, order) in [
             (Integrator::Rk45 { step: 0.0 } as Integrator, 5.0),
             (Integrator::Rk23 { step: 0.0 }, 3.0),
+            (Integrator::Rk4 { step: 0.0 }, 4.0),
             (Integrator::AdamsBashforth4 { step: 0.0 }, 4.0),
         ] {
             let with = |h: f64| match make {
                 Integrator::Rk45 { .. } => Integrator::Rk45 { step: h },
                 Integrator::Rk23 { .. } => Integrator::Rk23 { step: h },
+                Integrator::Rk4 { .. } => Integrator::Rk4 { step: h },
                 _ => Integrator::AdamsBashforth4 { step: h },
             };
             let (e1, e2) = (err(with(0.02)), err(with(0.01)));
