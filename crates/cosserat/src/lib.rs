@@ -8,6 +8,7 @@
 //!   [`solver::collocation`] are the two independent solvers.
 //! * [`jacobian`]: the Jacobian paper's general model form, with BVP/IVP finite differences and
 //!   derivative propagation for spatial Jacobians and compliance matrices along the robot.
+//! * [`ctr`]: concentric-tube robots (Rucker–Jones–Webster model, Jacobians, servoing).
 //! * [`metrics`]: the papers' error metrics and the collocation paper's benchmark load set.
 //! * [`reference`]: analytic oracles (elliptic integrals, the large-deflection cantilever,
 //!   constant curvature under a pure moment).
@@ -15,6 +16,7 @@
 //! This crate does no file or terminal I/O and never prints; frames, units and orderings follow
 //! `CONVENTIONS.md` (SI units, world-frame loads, body-frame curvature, linear-first six-vectors).
 
+pub mod ctr;
 pub mod error;
 pub mod jacobian;
 pub mod load;

@@ -1,0 +1,77 @@
+//! Evenly distributed valid configurations for the Table II timing study.
+
+use super::{CtrError, CtrRobot};
+use std::f64::consts::PI;
+
+/// Margin (m) kept from every validity bound of β, so that no two breakpoints coincide and
+/// finite-difference perturbations stay valid.
+const MARGIN: f64 = 2e-3;
+
+/// The radical inverse of `i` in base `b` (van der Corput).
+fn radical_inverse(mut i: usize, b: usize) -> f64 {
+    let (mut f, mut r) = (1.0, 0.0);
+    while i > 0 {
+        f /= b as f64;
+        r += f * (i % b) as f64;
+        i /= b;
+    }
+    r
+}
+
+const PRIMES: [usize; 16] = [2, 3, 5, 7, 11, 13, 17, 19, 23, 29, 31, 37, 41, 43, 47, 53];
+
+/// `count` valid configurations evenly spread over the joint space, deterministic: point k
+/// (k = 1 … count) of the Halton sequence in 2n dimensions (bases 2, 3, 5, …) is mapped to
+/// `α_i = −π + 2π h_i` (α ∈ [−π, π)) and, outermost tube first, `β_i = lo_i + h_{n+i} (hi_i − lo_i)`
+/// on the interval the validity rules leave given the outer tubes' β:
+/// `β_n ∈ [−Ls_n, 0]`, `β_i ∈ [max(−Ls_i, β_{i+1} + L_{i+1} − L_i), β_{i+1}]`, each shrunk by a
+/// 2 mm margin. (Table II of the Jacobian paper uses 100 such points.)
+///
+/// # Example
+/// ```
+/// use cosserat::ctr::{table2_configurations, CtrRobot};
+/// let robot = CtrRobot::table1();
+/// let qs = table2_configurations(&robot, 100)?;
+/// assert_eq!(qs.len(), 100);
+/// for q in &qs { robot.validate_configuration(q)?; }
+/// # Ok::<(), cosserat::ctr::CtrError>(())
+/// ```
+pub fn table2_configurations(robot: &CtrRobot, count: usize) -> Result<Vec<Vec<f64>>, CtrError> {
+    let n = robot.tube_count();
+    let tubes = robot.tubes();
+    let mut out = Vec::with_capacity(count);
+    for k in 1..=count {
+        let h = |d: usize| {
+            if d < PRIMES.len() {
+                radical_inverse(k, PRIMES[d])
+            } else {
+                // Beyond 8 tubes: a Weyl sequence on the remaining axes.
+                (k as f64 * (d as f64 + 2.0).sqrt()).fract()
+            }
+        };
+        let mut q = vec![0.0; 2 * n];
+        for i in 0..n {
+            q[i] = -PI + 2.0 * PI * h(i);
+        }
+        for i in (0..n).rev() {
+            let (mut lo, mut hi) = (-tubes[i].straight_length, 0.0f64);
+            if i + 1 < n {
+                hi = q[n + i + 1];
+                lo = lo.max(q[n + i + 1] + tubes[i + 1].length() - tubes[i].length());
+            }
+            let (lo, hi) = (lo + MARGIN, hi - MARGIN);
+            if lo > hi {
+                return Err(CtrError::InvalidTube {
+                    tube: i + 1,
+                    field: "straight_length",
+                    value: tubes[i].straight_length,
+                    requirement: "long enough to leave a valid insertion range of 4 mm",
+                });
+            }
+            q[n + i] = lo + h(n + i) * (hi - lo);
+        }
+        robot.validate_configuration(&q)?;
+        out.push(q);
+    }
+    Ok(out)
+}

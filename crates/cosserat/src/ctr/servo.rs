@@ -1,0 +1,1 @@
+//! Resolved-rate servoing (placeholder, filled below).
