@@ -24,8 +24,120 @@ pub enum Command {
     /// Benchmark programs that print rates and accuracy side by side.
     #[command(subcommand)]
     Bench(BenchCommand),
-    /// Regenerate a paper's tables and figures (`collocation`).
+    /// Concentric-tube robots: solve configurations, batches, resolved-rate servoing.
+    #[command(subcommand)]
+    Ctr(CtrCommand),
+    /// Regenerate a paper's tables and figures (`collocation`, `jacobians`).
     Reproduce(ReproduceArgs),
+}
+
+/// `cosserat ctr …`
+#[derive(Debug, Subcommand)]
+pub enum CtrCommand {
+    /// Solve one configuration q under a tip wrench: shape, tip pose, J, C.
+    Solve(CtrSolveArgs),
+    /// Solve a sequence of configurations (JSON lines), each warm-started from the previous one.
+    Batch(CtrBatchArgs),
+    /// Resolved-rate servoing of the tip along a path (a letter "V"), unloaded and loaded.
+    Servo(CtrServoArgs),
+}
+
+/// The Jacobian method of the CTR commands.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum JacobianArg {
+    /// Derivative propagation.
+    Dp,
+    /// IVP finite differences.
+    IvpFd,
+    /// BVP finite differences.
+    BvpFd,
+    /// No Jacobian or compliance.
+    None,
+}
+
+/// The integrator of the CTR commands.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum CtrIntegratorArg {
+    /// Adaptive Dormand–Prince 5(4) with error control (accuracy first).
+    Dp45,
+    /// Dormand–Prince 5 weights at a fixed step (the paper's RK 4/5).
+    Rk45,
+    /// Bogacki–Shampine 3 weights at a fixed step (the paper's RK 2/3).
+    Rk23,
+    /// Adams–Bashforth 4 at a fixed step (the paper's AB 4).
+    Ab4,
+    /// Classical RK4 at a fixed step.
+    Rk4,
+}
+
+/// Solver settings shared by the CTR commands.
+#[derive(Clone, Debug, Args)]
+pub struct CtrSolverArgs {
+    /// Jacobian and compliance method.
+    #[arg(long, value_enum, default_value_t = JacobianArg::Dp)]
+    pub jacobian: JacobianArg,
+    /// Integrator.
+    #[arg(long, value_enum, default_value_t = CtrIntegratorArg::Dp45)]
+    pub integrator: CtrIntegratorArg,
+    /// Fixed-step integrators: step length (m) [default: 0.01, the paper's].
+    #[arg(long, conflicts_with = "tolerance")]
+    pub step: Option<f64>,
+    /// dp45: relative and absolute tolerance [default: 1e-10].
+    #[arg(long)]
+    pub tolerance: Option<f64>,
+}
+
+/// `cosserat ctr solve`
+#[derive(Debug, Args)]
+pub struct CtrSolveArgs {
+    /// Robot file (TOML; see the README).
+    pub robot: PathBuf,
+    /// Configuration α₁…α_n (rad), β₁…β_n (m), comma-separated.
+    #[arg(
+        long,
+        value_delimiter = ',',
+        allow_hyphen_values = true,
+        required = true
+    )]
+    pub q: Vec<f64>,
+    /// Tip wrench fx,fy,fz,lx,ly,lz (N, N·m), world frame [default: zero].
+    #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
+    pub wrench: Option<Vec<f64>>,
+    /// Solver settings.
+    #[command(flatten)]
+    pub solver: CtrSolverArgs,
+    /// Output format.
+    #[arg(long, value_enum, default_value_t = Format::Json)]
+    pub format: Format,
+    /// Also report the robot (and J, C) at these arc lengths (m, comma-separated).
+    #[arg(long, value_delimiter = ',', num_args = 1..)]
+    pub at: Option<Vec<f64>>,
+}
+
+/// `cosserat ctr batch`
+#[derive(Debug, Args)]
+pub struct CtrBatchArgs {
+    /// Robot file (TOML).
+    pub robot: PathBuf,
+    /// Case lines: `{"q": [...], "wrench": [fx, fy, fz, lx, ly, lz]}` with optional `"reset": true`.
+    #[arg(long)]
+    pub cases: PathBuf,
+    /// Solver settings.
+    #[command(flatten)]
+    pub solver: CtrSolverArgs,
+}
+
+/// `cosserat ctr servo`
+#[derive(Debug, Args)]
+pub struct CtrServoArgs {
+    /// Robot file (TOML).
+    pub robot: PathBuf,
+    /// The path: `v` (the outline of a letter V).
+    #[arg(long, default_value = "v")]
+    pub path: String,
+    /// Output directory for the figures and the CSV.
+    #[arg(long, default_value = ".")]
+    pub out: PathBuf,
 }
 
 /// `cosserat reproduce`

@@ -10,11 +10,12 @@ mod compliance;
 mod output;
 mod plot;
 mod reproduce;
+mod robot;
 mod scenario;
 mod solvers;
 mod sweep;
 
-use args::{BenchCommand, Cli, Command, RodCommand};
+use args::{BenchCommand, Cli, Command, CtrCommand, RodCommand};
 use clap::Parser;
 use std::io::Write;
 use std::process::ExitCode;
@@ -58,6 +59,23 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         }
         Command::Bench(BenchCommand::Rod(a)) => {
             commands::bench::run(&a, &mut stdout.lock())?;
+        }
+        Command::Ctr(CtrCommand::Solve(a)) => {
+            let text = commands::ctr::solve(&a)?;
+            stdout.lock().write_all(text.as_bytes())?;
+        }
+        Command::Ctr(CtrCommand::Batch(a)) => {
+            let mut out = std::io::BufWriter::new(stdout.lock());
+            let (lines, failures) = commands::ctr::batch(&a, &mut out)?;
+            drop(out);
+            if failures > 0 {
+                eprintln!("error: {failures} of {lines} lines produced no solution");
+                return Ok(ExitCode::FAILURE);
+            }
+        }
+        Command::Ctr(CtrCommand::Servo(a)) => {
+            let text = commands::ctr::servo(&a)?;
+            stdout.lock().write_all(text.as_bytes())?;
         }
         Command::Reproduce(a) => {
             let out = a

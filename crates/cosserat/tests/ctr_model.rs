@@ -58,7 +58,7 @@ fn every_model_partial_matches_finite_differences() {
             actuators: &Q,
             wrench: &w,
         };
-        let c = check_model_partials(&model, &at, &u, 1e-6);
+        let c = check_model_partials(&model, &at, &u, 1e-6).unwrap();
         assert!(c.max() < 1e-7, "segment {seg}: {c:?}");
     }
 }

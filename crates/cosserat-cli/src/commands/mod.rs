@@ -2,5 +2,6 @@
 
 pub mod batch;
 pub mod bench;
+pub mod ctr;
 pub mod demo;
 pub mod solve;
