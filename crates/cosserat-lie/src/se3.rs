@@ -166,3 +166,112 @@ pub fn adjoint_act(t: &IsometryMatrix3<f64>, xi: &Twist) -> Twist {
 pub fn to_homogeneous(t: &IsometryMatrix3<f64>) -> Matrix4<f64> {
     t.to_homogeneous()
 }
+
+/// Below this angle (rad) the coefficients of [`left_jacobian_q`] use their Taylor series; the
+/// closed forms lose up to `ε/θ⁴` to cancellation, which is still below 1e-12 here.
+pub const Q_TAYLOR_ANGLE: f64 = 0.5;
+
+/// The three coefficients of the Q matrix (Barfoot & Furgale 2014, eq. 102), as functions of
+/// `x = θ²`:
+///
+/// * `c₁ = (θ − sin θ)/θ³ = Σ_k (−1)^k x^k / (2k + 3)!`,
+/// * `c₂ = (θ² + 2 cos θ − 2)/(2θ⁴) = Σ_k (−1)^k x^k / (2k + 4)!`,
+/// * `c₃ = (2θ − 3 sin θ + θ cos θ)/(2θ⁵) = Σ_k (−1)^k (k + 1) x^k / (2k + 5)!`.
+///
+/// Below [`Q_TAYLOR_ANGLE`] the series are summed until the next term is below 1e-18 of the
+/// first (at most 9 terms at the switch).
+fn q_coefficients(theta_sq: f64) -> (f64, f64, f64) {
+    if theta_sq < Q_TAYLOR_ANGLE * Q_TAYLOR_ANGLE {
+        let x = theta_sq;
+        // t1 = x^k/(2k+3)!, t2 = x^k/(2k+4)!, t3 = x^k/(2k+5)!
+        let (mut t1, mut t2, mut t3) = (1.0 / 6.0, 1.0 / 24.0, 1.0 / 120.0);
+        let (mut c1, mut c2, mut c3) = (0.0, 0.0, 0.0);
+        let mut sign = 1.0;
+        for k in 0..12 {
+            let kf = k as f64;
+            c1 += sign * t1;
+            c2 += sign * t2;
+            c3 += sign * (kf + 1.0) * t3;
+            if t1 < 1e-18 * (1.0 / 6.0) {
+                break;
+            }
+            t1 *= x / ((2.0 * kf + 4.0) * (2.0 * kf + 5.0));
+            t2 *= x / ((2.0 * kf + 5.0) * (2.0 * kf + 6.0));
+            t3 *= x / ((2.0 * kf + 6.0) * (2.0 * kf + 7.0));
+            sign = -sign;
+        }
+        (c1, c2, c3)
+    } else {
+        let t = theta_sq.sqrt();
+        let (s, c) = t.sin_cos();
+        let t4 = theta_sq * theta_sq;
+        (
+            (t - s) / (theta_sq * t),
+            (theta_sq + 2.0 * c - 2.0) / (2.0 * t4),
+            (2.0 * t - 3.0 * s + t * c) / (2.0 * t4 * t),
+        )
+    }
+}
+
+/// The upper-right block `Q(v, ω)` of the SE(3) left Jacobian (Barfoot & Furgale, "Associating
+/// Uncertainty With Three-Dimensional Poses for Use in Estimation Problems", 2014, eq. 102):
+///
+/// `Q = ½ v̂ + c₁ (ω̂v̂ + v̂ω̂ + ω̂v̂ω̂) + c₂ (ω̂²v̂ + v̂ω̂² − 3 ω̂v̂ω̂) + c₃ (ω̂v̂ω̂² + ω̂²v̂ω̂)`
+///
+/// with `c₁ = (θ − sin θ)/θ³`, `c₂ = (θ² + 2 cos θ − 2)/(2θ⁴)`,
+/// `c₃ = (2θ − 3 sin θ + θ cos θ)/(2θ⁵)`, `θ = ‖ω‖` (Taylor series below [`Q_TAYLOR_ANGLE`]).
+/// It is the series `Σ_{n,m ≥ 0} ω̂ⁿ v̂ ω̂ᵐ / (n + m + 2)!`, hence linear in v.
+pub fn left_jacobian_q(xi: &Twist) -> Matrix3<f64> {
+    let (c1, c2, c3) = q_coefficients(xi.angular.norm_squared());
+    let w = so3::hat(&xi.angular);
+    let v = so3::hat(&xi.linear);
+    let wv = w * v;
+    let vw = v * w;
+    let wvw = wv * w;
+    let ww = w * w;
+    v * 0.5 + (wv + vw + wvw) * c1 + (ww * v + vw * w - wvw * 3.0) * c2 + (wvw * w + w * wvw) * c3
+}
+
+/// The SE(3) left Jacobian on linear-first twists, `J_l(ξ) = [[J_l(ω), Q(v, ω)], [0, J_l(ω)]]`
+/// (`J_l(ω)` the SO(3) left Jacobian, `Q` of [`left_jacobian_q`]):
+/// `exp((ξ + δ)^) ≈ exp((J_l(ξ) δ)^) exp(ξ̂)` to first order in δ.
+///
+/// # Example
+/// ```
+/// use approx::assert_relative_eq;
+/// use cosserat_lie::{se3, Twist};
+/// use nalgebra::{Matrix6, Vector3};
+/// // At ξ = 0 it is the identity; for a pure translation it is the identity too.
+/// assert_relative_eq!(se3::left_jacobian(&Twist::default()), Matrix6::identity());
+/// let t = Twist::new(Vector3::zeros(), Vector3::new(0.3, -0.2, 0.1));
+/// let j = se3::left_jacobian(&t);
+/// assert_relative_eq!(j.fixed_view::<3, 3>(0, 3).into_owned(), cosserat_lie::so3::hat(&t.linear) * 0.5);
+/// ```
+pub fn left_jacobian(xi: &Twist) -> Matrix6<f64> {
+    let j = so3::left_jacobian(&xi.angular);
+    let mut m = Matrix6::zeros();
+    m.fixed_view_mut::<3, 3>(0, 0).copy_from(&j);
+    m.fixed_view_mut::<3, 3>(0, 3)
+        .copy_from(&left_jacobian_q(xi));
+    m.fixed_view_mut::<3, 3>(3, 3).copy_from(&j);
+    m
+}
+
+/// The SE(3) right Jacobian on linear-first twists, `J_r(ξ) = J_l(−ξ)`:
+/// `exp((ξ + δ)^) ≈ exp(ξ̂) exp((J_r(ξ) δ)^)` to first order in δ, i.e.
+/// `d/dt exp(ξ̂(t)) = exp(ξ̂) (J_r(ξ) ξ')^`. Also `J_r(ξ) = Ad_{exp(−ξ)} J_l(ξ)`.
+///
+/// # Example
+/// ```
+/// use approx::assert_relative_eq;
+/// use cosserat_lie::{se3, Twist};
+/// use nalgebra::{Vector3, Vector6};
+/// let xi = Twist::new(Vector3::new(0.4, -1.1, 0.7), Vector3::new(0.2, 0.05, -0.3));
+/// let d = Vector6::new(1.0, -2.0, 0.5, 0.3, 0.1, -0.4) * 1e-7;
+/// let lhs = se3::exp(&(xi + Twist::from_linear_first(&d)));
+/// let rhs = se3::exp(&xi) * se3::exp(&Twist::from_linear_first(&(se3::right_jacobian(&xi) * d)));
+/// assert_relative_eq!(lhs.to_homogeneous(), rhs.to_homogeneous(), epsilon = 1e-13);
+/// ```
+pub fn right_jacobian(xi: &Twist) -> Matrix6<f64> {
+    left_jacobian(&xi.scale(-1.0))
+}

@@ -220,6 +220,29 @@ impl MagnusScheme {
         psi
     }
 
+    /// The directional derivative `δΨ = Σ_i ∂Ψ/∂Y_i · δY_i` of [`MagnusScheme::psi`] on se(3)
+    /// (angular and linear parts), by the product rule on each right-nested word: with
+    /// `r_k = Y_{w_k}`, `r_p = [Y_{w_p}, r_{p+1}]`, `δr_k = δY_{w_k}` and
+    /// `δr_p = [δY_{w_p}, r_{p+1}] + [Y_{w_p}, δr_{p+1}]`, `δΨ = Σ coefficient · δr_0`.
+    pub fn psi_derivative(&self, y: &[Twist], dy: &[Twist]) -> Twist {
+        let mut out = Twist::default();
+        let mut r = [Twist::default(); MAX_WORD];
+        for term in self.terms {
+            let word = term.word;
+            let k = word.len() - 1;
+            r[k] = y[word[k]];
+            for p in (0..k).rev() {
+                r[p] = y[word[p]].bracket(&r[p + 1]);
+            }
+            let mut d = dy[word[k]];
+            for p in (0..k).rev() {
+                d = dy[word[p]].bracket(&r[p + 1]) + y[word[p]].bracket(&d);
+            }
+            out = out + d.scale(term.coefficient);
+        }
+        out
+    }
+
     /// One step `T(a + h) = T(a) exp(Ψ)` of `T' = T X(s)` for the rod twist `X(s) = (u(s), e₃)`
     /// with the curvature `u` given as a function of s: returns Ψ (body frame at `a`).
     pub fn rod_step(&self, a: f64, h: f64, u: impl Fn(f64) -> Vector3<f64>) -> Twist {

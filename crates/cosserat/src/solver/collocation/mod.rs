@@ -44,6 +44,12 @@
 //! `∂g/∂θ = −K⁻¹ ê₃ (Rᵀ n)^`, `∂g/∂u = −K⁻¹ (û K − (K (u − u*))^)`, and
 //! `∂(K⁻¹ Rᵀ l)/∂θ = K⁻¹ (Rᵀ l)^`. The integration tests check it against central differences.
 //!
+//! # Compliance
+//! [`CollocationSolver::compliance`] and [`CollocationSolver::compliance_at`] differentiate the
+//! solution by the implicit-function theorem, `dx/dw = −(∂r/∂x)⁻¹ ∂r/∂w`, reusing the gradient
+//! above, and carry `dx/dw` through the product of Magnus exponentials with the SE(3) right
+//! Jacobian (see `sensitivity.rs`).
+//!
 //! # Convergence of the Magnus expansion (eqs. 29–33)
 //! The expansion converges on a step if `∫ ‖X‖₂ ds < π` (Moan & Niesen), which holds when
 //! `∫ ‖X‖_F ds < π` with `‖X‖_F = √(2‖u‖² + 1)` (eqs. 30–32). After every solve the solver
@@ -74,9 +80,11 @@
 
 mod chebyshev;
 mod magnus;
+mod sensitivity;
 
 pub use chebyshev::{ChebyshevGrid, chebyshev_t};
 pub use magnus::{MAX_POINTS, MagnusOrder, MagnusScheme, MagnusTerm};
+pub use sensitivity::{CollocationCompliance, ComplianceError};
 
 use super::newton::{self, NewtonOptions, NewtonWorkspace, NonlinearSystem};
 use super::{MagnusBoundWarning, RodSample, RodSolver, SolveStats};
@@ -424,6 +432,8 @@ pub struct CollocationSolver {
     poses: Vec<IsometryMatrix3<f64>>,
     /// `∫ ‖X‖_F ds` over each Magnus step of the current state.
     step_integrals: Vec<f64>,
+    /// Buffers of the implicit-function-theorem compliance.
+    sensitivity: sensitivity::SensitivityWorkspace,
 }
 
 impl CollocationSolver {
@@ -466,6 +476,7 @@ impl CollocationSolver {
             wrench: Wrench::zero(),
             poses: vec![IsometryMatrix3::identity(); steps + 1],
             step_integrals: vec![0.0; steps],
+            sensitivity: sensitivity::SensitivityWorkspace::new(3 * m),
         };
         solver.reset();
         Ok(solver)
