@@ -144,9 +144,11 @@ impl CollocationSolver {
     /// let mut solver = CollocationSolver::new(&rod, CollocationOptions::default())?;
     /// solver.solve(&Wrench::new(Vector3::new(1e-6, 0.0, 0.0), Vector3::zeros())).unwrap();
     /// let c = solver.compliance().unwrap();
-    /// // Euler–Bernoulli: ∂p_x/∂f_x = L³/(3EI) (the tip is at p = (0, 0, L), so v_x = ∂p_x).
-    /// let expected = 0.2f64.powi(3) / (3.0 * rod.stiffness().x);
-    /// assert!((c[(0, 0)] - expected).abs() < 1e-6 * expected);
+    /// // Euler–Bernoulli: ∂p_x/∂f_x = L³/(3EI), ∂ω_y/∂f_x = L²/(2EI); with the tip at
+    /// // p = (0, 0, L) the spatial row is v_x = ∂p_x − (ω × p)_x = L³/(3EI) − L³/(2EI).
+    /// let (l, ei) = (0.2f64, rod.stiffness().x);
+    /// assert!((c[(4, 0)] - l * l / (2.0 * ei)).abs() < 1e-6 * l * l / ei);
+    /// assert!((c[(0, 0)] + l.powi(3) / (6.0 * ei)).abs() < 1e-6 * l.powi(3) / ei);
     /// # Ok::<(), Box<dyn std::error::Error>>(())
     /// ```
     pub fn compliance(&mut self) -> Result<Matrix6<f64>, ComplianceError> {
