@@ -14,7 +14,7 @@ use cosserat::jacobian::{
 };
 use cosserat::solver::NewtonOptions;
 use cosserat::solver::collocation::{
-    CollocationCompliance, CollocationOptions, CollocationSolver, MagnusOrder,
+    CollocationCompliance, CollocationOptions, CollocationSolver, MagnusOrder, OmittedEquation,
 };
 use cosserat::{Rod, RodSolver, Wrench};
 use cosserat_lie::so3;
@@ -22,16 +22,25 @@ use nalgebra::{IsometryMatrix3, Matrix3, Matrix3x6, Matrix6, Vector3, Vector6};
 use support::{general_rod, paper_rod};
 
 fn solver(rod: &Rod, nodes: usize, order: MagnusOrder) -> CollocationSolver {
+    solver_with(rod, nodes, order, OmittedEquation::default())
+}
+
+fn solver_with(
+    rod: &Rod,
+    nodes: usize,
+    order: MagnusOrder,
+    omitted_equation: OmittedEquation,
+) -> CollocationSolver {
     CollocationSolver::new(
         rod,
         CollocationOptions {
             nodes,
             magnus_order: order,
+            omitted_equation,
             newton: NewtonOptions {
                 residual_tolerance: 1e-13,
                 ..NewtonOptions::default()
             },
-            ..CollocationOptions::default()
         },
     )
     .unwrap()
@@ -140,8 +149,23 @@ fn propagation_from(rod: &Rod, w: &Wrench, u0: &Vector3<f64>) -> JacobianResult 
 
 #[test]
 fn matches_central_differences_of_the_collocation_solve() {
-    for (name, rod, w, nodes, order) in [
-        ("paper rod", paper_rod(), wrench_3d(), 10, MagnusOrder::Six),
+    for (name, rod, w, nodes, order, omitted) in [
+        (
+            "paper rod",
+            paper_rod(),
+            wrench_3d(),
+            10,
+            MagnusOrder::Six,
+            OmittedEquation::NearestBase,
+        ),
+        (
+            "paper rod, paper's eq. 13 rows",
+            paper_rod(),
+            wrench_3d(),
+            8,
+            MagnusOrder::Six,
+            OmittedEquation::NearestTip,
+        ),
         (
             "general rod",
             general_rod(),
@@ -151,9 +175,10 @@ fn matches_central_differences_of_the_collocation_solve() {
             ),
             7,
             MagnusOrder::Four,
+            OmittedEquation::NearestBase,
         ),
     ] {
-        let mut solver = solver(&rod, nodes, order);
+        let mut solver = solver_with(&rod, nodes, order, omitted);
         let l = rod.length();
         // The tip, a collocation node (a step boundary) and two points inside steps.
         let arc = [l, solver.grid().nodes()[3], 0.37 * l, 0.91 * l];
