@@ -168,7 +168,8 @@ impl CollocationSolver {
     }
 
     /// [`CollocationSolver::compliance_at`] at each of `arc_lengths`, written into `out` (same
-    /// length), with one factorisation for all of them. Allocation-free.
+    /// length), with one factorisation for all of them and, for increasing arc lengths, one
+    /// pass over the Magnus steps (a decrease restarts the pass from the base). Allocation-free.
     ///
     /// # Errors
     /// As [`CollocationSolver::compliance_at`]; `ModelError::InvalidOption` if the lengths of
@@ -190,9 +191,10 @@ impl CollocationSolver {
             self.rod.check_arc_length(s)?;
         }
         self.solve_unknowns_sensitivity()?;
+        let mut cursor = Cursor::default();
         for (o, &s) in out.iter_mut().zip(arc_lengths) {
             let s = self.rod.check_arc_length(s)?;
-            *o = self.propagate_to(s);
+            *o = self.point(&mut cursor, s);
         }
         Ok(())
     }
@@ -272,6 +274,13 @@ impl CollocationSolver {
 
     /// The compliance at `s` (already range-checked) from `self.sensitivity.dx`.
     fn propagate_to(&self, s: f64) -> CollocationCompliance {
+        let mut cursor = Cursor::default();
+        self.point(&mut cursor, s)
+    }
+
+    /// The compliance at `s`, advancing `cursor` over the full steps below s (restarting it from
+    /// the base if it is already past them).
+    fn point(&self, cursor: &mut Cursor, s: f64) -> CollocationCompliance {
         let t = &self.tables;
         let scheme = t.scheme;
         let (m, nu, steps) = (t.nodes(), scheme.points(), t.steps());
@@ -287,10 +296,12 @@ impl CollocationSolver {
         } else {
             (j_end, true)
         };
-        let mut eps: Tangents = [Twist::default(); 6];
+        if cursor.steps_done > full_steps {
+            *cursor = Cursor::default();
+        }
         let mut y = [Twist::default(); MAX_POINTS];
         let mut dy = [[Twist::default(); MAX_POINTS]; 6];
-        for j in 0..full_steps {
+        for j in cursor.steps_done..full_steps {
             for i in 0..nu {
                 let w = &t.y_weights[(j * nu + i) * m..][..m];
                 let mut a = Vector3::zeros();
@@ -306,8 +317,10 @@ impl CollocationSolver {
                     dyc[i] = Twist::new(da, Vector3::zeros());
                 }
             }
-            magnus_step_tangents(scheme, &y[..nu], &dy, &mut eps);
+            magnus_step_tangents(scheme, &y[..nu], &dy, &mut cursor.eps);
         }
+        cursor.steps_done = full_steps;
+        let mut eps = cursor.eps;
         let mut local = self.poses[full_steps];
         if partial {
             // Partial step [a, s]: X_k = h (u(q_k), e₃), Y = V⁻¹ X, δX_k = h (δu(q_k), 0).
@@ -345,6 +358,13 @@ impl CollocationSolver {
             position_compliance,
         }
     }
+}
+
+/// A pass over the Magnus steps: the tangents ε after the first `steps_done` full steps.
+#[derive(Clone, Copy, Default)]
+struct Cursor {
+    steps_done: usize,
+    eps: Tangents,
 }
 
 #[cfg(test)]
