@@ -243,6 +243,39 @@ impl MagnusScheme {
         out
     }
 
+    /// `Ψ(Y)` and its directional derivatives along each of the directions `dy[c]` (written
+    /// into `out[c]`), sharing the brackets of Ψ between the directions: the same values as
+    /// [`MagnusScheme::psi`] and [`MagnusScheme::psi_derivative`].
+    pub fn psi_with_derivatives(
+        &self,
+        y: &[Twist],
+        dy: &[[Twist; MAX_POINTS]],
+        out: &mut [Twist],
+    ) -> Twist {
+        let mut psi = Twist::default();
+        for o in out.iter_mut() {
+            *o = Twist::default();
+        }
+        let mut r = [Twist::default(); MAX_WORD];
+        for term in self.terms {
+            let word = term.word;
+            let k = word.len() - 1;
+            r[k] = y[word[k]];
+            for p in (0..k).rev() {
+                r[p] = y[word[p]].bracket(&r[p + 1]);
+            }
+            psi = psi + r[0].scale(term.coefficient);
+            for (o, d) in out.iter_mut().zip(dy) {
+                let mut v = d[word[k]];
+                for p in (0..k).rev() {
+                    v = d[word[p]].bracket(&r[p + 1]) + y[word[p]].bracket(&v);
+                }
+                *o = *o + v.scale(term.coefficient);
+            }
+        }
+        psi
+    }
+
     /// One step `T(a + h) = T(a) exp(Ψ)` of `T' = T X(s)` for the rod twist `X(s) = (u(s), e₃)`
     /// with the curvature `u` given as a function of s: returns Ψ (body frame at `a`).
     pub fn rod_step(&self, a: f64, h: f64, u: impl Fn(f64) -> Vector3<f64>) -> Twist {

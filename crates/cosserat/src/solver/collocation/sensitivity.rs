@@ -107,20 +107,20 @@ impl SensitivityWorkspace {
 type Tangents = [Twist; 6];
 
 /// `ε ← Ad_{exp(−Ψ)} ε + J_r(Ψ) δΨ_c` for each column c, with `δΨ_c` from `δY` by
-/// [`MagnusScheme::psi_derivative`]; returns `exp(Ψ)`.
+/// [`MagnusScheme::psi_with_derivatives`]; returns `exp(Ψ)`.
 fn magnus_step_tangents(
     scheme: &MagnusScheme,
     y: &[Twist],
     dy: &[[Twist; MAX_POINTS]; 6],
     eps: &mut Tangents,
 ) -> IsometryMatrix3<f64> {
-    let psi = scheme.psi(y);
+    let mut dpsi = [Twist::default(); 6];
+    let psi = scheme.psi_with_derivatives(y, dy, &mut dpsi);
     let step = se3::exp(&psi);
     let back = step.inverse();
     let jr = se3::right_jacobian(&psi);
-    for (e, d) in eps.iter_mut().zip(dy.iter()) {
-        let dpsi = scheme.psi_derivative(y, &d[..y.len()]);
-        let moved = se3::adjoint_act(&back, e).to_linear_first() + jr * dpsi.to_linear_first();
+    for (e, d) in eps.iter_mut().zip(dpsi.iter()) {
+        let moved = se3::adjoint_act(&back, e).to_linear_first() + jr * d.to_linear_first();
         *e = Twist::from_linear_first(&moved);
     }
     step
@@ -399,6 +399,15 @@ mod tests {
             let got = scheme.psi_derivative(&y[..nu], &dy[..nu]);
             let err = (fd.to_linear_first() - got.to_linear_first()).norm();
             assert!(err < 1e-9, "order {}: {err:.2e}", scheme.order);
+            // The shared-bracket form gives the same Ψ and derivatives.
+            let mut dirs = [[Twist::default(); MAX_POINTS]; 2];
+            dirs[0][..nu].copy_from_slice(&dy[..nu]);
+            dirs[1][..nu].copy_from_slice(&y[..nu]);
+            let mut out = [Twist::default(); 2];
+            let psi = scheme.psi_with_derivatives(&y[..nu], &dirs, &mut out);
+            assert_eq!(psi, scheme.psi(&y[..nu]));
+            assert_eq!(out[0], got);
+            assert_eq!(out[1], scheme.psi_derivative(&y[..nu], &y[..nu]));
         }
     }
 
