@@ -9,8 +9,7 @@
 mod support;
 
 use cosserat::jacobian::{
-    Integrator, JacobianMethod, JacobianOptions, JacobianResult, JacobianSolver, RodModel,
-    rod_compliance,
+    Integrator, JacobianMethod, JacobianOptions, JacobianResult, rod_compliance,
 };
 use cosserat::solver::NewtonOptions;
 use cosserat::solver::collocation::{
@@ -136,17 +135,6 @@ fn propagation(rod: &Rod, w: &Wrench, arc_lengths: &[f64]) -> JacobianResult {
     rod_compliance(rod, w, JacobianMethod::DerivativePropagation, &opts).unwrap()
 }
 
-/// Derivative propagation with its shooting solve started from the base curvature `u0` (of the
-/// collocation solution), so that both sit on the same equilibrium branch.
-fn propagation_from(rod: &Rod, w: &Wrench, u0: &Vector3<f64>) -> JacobianResult {
-    let model = RodModel::new(rod.clone());
-    let mut solver = JacobianSolver::new(&model, propagation_options(&[])).unwrap();
-    solver.set_unknowns(u0.as_slice()).unwrap();
-    solver
-        .compute(JacobianMethod::DerivativePropagation, &[0.0; 6], w)
-        .unwrap()
-}
-
 #[test]
 fn matches_central_differences_of_the_collocation_solve() {
     for (name, rod, w, nodes, order, omitted) in [
@@ -229,25 +217,23 @@ fn agrees_with_derivative_propagation_to_the_discretisation_error() {
             (1e-4, 1e-6),
         ),
     ] {
-        let mut dp = propagation(&rod, &w, &[]);
+        let dp = propagation(&rod, &w, &[]);
         for (nodes, bound) in [(10, bounds.0), (16, bounds.1)] {
             let mut s = solver(&rod, nodes, MagnusOrder::Six);
             s.solve(&w).unwrap();
             let u0 = s.sample(0.0).unwrap().curvature;
-            if (dp.tip.world_from_body.translation.vector - s.world_from_tip().translation.vector)
-                .norm()
-                > 1e-3 * rod.length()
-            {
-                // Under the 80° load the shooting solve from the straight rod lands on another
-                // equilibrium (the tip curled back below the base): start it from this one.
-                eprintln!(
-                    "{name}: shooting from the straight rod found u(0) = {:?}, collocation {:?}; \
-                     re-solving the shooting BVP from the collocation u(0)",
-                    dp.unknowns,
-                    u0.as_slice()
-                );
-                dp = propagation_from(&rod, &w, &u0);
-            }
+            // Both on the branch connected to the unloaded rod (`rod_compliance` seeds its BVP
+            // with the load-stepped shooting solution; a single Newton solve from the straight
+            // rod lands on a looped branch under the 80° load).
+            let gap = (dp.tip.world_from_body.translation.vector
+                - s.world_from_tip().translation.vector)
+                .norm();
+            assert!(
+                gap < 1e-3 * rod.length(),
+                "{name}: tips {gap:.2e} m apart, u(0) {:?} vs {:?}",
+                dp.unknowns,
+                u0.as_slice()
+            );
             let c = s.compliance().unwrap();
             let tip = s.compliance_at(rod.length()).unwrap();
             let e = rel(&c, &dp.tip.compliance);

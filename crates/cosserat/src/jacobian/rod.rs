@@ -17,6 +17,8 @@
 
 use super::model::{BasePartials, Partials, Point, RobotModel};
 use super::{JacobianMethod, JacobianOptions, JacobianResult, JacobianSolver};
+use crate::solver::RodSolver;
+use crate::solver::shooting::{ShootingOptions, ShootingSolver};
 use crate::{ModelError, Rod, SolveError, Wrench};
 use cosserat_lie::{Twist, so3};
 use nalgebra::{DMatrix, IsometryMatrix3, Matrix3, Translation3, Vector3};
@@ -186,8 +188,11 @@ impl RobotModel for RodModel {
 
 /// The tip (and [`JacobianOptions::arc_lengths`]) Jacobian with respect to a world-frame twist
 /// of the base (`q = 0`) and the compliance with respect to the world-frame tip wrench, at the
-/// BVP solution for `wrench`, by `method`. The BVP is solved from the straight (precurved) rod
-/// (with load continuation if needed).
+/// BVP solution for `wrench`, by `method`. The BVP is first solved by the shooting solver
+/// ([`crate::solver::shooting::ShootingSolver`], default options), whose load stepping keeps it on
+/// the equilibrium branch connected to the unloaded rod (a single Newton solve from the straight
+/// rod can land on another branch: under the collocation paper's 80° load it converges to a
+/// looped shape); its base curvature seeds this BVP solve.
 ///
 /// This is what the collocation solver's implicit-function-theorem compliance is compared
 /// with: `result.tip.compliance` (rows `[v; ω]`, columns `f_x … l_z`).
@@ -197,8 +202,10 @@ pub fn rod_compliance(
     method: JacobianMethod,
     options: &JacobianOptions,
 ) -> Result<JacobianResult, SolveError> {
+    let mut shooting = ShootingSolver::new(rod, ShootingOptions::default())?;
+    shooting.solve_from_straight(wrench)?;
     let model = RodModel::new(rod.clone());
     let mut solver = JacobianSolver::new(&model, options.clone())?;
-    solver.set_unknowns(rod.precurvature().as_slice())?;
+    solver.set_unknowns(shooting.unknowns())?;
     solver.compute(method, &[0.0; 6], wrench)
 }
