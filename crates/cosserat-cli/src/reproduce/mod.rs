@@ -3,6 +3,7 @@
 //! summary; the run ends with a `README.md` there listing what was produced and how.
 
 pub mod collocation;
+pub mod jacobians;
 mod table;
 
 pub use table::Table;
@@ -68,7 +69,7 @@ pub struct Paper {
 }
 
 /// Every paper that can be reproduced.
-pub const PAPERS: &[Paper] = &[collocation::PAPER];
+pub const PAPERS: &[Paper] = &[collocation::PAPER, jacobians::PAPER];
 
 /// Runs `paper`'s experiments (all, or those named in `only`) into `out`; returns terminal text.
 pub fn run(paper: &str, out: &Path, threads: usize, only: &[String]) -> Result<String> {
