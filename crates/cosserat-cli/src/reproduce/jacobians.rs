@@ -5,10 +5,13 @@
 use super::{Context, Experiment, Outcome, Paper, Table};
 use anyhow::{Result, bail};
 use cosserat::Wrench;
-use cosserat::solver::NewtonOptions;
-use cosserat::ctr::{CtrJacobians, CtrModel, CtrOptions, CtrRobot, CtrSolver, table2_configurations};
+use cosserat::ctr::{
+    CtrJacobians, CtrModel, CtrOptions, CtrRobot, CtrSolver, table2_configurations,
+};
 use cosserat::jacobian::{Integrator, JacobianMethod};
+use cosserat::solver::NewtonOptions;
 use nalgebra::DMatrix;
+use std::f64::consts::PI;
 use std::fmt::Write as _;
 use std::time::Instant;
 
@@ -66,6 +69,11 @@ fn run_method(
         compliance_error_max: 0.0,
     };
     for (q, r) in configurations.iter().zip(reference) {
+        // Solve (untimed) from the reference solution — the fixed-step solution is within its
+        // discretisation error of it — so the timed call's BVP solve is a converged check and
+        // the time is the Jacobian's, as in the paper's Table II.
+        solver.set_unknowns(&r.solution.unknowns)?;
+        solver.solve(q, &w)?;
         let start = Instant::now();
         let out = solver.compute(method, q, &w)?;
         m.seconds += start.elapsed().as_secs_f64();
@@ -74,7 +82,9 @@ fn run_method(
         m.tip_error_max = m.tip_error_max.max(
             (tip.world_from_body.translation.vector - rt.world_from_body.translation.vector).norm(),
         );
-        m.jacobian_error_max = m.jacobian_error_max.max(relative(&tip.jacobian, &rt.jacobian));
+        m.jacobian_error_max = m
+            .jacobian_error_max
+            .max(relative(&tip.jacobian, &rt.jacobian));
         let (c, rc) = (
             DMatrix::from_column_slice(6, 6, tip.compliance.as_slice()),
             DMatrix::from_column_slice(6, 6, rt.compliance.as_slice()),
@@ -84,29 +94,79 @@ fn run_method(
     Ok(m)
 }
 
+/// Steps of the rotation homotopy of the reference solves.
+const HOMOTOPY_STEPS: usize = 12;
+
+/// Solves `q` by a homotopy in the tube rotations: from the aligned tubes (α = 0, where the
+/// torsion-free straight guess is close) to `q`'s α in equal steps at `q`'s insertions, each
+/// warm-started from the previous one. Large relative rotations of Table I's tubes are past
+/// their torsional snapping threshold, where a Newton solve from the straight guess finds no
+/// solution; the homotopy follows the branch connected to the aligned robot.
+fn rotation_homotopy(solver: &mut CtrSolver<'_>, q: &[f64]) -> Result<CtrJacobians> {
+    let n = q.len() / 2;
+    solver.reset();
+    // α enters only through the relative angles θ_i = ψ_i − ψ_1 (sin/cos), so α_i and
+    // α_i + 2π are the same configuration: walk to the representative with relative
+    // rotations in (−π, π].
+    let mut target = q.to_vec();
+    for i in 1..n {
+        let d = (q[i] - q[0] + PI).rem_euclid(2.0 * PI) - PI;
+        target[i] = q[0] + d;
+    }
+    let mut qk = target.clone();
+    for k in 0..HOMOTOPY_STEPS {
+        let t = k as f64 / HOMOTOPY_STEPS as f64;
+        for i in 0..n {
+            qk[i] = target[i] * t;
+        }
+        solver.solve(&qk, &Wrench::zero())?;
+    }
+    solver.solve(&target, &Wrench::zero())?;
+    Ok(solver.compute(JacobianMethod::DerivativePropagation, q, &Wrench::zero())?)
+}
+
 fn table2(ctx: &Context) -> Result<Outcome> {
     let robot = CtrRobot::table1();
     let model = CtrModel::new(robot.clone());
-    let configurations = table2_configurations(&robot, CONFIGURATIONS)?;
-    if configurations.len() != CONFIGURATIONS {
-        bail!("expected {CONFIGURATIONS} configurations, got {}", configurations.len());
-    }
+    // Candidates in the sampler's order; a candidate whose equilibrium the rotation homotopy
+    // cannot reach (relative rotations past the tubes' snapping threshold) is skipped and
+    // counted, until CONFIGURATIONS are in hand.
+    let candidates = table2_configurations(&robot, 3 * CONFIGURATIONS)?;
     // The reference: adaptive Dormand–Prince at 1e-12, derivative propagation, Newton to 1e-11
     // (tighter stalls on the integrator's own noise).
     let reference_options = CtrOptions {
         integrator: Integrator::adaptive(1e-12, 1e-12),
         newton: NewtonOptions {
             residual_tolerance: 1e-11,
+            max_iterations: 20,
             ..NewtonOptions::default()
         },
         stability_check: false,
         ..CtrOptions::default()
     };
     let mut reference_solver = CtrSolver::new(&model, reference_options)?;
-    let reference: Vec<CtrJacobians> = configurations
-        .iter()
-        .map(|q| reference_solver.compute(JacobianMethod::DerivativePropagation, q, &Wrench::zero()))
-        .collect::<Result<_, _>>()?;
+    let mut reference = Vec::with_capacity(CONFIGURATIONS);
+    let mut configurations = Vec::with_capacity(CONFIGURATIONS);
+    let mut skipped = Vec::new();
+    for q in &candidates {
+        if configurations.len() == CONFIGURATIONS {
+            break;
+        }
+        match rotation_homotopy(&mut reference_solver, q) {
+            Ok(r) => {
+                reference.push(r);
+                configurations.push(q.clone());
+            }
+            Err(_) => skipped.push(q.clone()),
+        }
+    }
+    if configurations.len() < CONFIGURATIONS {
+        bail!(
+            "only {} of {} candidate configurations could be solved",
+            configurations.len(),
+            candidates.len()
+        );
+    }
     let mut cost = Table::new(&[
         "integrator (step 0.01 m)",
         "BVP-FD (s)",
@@ -172,18 +232,39 @@ fn table2(ctx: &Context) -> Result<Outcome> {
         ]);
     }
     let mut o = Outcome::default();
-    o.write(ctx, "table2.md", "Table II, ours beside the paper's", &cost.markdown())?;
+    o.write(
+        ctx,
+        "table2.md",
+        "Table II, ours beside the paper's",
+        &cost.markdown(),
+    )?;
     o.write(ctx, "table2.csv", "Table II (CSV)", &cost.csv())?;
-    o.write(ctx, "table2-accuracy.md", "accuracy of each method and integrator", &accuracy.markdown())?;
-    o.write(ctx, "table2-accuracy.csv", "accuracy (CSV)", &accuracy.csv())?;
+    o.write(
+        ctx,
+        "table2-accuracy.md",
+        "accuracy of each method and integrator",
+        &accuracy.markdown(),
+    )?;
+    o.write(
+        ctx,
+        "table2-accuracy.csv",
+        "accuracy (CSV)",
+        &accuracy.csv(),
+    )?;
     o.summary += &cost.text();
     o.summary += "\n";
     o.summary += &accuracy.text();
     writeln!(
         o.summary,
-        "Seconds for the {CONFIGURATIONS} configurations of `table2_configurations` (one thread; \
-         each solve warm-started from the previous configuration; J and C at the solution, zero \
-         wrench). Errors against derivative propagation with adaptive Dormand–Prince at 1e-12. \
+        "{} candidate configurations of `table2_configurations` were skipped: the rotation \
+         homotopy from the aligned tubes finds no equilibrium there (relative rotations past the \
+         tubes' snapping threshold).",
+        skipped.len()
+    )?;
+    writeln!(
+        o.summary,
+        "Seconds for the {CONFIGURATIONS} configurations (one thread, zero wrench): J and C at the \
+         converged solution, the BVP solve itself untimed. Errors against derivative propagation with adaptive Dormand–Prince at 1e-12. \
          The paper's times are MATLAB on a 2.8 GHz dual-core laptop: compare the ratios."
     )?;
     Ok(o)
