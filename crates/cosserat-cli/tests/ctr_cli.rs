@@ -1,0 +1,225 @@
+//! End-to-end tests of `cosserat ctr`: JSON shapes, agreement of the Jacobian methods, errors.
+
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn run(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_cosserat"))
+        .args(args)
+        .output()
+        .expect("the binary runs")
+}
+
+fn robot() -> String {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../scenarios/ctr-table1.toml")
+        .to_string_lossy()
+        .into_owned()
+}
+
+fn json(out: &Output) -> Value {
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).expect("JSON")
+}
+
+fn matrix(v: &Value, rows: usize, cols: usize) -> Vec<Vec<f64>> {
+    let m: Vec<Vec<f64>> = v
+        .as_array()
+        .expect("rows")
+        .iter()
+        .map(|r| {
+            r.as_array()
+                .unwrap()
+                .iter()
+                .map(|x| x.as_f64().unwrap())
+                .collect()
+        })
+        .collect();
+    assert_eq!(m.len(), rows);
+    assert!(m.iter().all(|r| r.len() == cols));
+    m
+}
+
+fn relative(a: &[Vec<f64>], b: &[Vec<f64>]) -> f64 {
+    let (mut d, mut n) = (0.0, 0.0);
+    for (ra, rb) in a.iter().zip(b) {
+        for (x, y) in ra.iter().zip(rb) {
+            d += (x - y) * (x - y);
+            n += y * y;
+        }
+    }
+    (d / n).sqrt()
+}
+
+const Q: &str = "0.3,-0.2,0.1,-0.25,-0.15,-0.05";
+
+#[test]
+fn solve_reports_shape_jacobian_compliance_and_stability() {
+    let r = robot();
+    let dp = json(&run(&[
+        "ctr",
+        "solve",
+        &r,
+        "--q",
+        Q,
+        "--wrench",
+        "0.05,0,0,0,0,0",
+        "--at",
+        "0.1,0.2",
+    ]));
+    assert_eq!(dp["converged"], true);
+    assert_eq!(
+        dp["stable"], true,
+        "a small lateral force on the Table I robot is stable"
+    );
+    assert!((dp["tip_arc_length"].as_f64().unwrap() - 0.35).abs() < 1e-12);
+    let j = matrix(&dp["jacobian"], 6, 6);
+    matrix(&dp["compliance"], 6, 6);
+    matrix(&dp["position_jacobian"], 3, 6);
+    let samples = dp["samples"].as_array().unwrap();
+    assert_eq!(samples.len(), 2);
+    assert_eq!(samples[0]["tube_angles"].as_array().unwrap().len(), 3);
+    matrix(&samples[1]["jacobian"], 6, 6);
+    // The methods agree.
+    let fd = json(&run(&[
+        "ctr",
+        "solve",
+        &r,
+        "--q",
+        Q,
+        "--wrench",
+        "0.05,0,0,0,0,0",
+        "--jacobian",
+        "bvp-fd",
+    ]));
+    let e = relative(&matrix(&fd["jacobian"], 6, 6), &j);
+    assert!(e < 1e-5, "BVP-FD vs DP Jacobian: {e:.2e}");
+    let ec = relative(
+        &matrix(&fd["compliance"], 6, 6),
+        &matrix(&dp["compliance"], 6, 6),
+    );
+    assert!(ec < 1e-5, "BVP-FD vs DP compliance: {ec:.2e}");
+    // A tip moment: the stability test does not apply.
+    let m = json(&run(&[
+        "ctr",
+        "solve",
+        &r,
+        "--q",
+        Q,
+        "--wrench",
+        "0,0,0,0.001,0,0",
+        "--jacobian",
+        "none",
+    ]));
+    assert_eq!(m["stable"], Value::Null);
+    assert!(m.get("jacobian").is_none());
+    // The paper's fixed-step setting is one flag away and close to the accurate default.
+    let ab4 = json(&run(&[
+        "ctr",
+        "solve",
+        &r,
+        "--q",
+        Q,
+        "--wrench",
+        "0.05,0,0,0,0,0",
+        "--integrator",
+        "ab4",
+        "--step",
+        "0.01",
+    ]));
+    let tip = |v: &Value| -> Vec<f64> {
+        v["tip_position"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|x| x.as_f64().unwrap())
+            .collect()
+    };
+    let d: f64 = tip(&ab4)
+        .iter()
+        .zip(tip(&dp))
+        .map(|(a, b)| (a - b).powi(2))
+        .sum::<f64>()
+        .sqrt();
+    assert!(d < 1e-3, "AB4 at 0.01 m vs adaptive: {d:e} m");
+}
+
+#[test]
+fn invalid_configurations_are_one_line_errors() {
+    let r = robot();
+    for (q, needle) in [
+        ("0,0,0,-0.25,-0.15,0.05", "tube 3"),
+        ("0,0,0,-0.1,-0.15,-0.05", "tube 1"),
+        ("0,0,0,-0.25,-0.15", "6"),
+        ("0,0,0,-0.25,-0.3,-0.35", "tube"),
+    ] {
+        let out = run(&["ctr", "solve", &r, "--q", q]);
+        assert!(!out.status.success(), "{q} must be rejected");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(err.lines().count(), 1, "{err}");
+        assert!(
+            err.starts_with("error: ") && err.contains(needle),
+            "{q}: {err}"
+        );
+    }
+    let out = run(&["ctr", "solve", &r, "--q", Q, "--step", "0.01"]);
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--step"));
+}
+
+#[test]
+fn batch_warm_starts_and_reports_bad_lines() {
+    let dir = std::env::temp_dir().join(format!("cosserat-ctr-batch-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let cases: PathBuf = dir.join("cases.jsonl");
+    std::fs::write(
+        &cases,
+        [
+            r#"{"q": [0, 0, 0, -0.25, -0.15, -0.05]}"#,
+            r#"{"q": [0.05, 0, 0, -0.25, -0.15, -0.05], "wrench": [0, 0.05, 0, 0, 0, 0]}"#,
+            r#"{"q": [0.05, 0, 0, -0.25, -0.15, 0.05]}"#,
+            r#"{"q": [0.1, 0, 0, -0.25, -0.15, -0.05], "reset": true}"#,
+            r#"nonsense"#,
+        ]
+        .join("\n"),
+    )
+    .unwrap();
+    let out = run(&[
+        "ctr",
+        "batch",
+        &robot(),
+        "--cases",
+        cases.to_str().unwrap(),
+        "--integrator",
+        "ab4",
+    ]);
+    assert!(!out.status.success());
+    let lines: Vec<Value> = String::from_utf8_lossy(&out.stdout)
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(lines.len(), 5);
+    for i in [0, 1, 3] {
+        assert_eq!(lines[i]["converged"], true, "{}", lines[i]);
+        assert_eq!(lines[i]["line"], i + 1);
+        matrix(&lines[i]["jacobian"], 6, 6);
+        assert!(lines[i]["solve_seconds"].as_f64().unwrap() > 0.0);
+    }
+    assert!(
+        lines[1]["iterations"].as_u64().unwrap() <= 6,
+        "warm start: {}",
+        lines[1]
+    );
+    assert_eq!(lines[2]["converged"], false);
+    assert!(
+        lines[2]["error"]["message"]
+            .as_str()
+            .unwrap()
+            .starts_with("line 3")
+    );
+    assert_eq!(lines[4]["error"]["kind"], "malformed");
+}
