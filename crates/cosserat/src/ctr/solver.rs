@@ -56,12 +56,18 @@ impl CtrOptions {
         }
     }
 
-    /// The accurate reference: adaptive Dormand–Prince 5(4), tolerances 1e-12.
+    /// The accurate reference: adaptive Dormand–Prince 5(4), tolerances 1e-12, at most 5,000
+    /// steps per interval (a wild Newton trial fails fast instead of crawling), Newton
+    /// tolerance 1e-11.
     pub fn reference() -> Self {
         Self {
-            integrator: Integrator::adaptive(1e-12, 1e-12),
+            integrator: Integrator::AdaptiveDormandPrince {
+                relative_tolerance: 1e-12,
+                absolute_tolerance: 1e-12,
+                max_steps: 5_000,
+            },
             newton: NewtonOptions {
-                residual_tolerance: 1e-13,
+                residual_tolerance: 1e-11,
                 ..NewtonOptions::default()
             },
             ..Self::default()
@@ -231,6 +237,32 @@ impl<'m> CtrSolver<'m> {
             report,
             stable,
         })
+    }
+
+    /// A cold solve: from the straight, torsion-free guess; if Newton fails there, by
+    /// continuation in the relative rotations and the wrench: `α_i(t) = α₁ + t (α_i − α₁)`,
+    /// `w(t) = t w` for `t = k/16`, each step warm-started from the last solution (or last
+    /// iterate, when a step fails: past a snapping point the branch may end), then the target.
+    /// At `t = 0` all tubes are aligned and the solution is torsion-free.
+    pub fn solve_from_straight(&mut self, q: &[f64], w: &Wrench) -> Result<CtrSolution, CtrError> {
+        self.model.robot().validate_configuration(q)?;
+        self.reset();
+        if let Ok(s) = self.solve(q, w) {
+            return Ok(s);
+        }
+        let n = self.model.tubes();
+        let mut qt = q.to_vec();
+        let steps = 16;
+        self.reset();
+        for k in 0..steps {
+            let t = k as f64 / steps as f64;
+            for i in 1..n {
+                qt[i] = q[0] + t * (q[i] - q[0]);
+            }
+            // A failed step leaves its last iterate as the next guess.
+            let _ = self.js.solve(&qt, &w.scaled(t));
+        }
+        self.solve(q, w)
     }
 
     /// Solves, then computes `J^s`, `C^s` and the point Jacobians by `method` at the tip and at

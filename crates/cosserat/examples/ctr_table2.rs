@@ -1,0 +1,224 @@
+//! Table II of the Jacobian paper for the Table I concentric-tube robot: the cost of solve + J +
+//! C by BVP finite differences, IVP finite differences and derivative propagation with RK 4/5,
+//! RK 2/3 and AB 4 at a fixed 0.01 m step over 100 evenly distributed configurations, with the
+//! accuracy of each against an adaptive Dormand–Prince reference (tolerance 1e-12), and the
+//! warm-started rates of a forward solve and of solve + J + C along a slowly moving trajectory.
+//!
+//! Run: `cargo run --release -p cosserat --example ctr_table2` (one core).
+
+use cosserat::Wrench;
+use cosserat::ctr::{CtrModel, CtrOptions, CtrRobot, CtrSolver, table2_configurations};
+use cosserat::jacobian::{FiniteDifference, Integrator, JacobianMethod};
+use nalgebra::{DMatrix, Vector3};
+use std::time::Instant;
+
+const REPEATS: usize = 5;
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
+struct Reference {
+    tip: Vector3<f64>,
+    jc: DMatrix<f64>,
+    unknowns: Vec<f64>,
+}
+
+fn stacked(r: &cosserat::ctr::CtrJacobians) -> DMatrix<f64> {
+    let t = &r.sensitivities.tip;
+    let mut m = DMatrix::zeros(6, 12);
+    m.columns_mut(0, 6).copy_from(&t.jacobian);
+    m.columns_mut(6, 6).copy_from(&t.compliance);
+    m
+}
+
+fn main() {
+    let robot = CtrRobot::table1();
+    let model = CtrModel::new(robot.clone());
+    let qs = table2_configurations(&robot, 100).expect("configurations");
+    let w = Wrench::zero();
+
+    // Reference solutions (adaptive DP45, tight), each from the straight guess.
+    let mut reference = CtrSolver::new(&model, CtrOptions::reference()).expect("options");
+    let mut refs: Vec<Option<Reference>> = Vec::new();
+    let mut unstable = 0;
+    for q in &qs {
+        let solved = reference
+            .solve_from_straight(q, &w)
+            .and_then(|_| reference.compute(JacobianMethod::DerivativePropagation, q, &w));
+        match solved {
+            Ok(r) => {
+                if r.solution.stable == Some(false) {
+                    unstable += 1;
+                }
+                refs.push(Some(Reference {
+                    tip: r.solution.world_from_tip.translation.vector,
+                    jc: stacked(&r),
+                    unknowns: r.solution.unknowns.clone(),
+                }))
+            }
+            Err(_) => refs.push(None),
+        }
+    }
+    let ok: Vec<usize> = (0..qs.len()).filter(|&i| refs[i].is_some()).collect();
+    println!(
+        "Table I robot, {} configurations (Halton sample), {} solved by the reference, {} of them unstable (∂p/∂f test); unloaded",
+        qs.len(),
+        ok.len(),
+        unstable
+    );
+    println!(
+        "times: median of {REPEATS} repeats, total over the solved configurations, each warm-started from its reference solution"
+    );
+    println!(
+        "{:<40} {:>14} {:>14} {:>14} {:>10} {:>10}",
+        "integrator (step 0.01 m)",
+        "BVP FD (s)",
+        "IVP FD (s)",
+        "deriv. prop (s)",
+        "BVP/DP",
+        "IVP/DP"
+    );
+    let integrators = [
+        Integrator::Rk45 { step: 0.01 },
+        Integrator::Rk23 { step: 0.01 },
+        Integrator::AdamsBashforth4 { step: 0.01 },
+    ];
+    let methods = [
+        JacobianMethod::BvpFiniteDifferences,
+        JacobianMethod::IvpFiniteDifferences,
+        JacobianMethod::DerivativePropagation,
+    ];
+    let mut accuracy_lines = Vec::new();
+    for integ in integrators {
+        let mut times = [0.0; 3];
+        for (mi, method) in methods.iter().enumerate() {
+            let opts = CtrOptions {
+                finite_difference: FiniteDifference::forward(),
+                ..CtrOptions::paper(integ)
+            };
+            let mut solver = CtrSolver::new(&model, opts).expect("options");
+            // Accuracy (and warm solutions at this setting).
+            let mut warm: Vec<Vec<f64>> = Vec::new();
+            let (mut ep, mut ejc) = (0.0f64, 0.0f64);
+            for &i in &ok {
+                let rf = refs[i].as_ref().expect("solved");
+                solver.set_unknowns(&rf.unknowns).expect("length");
+                let r = solver
+                    .compute(*method, &qs[i], &w)
+                    .expect("solve at 0.01 m from the reference solution");
+                ep = ep.max((r.solution.world_from_tip.translation.vector - rf.tip).norm());
+                ejc = ejc.max((stacked(&r) - &rf.jc).norm() / rf.jc.norm());
+                warm.push(r.solution.unknowns.clone());
+            }
+            accuracy_lines.push(format!(
+                "  {:<38} {:<24} max tip error {:.2e} m, max rel. error of [J C] {:.2e}",
+                integ.name(),
+                method.name(),
+                ep,
+                ejc
+            ));
+            let mut reps = Vec::new();
+            for _ in 0..REPEATS {
+                let t0 = Instant::now();
+                for (k, &i) in ok.iter().enumerate() {
+                    solver.set_unknowns(&warm[k]).expect("length");
+                    let r = solver.compute(*method, &qs[i], &w).expect("solve");
+                    std::hint::black_box(&r);
+                }
+                reps.push(t0.elapsed().as_secs_f64());
+            }
+            times[mi] = median(reps);
+        }
+        println!(
+            "{:<40} {:>14.4} {:>14.4} {:>14.4} {:>10.1} {:>10.1}",
+            integ.name(),
+            times[0],
+            times[1],
+            times[2],
+            times[0] / times[2],
+            times[1] / times[2]
+        );
+    }
+    println!("accuracy against the adaptive reference (same configurations):");
+    for l in accuracy_lines {
+        println!("{l}");
+    }
+
+    // Warm-started rates along a trajectory (AB4, 0.01 m): α₁ and β₁ move slowly.
+    let ab4 = Integrator::AdamsBashforth4 { step: 0.01 };
+    let traj: Vec<[f64; 6]> = (0..2000)
+        .map(|k| {
+            let t = k as f64 * 1e-3;
+            [
+                0.3 * t.sin(),
+                0.5 + 0.2 * t,
+                -0.5,
+                -0.25 + 0.02 * t.sin(),
+                -0.15,
+                -0.05,
+            ]
+        })
+        .collect();
+    for (label, loaded) in [("unloaded", false), ("0.4 N along −z", true)] {
+        let w = if loaded {
+            Wrench::new(Vector3::new(0.0, 0.0, -0.4), Vector3::zeros())
+        } else {
+            Wrench::zero()
+        };
+        let opts = CtrOptions {
+            stability_check: false,
+            ..CtrOptions::paper(ab4)
+        };
+        let mut solver = CtrSolver::new(&model, opts).expect("options");
+        let mut refsolver = CtrSolver::new(&model, CtrOptions::reference()).expect("options");
+        let (mut ep, mut ejc) = (0.0f64, 0.0f64);
+        for q in traj.iter().step_by(200) {
+            let r = solver
+                .compute(JacobianMethod::DerivativePropagation, q, &w)
+                .expect("solve");
+            let rf = refsolver
+                .compute(JacobianMethod::DerivativePropagation, q, &w)
+                .expect("reference");
+            ep = ep.max(
+                (r.solution.world_from_tip.translation.vector
+                    - rf.solution.world_from_tip.translation.vector)
+                    .norm(),
+            );
+            let s = stacked(&rf);
+            ejc = ejc.max((stacked(&r) - &s).norm() / s.norm());
+        }
+        let mut fwd = Vec::new();
+        let mut full = Vec::new();
+        let mut iters = 0;
+        for _ in 0..REPEATS {
+            solver.reset();
+            solver.solve(&traj[0], &w).expect("solve");
+            let t0 = Instant::now();
+            for q in &traj {
+                let r = solver.solve(q, &w).expect("solve");
+                iters += r.report.iterations;
+                std::hint::black_box(&r);
+            }
+            fwd.push(traj.len() as f64 / t0.elapsed().as_secs_f64());
+            solver.solve(&traj[0], &w).expect("solve");
+            let t0 = Instant::now();
+            for q in &traj {
+                let r = solver
+                    .compute(JacobianMethod::DerivativePropagation, q, &w)
+                    .expect("solve");
+                std::hint::black_box(&r);
+            }
+            full.push(traj.len() as f64 / t0.elapsed().as_secs_f64());
+        }
+        println!(
+            "AB 4, 0.01 m, warm-started trajectory ({label}): forward solve {:.0} /s ({:.2} Newton iterations per solve), forward + J + C (derivative propagation) {:.0} /s; vs adaptive reference: max tip error {:.2e} m, max rel. error of [J C] {:.2e}",
+            median(fwd),
+            iters as f64 / (REPEATS * traj.len()) as f64,
+            median(full),
+            ep,
+            ejc
+        );
+    }
+}
