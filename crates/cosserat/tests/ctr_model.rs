@@ -498,3 +498,39 @@ fn table2_configurations_are_valid_and_spread() {
         robot.validate_configuration(q).unwrap();
     }
 }
+
+/// The quasi-Newton warm path converges to the same solution as the full Newton solve, and a
+/// warm re-solve at the same configuration costs one pass.
+#[test]
+fn quasi_newton_forward_path_matches_full_newton() {
+    let model = table1();
+    let w = Wrench::new(Vector3::new(0.0, 0.0, -0.4), Vector3::zeros());
+    let mut fast = CtrSolver::new(&model, options(1e-2)).unwrap();
+    let mut full = CtrSolver::new(
+        &model,
+        CtrOptions {
+            fast_forward: false,
+            ..options(1e-2)
+        },
+    )
+    .unwrap();
+    for k in 0..5 {
+        let q = [
+            0.01 * k as f64,
+            0.5,
+            -0.5,
+            -0.25 + 0.002 * k as f64,
+            -0.15,
+            -0.05,
+        ];
+        let a = fast.solve(&q, &w).unwrap();
+        let b = full.solve(&q, &w).unwrap();
+        let dp = (a.world_from_tip.translation.vector - b.world_from_tip.translation.vector).norm();
+        assert!(dp < 1e-10, "step {k}: {dp:e}");
+        assert_eq!(a.stable, b.stable);
+    }
+    let q = [0.04, 0.5, -0.5, -0.242, -0.15, -0.05];
+    let again = fast.solve(&q, &w).unwrap();
+    assert_eq!(again.report.iterations, 0);
+    assert_eq!(again.report.residual_evaluations, 1);
+}

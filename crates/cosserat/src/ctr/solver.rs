@@ -29,6 +29,12 @@ pub struct CtrOptions {
     /// Whether [`CtrSolver::solve`] also runs the stability test (one extra derivative-
     /// propagation pass for the compliance; default true).
     pub stability_check: bool,
+    /// Whether warm solves first try the quasi-Newton forward path (default true): plain IVP
+    /// passes only, with the last solve's `B_u` updated by Broyden's rank-one formula
+    /// (refreshed by forward differences when a step fails to reduce the residual), falling
+    /// back to the full Newton solve (with `B_u` by [`CtrOptions::shooting_jacobian`] and load
+    /// continuation) if it does not converge within 12 steps.
+    pub fast_forward: bool,
 }
 
 impl Default for CtrOptions {
@@ -43,6 +49,7 @@ impl Default for CtrOptions {
             finite_difference: FiniteDifference::central(),
             arc_lengths: Vec::new(),
             stability_check: true,
+            fast_forward: true,
         }
     }
 }
@@ -172,6 +179,76 @@ pub struct CtrSolver<'m> {
     js: JacobianSolver<'m, CtrModel>,
     pass: ShapePass,
     scratch: Vec<CtrSample>,
+    quasi: Quasi,
+}
+
+/// Buffers of the quasi-Newton forward path (all of length m or m × m, row-major).
+#[derive(Clone, Debug)]
+struct Quasi {
+    m: usize,
+    /// The current `B_u` estimate and whether it is set.
+    b: Vec<f64>,
+    have_b: bool,
+    lu: Vec<f64>,
+    piv: Vec<usize>,
+    x: Vec<f64>,
+    xt: Vec<f64>,
+    r: Vec<f64>,
+    rt: Vec<f64>,
+    dx: Vec<f64>,
+    scales: Vec<f64>,
+}
+
+fn norm(v: &[f64]) -> f64 {
+    v.iter().map(|x| x * x).sum::<f64>().sqrt()
+}
+
+/// Solves `A x = b` (row-major m × m, copied into `lu`) by Gaussian elimination with partial
+/// pivoting; false when singular.
+fn lu_solve(a: &[f64], lu: &mut [f64], piv: &mut [usize], b: &mut [f64]) -> bool {
+    let m = b.len();
+    lu.copy_from_slice(a);
+    for (i, p) in piv.iter_mut().enumerate() {
+        *p = i;
+    }
+    for k in 0..m {
+        let (mut best, mut arg) = (0.0, k);
+        for i in k..m {
+            let v = lu[i * m + k].abs();
+            if v > best {
+                best = v;
+                arg = i;
+            }
+        }
+        if best == 0.0 || !best.is_finite() {
+            return false;
+        }
+        if arg != k {
+            for j in 0..m {
+                lu.swap(k * m + j, arg * m + j);
+            }
+            b.swap(k, arg);
+            piv.swap(k, arg);
+        }
+        let d = lu[k * m + k];
+        for i in k + 1..m {
+            let f = lu[i * m + k] / d;
+            if f != 0.0 {
+                for j in k..m {
+                    lu[i * m + j] -= f * lu[k * m + j];
+                }
+                b[i] -= f * b[k];
+            }
+        }
+    }
+    for k in (0..m).rev() {
+        let mut acc = b[k];
+        for j in k + 1..m {
+            acc -= lu[k * m + j] * b[j];
+        }
+        b[k] = acc / lu[k * m + k];
+    }
+    b.iter().all(|v| v.is_finite())
 }
 
 impl<'m> CtrSolver<'m> {
@@ -185,6 +262,24 @@ impl<'m> CtrSolver<'m> {
             options,
             js,
             scratch: Vec::new(),
+            quasi: {
+                let m = model.unknown_dim();
+                let mut scales = vec![1.0; m];
+                model.unknown_scales(&mut scales);
+                Quasi {
+                    m,
+                    b: vec![0.0; m * m],
+                    have_b: false,
+                    lu: vec![0.0; m * m],
+                    piv: vec![0; m],
+                    x: vec![0.0; m],
+                    xt: vec![0.0; m],
+                    r: vec![0.0; m],
+                    rt: vec![0.0; m],
+                    dx: vec![0.0; m],
+                    scales,
+                }
+            },
         })
     }
 
@@ -220,7 +315,7 @@ impl<'m> CtrSolver<'m> {
     /// [`CtrOptions::stability_check`] is set.
     pub fn solve(&mut self, q: &[f64], w: &Wrench) -> Result<CtrSolution, CtrError> {
         self.model.robot().validate_configuration(q)?;
-        let report = self.js.solve(q, w)?;
+        let (report, tip) = self.forward(q, w)?;
         let stable = if self.options.stability_check && w.moment == Vector3::zeros() {
             let r = self
                 .js
@@ -229,7 +324,10 @@ impl<'m> CtrSolver<'m> {
         } else {
             None
         };
-        let world_from_tip = self.tip_pose(q, w)?;
+        let world_from_tip = match tip {
+            Some(t) => t,
+            None => self.tip_pose(q, w)?,
+        };
         Ok(CtrSolution {
             unknowns: self.js.unknowns().to_vec(),
             tip_arc_length: self.model.robot().tip_arc_length(q),
@@ -274,7 +372,7 @@ impl<'m> CtrSolver<'m> {
         w: &Wrench,
     ) -> Result<CtrJacobians, CtrError> {
         self.model.robot().validate_configuration(q)?;
-        let report = self.js.solve(q, w)?;
+        let (report, _) = self.forward(q, w)?;
         let sensitivities = self.js.jacobian_at_solution(method, q, w)?;
         let stable = stability(&sensitivities.tip, w);
         Ok(CtrJacobians {
@@ -287,6 +385,155 @@ impl<'m> CtrSolver<'m> {
             },
             sensitivities,
         })
+    }
+
+    /// The forward solve: the quasi-Newton path if enabled and successful (with the tip pose
+    /// of its last pass), else the full Newton solve.
+    fn forward(
+        &mut self,
+        q: &[f64],
+        w: &Wrench,
+    ) -> Result<(NewtonReport, Option<IsometryMatrix3<f64>>), CtrError> {
+        if self.options.fast_forward {
+            if let Some((report, tip)) = self.quasi_newton(q, w)? {
+                return Ok((report, Some(tip)));
+            }
+            self.quasi.have_b = false;
+        }
+        Ok((self.js.solve(q, w)?, None))
+    }
+
+    /// One plain pass: the residual at `x` into `r`, the tip pose returned; None if not finite.
+    fn residual_at(
+        &mut self,
+        x_is_trial: bool,
+        q: &[f64],
+        w: &Wrench,
+    ) -> Result<Option<IsometryMatrix3<f64>>, CtrError> {
+        let qn = &mut self.quasi;
+        let (x, r) = if x_is_trial {
+            (&qn.xt, &mut qn.rt)
+        } else {
+            (&qn.x, &mut qn.r)
+        };
+        match self
+            .pass
+            .shoot(self.model, &self.options.integrator, x, q, w, r)
+        {
+            Ok(tip) if r.iter().all(|v| v.is_finite()) => Ok(Some(tip)),
+            Ok(_) | Err(CtrError::Solve(_)) => Ok(None),
+            Err(e) => Err(e),
+        }
+    }
+
+    /// `B_u` by forward differences at `quasi.x` (residual `quasi.r`); false on failure.
+    fn refresh_jacobian(&mut self, q: &[f64], w: &Wrench) -> Result<bool, CtrError> {
+        let m = self.quasi.m;
+        for c in 0..m {
+            self.quasi.xt.copy_from_slice(&self.quasi.x);
+            let h = 1e-7 * self.quasi.scales[c];
+            self.quasi.xt[c] += h;
+            if self.residual_at(true, q, w)?.is_none() {
+                return Ok(false);
+            }
+            for i in 0..m {
+                self.quasi.b[i * m + c] = (self.quasi.rt[i] - self.quasi.r[i]) / h;
+            }
+        }
+        self.quasi.have_b = true;
+        Ok(true)
+    }
+
+    /// Broyden quasi-Newton from the current unknowns with plain passes only; `None` when it
+    /// does not converge (the caller falls back to the full Newton solve).
+    fn quasi_newton(
+        &mut self,
+        q: &[f64],
+        w: &Wrench,
+    ) -> Result<Option<(NewtonReport, IsometryMatrix3<f64>)>, CtrError> {
+        let m = self.quasi.m;
+        let tol = self.options.newton.residual_tolerance;
+        self.quasi.x.copy_from_slice(self.js.unknowns());
+        let Some(mut tip) = self.residual_at(false, q, w)? else {
+            return Ok(None);
+        };
+        let mut evals = 1;
+        let mut jac_evals = 0;
+        let mut rn = norm(&self.quasi.r);
+        let mut iterations = 0;
+        let mut refreshed = false;
+        while rn > tol {
+            if iterations >= 12 {
+                return Ok(None);
+            }
+            if !self.quasi.have_b {
+                if !self.refresh_jacobian(q, w)? {
+                    return Ok(None);
+                }
+                evals += m;
+                jac_evals += 1;
+                refreshed = true;
+            }
+            iterations += 1;
+            let qn = &mut self.quasi;
+            for i in 0..m {
+                qn.dx[i] = -qn.r[i];
+            }
+            if !lu_solve(&qn.b, &mut qn.lu, &mut qn.piv, &mut qn.dx) {
+                if refreshed {
+                    return Ok(None);
+                }
+                qn.have_b = false;
+                continue;
+            }
+            for i in 0..m {
+                qn.xt[i] = qn.x[i] + qn.dx[i];
+            }
+            let trial = self.residual_at(true, q, w)?;
+            evals += 1;
+            let qn = &mut self.quasi;
+            let rtn = norm(&qn.rt);
+            match trial {
+                Some(t) if rtn < 0.9 * rn || rtn <= tol => {
+                    // Broyden: B += (Δr − B Δx) Δxᵀ / (Δxᵀ Δx).
+                    let dd: f64 = qn.dx.iter().map(|v| v * v).sum();
+                    if dd > 0.0 {
+                        for i in 0..m {
+                            let mut bdx = 0.0;
+                            for j in 0..m {
+                                bdx += qn.b[i * m + j] * qn.dx[j];
+                            }
+                            let k = (qn.rt[i] - qn.r[i] - bdx) / dd;
+                            for j in 0..m {
+                                qn.b[i * m + j] += k * qn.dx[j];
+                            }
+                        }
+                    }
+                    qn.x.copy_from_slice(&qn.xt);
+                    qn.r.copy_from_slice(&qn.rt);
+                    rn = rtn;
+                    tip = t;
+                    refreshed = false;
+                }
+                _ => {
+                    if refreshed {
+                        return Ok(None);
+                    }
+                    qn.have_b = false;
+                }
+            }
+        }
+        self.js.set_unknowns(&self.quasi.x)?;
+        Ok(Some((
+            NewtonReport {
+                termination: crate::solver::Termination::ResidualTolerance,
+                iterations,
+                residual_norm: rn,
+                residual_evaluations: evals,
+                jacobian_evaluations: jac_evals,
+            },
+            tip,
+        )))
     }
 
     /// The tip pose for the current unknowns (one plain IVP pass).
@@ -427,6 +674,31 @@ impl ShapePass {
                 })
                 .collect(),
         }
+    }
+
+    /// A plain pass without samples: the distal residual into `residual`, the tip pose back.
+    fn shoot(
+        &mut self,
+        model: &CtrModel,
+        integrator: &Integrator,
+        unknowns: &[f64],
+        q: &[f64],
+        w: &Wrench,
+        residual: &mut [f64],
+    ) -> Result<IsometryMatrix3<f64>, CtrError> {
+        let mut none = Vec::new();
+        let tip = self.run(model, integrator, unknowns, q, w, &[], &mut none)?;
+        let n = model.state_dim();
+        let at = Point {
+            segment: self.breaks.len() - 2,
+            s: *self.breaks.last().unwrap_or(&0.0),
+            state: &self.x[3..3 + n],
+            world_from_body: &tip,
+            actuators: q,
+            wrench: w,
+        };
+        model.residual(&at, residual);
+        Ok(tip)
     }
 
     #[allow(clippy::too_many_arguments)]
