@@ -23,6 +23,7 @@ struct Reference {
     tip: Vector3<f64>,
     jc: DMatrix<f64>,
     unknowns: Vec<f64>,
+    stable: bool,
 }
 
 fn stacked(r: &cosserat::ctr::CtrJacobians) -> DMatrix<f64> {
@@ -56,6 +57,7 @@ fn main() {
                     tip: r.solution.world_from_tip.translation.vector,
                     jc: stacked(&r),
                     unknowns: r.solution.unknowns.clone(),
+                    stable: r.solution.stable != Some(false),
                 }))
             }
             Err(_) => refs.push(None),
@@ -102,22 +104,33 @@ fn main() {
             // Accuracy (and warm solutions at this setting).
             let mut warm: Vec<Vec<f64>> = Vec::new();
             let (mut ep, mut ejc) = (0.0f64, 0.0f64);
+            let (mut eps, mut ejcs, mut ejc_stable) = (Vec::new(), Vec::new(), 0.0f64);
             for &i in &ok {
                 let rf = refs[i].as_ref().expect("solved");
                 solver.set_unknowns(&rf.unknowns).expect("length");
                 let r = solver
                     .compute(*method, &qs[i], &w)
                     .expect("solve at 0.01 m from the reference solution");
-                ep = ep.max((r.solution.world_from_tip.translation.vector - rf.tip).norm());
-                ejc = ejc.max((stacked(&r) - &rf.jc).norm() / rf.jc.norm());
+                let e_p = (r.solution.world_from_tip.translation.vector - rf.tip).norm();
+                let e_jc = (stacked(&r) - &rf.jc).norm() / rf.jc.norm();
+                ep = ep.max(e_p);
+                ejc = ejc.max(e_jc);
+                if rf.stable {
+                    ejc_stable = ejc_stable.max(e_jc);
+                }
+                eps.push(e_p);
+                ejcs.push(e_jc);
                 warm.push(r.solution.unknowns.clone());
             }
             accuracy_lines.push(format!(
-                "  {:<38} {:<24} max tip error {:.2e} m, max rel. error of [J C] {:.2e}",
+                "  {:<38} {:<24} tip error median {:.2e} / max {:.2e} m; rel. error of [J C] median {:.2e} / max {:.2e} (max over stable configurations {:.2e})",
                 integ.name(),
                 method.name(),
+                median(eps),
                 ep,
-                ejc
+                median(ejcs),
+                ejc,
+                ejc_stable
             ));
             let mut reps = Vec::new();
             for _ in 0..REPEATS {
@@ -213,7 +226,7 @@ fn main() {
             full.push(traj.len() as f64 / t0.elapsed().as_secs_f64());
         }
         println!(
-            "AB 4, 0.01 m, warm-started trajectory ({label}): forward solve {:.0} /s ({:.2} Newton iterations per solve), forward + J + C (derivative propagation) {:.0} /s; vs adaptive reference: max tip error {:.2e} m, max rel. error of [J C] {:.2e}",
+            "AB 4, 0.01 m (Newton tolerance 1e-9 1/m), warm-started trajectory of 2000 configurations ({label}): forward solve {:.0} /s ({:.2} Newton iterations per solve), forward + J + C (derivative propagation) {:.0} /s; vs adaptive reference: max tip error {:.2e} m, max rel. error of [J C] {:.2e}",
             median(fwd),
             iters as f64 / (REPEATS * traj.len()) as f64,
             median(full),

@@ -55,10 +55,16 @@ impl Default for CtrOptions {
 }
 
 impl CtrOptions {
-    /// The paper's setting (Table II): a fixed 0.01 m step of `integrator`'s kind.
+    /// The paper's setting (Table II): `integrator` (give it the 0.01 m step), Newton stopped
+    /// at a residual of 1e-9 1/m — its effect on the tip (< 1e-9 m) is far below the
+    /// integration error of a 0.01 m step (~1e-5 m, see the `ctr_table2` example).
     pub fn paper(integrator: Integrator) -> Self {
         Self {
             integrator,
+            newton: NewtonOptions {
+                residual_tolerance: 1e-9,
+                ..NewtonOptions::default()
+            },
             ..Self::default()
         }
     }
@@ -197,6 +203,8 @@ struct Quasi {
     rt: Vec<f64>,
     dx: Vec<f64>,
     scales: Vec<f64>,
+    /// The last two converged `(q, y_u)` of the warm path (secant predictor), newest first.
+    history: Vec<(Vec<f64>, Vec<f64>)>,
 }
 
 fn norm(v: &[f64]) -> f64 {
@@ -278,6 +286,7 @@ impl<'m> CtrSolver<'m> {
                     rt: vec![0.0; m],
                     dx: vec![0.0; m],
                     scales,
+                    history: Vec::with_capacity(2),
                 }
             },
         })
@@ -300,11 +309,14 @@ impl<'m> CtrSolver<'m> {
 
     /// Overwrites the current unknowns (a saved solution or a guess).
     pub fn set_unknowns(&mut self, unknowns: &[f64]) -> Result<(), CtrError> {
+        self.quasi.history.clear();
         Ok(self.js.set_unknowns(unknowns)?)
     }
 
     /// Resets the initial guess to the straight, torsion-free robot (`y_u = 0`).
     pub fn reset(&mut self) {
+        self.quasi.history.clear();
+        self.quasi.have_b = false;
         let zeros = vec![0.0; self.model.unknown_dim()];
         // Length is right by construction.
         let _ = self.js.set_unknowns(&zeros);
@@ -399,6 +411,7 @@ impl<'m> CtrSolver<'m> {
                 return Ok((report, Some(tip)));
             }
             self.quasi.have_b = false;
+            self.quasi.history.clear();
         }
         Ok((self.js.solve(q, w)?, None))
     }
@@ -444,6 +457,48 @@ impl<'m> CtrSolver<'m> {
         Ok(true)
     }
 
+    /// The secant predictor of a warm solve along a trajectory: with the last two converged
+    /// solutions `(q₁, x₁)` (newest) and `(q₀, x₀)`, and the current unknowns still `x₁`,
+    /// `x ← x₁ + t (x₁ − x₀)`, `t = ⟨q − q₁, q₁ − q₀⟩ / ‖q₁ − q₀‖²` (clamped to [0, 2]):
+    /// second-order accurate for a smooth trajectory, so the first residual is O(Δq²).
+    fn predict(&mut self, q: &[f64]) {
+        let qn = &mut self.quasi;
+        if qn.history.len() < 2 || qn.history[0].1 != qn.x {
+            return;
+        }
+        let (q1, x1) = &qn.history[0];
+        let (q0, x0) = &qn.history[1];
+        let (mut num, mut den) = (0.0, 0.0);
+        for i in 0..q.len() {
+            let d = q1[i] - q0[i];
+            num += (q[i] - q1[i]) * d;
+            den += d * d;
+        }
+        if den <= 0.0 {
+            return;
+        }
+        let t = (num / den).clamp(0.0, 2.0);
+        for i in 0..qn.m {
+            qn.x[i] = x1[i] + t * (x1[i] - x0[i]);
+        }
+    }
+
+    /// Records a converged warm-path solution for the predictor (no allocation once two are
+    /// held).
+    fn remember(&mut self, q: &[f64]) {
+        let qn = &mut self.quasi;
+        if qn.history.len() == 2 {
+            let mut oldest = qn.history.pop().unwrap_or_default();
+            oldest.0.clear();
+            oldest.0.extend_from_slice(q);
+            oldest.1.clear();
+            oldest.1.extend_from_slice(&qn.x);
+            qn.history.insert(0, oldest);
+        } else {
+            qn.history.insert(0, (q.to_vec(), qn.x.clone()));
+        }
+    }
+
     /// Broyden quasi-Newton from the current unknowns with plain passes only; `None` when it
     /// does not converge (the caller falls back to the full Newton solve).
     fn quasi_newton(
@@ -454,6 +509,7 @@ impl<'m> CtrSolver<'m> {
         let m = self.quasi.m;
         let tol = self.options.newton.residual_tolerance;
         self.quasi.x.copy_from_slice(self.js.unknowns());
+        self.predict(q);
         let Some(mut tip) = self.residual_at(false, q, w)? else {
             return Ok(None);
         };
@@ -524,6 +580,7 @@ impl<'m> CtrSolver<'m> {
             }
         }
         self.js.set_unknowns(&self.quasi.x)?;
+        self.remember(q);
         Ok(Some((
             NewtonReport {
                 termination: crate::solver::Termination::ResidualTolerance,
