@@ -20,12 +20,18 @@ fn radical_inverse(mut i: usize, b: usize) -> f64 {
 
 const PRIMES: [usize; 16] = [2, 3, 5, 7, 11, 13, 17, 19, 23, 29, 31, 37, 41, 43, 47, 53];
 
-/// `count` valid configurations evenly spread over the joint space, deterministic: point k
-/// (k = 1 … count) of the Halton sequence in 2n dimensions (bases 2, 3, 5, …) is mapped to
+/// `count` valid configurations evenly spread over the joint space, deterministic: points
+/// k = 1, 2, … of the Halton sequence in 2n dimensions (bases 2, 3, 5, …) under a
+/// Cranley–Patterson rotation (coordinate d shifted by the fractional part of `0.1234567 + d φ`,
+/// φ the golden ratio, so that no coordinate is a "nice" fraction) are mapped to
 /// `α_i = −π + 2π h_i` (α ∈ [−π, π)) and, outermost tube first, `β_i = lo_i + h_{n+i} (hi_i − lo_i)`
 /// on the interval the validity rules leave given the outer tubes' β:
 /// `β_n ∈ [−Ls_n, 0]`, `β_i ∈ [max(−Ls_i, β_{i+1} + L_{i+1} − L_i), β_{i+1}]`, each shrunk by a
-/// 2 mm margin. (Table II of the Jacobian paper uses 100 such points.)
+/// 2 mm margin. A point whose breakpoints (0, every `β_i + Ls_i`, every `β_i + L_i`) come closer
+/// than 1 mm to each other, or whose segment lengths lie within 1 µm of a multiple of 1 mm (where a
+/// fixed-step integrator's step count jumps, so finite differences would straddle a
+/// discontinuity of the discrete solution), is skipped. (Table II of the Jacobian paper uses 100
+/// such points.)
 ///
 /// # Example
 /// ```
@@ -40,14 +46,26 @@ pub fn table2_configurations(robot: &CtrRobot, count: usize) -> Result<Vec<Vec<f
     let n = robot.tube_count();
     let tubes = robot.tubes();
     let mut out = Vec::with_capacity(count);
-    for k in 1..=count {
+    let phi = 0.5 * (5f64.sqrt() - 1.0);
+    let mut k = 0;
+    while out.len() < count {
+        k += 1;
+        if k > 100 * count + 1000 {
+            return Err(CtrError::InvalidTube {
+                tube: 1,
+                field: "straight_length",
+                value: tubes[0].straight_length,
+                requirement: "such that well-separated breakpoints can be sampled",
+            });
+        }
         let h = |d: usize| {
-            if d < PRIMES.len() {
+            let raw = if d < PRIMES.len() {
                 radical_inverse(k, PRIMES[d])
             } else {
                 // Beyond 8 tubes: a Weyl sequence on the remaining axes.
                 (k as f64 * (d as f64 + 2.0).sqrt()).fract()
-            }
+            };
+            (raw + 0.1234567 + d as f64 * phi).fract()
         };
         let mut q = vec![0.0; 2 * n];
         for i in 0..n {
@@ -71,7 +89,28 @@ pub fn table2_configurations(robot: &CtrRobot, count: usize) -> Result<Vec<Vec<f
             q[n + i] = lo + h(n + i) * (hi - lo);
         }
         robot.validate_configuration(&q)?;
-        out.push(q);
+        if well_separated(robot, &q) {
+            out.push(q);
+        }
     }
     Ok(out)
+}
+
+/// Breakpoints at least 1 mm apart and segment lengths not within 1 µm of a multiple of 1 mm.
+fn well_separated(robot: &CtrRobot, q: &[f64]) -> bool {
+    let n = robot.tube_count();
+    let mut b = vec![0.0];
+    for (i, t) in robot.tubes().iter().enumerate() {
+        let c = q[n + i] + t.straight_length;
+        if c > 0.0 {
+            b.push(c);
+        }
+        b.push(q[n + i] + t.length());
+    }
+    b.sort_by(f64::total_cmp);
+    b.windows(2).all(|w| {
+        let len = w[1] - w[0];
+        let mm = len / 1e-3;
+        len >= 1e-3 && (mm - mm.round()).abs() * 1e-3 > 1e-6
+    })
 }
