@@ -23,9 +23,9 @@
 //! still invalid (or the new equilibrium fails the [`super::stability`] test, or the solve fails)
 //! it is halved. The loop never leaves the valid, stable set.
 
-use super::{CtrError, CtrRobot, CtrSolver, stability};
+use super::{CtrError, CtrRobot, CtrSolver};
 use crate::Wrench;
-use crate::jacobian::{JacobianMethod, RobotModel};
+use crate::jacobian::JacobianMethod;
 use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 
 /// A letter "V" in space: from `top_left` down to `bottom`, then up to `top_right`.
@@ -297,7 +297,6 @@ pub fn servo_v(
             .map(|s| s.error)
             .fold(f64::INFINITY, f64::min)
     });
-    let _ = model.unknown_dim();
     Ok(ServoResult {
         steps,
         max_error,
@@ -327,9 +326,4 @@ pub fn table1_v(solver: &mut CtrSolver<'_>) -> Result<VPath, CtrError> {
 /// `α = 0`, `β = (−0.25, −0.15, −0.05)` m.
 pub fn home_configuration() -> [f64; 6] {
     [0.0, 0.0, 0.0, -0.25, -0.15, -0.05]
-}
-
-/// The stability test of one sensitivity (re-exported for servo users).
-pub fn is_stable(r: &crate::jacobian::PointSensitivity, w: &Wrench) -> Option<bool> {
-    stability(r, w)
 }
