@@ -29,6 +29,12 @@ pub struct CtrOptions {
     /// Whether [`CtrSolver::solve`] also runs the stability test (one extra derivative-
     /// propagation pass for the compliance; default true).
     pub stability_check: bool,
+    /// Whether warm solves first try the quasi-Newton forward path (default true): plain IVP
+    /// passes only, with the last solve's `B_u` updated by Broyden's rank-one formula
+    /// (refreshed by forward differences when a step fails to reduce the residual), falling
+    /// back to the full Newton solve (with `B_u` by [`CtrOptions::shooting_jacobian`] and load
+    /// continuation) if it does not converge within 12 steps.
+    pub fast_forward: bool,
 }
 
 impl Default for CtrOptions {
@@ -43,25 +49,38 @@ impl Default for CtrOptions {
             finite_difference: FiniteDifference::central(),
             arc_lengths: Vec::new(),
             stability_check: true,
+            fast_forward: true,
         }
     }
 }
 
 impl CtrOptions {
-    /// The paper's setting (Table II): a fixed 0.01 m step of `integrator`'s kind.
+    /// The paper's setting (Table II): `integrator` (give it the 0.01 m step), Newton stopped
+    /// at a residual of 1e-9 1/m — its effect on the tip (< 1e-9 m) is far below the
+    /// integration error of a 0.01 m step (~1e-5 m, see the `ctr_table2` example).
     pub fn paper(integrator: Integrator) -> Self {
         Self {
             integrator,
+            newton: NewtonOptions {
+                residual_tolerance: 1e-9,
+                ..NewtonOptions::default()
+            },
             ..Self::default()
         }
     }
 
-    /// The accurate reference: adaptive Dormand–Prince 5(4), tolerances 1e-12.
+    /// The accurate reference: adaptive Dormand–Prince 5(4), tolerances 1e-12, at most 5,000
+    /// steps per interval (a wild Newton trial fails fast instead of crawling), Newton
+    /// tolerance 1e-11.
     pub fn reference() -> Self {
         Self {
-            integrator: Integrator::adaptive(1e-12, 1e-12),
+            integrator: Integrator::AdaptiveDormandPrince {
+                relative_tolerance: 1e-12,
+                absolute_tolerance: 1e-12,
+                max_steps: 5_000,
+            },
             newton: NewtonOptions {
-                residual_tolerance: 1e-13,
+                residual_tolerance: 1e-11,
                 ..NewtonOptions::default()
             },
             ..Self::default()
@@ -166,6 +185,78 @@ pub struct CtrSolver<'m> {
     js: JacobianSolver<'m, CtrModel>,
     pass: ShapePass,
     scratch: Vec<CtrSample>,
+    quasi: Quasi,
+}
+
+/// Buffers of the quasi-Newton forward path (all of length m or m × m, row-major).
+#[derive(Clone, Debug)]
+struct Quasi {
+    m: usize,
+    /// The current `B_u` estimate and whether it is set.
+    b: Vec<f64>,
+    have_b: bool,
+    lu: Vec<f64>,
+    piv: Vec<usize>,
+    x: Vec<f64>,
+    xt: Vec<f64>,
+    r: Vec<f64>,
+    rt: Vec<f64>,
+    dx: Vec<f64>,
+    scales: Vec<f64>,
+    /// The last two converged `(q, y_u)` of the warm path (secant predictor), newest first.
+    history: Vec<(Vec<f64>, Vec<f64>)>,
+}
+
+fn norm(v: &[f64]) -> f64 {
+    v.iter().map(|x| x * x).sum::<f64>().sqrt()
+}
+
+/// Solves `A x = b` (row-major m × m, copied into `lu`) by Gaussian elimination with partial
+/// pivoting; false when singular.
+fn lu_solve(a: &[f64], lu: &mut [f64], piv: &mut [usize], b: &mut [f64]) -> bool {
+    let m = b.len();
+    lu.copy_from_slice(a);
+    for (i, p) in piv.iter_mut().enumerate() {
+        *p = i;
+    }
+    for k in 0..m {
+        let (mut best, mut arg) = (0.0, k);
+        for i in k..m {
+            let v = lu[i * m + k].abs();
+            if v > best {
+                best = v;
+                arg = i;
+            }
+        }
+        if best == 0.0 || !best.is_finite() {
+            return false;
+        }
+        if arg != k {
+            for j in 0..m {
+                lu.swap(k * m + j, arg * m + j);
+            }
+            b.swap(k, arg);
+            piv.swap(k, arg);
+        }
+        let d = lu[k * m + k];
+        for i in k + 1..m {
+            let f = lu[i * m + k] / d;
+            if f != 0.0 {
+                for j in k..m {
+                    lu[i * m + j] -= f * lu[k * m + j];
+                }
+                b[i] -= f * b[k];
+            }
+        }
+    }
+    for k in (0..m).rev() {
+        let mut acc = b[k];
+        for j in k + 1..m {
+            acc -= lu[k * m + j] * b[j];
+        }
+        b[k] = acc / lu[k * m + k];
+    }
+    b.iter().all(|v| v.is_finite())
 }
 
 impl<'m> CtrSolver<'m> {
@@ -179,6 +270,25 @@ impl<'m> CtrSolver<'m> {
             options,
             js,
             scratch: Vec::new(),
+            quasi: {
+                let m = model.unknown_dim();
+                let mut scales = vec![1.0; m];
+                model.unknown_scales(&mut scales);
+                Quasi {
+                    m,
+                    b: vec![0.0; m * m],
+                    have_b: false,
+                    lu: vec![0.0; m * m],
+                    piv: vec![0; m],
+                    x: vec![0.0; m],
+                    xt: vec![0.0; m],
+                    r: vec![0.0; m],
+                    rt: vec![0.0; m],
+                    dx: vec![0.0; m],
+                    scales,
+                    history: Vec::with_capacity(2),
+                }
+            },
         })
     }
 
@@ -199,11 +309,14 @@ impl<'m> CtrSolver<'m> {
 
     /// Overwrites the current unknowns (a saved solution or a guess).
     pub fn set_unknowns(&mut self, unknowns: &[f64]) -> Result<(), CtrError> {
+        self.quasi.history.clear();
         Ok(self.js.set_unknowns(unknowns)?)
     }
 
     /// Resets the initial guess to the straight, torsion-free robot (`y_u = 0`).
     pub fn reset(&mut self) {
+        self.quasi.history.clear();
+        self.quasi.have_b = false;
         let zeros = vec![0.0; self.model.unknown_dim()];
         // Length is right by construction.
         let _ = self.js.set_unknowns(&zeros);
@@ -214,7 +327,7 @@ impl<'m> CtrSolver<'m> {
     /// [`CtrOptions::stability_check`] is set.
     pub fn solve(&mut self, q: &[f64], w: &Wrench) -> Result<CtrSolution, CtrError> {
         self.model.robot().validate_configuration(q)?;
-        let report = self.js.solve(q, w)?;
+        let (report, tip) = self.forward(q, w)?;
         let stable = if self.options.stability_check && w.moment == Vector3::zeros() {
             let r = self
                 .js
@@ -223,7 +336,10 @@ impl<'m> CtrSolver<'m> {
         } else {
             None
         };
-        let world_from_tip = self.tip_pose(q, w)?;
+        let world_from_tip = match tip {
+            Some(t) => t,
+            None => self.tip_pose(q, w)?,
+        };
         Ok(CtrSolution {
             unknowns: self.js.unknowns().to_vec(),
             tip_arc_length: self.model.robot().tip_arc_length(q),
@@ -231,6 +347,32 @@ impl<'m> CtrSolver<'m> {
             report,
             stable,
         })
+    }
+
+    /// A cold solve: from the straight, torsion-free guess; if Newton fails there, by
+    /// continuation in the relative rotations and the wrench: `α_i(t) = α₁ + t (α_i − α₁)`,
+    /// `w(t) = t w` for `t = k/16`, each step warm-started from the last solution (or last
+    /// iterate, when a step fails: past a snapping point the branch may end), then the target.
+    /// At `t = 0` all tubes are aligned and the solution is torsion-free.
+    pub fn solve_from_straight(&mut self, q: &[f64], w: &Wrench) -> Result<CtrSolution, CtrError> {
+        self.model.robot().validate_configuration(q)?;
+        self.reset();
+        if let Ok(s) = self.solve(q, w) {
+            return Ok(s);
+        }
+        let n = self.model.tubes();
+        let mut qt = q.to_vec();
+        let steps = 16;
+        self.reset();
+        for k in 0..steps {
+            let t = k as f64 / steps as f64;
+            for i in 1..n {
+                qt[i] = q[0] + t * (q[i] - q[0]);
+            }
+            // A failed step leaves its last iterate as the next guess.
+            let _ = self.js.solve(&qt, &w.scaled(t));
+        }
+        self.solve(q, w)
     }
 
     /// Solves, then computes `J^s`, `C^s` and the point Jacobians by `method` at the tip and at
@@ -242,7 +384,7 @@ impl<'m> CtrSolver<'m> {
         w: &Wrench,
     ) -> Result<CtrJacobians, CtrError> {
         self.model.robot().validate_configuration(q)?;
-        let report = self.js.solve(q, w)?;
+        let (report, _) = self.forward(q, w)?;
         let sensitivities = self.js.jacobian_at_solution(method, q, w)?;
         let stable = stability(&sensitivities.tip, w);
         Ok(CtrJacobians {
@@ -255,6 +397,200 @@ impl<'m> CtrSolver<'m> {
             },
             sensitivities,
         })
+    }
+
+    /// The forward solve: the quasi-Newton path if enabled and successful (with the tip pose
+    /// of its last pass), else the full Newton solve.
+    fn forward(
+        &mut self,
+        q: &[f64],
+        w: &Wrench,
+    ) -> Result<(NewtonReport, Option<IsometryMatrix3<f64>>), CtrError> {
+        if self.options.fast_forward {
+            if let Some((report, tip)) = self.quasi_newton(q, w)? {
+                return Ok((report, Some(tip)));
+            }
+            self.quasi.have_b = false;
+            self.quasi.history.clear();
+        }
+        Ok((self.js.solve(q, w)?, None))
+    }
+
+    /// One plain pass: the residual at `x` into `r`, the tip pose returned; None if not finite.
+    fn residual_at(
+        &mut self,
+        x_is_trial: bool,
+        q: &[f64],
+        w: &Wrench,
+    ) -> Result<Option<IsometryMatrix3<f64>>, CtrError> {
+        let qn = &mut self.quasi;
+        let (x, r) = if x_is_trial {
+            (&qn.xt, &mut qn.rt)
+        } else {
+            (&qn.x, &mut qn.r)
+        };
+        match self
+            .pass
+            .shoot(self.model, &self.options.integrator, x, q, w, r)
+        {
+            Ok(tip) if r.iter().all(|v| v.is_finite()) => Ok(Some(tip)),
+            Ok(_) | Err(CtrError::Solve(_)) => Ok(None),
+            Err(e) => Err(e),
+        }
+    }
+
+    /// `B_u` by forward differences at `quasi.x` (residual `quasi.r`); false on failure.
+    fn refresh_jacobian(&mut self, q: &[f64], w: &Wrench) -> Result<bool, CtrError> {
+        let m = self.quasi.m;
+        for c in 0..m {
+            self.quasi.xt.copy_from_slice(&self.quasi.x);
+            let h = 1e-7 * self.quasi.scales[c];
+            self.quasi.xt[c] += h;
+            if self.residual_at(true, q, w)?.is_none() {
+                return Ok(false);
+            }
+            for i in 0..m {
+                self.quasi.b[i * m + c] = (self.quasi.rt[i] - self.quasi.r[i]) / h;
+            }
+        }
+        self.quasi.have_b = true;
+        Ok(true)
+    }
+
+    /// The secant predictor of a warm solve along a trajectory: with the last two converged
+    /// solutions `(q₁, x₁)` (newest) and `(q₀, x₀)`, and the current unknowns still `x₁`,
+    /// `x ← x₁ + t (x₁ − x₀)`, `t = ⟨q − q₁, q₁ − q₀⟩ / ‖q₁ − q₀‖²` (clamped to [0, 2]):
+    /// second-order accurate for a smooth trajectory, so the first residual is O(Δq²).
+    fn predict(&mut self, q: &[f64]) {
+        let qn = &mut self.quasi;
+        if qn.history.len() < 2 || qn.history[0].1 != qn.x {
+            return;
+        }
+        let (q1, x1) = &qn.history[0];
+        let (q0, x0) = &qn.history[1];
+        let (mut num, mut den) = (0.0, 0.0);
+        for i in 0..q.len() {
+            let d = q1[i] - q0[i];
+            num += (q[i] - q1[i]) * d;
+            den += d * d;
+        }
+        if den <= 0.0 {
+            return;
+        }
+        let t = (num / den).clamp(0.0, 2.0);
+        for i in 0..qn.m {
+            qn.x[i] = x1[i] + t * (x1[i] - x0[i]);
+        }
+    }
+
+    /// Records a converged warm-path solution for the predictor (no allocation once two are
+    /// held).
+    fn remember(&mut self, q: &[f64]) {
+        let qn = &mut self.quasi;
+        if qn.history.len() == 2 {
+            let mut oldest = qn.history.pop().unwrap_or_default();
+            oldest.0.clear();
+            oldest.0.extend_from_slice(q);
+            oldest.1.clear();
+            oldest.1.extend_from_slice(&qn.x);
+            qn.history.insert(0, oldest);
+        } else {
+            qn.history.insert(0, (q.to_vec(), qn.x.clone()));
+        }
+    }
+
+    /// Broyden quasi-Newton from the current unknowns with plain passes only; `None` when it
+    /// does not converge (the caller falls back to the full Newton solve).
+    fn quasi_newton(
+        &mut self,
+        q: &[f64],
+        w: &Wrench,
+    ) -> Result<Option<(NewtonReport, IsometryMatrix3<f64>)>, CtrError> {
+        let m = self.quasi.m;
+        let tol = self.options.newton.residual_tolerance;
+        self.quasi.x.copy_from_slice(self.js.unknowns());
+        self.predict(q);
+        let Some(mut tip) = self.residual_at(false, q, w)? else {
+            return Ok(None);
+        };
+        let mut evals = 1;
+        let mut jac_evals = 0;
+        let mut rn = norm(&self.quasi.r);
+        let mut iterations = 0;
+        let mut refreshed = false;
+        while rn > tol {
+            if iterations >= 12 {
+                return Ok(None);
+            }
+            if !self.quasi.have_b {
+                if !self.refresh_jacobian(q, w)? {
+                    return Ok(None);
+                }
+                evals += m;
+                jac_evals += 1;
+                refreshed = true;
+            }
+            iterations += 1;
+            let qn = &mut self.quasi;
+            for i in 0..m {
+                qn.dx[i] = -qn.r[i];
+            }
+            if !lu_solve(&qn.b, &mut qn.lu, &mut qn.piv, &mut qn.dx) {
+                if refreshed {
+                    return Ok(None);
+                }
+                qn.have_b = false;
+                continue;
+            }
+            for i in 0..m {
+                qn.xt[i] = qn.x[i] + qn.dx[i];
+            }
+            let trial = self.residual_at(true, q, w)?;
+            evals += 1;
+            let qn = &mut self.quasi;
+            let rtn = norm(&qn.rt);
+            match trial {
+                Some(t) if rtn < 0.9 * rn || rtn <= tol => {
+                    // Broyden: B += (Δr − B Δx) Δxᵀ / (Δxᵀ Δx).
+                    let dd: f64 = qn.dx.iter().map(|v| v * v).sum();
+                    if dd > 0.0 {
+                        for i in 0..m {
+                            let mut bdx = 0.0;
+                            for j in 0..m {
+                                bdx += qn.b[i * m + j] * qn.dx[j];
+                            }
+                            let k = (qn.rt[i] - qn.r[i] - bdx) / dd;
+                            for j in 0..m {
+                                qn.b[i * m + j] += k * qn.dx[j];
+                            }
+                        }
+                    }
+                    qn.x.copy_from_slice(&qn.xt);
+                    qn.r.copy_from_slice(&qn.rt);
+                    rn = rtn;
+                    tip = t;
+                    refreshed = false;
+                }
+                _ => {
+                    if refreshed {
+                        return Ok(None);
+                    }
+                    qn.have_b = false;
+                }
+            }
+        }
+        self.js.set_unknowns(&self.quasi.x)?;
+        self.remember(q);
+        Ok(Some((
+            NewtonReport {
+                termination: crate::solver::Termination::ResidualTolerance,
+                iterations,
+                residual_norm: rn,
+                residual_evaluations: evals,
+                jacobian_evaluations: jac_evals,
+            },
+            tip,
+        )))
     }
 
     /// The tip pose for the current unknowns (one plain IVP pass).
@@ -395,6 +731,31 @@ impl ShapePass {
                 })
                 .collect(),
         }
+    }
+
+    /// A plain pass without samples: the distal residual into `residual`, the tip pose back.
+    fn shoot(
+        &mut self,
+        model: &CtrModel,
+        integrator: &Integrator,
+        unknowns: &[f64],
+        q: &[f64],
+        w: &Wrench,
+        residual: &mut [f64],
+    ) -> Result<IsometryMatrix3<f64>, CtrError> {
+        let mut none = Vec::new();
+        let tip = self.run(model, integrator, unknowns, q, w, &[], &mut none)?;
+        let n = model.state_dim();
+        let at = Point {
+            segment: self.breaks.len() - 2,
+            s: *self.breaks.last().unwrap_or(&0.0),
+            state: &self.x[3..3 + n],
+            world_from_body: &tip,
+            actuators: q,
+            wrench: w,
+        };
+        model.residual(&at, residual);
+        Ok(tip)
     }
 
     #[allow(clippy::too_many_arguments)]
