@@ -135,6 +135,12 @@ pub struct CtrServoArgs {
     /// The path: `v` (the outline of a letter V).
     #[arg(long, default_value = "v")]
     pub path: String,
+    /// Starting configuration α₁…α_n, β₁…β_n [default for 3 tubes: 0,0,0,-0.25,-0.15,-0.05].
+    #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
+    pub q0: Option<Vec<f64>>,
+    /// Width and height of the V (m).
+    #[arg(long, default_value_t = 0.03)]
+    pub size: f64,
     /// Output directory for the figures and the CSV.
     #[arg(long, default_value = ".")]
     pub out: PathBuf,

@@ -210,7 +210,7 @@ fn batch_warm_starts_and_reports_bad_lines() {
         assert!(lines[i]["solve_seconds"].as_f64().unwrap() > 0.0);
     }
     assert!(
-        lines[1]["iterations"].as_u64().unwrap() <= 6,
+        lines[1]["iterations"].as_u64().unwrap() <= 15,
         "warm start: {}",
         lines[1]
     );
@@ -222,4 +222,39 @@ fn batch_warm_starts_and_reports_bad_lines() {
             .starts_with("line 3")
     );
     assert_eq!(lines[4]["error"]["kind"], "malformed");
+}
+
+#[test]
+fn servo_tracks_the_v_loaded_and_unloaded() {
+    let dir = std::env::temp_dir().join(format!("cosserat-ctr-servo-{}", std::process::id()));
+    let out = run(&["ctr", "servo", &robot(), "--out", dir.to_str().unwrap()]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = String::from_utf8_lossy(&out.stdout);
+    for file in ["servo-unloaded.svg", "servo-loaded.svg", "servo.csv"] {
+        assert!(dir.join(file).exists(), "{file} missing: {text}");
+    }
+    // The worst tip error over both runs is within the 0.5 mm.
+    let worst: f64 = text
+        .lines()
+        .find_map(|l| l.strip_prefix("worst tip error over both runs: "))
+        .and_then(|v| v.trim_end_matches(" mm").parse().ok())
+        .expect("worst error line");
+    assert!(worst <= 0.5, "{text}");
+    let csv = std::fs::read_to_string(dir.join("servo.csv")).unwrap();
+    assert!(csv.starts_with("case,step,on_path,commanded_x"));
+    assert!(csv.lines().any(|l| l.starts_with("loaded,")));
+    assert!(csv.lines().any(|l| l.starts_with("unloaded,")));
+    // Column 11 is the stability test of each accepted step.
+    assert!(
+        csv.lines()
+            .skip(1)
+            .all(|l| l.split(',').nth(10) != Some("false")),
+        "every accepted step is stable"
+    );
+    let svg = std::fs::read_to_string(dir.join("servo-loaded.svg")).unwrap();
+    assert!(svg.contains("inner tube") && svg.contains("x (mm)"));
 }

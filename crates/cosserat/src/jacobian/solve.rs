@@ -289,6 +289,13 @@ impl<'m, M: RobotModel + ?Sized> JacobianSolver<'m, M> {
         self.start.copy_from_slice(&self.unknowns);
         match self.newton(q, w) {
             Ok(r) => return Ok(r),
+            // Ramping a zero wrench changes nothing: report the failure at once.
+            Err(e @ SolveError::DidNotConverge { .. })
+                if w.force == nalgebra::Vector3::zeros()
+                    && w.moment == nalgebra::Vector3::zeros() =>
+            {
+                return Err(e);
+            }
             Err(SolveError::DidNotConverge { .. }) => (),
             Err(e) => return Err(e),
         }
