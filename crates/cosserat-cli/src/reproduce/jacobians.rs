@@ -174,7 +174,18 @@ fn table2(ctx: &Context) -> Result<Outcome> {
         if configurations.len() == CONFIGURATIONS {
             break;
         }
-        match rotation_homotopy(&mut reference_solver, q) {
+        let solved = reference_solver
+            .solve_from_straight(q, &Wrench::zero())
+            .map_err(anyhow::Error::from)
+            .and_then(|_| {
+                Ok(reference_solver.compute(
+                    JacobianMethod::DerivativePropagation,
+                    q,
+                    &Wrench::zero(),
+                )?)
+            })
+            .or_else(|_| rotation_homotopy(&mut reference_solver, q));
+        match solved {
             Ok(r) => {
                 reference.push(r);
                 configurations.push(q.clone());
@@ -291,9 +302,12 @@ fn table2(ctx: &Context) -> Result<Outcome> {
     )?;
     writeln!(
         o.summary,
-        "{} candidate configurations of `table2_configurations` were skipped: the rotation \
-         homotopy from the aligned tubes finds no equilibrium there (relative rotations past the \
-         tubes' snapping threshold).",
+        "Configurations: `table2_configurations` (a Halton sequence with a fixed Cranley–Patterson \
+         shift over α ∈ [−π, π) and the valid β box, outermost tube first, with a 2 mm margin, \
+         skipping near-coincident transition points). {} candidates were skipped: neither the \
+         cold solve (continuation in the relative rotations) nor a rotation homotopy with \
+         wrapped angles reaches an equilibrium there (relative rotations past the tubes' \
+         snapping threshold).",
         skipped.len()
     )?;
     writeln!(
