@@ -13,13 +13,7 @@ use nalgebra::{IsometryMatrix3, Rotation3, Translation3, Vector3};
 
 /// The collocation paper's rod (CONVENTIONS.md).
 fn nitinol() -> Rod {
-    Rod::builder(
-        0.2,
-        CrossSection::solid(1e-3).unwrap(),
-        Material::from_poisson(70e9, 0.3).unwrap(),
-    )
-    .build()
-    .unwrap()
+    cosserat::fixtures::paper_rod()
 }
 
 fn collocation(rod: &Rod, nodes: usize, order: MagnusOrder) -> CollocationSolver {

@@ -13,13 +13,7 @@ use nalgebra::{DMatrix, IsometryMatrix3, Matrix3, Rotation3, Translation3, Vecto
 
 /// The collocation paper's rod (Nitinol, 2 mm × 200 mm, E = 70 GPa, ν = 0.3).
 fn rod() -> Rod {
-    Rod::builder(
-        0.2,
-        CrossSection::solid(1e-3).unwrap(),
-        Material::from_poisson(70e9, 0.3).unwrap(),
-    )
-    .build()
-    .unwrap()
+    cosserat::fixtures::paper_rod()
 }
 
 /// A precurved rod under gravity on a tilted, offset base: nothing is aligned with anything.
