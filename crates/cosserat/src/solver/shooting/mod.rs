@@ -19,7 +19,7 @@
 //! tolerance ([`NewtonOptions::residual_tolerance`], default 1e-10) applies to its 2-norm.
 //!
 //! # Jacobian
-//! `∂r/∂u(0)` comes from the variational equations ([`variational`] module docs) integrated with
+//! `∂r/∂u(0)` comes from the variational equations (the `variational` module) integrated with
 //! the same method on the same steps; no finite differences are used. It is the Jacobian of the
 //! continuous problem, equal to that of the discrete residual up to the integrator's error.
 //!
