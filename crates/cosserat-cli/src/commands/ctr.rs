@@ -365,6 +365,10 @@ pub fn batch(args: &CtrBatchArgs, out: &mut dyn Write) -> Result<(usize, usize)>
             .and_then(|case| {
                 let w = wrench_of(case.wrench.as_deref().unwrap_or(&[0.0; 6]))
                     .map_err(|e| ("malformed", format!("line {line}: {e:#}")))?;
+                robot
+                    .robot
+                    .validate_configuration(&case.q)
+                    .map_err(|e| ("invalid_configuration", format!("line {line}: {e}")))?;
                 if case.reset {
                     solver.reset();
                 }
