@@ -216,6 +216,9 @@ pub enum ComplianceArg {
     IvpFd,
     /// BVP finite differences (re-solve per perturbed wrench component, eq. 4).
     BvpFd,
+    /// The collocation solution's own compliance by the implicit-function theorem (with
+    /// `--method collocation` only).
+    Ift,
 }
 
 /// Output format of `rod solve`.

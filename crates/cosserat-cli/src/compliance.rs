@@ -1,25 +1,29 @@
-//! `--compliance dp|ivp-fd|bvp-fd`: the tip (and sample) compliance of a solved rod by one of the
-//! Jacobian paper's three methods, through the general model form (`cosserat::jacobian`).
+//! `--compliance dp|ivp-fd|bvp-fd|ift`: the tip (and sample) compliance of a solved rod by one of
+//! the Jacobian paper's three methods, through the general model form (`cosserat::jacobian`), or
+//! by the implicit-function theorem on the collocation solution.
 //!
 //! The rod solver's solution seeds the model's shooting unknowns u(0), so the Jacobian solver's
 //! BVP solve is a one- or two-iteration polish at its own (tight) integrator setting; the
 //! compliance is then computed at that solution.
 
 use crate::args::ComplianceArg;
-use anyhow::{Context, Result};
+use crate::solvers::Settings;
+use anyhow::{Context, Result, bail};
 use cosserat::jacobian::{
     JacobianMethod, JacobianOptions, JacobianResult, JacobianSolver, RodModel,
 };
+use cosserat::solver::collocation::CollocationSolver;
 use cosserat::{RodSolver, Wrench};
 use nalgebra::Matrix6;
 
 impl ComplianceArg {
-    /// The library method.
-    pub fn method(self) -> JacobianMethod {
+    /// The Jacobian paper's method (`None` for the collocation IFT).
+    pub fn method(self) -> Option<JacobianMethod> {
         match self {
-            Self::Dp => JacobianMethod::DerivativePropagation,
-            Self::IvpFd => JacobianMethod::IvpFiniteDifferences,
-            Self::BvpFd => JacobianMethod::BvpFiniteDifferences,
+            Self::Dp => Some(JacobianMethod::DerivativePropagation),
+            Self::IvpFd => Some(JacobianMethod::IvpFiniteDifferences),
+            Self::BvpFd => Some(JacobianMethod::BvpFiniteDifferences),
+            Self::Ift => None,
         }
     }
 
@@ -29,6 +33,7 @@ impl ComplianceArg {
             Self::Dp => "dp",
             Self::IvpFd => "ivp-fd",
             Self::BvpFd => "bvp-fd",
+            Self::Ift => "ift",
         }
     }
 }
@@ -50,18 +55,80 @@ pub fn options(arc_lengths: &[f64]) -> JacobianOptions {
 /// The base-pose actuators of the rod model, at the rod's own base pose: the zero twist.
 pub const BASE_TWIST: [f64; 6] = [0.0; 6];
 
-/// Compliance of `rod_solver`'s current solution for `wrench`, using `jacobian` (built for
-/// `model`, a `RodModel` of the same rod).
-pub fn compute(
-    jacobian: &mut JacobianSolver<'_, RodModel>,
-    method: ComplianceArg,
-    rod_solver: &dyn RodSolver,
-    wrench: &Wrench,
-) -> Result<JacobianResult> {
-    let u0 = rod_solver.sample(0.0)?.curvature;
-    jacobian.set_unknowns(u0.as_slice())?;
-    jacobian
-        .solve(&BASE_TWIST, wrench)
-        .context("the compliance's shooting solve")?;
-    Ok(jacobian.jacobian_at_solution(method.method(), &BASE_TWIST, wrench)?)
+/// The compliance at the tip and at each sample arc length.
+pub struct Compliances {
+    /// At the tip.
+    pub tip: Matrix6<f64>,
+    /// At each requested arc length, in order.
+    pub samples: Vec<Matrix6<f64>>,
+}
+
+/// Where the compliance comes from: the general model form's solver for the Jacobian paper's
+/// methods, or a collocation solver for the implicit-function theorem.
+pub enum Engine<'m> {
+    /// Derivative propagation or finite differences on the rod model.
+    Jacobian(JacobianMethod, Box<JacobianSolver<'m, RodModel>>),
+    /// The collocation solution's own compliance.
+    Collocation(CollocationSolver),
+}
+
+impl<'m> Engine<'m> {
+    /// The engine for `method`; `model` is the rod model of `rod`, `arc_lengths` the samples.
+    pub fn new(
+        method: ComplianceArg,
+        settings: &Settings,
+        model: &'m RodModel,
+        arc_lengths: &[f64],
+    ) -> Result<Self> {
+        match method.method() {
+            Some(m) => Ok(Self::Jacobian(
+                m,
+                JacobianSolver::new(model, options(arc_lengths))?,
+            )),
+            None => {
+                let Some(o) = crate::solvers::collocation_options(settings) else {
+                    bail!("--compliance ift needs --method collocation");
+                };
+                Ok(Self::Collocation(CollocationSolver::new(model.rod(), o)?))
+            }
+        }
+    }
+
+    /// Compliance of `rod_solver`'s current solution for `wrench` at the tip and `arc_lengths`.
+    pub fn compute(
+        &mut self,
+        rod_solver: &dyn RodSolver,
+        wrench: &Wrench,
+        arc_lengths: &[f64],
+    ) -> Result<Compliances> {
+        match self {
+            Self::Jacobian(method, jacobian) => {
+                let u0 = rod_solver.sample(0.0)?.curvature;
+                jacobian.set_unknowns(u0.as_slice())?;
+                jacobian
+                    .solve(&BASE_TWIST, wrench)
+                    .context("the compliance's shooting solve")?;
+                let r: JacobianResult =
+                    jacobian.jacobian_at_solution(*method, &BASE_TWIST, wrench)?;
+                Ok(Compliances {
+                    tip: r.tip.compliance,
+                    samples: r.samples.iter().map(|p| p.compliance).collect(),
+                })
+            }
+            Self::Collocation(c) => {
+                // The same discretisation as the rod solver: its unknowns already solve it.
+                c.set_unknowns(rod_solver.unknowns())?;
+                c.solve_from_current(wrench)
+                    .context("the compliance's collocation solve")?;
+                let mut samples = Vec::with_capacity(arc_lengths.len());
+                for &s in arc_lengths {
+                    samples.push(c.compliance_at(s)?.compliance);
+                }
+                Ok(Compliances {
+                    tip: c.compliance()?,
+                    samples,
+                })
+            }
+        }
+    }
 }

@@ -159,6 +159,31 @@ pub fn settings(args: &SolverArgs, rod: &Rod) -> Result<Settings> {
     })
 }
 
+/// The collocation options the settings describe (`None` for shooting).
+pub fn collocation_options(settings: &Settings) -> Option<CollocationOptions> {
+    match *settings {
+        Settings::Collocation {
+            nodes,
+            magnus_order,
+            omitted_equation,
+        } => Some(CollocationOptions {
+            nodes,
+            magnus_order: if magnus_order == 4 {
+                MagnusOrder::Four
+            } else {
+                MagnusOrder::Six
+            },
+            omitted_equation: if omitted_equation == "nearest-tip" {
+                OmittedEquation::NearestTip
+            } else {
+                OmittedEquation::NearestBase
+            },
+            newton: NewtonOptions::default(),
+        }),
+        Settings::Shooting { .. } => None,
+    }
+}
+
 /// Builds the solver the settings describe, with default Newton options.
 pub fn build(settings: &Settings, rod: &Rod) -> Result<Box<dyn RodSolver>> {
     build_with(settings, rod, NewtonOptions::default())

@@ -442,6 +442,41 @@ fn the_three_compliance_methods_agree_through_the_cli() {
             results.push(tip);
         }
     }
+    // The collocation solution's own compliance (implicit-function theorem).
+    let ift = stdout_json(&run(&[
+        "rod",
+        "solve",
+        s,
+        "--compliance",
+        "ift",
+        "--at",
+        "0.05,0.2",
+    ]));
+    assert_eq!(ift["compliance_method"], "ift");
+    results.push(matrix6(&ift["compliance"]));
+    let inner = matrix6(&ift["samples"][0]["compliance"]);
+    let dp = stdout_json(&run(&[
+        "rod",
+        "solve",
+        s,
+        "--compliance",
+        "dp",
+        "--at",
+        "0.05",
+    ]));
+    assert!(relative_frobenius(&inner, &matrix6(&dp["samples"][0]["compliance"])) < 1e-5);
+    assert_one_line_error(
+        &run(&[
+            "rod",
+            "solve",
+            s,
+            "--method",
+            "shooting",
+            "--compliance",
+            "ift",
+        ]),
+        &["ift", "collocation"],
+    );
     for r in &results[1..] {
         let e = relative_frobenius(r, &results[0]);
         assert!(e < 1e-5, "methods disagree by {e:.2e}");

@@ -2,12 +2,11 @@
 //! (the control-loop case), one JSON object out per line in.
 
 use crate::args::BatchArgs;
-use crate::args::ComplianceArg;
 use crate::output::{self, StatsJson};
 use crate::scenario::{Scenario, WrenchSpec};
 use crate::{compliance, solvers};
 use anyhow::{Context, Result};
-use cosserat::jacobian::{JacobianSolver, RodModel};
+use cosserat::jacobian::RodModel;
 use cosserat::{RodSolver, SolveError};
 use serde::{Deserialize, Serialize};
 use std::io::{BufRead, Write};
@@ -112,13 +111,12 @@ impl BatchSummary {
 /// Runs the command, writing JSON lines to `out`.
 pub fn run(args: &BatchArgs, out: &mut dyn Write) -> Result<BatchSummary> {
     let scenario = Scenario::load(&args.scenario)?;
-    let (_, mut solver) = solvers::from_args(&args.solver, &scenario.rod)?;
+    let (settings, mut solver) = solvers::from_args(&args.solver, &scenario.rod)?;
     let model = RodModel::new(scenario.rod.clone());
-    let mut jacobian = match args.compliance {
-        Some(_) => Some(JacobianSolver::new(&model, compliance::options(&[]))?),
+    let mut engine = match args.compliance {
+        Some(method) => Some(compliance::Engine::new(method, &settings, &model, &[])?),
         None => None,
     };
-    let mut want = args.compliance.zip(jacobian.as_mut());
     let file = std::fs::File::open(&args.loads)
         .with_context(|| format!("cannot read loads {}", args.loads.display()))?;
     let reader = std::io::BufReader::new(file);
@@ -131,13 +129,7 @@ pub fn run(args: &BatchArgs, out: &mut dyn Write) -> Result<BatchSummary> {
             continue;
         }
         summary.lines += 1;
-        let json = match solve_line(
-            solver.as_mut(),
-            want_ref(&mut want),
-            &text,
-            line,
-            &mut summary,
-        ) {
+        let json = match solve_line(solver.as_mut(), engine.as_mut(), &text, line, &mut summary) {
             Ok(solved) => serde_json::to_string(&solved)?,
             Err(error) => serde_json::to_string(&ErrorLine {
                 line,
@@ -151,17 +143,9 @@ pub fn run(args: &BatchArgs, out: &mut dyn Write) -> Result<BatchSummary> {
     Ok(summary)
 }
 
-type Compliance<'a, 'm> = Option<(ComplianceArg, &'a mut JacobianSolver<'m, RodModel>)>;
-
-fn want_ref<'a, 'm>(
-    want: &'a mut Option<(ComplianceArg, &mut JacobianSolver<'m, RodModel>)>,
-) -> Compliance<'a, 'm> {
-    want.as_mut().map(|(m, j)| (*m, &mut **j))
-}
-
 fn solve_line(
     solver: &mut dyn RodSolver,
-    compliance: Compliance<'_, '_>,
+    compliance: Option<&mut compliance::Engine<'_>>,
     text: &str,
     line: usize,
     summary: &mut BatchSummary,
@@ -197,12 +181,12 @@ fn solve_line(
     match result {
         Ok(stats) => {
             let compliance = match compliance {
-                Some((method, jacobian)) => {
+                Some(engine) => {
                     let start = Instant::now();
-                    let c = compliance::compute(jacobian, method, solver, &wrench);
+                    let c = engine.compute(solver, &wrench, &[]);
                     solve_seconds += start.elapsed().as_secs_f64();
                     match c {
-                        Ok(result) => Some(compliance::rows6(&result.tip.compliance)),
+                        Ok(result) => Some(compliance::rows6(&result.tip)),
                         Err(e) => {
                             summary.failed += 1;
                             return Err(ErrorJson {

@@ -5,7 +5,7 @@ use crate::output::{self, SampleJson, SolveJson};
 use crate::scenario::Scenario;
 use crate::{compliance, solvers};
 use anyhow::{Context, Result, bail};
-use cosserat::jacobian::{JacobianSolver, RodModel};
+use cosserat::jacobian::RodModel;
 use std::time::Instant;
 
 /// The arc lengths asked for by `--samples K` or `--at s1,s2,…`, validated against the rod.
@@ -43,14 +43,13 @@ pub fn run(args: &SolveArgs) -> Result<String> {
     let (mut compliance, mut compliance_seconds) = (None, None);
     if let Some(method) = args.compliance {
         let model = RodModel::new(rod.clone());
-        let mut jacobian = JacobianSolver::new(&model, compliance::options(&at))?;
+        let mut engine = compliance::Engine::new(method, &settings, &model, &at)?;
         let start = Instant::now();
-        let result =
-            compliance::compute(&mut jacobian, method, solver.as_ref(), &scenario.tip_load)?;
+        let result = engine.compute(solver.as_ref(), &scenario.tip_load, &at)?;
         compliance_seconds = Some(start.elapsed().as_secs_f64());
-        compliance = Some(compliance::rows6(&result.tip.compliance));
-        for (sample, point) in samples.iter_mut().zip(&result.samples) {
-            sample.compliance = Some(compliance::rows6(&point.compliance));
+        compliance = Some(compliance::rows6(&result.tip));
+        for (sample, c) in samples.iter_mut().zip(&result.samples) {
+            sample.compliance = Some(compliance::rows6(c));
         }
     }
     let report = SolveJson {
