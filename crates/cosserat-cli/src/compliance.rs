@@ -83,7 +83,7 @@ impl<'m> Engine<'m> {
         match method.method() {
             Some(m) => Ok(Self::Jacobian(
                 m,
-                JacobianSolver::new(model, options(arc_lengths))?,
+                Box::new(JacobianSolver::new(model, options(arc_lengths))?),
             )),
             None => {
                 let Some(o) = crate::solvers::collocation_options(settings) else {
