@@ -69,7 +69,7 @@ pub enum Engine<'m> {
     /// Derivative propagation or finite differences on the rod model.
     Jacobian(JacobianMethod, Box<JacobianSolver<'m, RodModel>>),
     /// The collocation solution's own compliance.
-    Collocation(CollocationSolver),
+    Collocation(Box<CollocationSolver>),
 }
 
 impl<'m> Engine<'m> {
@@ -89,7 +89,10 @@ impl<'m> Engine<'m> {
                 let Some(o) = crate::solvers::collocation_options(settings) else {
                     bail!("--compliance ift needs --method collocation");
                 };
-                Ok(Self::Collocation(CollocationSolver::new(model.rod(), o)?))
+                Ok(Self::Collocation(Box::new(CollocationSolver::new(
+                    model.rod(),
+                    o,
+                )?)))
             }
         }
     }
