@@ -74,7 +74,7 @@ use crate::jacobian::{BasePartials, Partials, Point, RobotModel};
 use crate::{ModelError, Wrench};
 use cosserat_lie::Twist;
 use nalgebra::{DMatrix, IsometryMatrix3, Rotation3, Translation3, Vector3};
-use std::cell::RefCell;
+use std::cell::{Cell, RefCell};
 
 /// Merged breakpoints closer than this (m).
 const MERGE_TOLERANCE: f64 = 1e-12;
@@ -109,6 +109,9 @@ pub struct CtrModel {
     ei: Vec<f64>,
     gj: Vec<f64>,
     layout: RefCell<Layout>,
+    /// `(θ, sin θ, cos θ)` of each relative angle at the last evaluation: `derivative` and
+    /// `derivative_partials` are called at the same point, and the sines are 10 % of a pass.
+    trig: Vec<Cell<(f64, f64, f64)>>,
 }
 
 fn v3(s: &[f64]) -> Vector3<f64> {
@@ -118,6 +121,7 @@ fn v3(s: &[f64]) -> Vector3<f64> {
 impl CtrModel {
     /// The model of `robot`.
     pub fn new(robot: CtrRobot) -> Self {
+        let robot_tubes = robot.tube_count();
         let ei = robot
             .tubes()
             .iter()
@@ -131,8 +135,25 @@ impl CtrModel {
         Self {
             robot,
             ei,
+            trig: (0..robot_tubes)
+                .map(|_| Cell::new((f64::NAN, 0.0, 0.0)))
+                .collect(),
             gj,
             layout: RefCell::new(Layout::default()),
+        }
+    }
+
+    /// `(sin θ, cos θ)` of relative angle `j`, reusing the last value when θ is unchanged.
+    #[inline]
+    fn sin_cos(&self, j: usize, theta: f64) -> (f64, f64) {
+        let cell = &self.trig[j];
+        let (t, s, c) = cell.get();
+        if t == theta {
+            (s, c)
+        } else {
+            let (s, c) = theta.sin_cos();
+            cell.set((theta, s, c));
+            (s, c)
         }
     }
 
@@ -351,7 +372,7 @@ impl RobotModel for CtrModel {
                     sx += ek;
                     out[bz] = -ek / self.gj[0] * uy;
                 } else {
-                    let (s, c) = y[j - 1].sin_cos();
+                    let (s, c) = self.sin_cos(j, y[j - 1]);
                     let dth = uzj - uz0;
                     out[j - 1] = dth;
                     sx += ek * c;
@@ -398,7 +419,7 @@ impl RobotModel for CtrModel {
                     // u₁z′ = −(k₁/G₁J₁) u₁ᵧ
                     fs[(bz, by)] = -ek / g;
                 } else {
-                    let (s, c) = y[j - 1].sin_cos();
+                    let (s, c) = self.sin_cos(j, y[j - 1]);
                     sx += ek * c;
                     sy += ek * s;
                     a_x_z0 += ek * s;
