@@ -1,35 +1,15 @@
 //! End-to-end tests of the `cosserat` binary: exit codes, one-line errors, JSON shapes, batch
 //! semantics and the demo's files.
 
+mod common;
+
+use common::{matrix, relative_frobenius, run, scratch, stdout_json};
 use serde_json::Value;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-
-fn bin() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_cosserat"))
-}
+use std::process::Output;
 
 fn scenarios() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios")
-}
-
-fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("cosserat-cli-test-{}-{name}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
-
-fn run(args: &[&str]) -> Output {
-    bin().args(args).output().expect("the binary runs")
-}
-
-fn stdout_json(out: &Output) -> Value {
-    assert!(
-        out.status.success(),
-        "failed: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    serde_json::from_slice(&out.stdout).expect("stdout is JSON")
 }
 
 fn vec3(v: &Value) -> [f64; 3] {
@@ -389,26 +369,7 @@ fn demo_writes_the_figure_and_prints_its_path() {
 }
 
 fn matrix6(v: &Value) -> Vec<Vec<f64>> {
-    let rows = v.as_array().expect("rows");
-    assert_eq!(rows.len(), 6);
-    rows.iter()
-        .map(|r| {
-            let r = r.as_array().expect("row");
-            assert_eq!(r.len(), 6);
-            r.iter().map(|x| x.as_f64().unwrap()).collect()
-        })
-        .collect()
-}
-
-fn relative_frobenius(a: &[Vec<f64>], b: &[Vec<f64>]) -> f64 {
-    let (mut d, mut n) = (0.0, 0.0);
-    for (ra, rb) in a.iter().zip(b) {
-        for (x, y) in ra.iter().zip(rb) {
-            d += (x - y) * (x - y);
-            n += y * y;
-        }
-    }
-    (d / n).sqrt()
+    matrix(v, 6, 6)
 }
 
 #[test]

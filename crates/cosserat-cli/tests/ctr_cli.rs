@@ -1,59 +1,16 @@
 //! End-to-end tests of `cosserat ctr`: JSON shapes, agreement of the Jacobian methods, errors.
 
+mod common;
+
+use common::{matrix, relative_frobenius as relative, run, scratch, stdout_json as json};
 use serde_json::Value;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-
-fn run(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_cosserat"))
-        .args(args)
-        .output()
-        .expect("the binary runs")
-}
 
 fn robot() -> String {
     Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("../../scenarios/ctr-table1.toml")
         .to_string_lossy()
         .into_owned()
-}
-
-fn json(out: &Output) -> Value {
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    serde_json::from_slice(&out.stdout).expect("JSON")
-}
-
-fn matrix(v: &Value, rows: usize, cols: usize) -> Vec<Vec<f64>> {
-    let m: Vec<Vec<f64>> = v
-        .as_array()
-        .expect("rows")
-        .iter()
-        .map(|r| {
-            r.as_array()
-                .unwrap()
-                .iter()
-                .map(|x| x.as_f64().unwrap())
-                .collect()
-        })
-        .collect();
-    assert_eq!(m.len(), rows);
-    assert!(m.iter().all(|r| r.len() == cols));
-    m
-}
-
-fn relative(a: &[Vec<f64>], b: &[Vec<f64>]) -> f64 {
-    let (mut d, mut n) = (0.0, 0.0);
-    for (ra, rb) in a.iter().zip(b) {
-        for (x, y) in ra.iter().zip(rb) {
-            d += (x - y) * (x - y);
-            n += y * y;
-        }
-    }
-    (d / n).sqrt()
 }
 
 const Q: &str = "0.3,-0.2,0.1,-0.25,-0.15,-0.05";
@@ -173,8 +130,7 @@ fn invalid_configurations_are_one_line_errors() {
 
 #[test]
 fn batch_warm_starts_and_reports_bad_lines() {
-    let dir = std::env::temp_dir().join(format!("cosserat-ctr-batch-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = scratch("ctr-batch");
     let cases: PathBuf = dir.join("cases.jsonl");
     std::fs::write(
         &cases,
@@ -226,7 +182,7 @@ fn batch_warm_starts_and_reports_bad_lines() {
 
 #[test]
 fn servo_tracks_the_v_loaded_and_unloaded() {
-    let dir = std::env::temp_dir().join(format!("cosserat-ctr-servo-{}", std::process::id()));
+    let dir = scratch("ctr-servo");
     let out = run(&["ctr", "servo", &robot(), "--out", dir.to_str().unwrap()]);
     assert!(
         out.status.success(),

@@ -50,6 +50,35 @@ impl Rng {
     }
 }
 
+/// Both solvers at their default settings, with at most `max_iterations` Newton iterations per
+/// attempt.
+fn default_solvers_with_iterations(
+    rod: &Rod,
+    max_iterations: usize,
+) -> (CollocationSolver, ShootingSolver) {
+    let newton = NewtonOptions {
+        max_iterations,
+        ..NewtonOptions::default()
+    };
+    let c = CollocationSolver::new(
+        rod,
+        CollocationOptions {
+            newton,
+            ..CollocationOptions::default()
+        },
+    )
+    .unwrap();
+    let s = ShootingSolver::new(
+        rod,
+        ShootingOptions {
+            newton,
+            ..ShootingOptions::default()
+        },
+    )
+    .unwrap();
+    (c, s)
+}
+
 /// The angle (rad) of `a⁻¹ b`, accurate near zero (unlike `acos` of the trace).
 fn angle(a: &Rotation3<f64>, b: &Rotation3<f64>) -> f64 {
     cosserat_lie::so3::log(&(a.inverse() * b)).norm()
@@ -341,26 +370,7 @@ fn large_load_changes_are_stepped_and_stay_on_the_natural_branch() {
 #[test]
 fn continuation_rescues_a_solve_from_a_bad_state() {
     let rod = nitinol();
-    let newton = NewtonOptions {
-        max_iterations: 6,
-        ..NewtonOptions::default()
-    };
-    let mut c = CollocationSolver::new(
-        &rod,
-        CollocationOptions {
-            newton,
-            ..CollocationOptions::default()
-        },
-    )
-    .unwrap();
-    let mut s = ShootingSolver::new(
-        &rod,
-        ShootingOptions {
-            newton,
-            ..ShootingOptions::default()
-        },
-    )
-    .unwrap();
+    let (mut c, mut s) = default_solvers_with_iterations(&rod, 6);
     let load = Wrench::new(Vector3::new(0.0, 1.5, 0.0), Vector3::new(0.1, 0.0, 0.0));
     for solver in [&mut c as &mut dyn RodSolver, &mut s] {
         // A current state far from any equilibrium (curvature 400 /m, tip wrench zero): the
@@ -382,26 +392,7 @@ fn continuation_rescues_a_solve_from_a_bad_state() {
 #[test]
 fn non_convergence_is_a_typed_error_with_the_last_iterate() {
     let rod = nitinol();
-    let newton = NewtonOptions {
-        max_iterations: 1,
-        ..NewtonOptions::default()
-    };
-    let mut c = CollocationSolver::new(
-        &rod,
-        CollocationOptions {
-            newton,
-            ..CollocationOptions::default()
-        },
-    )
-    .unwrap();
-    let mut s = ShootingSolver::new(
-        &rod,
-        ShootingOptions {
-            newton,
-            ..ShootingOptions::default()
-        },
-    )
-    .unwrap();
+    let (mut c, mut s) = default_solvers_with_iterations(&rod, 1);
     let load = Wrench::new(Vector3::new(0.0, 20.0, 2.0), Vector3::new(0.5, -0.5, 0.2));
     for solver in [&mut c as &mut dyn RodSolver, &mut s] {
         match solver.solve_from_straight(&load) {

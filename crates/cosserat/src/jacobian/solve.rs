@@ -210,13 +210,11 @@ impl<'m, M: RobotModel + ?Sized> JacobianSolver<'m, M> {
 
     /// Overwrites the current unknowns (e.g. a guess, or a saved solution).
     pub fn set_unknowns(&mut self, unknowns: &[f64]) -> Result<(), ModelError> {
-        if unknowns.len() != self.unknowns.len() {
-            return Err(ModelError::InvalidParameter {
-                name: "number of unknowns",
-                value: unknowns.len() as f64,
-                requirement: "equal to the model's unknown_dim()",
-            });
-        }
+        crate::solver::check_unknowns(
+            unknowns,
+            self.unknowns.len(),
+            "equal in number to the model's unknown_dim()",
+        )?;
         self.unknowns.copy_from_slice(unknowns);
         Ok(())
     }

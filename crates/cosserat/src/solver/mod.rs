@@ -144,6 +144,30 @@ pub fn load_step_count(rod: &Rod, from: &Wrench, to: &Wrench) -> usize {
     }
 }
 
+/// Checks a solver's unknowns before they replace its state: `expected` values (`layout` says
+/// which), all finite. Shared by the rod solvers and the Jacobian solver.
+pub(crate) fn check_unknowns(
+    x: &[f64],
+    expected: usize,
+    layout: &'static str,
+) -> Result<(), ModelError> {
+    if x.len() != expected {
+        return Err(ModelError::InvalidOption {
+            name: "unknowns (length)",
+            value: x.len() as f64,
+            requirement: layout,
+        });
+    }
+    if let Some(v) = x.iter().find(|v| !v.is_finite()) {
+        return Err(ModelError::InvalidOption {
+            name: "unknowns",
+            value: *v,
+            requirement: "finite",
+        });
+    }
+    Ok(())
+}
+
 /// `from + (to − from) · k / steps`.
 fn interpolate(from: &Wrench, to: &Wrench, k: usize, steps: usize) -> Wrench {
     let t = k as f64 / steps as f64;

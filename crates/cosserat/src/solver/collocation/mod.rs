@@ -652,20 +652,7 @@ impl RodSolver for CollocationSolver {
     }
 
     fn set_unknowns(&mut self, x: &[f64]) -> Result<(), ModelError> {
-        if x.len() != self.x.len() {
-            return Err(ModelError::InvalidOption {
-                name: "unknowns (length)",
-                value: x.len() as f64,
-                requirement: "3 (n + 1) curvature values, node-major",
-            });
-        }
-        if let Some(v) = x.iter().find(|v| !v.is_finite()) {
-            return Err(ModelError::InvalidOption {
-                name: "unknowns",
-                value: *v,
-                requirement: "finite",
-            });
-        }
+        super::check_unknowns(x, self.x.len(), "3 (n + 1) curvature values, node-major")?;
         self.x.copy_from_slice(x);
         self.refresh();
         Ok(())

@@ -416,20 +416,7 @@ impl RodSolver for ShootingSolver {
     }
 
     fn set_unknowns(&mut self, x: &[f64]) -> Result<(), ModelError> {
-        if x.len() != 3 {
-            return Err(ModelError::InvalidOption {
-                name: "unknowns length",
-                value: x.len() as f64,
-                requirement: "exactly 3 unknowns [u0x, u0y, u0z]",
-            });
-        }
-        if let Some(v) = x.iter().find(|v| !v.is_finite()) {
-            return Err(ModelError::InvalidParameter {
-                name: "unknowns",
-                value: *v,
-                requirement: "finite",
-            });
-        }
+        super::check_unknowns(x, 3, "exactly 3 unknowns [u0x, u0y, u0z]")?;
         self.unknowns.copy_from_slice(x);
         self.refresh_tip();
         Ok(())
