@@ -166,21 +166,33 @@ pub fn collocation_options(settings: &Settings) -> Option<CollocationOptions> {
             nodes,
             magnus_order,
             omitted_equation,
-        } => Some(CollocationOptions {
+        } => Some(collocation_options_of(
             nodes,
-            magnus_order: if magnus_order == 4 {
-                MagnusOrder::Four
-            } else {
-                MagnusOrder::Six
-            },
-            omitted_equation: if omitted_equation == "nearest-tip" {
-                OmittedEquation::NearestTip
-            } else {
-                OmittedEquation::NearestBase
-            },
-            newton: NewtonOptions::default(),
-        }),
+            magnus_order,
+            omitted_equation,
+        )),
         Settings::Shooting { .. } => None,
+    }
+}
+
+fn collocation_options_of(
+    nodes: usize,
+    magnus_order: u32,
+    omitted_equation: &str,
+) -> CollocationOptions {
+    CollocationOptions {
+        nodes,
+        magnus_order: if magnus_order == 4 {
+            MagnusOrder::Four
+        } else {
+            MagnusOrder::Six
+        },
+        omitted_equation: if omitted_equation == "nearest-tip" {
+            OmittedEquation::NearestTip
+        } else {
+            OmittedEquation::NearestBase
+        },
+        newton: NewtonOptions::default(),
     }
 }
 
@@ -202,18 +214,8 @@ pub fn build_with(
             omitted_equation,
         } => {
             let options = CollocationOptions {
-                nodes,
-                magnus_order: if magnus_order == 4 {
-                    MagnusOrder::Four
-                } else {
-                    MagnusOrder::Six
-                },
-                omitted_equation: if omitted_equation == "nearest-tip" {
-                    OmittedEquation::NearestTip
-                } else {
-                    OmittedEquation::NearestBase
-                },
                 newton,
+                ..collocation_options_of(nodes, magnus_order, omitted_equation)
             };
             Box::new(CollocationSolver::new(rod, options)?)
         }
