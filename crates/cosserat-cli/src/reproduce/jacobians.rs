@@ -11,7 +11,6 @@ use cosserat::ctr::{
 use cosserat::jacobian::{Integrator, JacobianMethod};
 use cosserat::solver::NewtonOptions;
 use nalgebra::DMatrix;
-use std::f64::consts::PI;
 use std::fmt::Write as _;
 use std::time::Instant;
 
@@ -116,42 +115,11 @@ fn run_method(
     Ok(m)
 }
 
-/// Steps of the rotation homotopy of the reference solves.
-const HOMOTOPY_STEPS: usize = 12;
-
-/// Solves `q` by a homotopy in the tube rotations: from the aligned tubes (α = 0, where the
-/// torsion-free straight guess is close) to `q`'s α in equal steps at `q`'s insertions, each
-/// warm-started from the previous one. Large relative rotations of Table I's tubes are past
-/// their torsional snapping threshold, where a Newton solve from the straight guess finds no
-/// solution; the homotopy follows the branch connected to the aligned robot.
-fn rotation_homotopy(solver: &mut CtrSolver<'_>, q: &[f64]) -> Result<CtrJacobians> {
-    let n = q.len() / 2;
-    solver.reset();
-    // α enters only through the relative angles θ_i = ψ_i − ψ_1 (sin/cos), so α_i and
-    // α_i + 2π are the same configuration: walk to the representative with relative
-    // rotations in (−π, π].
-    let mut target = q.to_vec();
-    for i in 1..n {
-        let d = (q[i] - q[0] + PI).rem_euclid(2.0 * PI) - PI;
-        target[i] = q[0] + d;
-    }
-    let mut qk = target.clone();
-    for k in 0..HOMOTOPY_STEPS {
-        let t = k as f64 / HOMOTOPY_STEPS as f64;
-        for i in 0..n {
-            qk[i] = target[i] * t;
-        }
-        solver.solve(&qk, &Wrench::zero())?;
-    }
-    solver.solve(&target, &Wrench::zero())?;
-    Ok(solver.compute(JacobianMethod::DerivativePropagation, q, &Wrench::zero())?)
-}
-
 fn table2(ctx: &Context) -> Result<Outcome> {
     let robot = CtrRobot::table1();
     let model = CtrModel::new(robot.clone());
-    // Candidates in the sampler's order; a candidate whose equilibrium the rotation homotopy
-    // cannot reach (relative rotations past the tubes' snapping threshold) is skipped and
+    // Candidates in the sampler's order; a candidate whose equilibrium the cold solve cannot
+    // reach (relative rotations past the tubes' snapping threshold) is skipped and
     // counted, until CONFIGURATIONS are in hand.
     let candidates = table2_configurations(&robot, 3 * CONFIGURATIONS)?;
     // The reference: adaptive Dormand–Prince at 1e-12, derivative propagation, Newton to 1e-11
@@ -183,8 +151,7 @@ fn table2(ctx: &Context) -> Result<Outcome> {
                     q,
                     &Wrench::zero(),
                 )?)
-            })
-            .or_else(|_| rotation_homotopy(&mut reference_solver, q));
+            });
         match solved {
             Ok(r) => {
                 reference.push(r);
@@ -304,10 +271,9 @@ fn table2(ctx: &Context) -> Result<Outcome> {
         o.summary,
         "Configurations: `table2_configurations` (a Halton sequence with a fixed Cranley–Patterson \
          shift over α ∈ [−π, π) and the valid β box, outermost tube first, with a 2 mm margin, \
-         skipping near-coincident transition points). {} candidates were skipped: neither the \
-         cold solve (continuation in the relative rotations) nor a rotation homotopy with \
-         wrapped angles reaches an equilibrium there (relative rotations past the tubes' \
-         snapping threshold).",
+         skipping near-coincident transition points). {} candidates were skipped: the cold solve \
+         (continuation in the relative rotations) reaches no equilibrium there (relative \
+         rotations past the tubes' snapping threshold).",
         skipped.len()
     )?;
     writeln!(
