@@ -48,24 +48,6 @@ struct Measured {
     compliance_error_max: f64,
 }
 
-/// Whether two transition points of `q` (tube tips `β_i + L_i`, curved-part starts
-/// `β_i + Ls_i`) lie within the finite-difference step (0.1 mm) of each other — e.g. a tube's tip
-/// exactly where an inner tube's curved part starts. The shape has a kink in β there: derivative
-/// propagation gives the one-sided (distal) derivative, finite differences straddle the kink.
-fn at_a_kink(robot: &CtrRobot, q: &[f64]) -> bool {
-    let n = robot.tube_count();
-    let mut events = Vec::new();
-    for (i, t) in robot.tubes().iter().enumerate() {
-        let beta = q[n + i];
-        events.push(beta + t.length());
-        if t.curved_length > 0.0 && t.straight_length > 0.0 {
-            events.push(beta + t.straight_length);
-        }
-    }
-    events.sort_by(f64::total_cmp);
-    events.windows(2).any(|w| w[1] - w[0] < 1e-4)
-}
-
 fn run_method(
     model: &CtrModel,
     integrator: Integrator,
@@ -99,10 +81,6 @@ fn run_method(
         m.tip_error_max = m.tip_error_max.max(
             (tip.world_from_body.translation.vector - rt.world_from_body.translation.vector).norm(),
         );
-        if at_a_kink(model.robot(), q) {
-            // J is one-sided there: finite differences straddle the kink.
-            continue;
-        }
         m.jacobian_error_max = m
             .jacobian_error_max
             .max(relative(&tip.jacobian, &rt.jacobian));
@@ -254,18 +232,11 @@ fn table2(ctx: &Context) -> Result<Outcome> {
     o.summary += &cost.text();
     o.summary += "\n";
     o.summary += &accuracy.text();
-    let kinks = configurations
-        .iter()
-        .filter(|q| at_a_kink(&robot, q))
-        .count();
     writeln!(
         o.summary,
-        "{kinks} of the configurations put two transition points within 0.1 mm of each other \
-         (a kink of the shape in β, e.g. a tube tip where an inner tube's curved part starts); \
-         their J is one-sided and they are left out of the J error column (their timings are \
-         in). With the low-order fixed-step schemes the finite-difference J of the β columns \
-         also carries the discretisation error of the moving step grid divided by the \
-         difference step; derivative propagation differentiates the discrete map exactly."
+        "With the low-order fixed-step schemes the finite-difference J of the β columns also \
+         carries the discretisation error of the moving step grid divided by the difference \
+         step; derivative propagation differentiates the discrete map exactly."
     )?;
     writeln!(
         o.summary,
