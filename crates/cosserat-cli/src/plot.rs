@@ -161,7 +161,7 @@ fn visible(panel: &Panel, x: f64, y: f64) -> bool {
 
 type Area<'a> = DrawingArea<SVGBackend<'a>, plotters::coord::Shift>;
 
-fn draw_panel<X, Y>(area: &Area<'_>, panel: &Panel, x: X, y: Y, size: (u32, u32)) -> Result<()>
+fn draw_panel<X, Y>(area: &Area<'_>, panel: &Panel, x: X, y: Y) -> Result<()>
 where
     X: AsRangedCoord<Value = f64>,
     Y: AsRangedCoord<Value = f64>,
@@ -169,7 +169,6 @@ where
     Y::CoordDescType: ValueFormatter<f64>,
 {
     let (label_x, label_y, margin) = LAYOUT;
-    let _ = size;
     let mut chart = ChartBuilder::on(area)
         .caption(&panel.title, ("sans-serif", 17))
         .margin(margin)
@@ -262,20 +261,16 @@ pub fn render_svg(figure: &Figure) -> Result<String> {
             );
             let ((x0, x1), (y0, y1)) = ranges(panel, plot_px);
             match (panel.x_scale, panel.y_scale) {
-                (Scale::Linear, Scale::Linear) => draw_panel(area, panel, x0..x1, y0..y1, (w, h))?,
+                (Scale::Linear, Scale::Linear) => draw_panel(area, panel, x0..x1, y0..y1)?,
                 (Scale::Log, Scale::Linear) => {
-                    draw_panel(area, panel, (x0..x1).log_scale(), y0..y1, (w, h))?
+                    draw_panel(area, panel, (x0..x1).log_scale(), y0..y1)?
                 }
                 (Scale::Linear, Scale::Log) => {
-                    draw_panel(area, panel, x0..x1, (y0..y1).log_scale(), (w, h))?
+                    draw_panel(area, panel, x0..x1, (y0..y1).log_scale())?
                 }
-                (Scale::Log, Scale::Log) => draw_panel(
-                    area,
-                    panel,
-                    (x0..x1).log_scale(),
-                    (y0..y1).log_scale(),
-                    (w, h),
-                )?,
+                (Scale::Log, Scale::Log) => {
+                    draw_panel(area, panel, (x0..x1).log_scale(), (y0..y1).log_scale())?
+                }
             }
         }
         root.present()?;
