@@ -534,3 +534,197 @@ fn quasi_newton_forward_path_matches_full_newton() {
     assert_eq!(again.report.iterations, 0);
     assert_eq!(again.report.residual_evaluations, 1);
 }
+
+/// The warm compute along a slowly moving trajectory (the control-loop use): after two steps it
+/// predicts each solution to within the tolerance and evaluates it with the derivative-
+/// propagation pass alone, and every result matches the full Newton solve + J + C at the same
+/// configuration; a jump off the trajectory falls back and still matches.
+#[test]
+fn warm_compute_follows_a_trajectory_in_one_pass() {
+    let model = table1();
+    let w = Wrench::new(Vector3::new(0.0, 0.0, -0.4), Vector3::zeros());
+    let paper = CtrOptions::paper(Integrator::AdamsBashforth4 { step: 0.01 });
+    let mut warm = CtrSolver::new(&model, paper.clone()).unwrap();
+    let mut full = CtrSolver::new(
+        &model,
+        CtrOptions {
+            fast_forward: false,
+            ..paper
+        },
+    )
+    .unwrap();
+    let q_at = |t: f64| {
+        [
+            0.3 * t.sin(),
+            0.5 + 0.2 * t,
+            -0.5,
+            -0.25 + 0.02 * t.sin(),
+            -0.15,
+            -0.05,
+        ]
+    };
+    let mut single_pass = 0;
+    let steps = 40;
+    let check = |a: &cosserat::ctr::CtrJacobians, b: &cosserat::ctr::CtrJacobians, at: &str| {
+        let dp = (a.solution.world_from_tip.translation.vector
+            - b.solution.world_from_tip.translation.vector)
+            .norm();
+        let (sa, sb) = (stacked(a), stacked(b));
+        let e = (&sa - &sb).norm() / sb.norm();
+        assert!(dp < 1e-9 && e < 1e-7, "{at}: tip {dp:e} m, [J C] {e:e}");
+        assert!(a.solution.report.residual_norm <= 1e-9, "{at}");
+    };
+    for k in 0..steps {
+        let q = q_at(1e-3 * k as f64);
+        let a = warm
+            .compute(JacobianMethod::DerivativePropagation, &q, &w)
+            .unwrap();
+        let b = full
+            .compute(JacobianMethod::DerivativePropagation, &q, &w)
+            .unwrap();
+        check(&a, &b, &format!("step {k}"));
+        assert_eq!(a.sensitivities.stats.augmented_integrations, 1);
+        if a.solution.report.residual_evaluations == 1 {
+            single_pass += 1;
+        } else {
+            eprintln!("step {k}: {:?}", a.solution.report);
+        }
+    }
+    assert!(
+        single_pass >= steps - 5,
+        "{single_pass} of {steps} in one pass"
+    );
+    let jump = [1.2, -0.4, 2.0, -0.2, -0.12, -0.03];
+    let a = warm
+        .compute(JacobianMethod::DerivativePropagation, &jump, &w)
+        .unwrap();
+    let b = full
+        .compute(JacobianMethod::DerivativePropagation, &jump, &w)
+        .unwrap();
+    check(&a, &b, "jump");
+}
+
+/// A model that claims a different set of wrench components entering the IVP than the CTR's own
+/// (the tip force only), delegating everything else.
+struct Claims(CtrModel, [bool; 6]);
+
+impl RobotModel for Claims {
+    fn state_dim(&self) -> usize {
+        self.0.state_dim()
+    }
+    fn unknown_dim(&self) -> usize {
+        self.0.unknown_dim()
+    }
+    fn actuator_dim(&self) -> usize {
+        self.0.actuator_dim()
+    }
+    fn breakpoints(&self, q: &[f64], out: &mut Vec<f64>) -> Result<(), cosserat::ModelError> {
+        self.0.breakpoints(q, out)
+    }
+    fn breakpoint_gradient(&self, k: usize, q: &[f64], g: &mut [f64]) {
+        self.0.breakpoint_gradient(k, q, g)
+    }
+    fn body_twist(&self, seg: usize, y: &[f64]) -> Twist {
+        self.0.body_twist(seg, y)
+    }
+    fn body_twist_jacobian(&self, seg: usize, y: &[f64], out: &mut DMatrix<f64>) {
+        self.0.body_twist_jacobian(seg, y, out)
+    }
+    fn base_pose(&self, u: &[f64], q: &[f64], w: &Wrench) -> IsometryMatrix3<f64> {
+        self.0.base_pose(u, q, w)
+    }
+    fn base_state(&self, u: &[f64], q: &[f64], w: &Wrench, out: &mut [f64]) {
+        self.0.base_state(u, q, w, out)
+    }
+    fn base_partials(
+        &self,
+        u: &[f64],
+        q: &[f64],
+        w: &Wrench,
+        out: &mut cosserat::jacobian::BasePartials,
+    ) {
+        self.0.base_partials(u, q, w, out)
+    }
+    fn derivative(&self, at: &Point<'_>, out: &mut [f64]) {
+        self.0.derivative(at, out)
+    }
+    fn derivative_partials(&self, at: &Point<'_>, out: &mut cosserat::jacobian::Partials) {
+        self.0.derivative_partials(at, out)
+    }
+    fn transition(&self, k: usize, at: &Point<'_>, out: &mut [f64]) {
+        self.0.transition(k, at, out)
+    }
+    fn transition_partials(
+        &self,
+        k: usize,
+        at: &Point<'_>,
+        out: &mut cosserat::jacobian::Partials,
+    ) {
+        self.0.transition_partials(k, at, out)
+    }
+    fn residual(&self, at: &Point<'_>, out: &mut [f64]) {
+        self.0.residual(at, out)
+    }
+    fn residual_partials(&self, at: &Point<'_>, out: &mut cosserat::jacobian::Partials) {
+        self.0.residual_partials(at, out)
+    }
+    fn unknown_scales(&self, out: &mut [f64]) {
+        self.0.unknown_scales(out)
+    }
+    fn actuator_scales(&self, out: &mut [f64]) {
+        self.0.actuator_scales(out)
+    }
+    fn wrench_scales(&self) -> [f64; 6] {
+        self.0.wrench_scales()
+    }
+    fn wrench_enters_ivp(&self) -> [bool; 6] {
+        self.1
+    }
+}
+
+/// Leaving the tip moment's columns out of derivative propagation changes nothing (they stay
+/// zero along s), and the partials check catches a model that wrongly leaves out the force.
+#[test]
+fn wrench_components_outside_the_ivp_are_skipped_exactly() {
+    let w = load();
+    let opts = JacobianOptions {
+        integrator: Integrator::Rk45 { step: 1e-2 },
+        ..JacobianOptions::default()
+    };
+    let ctr = table1();
+    let all = Claims(table1(), [true; 6]);
+    assert_eq!(
+        ctr.wrench_enters_ivp(),
+        [true, true, true, false, false, false]
+    );
+    let mut a = JacobianSolver::new(&ctr, opts.clone()).unwrap();
+    let mut b = JacobianSolver::new(&all, opts).unwrap();
+    let ra = a
+        .compute(JacobianMethod::DerivativePropagation, &Q, &w)
+        .unwrap();
+    let rb = b
+        .compute(JacobianMethod::DerivativePropagation, &Q, &w)
+        .unwrap();
+    let ej = (&ra.tip.jacobian - &rb.tip.jacobian).norm() / rb.tip.jacobian.norm();
+    let ec = (ra.tip.compliance - rb.tip.compliance).norm() / rb.tip.compliance.norm();
+    assert!(ej < 1e-13 && ec < 1e-13, "J {ej:e}, C {ec:e}");
+
+    let pose = IsometryMatrix3::from_parts(
+        nalgebra::Translation3::new(0.01, -0.03, 0.2),
+        Rotation3::new(Vector3::new(0.4, -0.7, 0.2)),
+    );
+    let y = [0.7, -1.1, 3.0, -2.0, 0.5, 1.5, -0.8];
+    let u = [3.0, -2.0, 0.5, 1.5, -0.8];
+    let at = Point {
+        segment: 2,
+        s: 0.12,
+        state: &y,
+        world_from_body: &pose,
+        actuators: &Q,
+        wrench: &w,
+    };
+    let right = check_model_partials(&ctr, &at, &u, 1e-6).unwrap();
+    assert!(right.max() < 1e-7, "{right:?}");
+    let wrong = check_model_partials(&Claims(table1(), [false; 6]), &at, &u, 1e-6).unwrap();
+    assert!(wrong.derivative > 1e-3, "{wrong:?}");
+}

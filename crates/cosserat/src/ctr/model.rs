@@ -346,6 +346,11 @@ impl RobotModel for CtrModel {
         }
     }
 
+    /// The tip force enters f; the tip moment enters the distal condition b only.
+    fn wrench_enters_ivp(&self) -> [bool; 6] {
+        [true, true, true, false, false, false]
+    }
+
     fn derivative(&self, at: &Point<'_>, out: &mut [f64]) {
         let t = self.tubes();
         let y = at.state;

@@ -10,7 +10,7 @@ use crate::jacobian::{
 use crate::solver::NewtonOptions;
 use crate::solver::newton::NewtonReport;
 use crate::{ModelError, SolveError, Wrench};
-use nalgebra::{IsometryMatrix3, Matrix3, Rotation3, Translation3, Vector3};
+use nalgebra::{DMatrix, IsometryMatrix3, Matrix3, Rotation3, Translation3, Vector3};
 
 /// Options of [`CtrSolver`].
 #[derive(Clone, Debug, PartialEq)]
@@ -186,6 +186,7 @@ pub struct CtrSolver<'m> {
     pass: ShapePass,
     scratch: Vec<CtrSample>,
     quasi: Quasi,
+    tangent: Tangent,
 }
 
 /// Buffers of the quasi-Newton forward path (all of length m or m × m, row-major).
@@ -203,8 +204,200 @@ struct Quasi {
     rt: Vec<f64>,
     dx: Vec<f64>,
     scales: Vec<f64>,
+    /// The unknowns a warm compute started from (restored when it gives up).
+    start: Vec<f64>,
+    /// `‖r⁺‖ / ‖r‖` of the last step of a warm compute: how far the next step is expected to
+    /// reduce the residual.
+    contraction: Option<f64>,
+    /// Whether the last prediction of a warm compute landed within a tenth of the tolerance
+    /// (the next one then goes straight to the derivative-propagation pass).
+    prediction_ok: bool,
     /// The last two converged `(q, y_u)` of the warm path (secant predictor), newest first.
     history: Vec<(Vec<f64>, Vec<f64>)>,
+}
+
+/// The solution branch at the last two derivative-propagation computes: the predictor of the
+/// next warm compute. Coordinates `ζ = (q, w)` divided by the model's natural scales, so that
+/// the inner products below weigh angles, lengths and loads alike.
+#[derive(Clone, Debug)]
+struct Tangent {
+    /// The newest point's solution (a prediction applies only from there).
+    solution: Vec<f64>,
+    /// `(ζ, y_u, ∂y_u/∂ζ)` (the last row-major m × (n_q + 6)), newest first, at most two; `y_u`
+    /// refined by one Newton step beyond the solution.
+    points: Vec<(Vec<f64>, Vec<f64>, Vec<f64>)>,
+    /// The two-point prediction of the point being solved and its step length `‖d‖`, if the
+    /// solve started from one.
+    pending: Option<f64>,
+    prediction: Vec<f64>,
+    /// The error of the newest point's two-point prediction and its step length.
+    defect: Option<f64>,
+    defect_error: Vec<f64>,
+    scales: Vec<f64>,
+    d: Vec<f64>,
+}
+
+impl Tangent {
+    fn new(model: &CtrModel) -> Self {
+        let nq = model.actuator_dim();
+        let mut scales = vec![1.0; nq];
+        model.actuator_scales(&mut scales);
+        scales.extend_from_slice(&model.wrench_scales());
+        Self {
+            solution: Vec::new(),
+            points: Vec::with_capacity(2),
+            pending: None,
+            prediction: Vec::new(),
+            defect: None,
+            defect_error: Vec::new(),
+            d: vec![0.0; scales.len()],
+            scales,
+        }
+    }
+
+    fn clear(&mut self) {
+        self.solution.clear();
+        self.points.clear();
+        self.pending = None;
+        self.defect = None;
+    }
+
+    fn scaled(&self, q: &[f64], w: &Wrench, out: &mut Vec<f64>) {
+        out.clear();
+        out.extend(q.iter().chain(w.to_force_first().iter()));
+        for (v, s) in out.iter_mut().zip(&self.scales) {
+            *v /= s;
+        }
+    }
+
+    /// Records the solution `x` at `(q, w)`, its Newton correction `dx` and
+    /// `X = B_u⁻¹ [B_q B_w]` (no allocation once two points are held).
+    fn record(&mut self, q: &[f64], w: &Wrench, x: &[f64], dx: &[f64], boundary: &DMatrix<f64>) {
+        self.solution.clear();
+        self.solution.extend_from_slice(x);
+        let mut point = if self.points.len() == 2 {
+            self.points.pop().unwrap_or_default()
+        } else {
+            Default::default()
+        };
+        self.scaled(q, w, &mut point.0);
+        point.1.clear();
+        point.1.extend(x.iter().zip(dx).map(|(a, b)| a + b));
+        let (m, nz) = boundary.shape();
+        point.2.clear();
+        for r in 0..m {
+            for c in 0..nz {
+                point.2.push(-boundary[(r, c)] * self.scales[c]);
+            }
+        }
+        self.defect = self.pending.take();
+        if self.defect.is_some() {
+            self.defect_error.clear();
+            self.defect_error
+                .extend(point.1.iter().zip(&self.prediction).map(|(a, b)| a - b));
+        }
+        self.points.insert(0, point);
+    }
+
+    /// The predicted unknowns at `(q, w)` into `x`, when the newest point's solution is `x`.
+    /// With one point, the tangent step `y₁ + D₁ d` (`d = ζ − ζ₁`, `D = ∂y_u/∂ζ`). With two,
+    /// along the last move `Δ = ζ₁ − ζ₀` (`τ = ⟨d, Δ⟩ / ‖Δ‖²`, clamped to [0, 2]) the quadratic
+    /// through both solutions with the curvature from the change of the tangent, and the
+    /// tangent across it:
+    ///
+    /// ```text
+    /// y ≈ y₁ + τ (y₁ − y₀) + ½ τ (1 + τ) (D₁ − D₀) Δ + D₁ (d − τ Δ) + (‖d‖ / ‖d₁‖)³ e₁
+    /// ```
+    ///
+    /// The solutions carry the discretisation's own dependence on ζ exactly; the propagated
+    /// tangents (derivatives of the continuous model, off the discrete ones by the integration
+    /// error) enter only through the curvature and the sideways terms. The last term is the
+    /// error `e₁` of the same prediction at the newest point (step `‖d₁‖`), carried forward as
+    /// the third-order term it is: on a smooth trajectory it changes little from step to step.
+    fn predict(&mut self, q: &[f64], w: &Wrench, x: &mut [f64]) -> bool {
+        self.pending = None;
+        let Some((z1, x1, d1)) = self.points.first() else {
+            return false;
+        };
+        if self.solution.as_slice() != x {
+            return false;
+        }
+        x.copy_from_slice(x1);
+        let mut d = std::mem::take(&mut self.d);
+        self.scaled(q, w, &mut d);
+        for (di, zi) in d.iter_mut().zip(z1) {
+            *di -= zi;
+        }
+        let nz = d.len();
+        let mv =
+            |row: &[f64], v: &dyn Fn(usize) -> f64| (0..nz).map(|c| row[c] * v(c)).sum::<f64>();
+        match self.points.get(1) {
+            Some((z0, x0, d0)) => {
+                let delta = |i: usize| z1[i] - z0[i];
+                let den: f64 = (0..nz).map(|i| delta(i) * delta(i)).sum();
+                let tau = if den > 0.0 {
+                    ((0..nz).map(|i| d[i] * delta(i)).sum::<f64>() / den).clamp(0.0, 2.0)
+                } else {
+                    0.0
+                };
+                for (r, xr) in x.iter_mut().enumerate() {
+                    let row1 = &d1[r * nz..(r + 1) * nz];
+                    let row0 = &d0[r * nz..(r + 1) * nz];
+                    let curvature = mv(row1, &delta) - mv(row0, &delta);
+                    let sideways = mv(row1, &|c| d[c] - tau * delta(c));
+                    *xr += tau * (x1[r] - x0[r]) + 0.5 * tau * (1.0 + tau) * curvature + sideways;
+                }
+                let step = d.iter().map(|v| v * v).sum::<f64>().sqrt();
+                self.prediction.clear();
+                self.prediction.extend_from_slice(x);
+                self.pending = Some(step);
+                if let Some(last) = self.defect.filter(|&l| l > 0.0) {
+                    let f = (step / last).powi(3);
+                    for (xr, e) in x.iter_mut().zip(&self.defect_error) {
+                        *xr += f * e;
+                    }
+                }
+            }
+            None => {
+                for (r, xr) in x.iter_mut().enumerate() {
+                    *xr += mv(&d1[r * nz..(r + 1) * nz], &|c| d[c]);
+                }
+            }
+        }
+        self.d = d;
+        true
+    }
+}
+
+/// How a residual evaluation of the warm compute went.
+enum Evaluation {
+    /// The pass failed or the residual is not finite.
+    Failed,
+    /// A plain pass.
+    Plain,
+    /// The derivative-propagation pass, with its J and C.
+    Augmented(Box<JacobianResult>),
+}
+
+impl Quasi {
+    /// Broyden's rank-one update after the step `dx` from `x` (residual `r`) to `xt` (`rt`):
+    /// `B += (Δr − B Δx) Δxᵀ / (Δxᵀ Δx)`.
+    fn broyden_update(&mut self) {
+        let m = self.m;
+        let dd: f64 = self.dx.iter().map(|v| v * v).sum();
+        if dd > 0.0 {
+            for i in 0..m {
+                let mut bdx = 0.0;
+                for j in 0..m {
+                    bdx += self.b[i * m + j] * self.dx[j];
+                }
+                let k = (self.rt[i] - self.r[i] - bdx) / dd;
+                for j in 0..m {
+                    self.b[i * m + j] += k * self.dx[j];
+                }
+            }
+        }
+    }
 }
 
 fn norm(v: &[f64]) -> f64 {
@@ -270,6 +463,7 @@ impl<'m> CtrSolver<'m> {
             options,
             js,
             scratch: Vec::new(),
+            tangent: Tangent::new(model),
             quasi: {
                 let m = model.unknown_dim();
                 let mut scales = vec![1.0; m];
@@ -286,6 +480,9 @@ impl<'m> CtrSolver<'m> {
                     rt: vec![0.0; m],
                     dx: vec![0.0; m],
                     scales,
+                    start: vec![0.0; m],
+                    contraction: None,
+                    prediction_ok: false,
                     history: Vec::with_capacity(2),
                 }
             },
@@ -310,12 +507,14 @@ impl<'m> CtrSolver<'m> {
     /// Overwrites the current unknowns (a saved solution or a guess).
     pub fn set_unknowns(&mut self, unknowns: &[f64]) -> Result<(), CtrError> {
         self.quasi.history.clear();
+        self.tangent.clear();
         Ok(self.js.set_unknowns(unknowns)?)
     }
 
     /// Resets the initial guess to the straight, torsion-free robot (`y_u = 0`).
     pub fn reset(&mut self) {
         self.quasi.history.clear();
+        self.tangent.clear();
         self.quasi.have_b = false;
         let zeros = vec![0.0; self.model.unknown_dim()];
         // Length is right by construction.
@@ -327,7 +526,7 @@ impl<'m> CtrSolver<'m> {
     /// [`CtrOptions::stability_check`] is set.
     pub fn solve(&mut self, q: &[f64], w: &Wrench) -> Result<CtrSolution, CtrError> {
         self.model.robot().validate_configuration(q)?;
-        let (report, tip) = self.forward(q, w)?;
+        let (report, tip) = self.forward(q, w, false)?;
         let stable = if self.options.stability_check && w.moment == Vector3::zeros() {
             let r = self
                 .js
@@ -384,8 +583,39 @@ impl<'m> CtrSolver<'m> {
         w: &Wrench,
     ) -> Result<CtrJacobians, CtrError> {
         self.model.robot().validate_configuration(q)?;
-        let (report, _) = self.forward(q, w)?;
-        let sensitivities = self.js.jacobian_at_solution(method, q, w)?;
+        let learn = method == JacobianMethod::DerivativePropagation && self.options.fast_forward;
+        let warm = if learn {
+            self.compute_warm(q, w)?
+        } else {
+            None
+        };
+        let (report, sensitivities) = match warm {
+            Some(done) => done,
+            None => {
+                let (report, _) = self.forward(q, w, false)?;
+                (report, self.js.jacobian_at_solution(method, q, w)?)
+            }
+        };
+        if learn {
+            // The exact B_u seeds the next quasi-Newton step; the solution refined by one more
+            // Newton step (it met the tolerance, not zero) and X the next prediction.
+            let qn = &mut self.quasi;
+            self.js.propagated_shooting_jacobian(&mut qn.b);
+            qn.have_b = true;
+            for (d, r) in qn.dx.iter_mut().zip(self.js.propagated_residual()) {
+                *d = -r;
+            }
+            if !lu_solve(&qn.b, &mut qn.lu, &mut qn.piv, &mut qn.dx) {
+                qn.dx.fill(0.0);
+            }
+            self.tangent.record(
+                q,
+                w,
+                self.js.unknowns(),
+                &qn.dx,
+                self.js.propagated_boundary_solution(),
+            );
+        }
         let stable = stability(&sensitivities.tip, w);
         Ok(CtrJacobians {
             solution: CtrSolution {
@@ -399,15 +629,156 @@ impl<'m> CtrSolver<'m> {
         })
     }
 
+    /// The warm path of [`Self::compute`] with derivative propagation: predicts the unknowns
+    /// from the branch ([`Tangent`], else the secant), then quasi-Newton with plain passes, except
+    /// that an evaluation expected to land within the tolerance — the prediction, when the last
+    /// one did by a factor of ten; a step, when the contraction of the last step says so — is
+    /// the derivative-propagation pass itself, which then also yields `J` and `C` (and the exact
+    /// `B_u` for the next step). `None` when it does not converge within 12 steps (the unknowns
+    /// are then as they were, for the full solve).
+    fn compute_warm(
+        &mut self,
+        q: &[f64],
+        w: &Wrench,
+    ) -> Result<Option<(NewtonReport, JacobianResult)>, CtrError> {
+        let m = self.quasi.m;
+        let tol = self.options.newton.residual_tolerance;
+        self.quasi.start.copy_from_slice(self.js.unknowns());
+        self.quasi.x.copy_from_slice(self.js.unknowns());
+        let predicted = self.tangent.predict(q, w, &mut self.quasi.x);
+        if !predicted {
+            self.predict(q);
+        }
+        let direct = predicted && self.quasi.prediction_ok;
+        let (mut evals, mut jac_evals, mut iterations) = (1, usize::from(direct), 0);
+        let mut last = match self.evaluate(false, direct, q, w)? {
+            Evaluation::Failed => return self.give_up(),
+            Evaluation::Plain => None,
+            Evaluation::Augmented(r) => Some(r),
+        };
+        let mut rn = norm(&self.quasi.r);
+        if predicted {
+            self.quasi.prediction_ok = rn <= 0.1 * tol;
+        }
+        while rn > tol {
+            if iterations >= 12 || !self.quasi.have_b {
+                return self.give_up();
+            }
+            iterations += 1;
+            let qn = &mut self.quasi;
+            for i in 0..m {
+                qn.dx[i] = -qn.r[i];
+            }
+            if !lu_solve(&qn.b, &mut qn.lu, &mut qn.piv, &mut qn.dx) {
+                return self.give_up();
+            }
+            for i in 0..m {
+                qn.xt[i] = qn.x[i] + qn.dx[i];
+            }
+            let augmented = qn.contraction.is_some_and(|rho| rho * rn <= 0.1 * tol);
+            evals += 1;
+            let trial = self.evaluate(true, augmented, q, w)?;
+            let qn = &mut self.quasi;
+            let rtn = match trial {
+                Evaluation::Failed => f64::INFINITY,
+                Evaluation::Plain => {
+                    qn.broyden_update();
+                    norm(&qn.rt)
+                }
+                Evaluation::Augmented(_) => {
+                    jac_evals += 1;
+                    norm(&qn.rt)
+                }
+            };
+            if !(rtn < 0.9 * rn || rtn <= tol) {
+                return self.give_up();
+            }
+            qn.contraction = Some(rtn / rn);
+            qn.x.copy_from_slice(&qn.xt);
+            qn.r.copy_from_slice(&qn.rt);
+            rn = rtn;
+            last = match trial {
+                Evaluation::Augmented(r) => Some(r),
+                _ => None,
+            };
+        }
+        self.js.set_unknowns(&self.quasi.x)?;
+        let sensitivities = match last {
+            Some(r) => *r,
+            None => {
+                evals += 1;
+                self.js
+                    .jacobian_at_solution(JacobianMethod::DerivativePropagation, q, w)?
+            }
+        };
+        self.remember(q);
+        Ok(Some((
+            NewtonReport {
+                termination: crate::solver::Termination::ResidualTolerance,
+                iterations,
+                residual_norm: rn,
+                residual_evaluations: evals,
+                jacobian_evaluations: jac_evals,
+            },
+            sensitivities,
+        )))
+    }
+
+    /// Restores the unknowns a warm compute started from; `Ok(None)`.
+    fn give_up(&mut self) -> Result<Option<(NewtonReport, JacobianResult)>, CtrError> {
+        self.quasi.prediction_ok = false;
+        self.js.set_unknowns(&self.quasi.start)?;
+        Ok(None)
+    }
+
+    /// The residual at `quasi.x` (or, with `trial`, at `quasi.xt`) into `quasi.r` (`quasi.rt`):
+    /// by a plain pass, or with `augmented` by the derivative-propagation pass, which also sets
+    /// `quasi.b` to the exact `B_u` there and returns `J` and `C`.
+    fn evaluate(
+        &mut self,
+        trial: bool,
+        augmented: bool,
+        q: &[f64],
+        w: &Wrench,
+    ) -> Result<Evaluation, CtrError> {
+        if !augmented {
+            return Ok(match self.residual_at(trial, q, w)? {
+                Some(_) => Evaluation::Plain,
+                None => Evaluation::Failed,
+            });
+        }
+        let qn = &mut self.quasi;
+        self.js.set_unknowns(if trial { &qn.xt } else { &qn.x })?;
+        match self
+            .js
+            .jacobian_at_solution(JacobianMethod::DerivativePropagation, q, w)
+        {
+            Ok(r) => {
+                let qn = &mut self.quasi;
+                let out = if trial { &mut qn.rt } else { &mut qn.r };
+                out.copy_from_slice(self.js.propagated_residual());
+                if !out.iter().all(|v| v.is_finite()) {
+                    return Ok(Evaluation::Failed);
+                }
+                self.js.propagated_shooting_jacobian(&mut qn.b);
+                qn.have_b = true;
+                Ok(Evaluation::Augmented(Box::new(r)))
+            }
+            Err(SolveError::Model(e)) => Err(e.into()),
+            Err(_) => Ok(Evaluation::Failed),
+        }
+    }
+
     /// The forward solve: the quasi-Newton path if enabled and successful (with the tip pose
     /// of its last pass), else the full Newton solve.
     fn forward(
         &mut self,
         q: &[f64],
         w: &Wrench,
+        predicted: bool,
     ) -> Result<(NewtonReport, Option<IsometryMatrix3<f64>>), CtrError> {
         if self.options.fast_forward {
-            if let Some((report, tip)) = self.quasi_newton(q, w)? {
+            if let Some((report, tip)) = self.quasi_newton(q, w, predicted)? {
                 return Ok((report, Some(tip)));
             }
             self.quasi.have_b = false;
@@ -505,11 +876,14 @@ impl<'m> CtrSolver<'m> {
         &mut self,
         q: &[f64],
         w: &Wrench,
+        predicted: bool,
     ) -> Result<Option<(NewtonReport, IsometryMatrix3<f64>)>, CtrError> {
         let m = self.quasi.m;
         let tol = self.options.newton.residual_tolerance;
-        self.quasi.x.copy_from_slice(self.js.unknowns());
-        self.predict(q);
+        if !predicted {
+            self.quasi.x.copy_from_slice(self.js.unknowns());
+            self.predict(q);
+        }
         let Some(mut tip) = self.residual_at(false, q, w)? else {
             return Ok(None);
         };
@@ -551,20 +925,7 @@ impl<'m> CtrSolver<'m> {
             let rtn = norm(&qn.rt);
             match trial {
                 Some(t) if rtn < 0.9 * rn || rtn <= tol => {
-                    // Broyden: B += (Δr − B Δx) Δxᵀ / (Δxᵀ Δx).
-                    let dd: f64 = qn.dx.iter().map(|v| v * v).sum();
-                    if dd > 0.0 {
-                        for i in 0..m {
-                            let mut bdx = 0.0;
-                            for j in 0..m {
-                                bdx += qn.b[i * m + j] * qn.dx[j];
-                            }
-                            let k = (qn.rt[i] - qn.r[i] - bdx) / dd;
-                            for j in 0..m {
-                                qn.b[i * m + j] += k * qn.dx[j];
-                            }
-                        }
-                    }
+                    qn.broyden_update();
                     qn.x.copy_from_slice(&qn.xt);
                     qn.r.copy_from_slice(&qn.rt);
                     rn = rtn;

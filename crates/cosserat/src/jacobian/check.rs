@@ -165,7 +165,10 @@ fn check_function<M: RobotModel + ?Sized>(
 /// Checks every partial of `model` at the point `at` (its state, pose, actuators and wrench;
 /// `at.segment` is the segment of `f`, the residual is checked at the same point in the last
 /// segment, each transition at the same point with segment `k − 1`) and of the base maps at
-/// `unknowns`, with central differences of relative step `step` (about 1e-6 suits `f64`).
+/// `unknowns`, with central differences of relative step `step` (about 1e-6 suits `f64`). A
+/// wrench component the model excludes from the IVP ([`RobotModel::wrench_enters_ivp`]) counts
+/// as zero in `∂f/∂w`, `∂f_t/∂w`, `∂H/∂w` and `∂h/∂w`, so a dependence it has there shows as an
+/// error.
 ///
 /// Errors if a slice's length differs from the model's sizes or `step` is not in (0, 1).
 pub fn check_model_partials<M: RobotModel + ?Sized>(
@@ -212,9 +215,20 @@ pub fn check_model_partials<M: RobotModel + ?Sized>(
     }
     let body_twist = rel_error(&xi_y, &xi_fd);
 
+    // A wrench component excluded from the IVP must not enter f, the transitions or H, h.
+    let enters = model.wrench_enters_ivp();
+    let exclude = |m: &mut DMatrix<f64>| {
+        for (c, &e) in enters.iter().enumerate() {
+            if !e {
+                m.column_mut(c).fill(0.0);
+            }
+        }
+    };
+
     // f
     let mut fp = Partials::zeros(n, n, nq);
     model.derivative_partials(at, &mut fp);
+    exclude(&mut fp.wrt_wrench);
     let derivative = check_function(model, at, n, step, &fp, &|p, out| model.derivative(p, out));
 
     // b, in the last segment
@@ -242,6 +256,7 @@ pub fn check_model_partials<M: RobotModel + ?Sized>(
         };
         let mut tp = Partials::zeros(n, n, nq);
         model.transition_partials(k, &at_k, &mut tp);
+        exclude(&mut tp.wrt_wrench);
         let e = check_function(model, &at_k, n, step, &tp, &|p, out| {
             model.transition(k, p, out)
         });
@@ -251,6 +266,8 @@ pub fn check_model_partials<M: RobotModel + ?Sized>(
     // H and h
     let mut base = BasePartials::zeros(n, m, nq);
     model.base_partials(unknowns, at.actuators, at.wrench, &mut base);
+    exclude(&mut base.pose_wrt_wrench);
+    exclude(&mut base.state_wrt_wrench);
     let mut fd = BasePartials::zeros(n, m, nq);
     let mut us = vec![1.0; m];
     model.unknown_scales(&mut us);

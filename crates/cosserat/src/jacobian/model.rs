@@ -216,6 +216,16 @@ pub trait RobotModel {
     /// Partials of `b` (m rows, zeroed first).
     fn residual_partials(&self, at: &Point<'_>, out: &mut Partials);
 
+    /// Which wrench components `[f; l]` enter the initial value problem — `f`, the transitions
+    /// or the base conditions `H`, `h` (default: all six). Derivative propagation integrates no
+    /// sensitivity columns for the others (their E and V stay zero along s; they reach J and C
+    /// through `∂b/∂w` alone), which saves work where the tip moment enters the distal
+    /// condition only. [`crate::jacobian::check_model_partials`] treats the partials with respect
+    /// to an excluded component as zero, so a wrong exclusion shows as an error there.
+    fn wrench_enters_ivp(&self) -> [bool; 6] {
+        [true; 6]
+    }
+
     /// Natural scales of the unknowns y_u, used to size finite-difference steps (default 1).
     fn unknown_scales(&self, out: &mut [f64]) {
         out.fill(1.0);

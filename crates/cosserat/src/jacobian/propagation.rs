@@ -56,28 +56,78 @@ enum Param {
     Unknown(usize),
 }
 
+/// The propagated columns: those of `z = (q, w, y_u)` (or of y_u alone), less the wrench
+/// components that do not enter the IVP ([`RobotModel::wrench_enters_ivp`]): their E and V stay
+/// zero along s, so they are not integrated and enter the outputs through `∂b/∂w` alone.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 struct Layout {
     n: usize,
     nq: usize,
     m: usize,
     columns: Columns,
+    /// Number of propagated wrench components and their indices (the first `nw`).
+    nw: usize,
+    wrench: [usize; 6],
 }
 
 impl Layout {
+    fn new(n: usize, nq: usize, m: usize, columns: Columns, enters: [bool; 6]) -> Self {
+        let mut wrench = [0; 6];
+        let mut nw = 0;
+        for (i, &e) in enters.iter().enumerate() {
+            if e {
+                wrench[nw] = i;
+                nw += 1;
+            }
+        }
+        Self {
+            n,
+            nq,
+            m,
+            columns,
+            nw,
+            wrench,
+        }
+    }
+    /// Propagated columns.
     fn count(&self) -> usize {
+        match self.columns {
+            Columns::None => 0,
+            Columns::Unknowns => self.m,
+            Columns::All => self.nq + self.nw + self.m,
+        }
+    }
+    /// Columns of the outputs (`B`, the tip and sample E): every parameter.
+    fn output_count(&self) -> usize {
         match self.columns {
             Columns::None => 0,
             Columns::Unknowns => self.m,
             Columns::All => self.nq + 6 + self.m,
         }
     }
+    /// The parameter of propagated column j.
     fn param(&self, j: usize) -> Param {
         match self.columns {
             Columns::All if j < self.nq => Param::Actuator(j),
-            Columns::All if j < self.nq + 6 => Param::Wrench(j - self.nq),
-            Columns::All => Param::Unknown(j - self.nq - 6),
+            Columns::All if j < self.nq + self.nw => Param::Wrench(self.wrench[j - self.nq]),
+            Columns::All => Param::Unknown(j - self.nq - self.nw),
             _ => Param::Unknown(j),
+        }
+    }
+    /// The parameter of output column k and its propagated column (None: identically zero).
+    fn output(&self, k: usize) -> (Param, Option<usize>) {
+        match self.columns {
+            Columns::All if k < self.nq => (Param::Actuator(k), Some(k)),
+            Columns::All if k < self.nq + 6 => {
+                let i = k - self.nq;
+                let j = self.wrench[..self.nw].iter().position(|&c| c == i);
+                (Param::Wrench(i), j.map(|j| self.nq + j))
+            }
+            Columns::All => {
+                let u = k - self.nq - 6;
+                (Param::Unknown(u), Some(self.nq + self.nw + u))
+            }
+            _ => (Param::Unknown(k), Some(k)),
         }
     }
     fn e_offset(&self) -> usize {
@@ -278,10 +328,11 @@ impl<M: RobotModel + ?Sized> LieSystem for Rhs<'_, M> {
                 for i in 0..nq {
                     dv[i] = fq[i * n + r];
                 }
-                for i in 0..6 {
-                    dv[nq + i] = fw[i * n + r];
+                let nw = self.layout.nw;
+                for (d, &i) in dv[nq..nq + nw].iter_mut().zip(&self.layout.wrench[..nw]) {
+                    *d = fw[i * n + r];
                 }
-                dv[nq + 6..].fill(0.0);
+                dv[nq + nw..].fill(0.0);
             } else {
                 dv.fill(0.0);
             }
@@ -331,7 +382,10 @@ pub(crate) struct Propagator<'m, M: RobotModel + ?Sized> {
     f_minus: Vec<f64>,
     f_plus: Vec<f64>,
     y_plus: Vec<f64>,
+    /// V̂ at a transition (all rows, n × stride).
     vhat: Vec<f64>,
+    /// `∂s_t/∂z_j` per sensitivity column at a transition.
+    sig_col: Vec<f64>,
     y_minus: Vec<f64>,
     /// Plain IVP passes since creation.
     pub(crate) plain_passes: usize,
@@ -363,7 +417,8 @@ impl<'m, M: RobotModel + ?Sized> Propagator<'m, M> {
             f_minus: vec![0.0; n],
             f_plus: vec![0.0; n],
             y_plus: vec![0.0; n],
-            vhat: vec![0.0; n],
+            vhat: Vec::new(),
+            sig_col: Vec::new(),
             y_minus: vec![0.0; n],
             plain_passes: 0,
             augmented_passes: 0,
@@ -403,7 +458,7 @@ impl<'m, M: RobotModel + ?Sized> Propagator<'m, M> {
         out: &mut Shot,
     ) -> Result<(), ShotFailure> {
         let (n, m, nq) = (self.n, self.m, self.nq);
-        let layout = Layout { n, nq, m, columns };
+        let layout = Layout::new(n, nq, m, columns, self.model.wrench_enters_ivp());
         let cols = layout.count();
         match columns {
             Columns::None => self.plain_passes += 1,
@@ -421,7 +476,7 @@ impl<'m, M: RobotModel + ?Sized> Propagator<'m, M> {
         self.order.extend(0..samples.len());
         self.order
             .sort_by(|&a, &b| samples[a].total_cmp(&samples[b]));
-        out.shape(n, m, cols, samples.len());
+        out.shape(n, m, layout.output_count(), samples.len());
         let dim = layout.dim();
         self.x.clear();
         self.x.resize(dim, 0.0);
@@ -570,18 +625,19 @@ impl<'m, M: RobotModel + ?Sized> Propagator<'m, M> {
                 adxi = adjoint_twist(&tip, &self.model.body_twist(last, y));
                 self.model.derivative(&at, &mut self.f_minus);
             }
-            for j in 0..cols {
-                let e = |r: usize| self.x[layout.e(r, j)];
-                let v = |r: usize| self.x[layout.v(r, j)];
-                let sig = match layout.param(j) {
+            for k in 0..layout.output_count() {
+                let (param, col) = layout.output(k);
+                let e = |r: usize| col.map_or(0.0, |j| self.x[layout.e(r, j)]);
+                let v = |r: usize| col.map_or(0.0, |j| self.x[layout.v(r, j)]);
+                let sig = match param {
                     Param::Actuator(i) => self.sigma[i],
                     _ => 0.0,
                 };
                 for r6 in 0..6 {
-                    out.tip_e[(r6, j)] = e(r6) + adxi[r6] * sig;
+                    out.tip_e[(r6, k)] = e(r6) + adxi[r6] * sig;
                 }
                 for r in 0..m {
-                    let mut acc = match layout.param(j) {
+                    let mut acc = match param {
                         Param::Actuator(i) => self.bp.wrt_actuators[(r, i)],
                         Param::Wrench(i) => self.bp.wrt_wrench[(r, i)],
                         Param::Unknown(_) => 0.0,
@@ -592,7 +648,7 @@ impl<'m, M: RobotModel + ?Sized> Propagator<'m, M> {
                     for c in 0..6 {
                         acc += self.bp.wrt_pose[(r, c)] * (e(c) + adxi[c] * sig);
                     }
-                    out.b[(r, j)] = acc;
+                    out.b[(r, k)] = acc;
                 }
             }
         }
@@ -605,9 +661,10 @@ impl<'m, M: RobotModel + ?Sized> Propagator<'m, M> {
 
     fn record(&self, idx: usize, rotation: &Matrix3<f64>, layout: Layout, out: &mut Shot) {
         out.sample_poses[idx] = pose_of(rotation, Vector3::new(self.x[0], self.x[1], self.x[2]));
-        for j in 0..layout.count() {
+        for k in 0..layout.output_count() {
+            let col = layout.output(k).1;
             for r6 in 0..6 {
-                out.sample_e[idx][(r6, j)] = self.x[layout.e(r6, j)];
+                out.sample_e[idx][(r6, k)] = col.map_or(0.0, |j| self.x[layout.e(r6, j)]);
             }
         }
     }
@@ -659,34 +716,79 @@ impl<'m, M: RobotModel + ?Sized> Propagator<'m, M> {
                 self.f_minus.fill(0.0);
                 self.f_plus.fill(0.0);
             }
-            for j in 0..cols {
-                let sig = match layout.param(j) {
+            // Row-wise over all columns (E and V are stored row by row): σ per column, then
+            // Ê = E + Ad_g ξ⁻ σ and V̂ = V + f⁻ σ in place, V⁺ = T_y V̂ + T_g Ê + T_z − f⁺ σ
+            // (T_y V̂ from a copy of V̂) and E⁺ = Ê − Ad_g ξ⁺ σ.
+            self.sig_col.clear();
+            self.sig_col
+                .extend((0..cols).map(|j| match layout.param(j) {
                     Param::Actuator(i) => self.sigma[i],
                     _ => 0.0,
-                };
-                let mut ehat = Vector6::zeros();
+                }));
+            let stride = layout.stride();
+            let eo = layout.e_offset();
+            let (e_rows, v_rows) = self.x[eo..eo + (6 + n) * stride].split_at_mut(6 * stride);
+            if moving {
                 for r6 in 0..6 {
-                    ehat[r6] = self.x[layout.e(r6, j)] + ad_minus[r6] * sig;
+                    axpy(
+                        &mut e_rows[r6 * stride..(r6 + 1) * stride],
+                        ad_minus[r6],
+                        &self.sig_col,
+                    );
                 }
                 for c in 0..n {
-                    self.vhat[c] = self.x[layout.v(c, j)] + self.f_minus[c] * sig;
+                    axpy(
+                        &mut v_rows[c * stride..(c + 1) * stride],
+                        self.f_minus[c],
+                        &self.sig_col,
+                    );
                 }
-                for r in 0..n {
-                    let mut acc = match layout.param(j) {
-                        Param::Actuator(i) => self.tp.wrt_actuators[(r, i)],
-                        Param::Wrench(i) => self.tp.wrt_wrench[(r, i)],
-                        Param::Unknown(_) => 0.0,
-                    };
-                    for c in 0..n {
-                        acc += self.tp.wrt_state[(r, c)] * self.vhat[c];
+            }
+            self.vhat.clear();
+            self.vhat.extend_from_slice(v_rows);
+            let (ty, tg) = (self.tp.wrt_state.as_slice(), self.tp.wrt_pose.as_slice());
+            let (tq, tw) = (
+                self.tp.wrt_actuators.as_slice(),
+                self.tp.wrt_wrench.as_slice(),
+            );
+            let nq = layout.nq;
+            for r in 0..n {
+                let row = &mut v_rows[r * stride..(r + 1) * stride];
+                if layout.columns == Columns::All {
+                    for i in 0..nq {
+                        row[i] = tq[i * n + r];
                     }
-                    for c in 0..6 {
-                        acc += self.tp.wrt_pose[(r, c)] * ehat[c];
+                    let nw = layout.nw;
+                    for (d, &i) in row[nq..nq + nw].iter_mut().zip(&layout.wrench[..nw]) {
+                        *d = tw[i * n + r];
                     }
-                    self.x[layout.v(r, j)] = acc - self.f_plus[r] * sig;
+                    row[nq + nw..].fill(0.0);
+                } else {
+                    row.fill(0.0);
                 }
+                for c in 0..n {
+                    let t = ty[c * n + r];
+                    if t != 0.0 {
+                        axpy(row, t, &self.vhat[c * stride..(c + 1) * stride]);
+                    }
+                }
+                for c in 0..6 {
+                    let t = tg[c * n + r];
+                    if t != 0.0 {
+                        axpy(row, t, &e_rows[c * stride..(c + 1) * stride]);
+                    }
+                }
+                if moving {
+                    axpy(row, -self.f_plus[r], &self.sig_col);
+                }
+            }
+            if moving {
                 for r6 in 0..6 {
-                    self.x[layout.e(r6, j)] = ehat[r6] - ad_plus[r6] * sig;
+                    axpy(
+                        &mut e_rows[r6 * stride..(r6 + 1) * stride],
+                        -ad_plus[r6],
+                        &self.sig_col,
+                    );
                 }
             }
         }

@@ -109,6 +109,11 @@ impl RobotModel for RodModel {
         set_block(&mut out.state_wrt_unknowns, 0, 0, &Matrix3::identity());
     }
 
+    /// The tip force enters f; the tip moment enters the distal condition only.
+    fn wrench_enters_ivp(&self) -> [bool; 6] {
+        [true, true, true, false, false, false]
+    }
+
     fn derivative(&self, at: &Point<'_>, out: &mut [f64]) {
         let u = vec3(at.state);
         let n = self.rod.internal_force(at.s, &at.wrench.force);

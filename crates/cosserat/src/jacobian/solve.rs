@@ -430,6 +430,28 @@ impl<'m, M: RobotModel + ?Sized> JacobianSolver<'m, M> {
         Ok(())
     }
 
+    /// The distal residual `b` of the last derivative-propagation pass (at the unknowns it was
+    /// run from).
+    pub(crate) fn propagated_residual(&self) -> &[f64] {
+        &self.full.residual
+    }
+
+    /// `B_u = ∂b/∂y_u` of the last derivative-propagation pass, row-major m × m, into `out`.
+    pub(crate) fn propagated_shooting_jacobian(&self, out: &mut [f64]) {
+        let (nq, m) = (self.prop.nq, self.prop.m);
+        for r in 0..m {
+            for c in 0..m {
+                out[r * m + c] = self.full.b[(r, nq + 6 + c)];
+            }
+        }
+    }
+
+    /// `X = B_u⁻¹ [B_q B_w]` of the last derivative-propagation pass (m × (n_q + 6)): the
+    /// unknowns move with the actuators and the wrench as `∂y_u/∂(q, w) = −X`.
+    pub(crate) fn propagated_boundary_solution(&self) -> &DMatrix<f64> {
+        &self.x_bc
+    }
+
     fn tip_arc_length(&mut self, q: &[f64]) -> Result<f64, SolveError> {
         Ok(*self.prop.breakpoints(q)?.last().unwrap_or(&0.0))
     }
