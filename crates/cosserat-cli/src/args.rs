@@ -176,6 +176,9 @@ pub enum RodCommand {
 pub enum BenchCommand {
     /// Solve rate and accuracy of each rod solver on the collocation paper's 2,187-solve set.
     Rod(BenchRodArgs),
+    /// Warm-started rates of a concentric-tube robot (forward solve; forward solve + J + C by
+    /// derivative propagation) along smooth trajectories, with their accuracy.
+    Ctr(BenchCtrArgs),
 }
 
 /// Which solver to use.
@@ -307,6 +310,32 @@ pub struct DemoArgs {
     /// Directory for the figure (created if missing).
     #[arg(long, default_value = ".")]
     pub out: PathBuf,
+}
+
+/// `cosserat bench ctr`
+#[derive(Debug, Args)]
+pub struct BenchCtrArgs {
+    /// Robot file (TOML); the Jacobian paper's Table I robot when omitted.
+    #[arg(long)]
+    pub robot: Option<PathBuf>,
+    /// Centre of the trajectories α₁…α_n, β₁…β_n [default for 3 tubes: 0,0.5,-0.5,-0.25,-0.15,-0.05].
+    #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
+    pub q0: Option<Vec<f64>>,
+    /// Integrator (the paper's setting by default).
+    #[arg(long, value_enum, default_value_t = CtrIntegratorArg::Ab4)]
+    pub integrator: CtrIntegratorArg,
+    /// Fixed-step integrators: step length (m).
+    #[arg(long, conflicts_with = "tolerance")]
+    pub step: Option<f64>,
+    /// dp45: relative and absolute tolerance.
+    #[arg(long)]
+    pub tolerance: Option<f64>,
+    /// Configurations per trajectory.
+    #[arg(long, default_value_t = 2000)]
+    pub configurations: usize,
+    /// Repetitions of each trajectory (the median rate is reported).
+    #[arg(long, default_value_t = 5)]
+    pub repeats: usize,
 }
 
 /// `cosserat bench rod`

@@ -214,3 +214,44 @@ fn servo_tracks_the_v_loaded_and_unloaded() {
     let svg = std::fs::read_to_string(dir.join("servo-loaded.svg")).unwrap();
     assert!(svg.contains("inner tube") && svg.contains("x (mm)"));
 }
+
+/// `bench ctr` prints a row per speed and load with finite rates and errors, the settings in
+/// its header; invalid arguments are one-line errors.
+#[test]
+fn bench_ctr_prints_rates_beside_accuracy() {
+    let out = run(&["bench", "ctr", "--configurations", "101", "--repeats", "1"]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        text.contains("AB 4") && text.contains("at 0.01 m"),
+        "{text}"
+    );
+    let rows: Vec<Vec<&str>> = text
+        .lines()
+        .filter(|l| l.starts_with("1e-"))
+        .map(|l| l.split('|').collect())
+        .collect();
+    assert_eq!(rows.len(), 4, "{text}");
+    for r in &rows {
+        let numbers: Vec<f64> = r[1..]
+            .iter()
+            .flat_map(|c| c.split_whitespace())
+            .map(|v| v.parse().unwrap())
+            .collect();
+        assert_eq!(numbers.len(), 7, "{r:?}");
+        assert!(numbers.iter().all(|v| v.is_finite() && *v >= 0.0), "{r:?}");
+        // Rates, and errors at the coarse fixed step: small but not zero.
+        assert!(numbers[0] > 0.0 && numbers[2] > 0.0, "{r:?}");
+        assert!(numbers[5] > 0.0 && numbers[5] < 1e-3, "tip error {r:?}");
+        assert!(numbers[6] > 0.0 && numbers[6] < 1e-2, "[J C] error {r:?}");
+    }
+    let bad = run(&["bench", "ctr", "--repeats", "0"]);
+    assert!(!bad.status.success());
+    let err = String::from_utf8_lossy(&bad.stderr);
+    assert_eq!(err.trim().lines().count(), 1, "{err}");
+    assert!(err.contains("--repeats"), "{err}");
+}

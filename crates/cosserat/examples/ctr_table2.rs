@@ -1,8 +1,8 @@
 //! Table II of the Jacobian paper for the Table I concentric-tube robot: the cost of solve + J +
 //! C by BVP finite differences, IVP finite differences and derivative propagation with RK 4/5,
 //! RK 2/3 and AB 4 at a fixed 0.01 m step over 100 evenly distributed configurations, with the
-//! accuracy of each against an adaptive Dormand–Prince reference (tolerance 1e-12), and the
-//! warm-started rates of a forward solve and of solve + J + C along a slowly moving trajectory.
+//! accuracy of each against an adaptive Dormand–Prince reference (tolerance 1e-12). The
+//! warm-started rates along trajectories are `cosserat bench ctr`.
 //!
 //! Run: `cargo run --release -p cosserat --example ctr_table2` (one core).
 
@@ -157,81 +157,5 @@ fn main() {
     println!("accuracy against the adaptive reference (same configurations):");
     for l in accuracy_lines {
         println!("{l}");
-    }
-
-    // Warm-started rates along a trajectory (AB4, 0.01 m): α₁ and β₁ move slowly.
-    let ab4 = Integrator::AdamsBashforth4 { step: 0.01 };
-    let traj: Vec<[f64; 6]> = (0..2000)
-        .map(|k| {
-            let t = k as f64 * 1e-3;
-            [
-                0.3 * t.sin(),
-                0.5 + 0.2 * t,
-                -0.5,
-                -0.25 + 0.02 * t.sin(),
-                -0.15,
-                -0.05,
-            ]
-        })
-        .collect();
-    for (label, loaded) in [("unloaded", false), ("0.4 N along −z", true)] {
-        let w = if loaded {
-            Wrench::new(Vector3::new(0.0, 0.0, -0.4), Vector3::zeros())
-        } else {
-            Wrench::zero()
-        };
-        let opts = CtrOptions {
-            stability_check: false,
-            ..CtrOptions::paper(ab4)
-        };
-        let mut solver = CtrSolver::new(&model, opts).expect("options");
-        let mut refsolver = CtrSolver::new(&model, CtrOptions::reference()).expect("options");
-        let (mut ep, mut ejc) = (0.0f64, 0.0f64);
-        for q in traj.iter().step_by(200) {
-            let r = solver
-                .compute(JacobianMethod::DerivativePropagation, q, &w)
-                .expect("solve");
-            let rf = refsolver
-                .compute(JacobianMethod::DerivativePropagation, q, &w)
-                .expect("reference");
-            ep = ep.max(
-                (r.solution.world_from_tip.translation.vector
-                    - rf.solution.world_from_tip.translation.vector)
-                    .norm(),
-            );
-            let s = stacked(&rf);
-            ejc = ejc.max((stacked(&r) - &s).norm() / s.norm());
-        }
-        let mut fwd = Vec::new();
-        let mut full = Vec::new();
-        let mut iters = 0;
-        for _ in 0..REPEATS {
-            solver.reset();
-            solver.solve(&traj[0], &w).expect("solve");
-            let t0 = Instant::now();
-            for q in &traj {
-                let r = solver.solve(q, &w).expect("solve");
-                iters += r.report.iterations;
-                std::hint::black_box(&r);
-            }
-            fwd.push(traj.len() as f64 / t0.elapsed().as_secs_f64());
-            solver.solve(&traj[0], &w).expect("solve");
-            let t0 = Instant::now();
-            for q in &traj {
-                let r = solver
-                    .compute(JacobianMethod::DerivativePropagation, q, &w)
-                    .expect("solve");
-                std::hint::black_box(&r);
-            }
-            full.push(traj.len() as f64 / t0.elapsed().as_secs_f64());
-        }
-        println!(
-            "AB 4, 0.01 m (Newton tolerance 1e-9 1/m), warm-started trajectory of 2000 configurations ({label}): forward solve {:.0} /s ({:.2} Newton iterations per solve), forward + J + C (derivative propagation) {:.0} /s; vs adaptive reference: max tip error {:.2e} m, max rel. error of [J C] {:.2e}",
-            median(fwd),
-            iters as f64 / (REPEATS * traj.len()) as f64,
-            median(full),
-            ep,
-            ejc
-        );
     }
 }

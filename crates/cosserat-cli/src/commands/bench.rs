@@ -1,12 +1,18 @@
 //! `cosserat bench rod`: solve rate and accuracy of the rod solvers on the collocation paper's
 //! 2,187-solve set (`CONVENTIONS.md`), one thread, warm-started ramps, against a tight shooting
 //! reference. Rates are medians over repeats; accuracy is that of the first repeat.
+//!
+//! `cosserat bench ctr`: warm-started rates of a concentric-tube robot along smooth trajectories
+//! (the control-loop use) — a forward solve, and a forward solve + J + C by derivative
+//! propagation — unloaded and under 0.4 N along −z, at two speeds, with the accuracy against
+//! the adaptive reference and the cost per solve beside the rates.
 
-use crate::args::BenchRodArgs;
+use crate::args::{BenchCtrArgs, BenchRodArgs, CtrSolverArgs, JacobianArg};
+use crate::robot::RobotScenario;
 use crate::scenario::Scenario;
 use crate::solvers::{self, Settings};
 use crate::sweep::{self, SetRun};
-use anyhow::{Result, bail};
+use anyhow::{Context, Result, bail};
 use cosserat::metrics::{PAPER_RAMP_STEPS, paper_load_set};
 use std::io::Write;
 
@@ -143,6 +149,201 @@ pub fn run(args: &BenchRodArgs, out: &mut dyn Write) -> Result<()> {
         out,
         "\nsolves/s: median over {} repeats of (solves / summed solver time); iter: mean Newton \
          iterations per solve; e_p, e_r against the reference (CONVENTIONS.md)",
+        args.repeats
+    )?;
+    Ok(())
+}
+
+/// The Jacobian paper's Table I robot (`scenarios/ctr-table1.toml`), built in.
+pub const CTR_TABLE1: &str = include_str!("../../../../scenarios/ctr-table1.toml");
+
+/// Default centre of the CTR trajectories (3 tubes).
+pub const CTR_Q0: [f64; 6] = [0.0, 0.5, -0.5, -0.25, -0.15, -0.05];
+
+/// Every how many configurations the accuracy is checked against the reference.
+const ACCURACY_EVERY: usize = 100;
+
+/// The trajectory about `q0` (n tubes) with time step `dt`: `α₁ = α₁⁰ + 0.3 sin t`,
+/// `α₂ = α₂⁰ + 0.2 t`, `β₁ = β₁⁰ + 0.02 sin t` (m), `t = k·dt`; the rest fixed.
+fn ctr_trajectory(q0: &[f64], dt: f64, count: usize) -> Vec<Vec<f64>> {
+    let n = q0.len() / 2;
+    (0..count)
+        .map(|k| {
+            let t = k as f64 * dt;
+            let mut q = q0.to_vec();
+            q[0] += 0.3 * t.sin();
+            if n > 1 {
+                q[1] += 0.2 * t;
+            }
+            q[n] += 0.02 * t.sin();
+            q
+        })
+        .collect()
+}
+
+fn stacked(r: &cosserat::ctr::CtrJacobians) -> nalgebra::DMatrix<f64> {
+    let t = &r.sensitivities.tip;
+    let nq = t.jacobian.ncols();
+    let mut m = nalgebra::DMatrix::zeros(6, nq + 6);
+    m.columns_mut(0, nq).copy_from(&t.jacobian);
+    m.columns_mut(nq, 6).copy_from(&t.compliance);
+    m
+}
+
+/// Runs the CTR benchmark and prints its table to `out`.
+pub fn ctr(args: &BenchCtrArgs, out: &mut dyn Write) -> Result<()> {
+    use cosserat::Wrench;
+    use cosserat::ctr::{CtrModel, CtrOptions, CtrSolver};
+    use cosserat::jacobian::JacobianMethod;
+    use std::time::Instant;
+    if args.repeats == 0 {
+        bail!("--repeats must be at least 1");
+    }
+    if args.configurations < 2 {
+        bail!(
+            "--configurations must be at least 2, got {}",
+            args.configurations
+        );
+    }
+    let robot = match &args.robot {
+        Some(path) => RobotScenario::load(path)?,
+        None => RobotScenario::parse(CTR_TABLE1, "ctr-table1")?,
+    };
+    let n = robot.robot.tube_count();
+    let q0 = match &args.q0 {
+        Some(q) => q.clone(),
+        None if n == 3 => CTR_Q0.to_vec(),
+        None => bail!("--q0 is required for a robot of {n} tubes"),
+    };
+    let (mut options, settings, _) = super::ctr::options(&CtrSolverArgs {
+        jacobian: JacobianArg::Dp,
+        integrator: args.integrator,
+        step: args.step,
+        tolerance: args.tolerance,
+    })?;
+    if settings.step.is_some() {
+        options.newton = CtrOptions::paper(options.integrator).newton;
+    }
+    options.stability_check = false;
+    let model = CtrModel::new(robot.robot.clone());
+    let speeds = [1e-3, 1e-2];
+    for dt in speeds {
+        for q in ctr_trajectory(&q0, dt, args.configurations) {
+            robot.robot.validate_configuration(&q).with_context(|| {
+                format!("the trajectory with Δt = {dt} leaves the valid configurations at q = {q:?}; choose another --q0")
+            })?;
+        }
+    }
+    writeln!(
+        out,
+        "cosserat bench ctr: {} ({n} tubes), {}{}, Newton tolerance {:e} 1/m, warm-started trajectories of {} configurations",
+        robot.name,
+        options.integrator.name(),
+        settings
+            .step
+            .map_or_else(String::new, |h| format!(" at {h} m")),
+        options.newton.residual_tolerance,
+        args.configurations
+    )?;
+    writeln!(out, "machine: {}, 1 thread", machine())?;
+    writeln!(
+        out,
+        "trajectory: α₁ = α₁⁰ + 0.3 sin t, α₂ = α₂⁰ + 0.2 t, β₁ = β₁⁰ + 0.02 sin t (m), t = k·Δt, about q0 = {q0:?}"
+    )?;
+    let reference_integrator = CtrOptions::reference().integrator;
+    let tolerance = match reference_integrator {
+        cosserat::jacobian::Integrator::AdaptiveDormandPrince {
+            relative_tolerance, ..
+        } => format!(", tolerance {relative_tolerance:e}"),
+        _ => String::new(),
+    };
+    writeln!(
+        out,
+        "reference: {}{tolerance}, at every {ACCURACY_EVERY}th configuration\n",
+        reference_integrator.name()
+    )?;
+    writeln!(
+        out,
+        "{:<6} {:<14} | {:>10} {:>6} | {:>10} {:>6} {:>6} | {:>12} {:>12}",
+        "Δt",
+        "tip load",
+        "forward/s",
+        "iter",
+        "fwd+J+C/s",
+        "iter",
+        "passes",
+        "tip err (m)",
+        "[J C] err"
+    )?;
+    let mut reference = CtrSolver::new(&model, CtrOptions::reference())?;
+    for dt in speeds {
+        let traj = ctr_trajectory(&q0, dt, args.configurations);
+        for (label, w) in [
+            ("none", Wrench::zero()),
+            (
+                "0.4 N along −z",
+                Wrench::new(
+                    nalgebra::Vector3::new(0.0, 0.0, -0.4),
+                    nalgebra::Vector3::zeros(),
+                ),
+            ),
+        ] {
+            let mut solver = CtrSolver::new(&model, options.clone())?;
+            let (mut tip_err, mut jc_err) = (0.0f64, 0.0f64);
+            reference.reset();
+            for q in traj.iter().step_by(ACCURACY_EVERY) {
+                let r = solver.compute(JacobianMethod::DerivativePropagation, q, &w)?;
+                let rf = reference.compute(JacobianMethod::DerivativePropagation, q, &w)?;
+                tip_err = tip_err.max(
+                    (r.solution.world_from_tip.translation.vector
+                        - rf.solution.world_from_tip.translation.vector)
+                        .norm(),
+                );
+                let s = stacked(&rf);
+                jc_err = jc_err.max((stacked(&r) - &s).norm() / s.norm());
+            }
+            let (mut forward, mut full) = (Vec::new(), Vec::new());
+            let (mut iters, mut full_iters, mut passes) = (0, 0, 0);
+            for _ in 0..args.repeats {
+                solver.reset();
+                solver.solve(&traj[0], &w)?;
+                let t0 = Instant::now();
+                for q in &traj {
+                    iters += solver.solve(q, &w)?.report.iterations;
+                }
+                forward.push(traj.len() as f64 / t0.elapsed().as_secs_f64());
+                solver.reset();
+                solver.solve(&traj[0], &w)?;
+                let t0 = Instant::now();
+                for q in &traj {
+                    let r = solver.compute(JacobianMethod::DerivativePropagation, q, &w)?;
+                    full_iters += r.solution.report.iterations;
+                    passes += r.solution.report.residual_evaluations;
+                }
+                full.push(traj.len() as f64 / t0.elapsed().as_secs_f64());
+            }
+            let per = (args.repeats * traj.len()) as f64;
+            writeln!(
+                out,
+                "{:<6} {:<14} | {:>10.0} {:>6.2} | {:>10.0} {:>6.2} {:>6.2} | {:>12.2e} {:>12.2e}",
+                format!("{dt:e}"),
+                label,
+                median(forward),
+                iters as f64 / per,
+                median(full),
+                full_iters as f64 / per,
+                passes as f64 / per,
+                tip_err,
+                jc_err
+            )?;
+        }
+    }
+    writeln!(
+        out,
+        "\nforward/s, fwd+J+C/s: median over {} repeats of (configurations / wall time of the \
+         trajectory); iter: mean Newton iterations per solve; passes: mean IVP passes per \
+         solve + J + C (each derivative-propagation pass also evaluates the residual); errors: \
+         max over the checked configurations, tip position and ‖[J C] − ref‖_F / ‖ref‖_F",
         args.repeats
     )?;
     Ok(())
