@@ -728,3 +728,49 @@ fn wrench_components_outside_the_ivp_are_skipped_exactly() {
     let wrong = check_model_partials(&Claims(table1(), [false; 6]), &at, &u, 1e-6).unwrap();
     assert!(wrong.derivative > 1e-3, "{wrong:?}");
 }
+
+/// Warm forward solves along a slowly moving trajectory: the polynomial predictor through the
+/// last solutions lands within the tolerance, so after a few steps a solve is one plain pass,
+/// and every solution matches the full Newton solve.
+#[test]
+fn warm_solves_follow_a_trajectory_in_one_pass() {
+    let model = table1();
+    let w = Wrench::new(Vector3::new(0.0, 0.0, -0.4), Vector3::zeros());
+    let paper = CtrOptions {
+        stability_check: false,
+        ..CtrOptions::paper(Integrator::AdamsBashforth4 { step: 0.01 })
+    };
+    let mut warm = CtrSolver::new(&model, paper.clone()).unwrap();
+    let mut full = CtrSolver::new(
+        &model,
+        CtrOptions {
+            fast_forward: false,
+            ..paper
+        },
+    )
+    .unwrap();
+    let (steps, mut single_pass) = (40, 0);
+    for k in 0..steps {
+        let t = 1e-3 * k as f64;
+        let q = [
+            0.3 * t.sin(),
+            0.5 + 0.2 * t,
+            -0.5,
+            -0.25 + 0.02 * t.sin(),
+            -0.15,
+            -0.05,
+        ];
+        let a = warm.solve(&q, &w).unwrap();
+        let b = full.solve(&q, &w).unwrap();
+        let dp = (a.world_from_tip.translation.vector - b.world_from_tip.translation.vector).norm();
+        assert!(dp < 1e-9, "step {k}: {dp:e} m");
+        assert!(a.report.residual_norm <= 1e-9, "step {k}");
+        if a.report.residual_evaluations == 1 {
+            single_pass += 1;
+        }
+    }
+    assert!(
+        single_pass >= steps - 6,
+        "{single_pass} of {steps} in one pass"
+    );
+}

@@ -29,11 +29,14 @@ pub struct CtrOptions {
     /// Whether [`CtrSolver::solve`] also runs the stability test (one extra derivative-
     /// propagation pass for the compliance; default true).
     pub stability_check: bool,
-    /// Whether warm solves first try the quasi-Newton forward path (default true): plain IVP
-    /// passes only, with the last solve's `B_u` updated by Broyden's rank-one formula
+    /// Whether warm solves first try the quasi-Newton forward path (default true): from a
+    /// prediction by the last solutions along the trajectory, plain IVP passes only, with the
+    /// last solve's `B_u` updated by Broyden's rank-one formula
     /// (refreshed by forward differences when a step fails to reduce the residual), falling
     /// back to the full Newton solve (with `B_u` by [`CtrOptions::shooting_jacobian`] and load
-    /// continuation) if it does not converge within 12 steps.
+    /// continuation) if it does not converge within 12 steps. [`CtrSolver::compute`] with
+    /// derivative propagation then also predicts from the branch's tangent and lets the
+    /// derivative-propagation pass evaluate a prediction expected within the tolerance.
     pub fast_forward: bool,
 }
 
@@ -189,6 +192,9 @@ pub struct CtrSolver<'m> {
     tangent: Tangent,
 }
 
+/// Converged solutions the warm path's predictor keeps.
+const HISTORY: usize = 4;
+
 /// Buffers of the quasi-Newton forward path (all of length m or m × m, row-major).
 #[derive(Clone, Debug)]
 struct Quasi {
@@ -212,8 +218,13 @@ struct Quasi {
     /// Whether the last prediction of a warm compute landed within a tenth of the tolerance
     /// (the next one then goes straight to the derivative-propagation pass).
     prediction_ok: bool,
-    /// The last two converged `(q, y_u)` of the warm path (secant predictor), newest first.
+    /// The last [`HISTORY`] converged `(ζ, y_u)` of the warm path (the predictor), newest
+    /// first, `y_u` refined by one more step.
     history: Vec<(Vec<f64>, Vec<f64>)>,
+    /// The newest converged unknowns (a prediction applies only from there).
+    last_solution: Vec<f64>,
+    /// Scratch: the scaled `(q, w)` of a prediction.
+    z: Vec<f64>,
 }
 
 /// The solution branch at the last two derivative-propagation computes: the predictor of the
@@ -483,7 +494,9 @@ impl<'m> CtrSolver<'m> {
                     start: vec![0.0; m],
                     contraction: None,
                     prediction_ok: false,
-                    history: Vec::with_capacity(2),
+                    history: Vec::with_capacity(HISTORY),
+                    last_solution: Vec::with_capacity(m),
+                    z: Vec::new(),
                 }
             },
         })
@@ -647,7 +660,7 @@ impl<'m> CtrSolver<'m> {
         self.quasi.x.copy_from_slice(self.js.unknowns());
         let predicted = self.tangent.predict(q, w, &mut self.quasi.x);
         if !predicted {
-            self.predict(q);
+            self.predict(q, w);
         }
         let direct = predicted && self.quasi.prediction_ok;
         let (mut evals, mut jac_evals, mut iterations) = (1, usize::from(direct), 0);
@@ -711,7 +724,7 @@ impl<'m> CtrSolver<'m> {
                     .jacobian_at_solution(JacobianMethod::DerivativePropagation, q, w)?
             }
         };
-        self.remember(q);
+        self.remember(q, w);
         Ok(Some((
             NewtonReport {
                 termination: crate::solver::Termination::ResidualTolerance,
@@ -828,46 +841,76 @@ impl<'m> CtrSolver<'m> {
         Ok(true)
     }
 
-    /// The secant predictor of a warm solve along a trajectory: with the last two converged
-    /// solutions `(q₁, x₁)` (newest) and `(q₀, x₀)`, and the current unknowns still `x₁`,
-    /// `x ← x₁ + t (x₁ − x₀)`, `t = ⟨q − q₁, q₁ − q₀⟩ / ‖q₁ − q₀‖²` (clamped to [0, 2]):
-    /// second-order accurate for a smooth trajectory, so the first residual is O(Δq²).
-    fn predict(&mut self, q: &[f64]) {
+    /// The predictor of a warm solve along a trajectory, from the last converged solutions
+    /// (each refined by one more quasi-Newton step), newest `(ζ₁, x₁)` first, `ζ = (q, w)`
+    /// scaled as in [`Tangent`], while the current unknowns are still the newest solution. The
+    /// solutions are placed along the last move `Δ = ζ₁ − ζ₀` at `t = ⟨ζ_k − ζ₁, Δ⟩ / ‖Δ‖²`
+    /// (0, −1, …; the older ones kept while successive spacings stay within a factor of 5 of
+    /// each other) and the target at `τ` likewise (clamped to [0, 2]); the prediction is their
+    /// Lagrange polynomial at `τ` — with the four of [`HISTORY`], fourth-order accurate on a
+    /// smooth trajectory.
+    fn predict(&mut self, q: &[f64], w: &Wrench) {
+        let mut z = std::mem::take(&mut self.quasi.z);
+        self.tangent.scaled(q, w, &mut z);
         let qn = &mut self.quasi;
-        if qn.history.len() < 2 || qn.history[0].1 != qn.x {
-            return;
+        if qn.history.len() >= 2 && qn.last_solution == qn.x {
+            let (z1, z0) = (&qn.history[0].0, &qn.history[1].0);
+            let along = |a: &[f64], b: &[f64]| {
+                (0..z.len())
+                    .map(|i| (a[i] - b[i]) * (z1[i] - z0[i]))
+                    .sum::<f64>()
+            };
+            let den = along(z1, z0);
+            if den > 0.0 {
+                let tau = (along(&z, z1) / den).clamp(0.0, 2.0);
+                let mut t = [0.0, -1.0, 0.0, 0.0];
+                let mut used = 2;
+                while used < qn.history.len() {
+                    let gap = along(&qn.history[used - 1].0, &qn.history[used].0) / den;
+                    let last_gap = t[used - 2] - t[used - 1];
+                    if !(gap >= 0.2 * last_gap && gap <= 5.0 * last_gap) {
+                        break;
+                    }
+                    t[used] = t[used - 1] - gap;
+                    used += 1;
+                }
+                qn.x.fill(0.0);
+                for k in 0..used {
+                    let mut weight = 1.0;
+                    for j in (0..used).filter(|&j| j != k) {
+                        weight *= (tau - t[j]) / (t[k] - t[j]);
+                    }
+                    for (x, v) in qn.x.iter_mut().zip(&qn.history[k].1) {
+                        *x += weight * v;
+                    }
+                }
+            }
         }
-        let (q1, x1) = &qn.history[0];
-        let (q0, x0) = &qn.history[1];
-        let (mut num, mut den) = (0.0, 0.0);
-        for i in 0..q.len() {
-            let d = q1[i] - q0[i];
-            num += (q[i] - q1[i]) * d;
-            den += d * d;
-        }
-        if den <= 0.0 {
-            return;
-        }
-        let t = (num / den).clamp(0.0, 2.0);
-        for i in 0..qn.m {
-            qn.x[i] = x1[i] + t * (x1[i] - x0[i]);
-        }
+        self.quasi.z = z;
     }
 
-    /// Records a converged warm-path solution for the predictor (no allocation once two are
-    /// held).
-    fn remember(&mut self, q: &[f64]) {
-        let qn = &mut self.quasi;
-        if qn.history.len() == 2 {
-            let mut oldest = qn.history.pop().unwrap_or_default();
-            oldest.0.clear();
-            oldest.0.extend_from_slice(q);
-            oldest.1.clear();
-            oldest.1.extend_from_slice(&qn.x);
-            qn.history.insert(0, oldest);
+    /// Records the converged warm-path solution `quasi.x` (residual `quasi.r`) at `(q, w)` for
+    /// the predictor, refined by one more step with the current `B_u` (no allocation once
+    /// [`HISTORY`] are held).
+    fn remember(&mut self, q: &[f64], w: &Wrench) {
+        let mut entry = if self.quasi.history.len() == HISTORY {
+            self.quasi.history.pop().unwrap_or_default()
         } else {
-            qn.history.insert(0, (q.to_vec(), qn.x.clone()));
+            Default::default()
+        };
+        self.tangent.scaled(q, w, &mut entry.0);
+        let qn = &mut self.quasi;
+        for i in 0..qn.m {
+            qn.dx[i] = -qn.r[i];
         }
+        if !(qn.have_b && lu_solve(&qn.b, &mut qn.lu, &mut qn.piv, &mut qn.dx)) {
+            qn.dx.fill(0.0);
+        }
+        entry.1.clear();
+        entry.1.extend(qn.x.iter().zip(&qn.dx).map(|(x, d)| x + d));
+        qn.last_solution.clear();
+        qn.last_solution.extend_from_slice(&qn.x);
+        qn.history.insert(0, entry);
     }
 
     /// Broyden quasi-Newton from the current unknowns with plain passes only; `None` when it
@@ -882,7 +925,7 @@ impl<'m> CtrSolver<'m> {
         let tol = self.options.newton.residual_tolerance;
         if !predicted {
             self.quasi.x.copy_from_slice(self.js.unknowns());
-            self.predict(q);
+            self.predict(q, w);
         }
         let Some(mut tip) = self.residual_at(false, q, w)? else {
             return Ok(None);
@@ -941,7 +984,7 @@ impl<'m> CtrSolver<'m> {
             }
         }
         self.js.set_unknowns(&self.quasi.x)?;
-        self.remember(q);
+        self.remember(q, w);
         Ok(Some((
             NewtonReport {
                 termination: crate::solver::Termination::ResidualTolerance,
