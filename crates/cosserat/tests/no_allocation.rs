@@ -96,6 +96,70 @@ fn warm_shooting_solves_allocate_nothing() {
     }
 }
 
+/// The concentric-tube robot's warm solves and solve + J + C (derivative propagation) along a
+/// trajectory, into the previous result, at the Jacobian paper's setting and with the adaptive
+/// integrator.
+#[test]
+fn warm_ctr_solves_and_computes_allocate_nothing() {
+    use cosserat::ctr::{CtrJacobians, CtrModel, CtrOptions, CtrRobot, CtrSolution, CtrSolver};
+    use cosserat::jacobian::{Integrator, JacobianMethod};
+    let model = CtrModel::new(CtrRobot::table1());
+    let w = Wrench::new(
+        nalgebra::Vector3::new(0.0, 0.0, -0.4),
+        nalgebra::Vector3::zeros(),
+    );
+    let q_at = |k: usize| {
+        let t = 1e-3 * k as f64;
+        [
+            0.3 * t.sin(),
+            0.5 + 0.2 * t,
+            -0.5,
+            -0.25 + 0.02 * t.sin(),
+            -0.15,
+            -0.05,
+        ]
+    };
+    for integrator in [
+        Integrator::AdamsBashforth4 { step: 0.01 },
+        Integrator::adaptive(1e-10, 1e-10),
+    ] {
+        let mut solver = CtrSolver::new(&model, CtrOptions::paper(integrator)).unwrap();
+        let (mut solution, mut full) = (CtrSolution::empty(), CtrJacobians::empty());
+        // Warm-up: the buffers take their shapes, the predictors their history.
+        for k in 0..10 {
+            solver.solve_into(&q_at(k), &w, &mut solution).unwrap();
+            solver
+                .compute_into(
+                    JacobianMethod::DerivativePropagation,
+                    &q_at(k),
+                    &w,
+                    &mut full,
+                )
+                .unwrap();
+        }
+        let before = allocations();
+        for k in 10..30 {
+            solver.solve_into(&q_at(k), &w, &mut solution).unwrap();
+            solver
+                .compute_into(
+                    JacobianMethod::DerivativePropagation,
+                    &q_at(k),
+                    &w,
+                    &mut full,
+                )
+                .unwrap();
+        }
+        let n = allocations() - before;
+        assert_eq!(
+            n,
+            0,
+            "{}: {n} allocations in 40 warm CTR calls",
+            integrator.name()
+        );
+        assert_eq!(solution.stable, Some(true));
+    }
+}
+
 #[test]
 fn the_counter_counts() {
     let before = allocations();

@@ -117,6 +117,26 @@ pub struct CtrSolution {
     pub stable: Option<bool>,
 }
 
+impl CtrSolution {
+    /// An empty solution for [`CtrSolver::solve_into`] to fill; until then it reads as not
+    /// converged (no iterations, residual NaN).
+    pub fn empty() -> Self {
+        Self {
+            unknowns: Vec::new(),
+            tip_arc_length: 0.0,
+            world_from_tip: IsometryMatrix3::identity(),
+            report: NewtonReport {
+                termination: crate::solver::Termination::MaxIterations,
+                iterations: 0,
+                residual_norm: f64::NAN,
+                residual_evaluations: 0,
+                jacobian_evaluations: 0,
+            },
+            stable: None,
+        }
+    }
+}
+
 /// A solved configuration with its Jacobians and compliance.
 #[derive(Clone, Debug, PartialEq)]
 pub struct CtrJacobians {
@@ -125,6 +145,16 @@ pub struct CtrJacobians {
     /// `J^s` (6 × 2n, columns α₁…α_n then β₁…β_n), `C^s` (6 × 6), `∂p/∂q`, `∂p/∂w` at the tip
     /// and at [`CtrOptions::arc_lengths`], with the cost.
     pub sensitivities: JacobianResult,
+}
+
+impl CtrJacobians {
+    /// An empty result for [`CtrSolver::compute_into`] to fill (see [`CtrSolution::empty`]).
+    pub fn empty() -> Self {
+        Self {
+            solution: CtrSolution::empty(),
+            sensitivities: JacobianResult::empty(),
+        }
+    }
 }
 
 /// The robot at one arc length.
@@ -190,6 +220,8 @@ pub struct CtrSolver<'m> {
     scratch: Vec<CtrSample>,
     quasi: Quasi,
     tangent: Tangent,
+    /// The last derivative-propagation result of a warm path (swapped into the caller's).
+    dp: JacobianResult,
 }
 
 /// Converged solutions the warm path's predictor keeps.
@@ -386,8 +418,8 @@ enum Evaluation {
     Failed,
     /// A plain pass.
     Plain,
-    /// The derivative-propagation pass, with its J and C.
-    Augmented(Box<JacobianResult>),
+    /// The derivative-propagation pass (its J and C in `CtrSolver::dp`).
+    Augmented,
 }
 
 impl Quasi {
@@ -475,6 +507,7 @@ impl<'m> CtrSolver<'m> {
             js,
             scratch: Vec::new(),
             tangent: Tangent::new(model),
+            dp: JacobianResult::empty(),
             quasi: {
                 let m = model.unknown_dim();
                 let mut scales = vec![1.0; m];
@@ -538,27 +571,41 @@ impl<'m> CtrSolver<'m> {
     /// failure), leaving the solution as the next guess; runs the stability test when
     /// [`CtrOptions::stability_check`] is set.
     pub fn solve(&mut self, q: &[f64], w: &Wrench) -> Result<CtrSolution, CtrError> {
+        let mut out = CtrSolution::empty();
+        self.solve_into(q, w, &mut out)?;
+        Ok(out)
+    }
+
+    /// [`Self::solve`] into an existing solution (the last call's): a warm solve then allocates
+    /// nothing.
+    pub fn solve_into(
+        &mut self,
+        q: &[f64],
+        w: &Wrench,
+        out: &mut CtrSolution,
+    ) -> Result<(), CtrError> {
         self.model.robot().validate_configuration(q)?;
         let (report, tip) = self.forward(q, w, false)?;
-        let stable = if self.options.stability_check && w.moment == Vector3::zeros() {
-            let r = self
-                .js
-                .jacobian_at_solution(JacobianMethod::DerivativePropagation, q, w)?;
-            stability(&r.tip, w)
+        out.stable = if self.options.stability_check && w.moment == Vector3::zeros() {
+            self.js.jacobian_at_solution_into(
+                JacobianMethod::DerivativePropagation,
+                q,
+                w,
+                &mut self.dp,
+            )?;
+            stability(&self.dp.tip, w)
         } else {
             None
         };
-        let world_from_tip = match tip {
+        out.world_from_tip = match tip {
             Some(t) => t,
             None => self.tip_pose(q, w)?,
         };
-        Ok(CtrSolution {
-            unknowns: self.js.unknowns().to_vec(),
-            tip_arc_length: self.model.robot().tip_arc_length(q),
-            world_from_tip,
-            report,
-            stable,
-        })
+        out.unknowns.clear();
+        out.unknowns.extend_from_slice(self.js.unknowns());
+        out.tip_arc_length = self.model.robot().tip_arc_length(q);
+        out.report = report;
+        Ok(())
     }
 
     /// A cold solve: from the straight, torsion-free guess; if Newton fails there, by
@@ -595,6 +642,20 @@ impl<'m> CtrSolver<'m> {
         q: &[f64],
         w: &Wrench,
     ) -> Result<CtrJacobians, CtrError> {
+        let mut out = CtrJacobians::empty();
+        self.compute_into(method, q, w, &mut out)?;
+        Ok(out)
+    }
+
+    /// [`Self::compute`] into an existing result (the last call's): a warm compute by
+    /// derivative propagation then allocates nothing.
+    pub fn compute_into(
+        &mut self,
+        method: JacobianMethod,
+        q: &[f64],
+        w: &Wrench,
+        out: &mut CtrJacobians,
+    ) -> Result<(), CtrError> {
         self.model.robot().validate_configuration(q)?;
         let learn = method == JacobianMethod::DerivativePropagation && self.options.fast_forward;
         let warm = if learn {
@@ -602,11 +663,16 @@ impl<'m> CtrSolver<'m> {
         } else {
             None
         };
-        let (report, sensitivities) = match warm {
-            Some(done) => done,
+        let report = match warm {
+            Some(report) => {
+                std::mem::swap(&mut out.sensitivities, &mut self.dp);
+                report
+            }
             None => {
                 let (report, _) = self.forward(q, w, false)?;
-                (report, self.js.jacobian_at_solution(method, q, w)?)
+                self.js
+                    .jacobian_at_solution_into(method, q, w, &mut out.sensitivities)?;
+                report
             }
         };
         if learn {
@@ -629,17 +695,14 @@ impl<'m> CtrSolver<'m> {
                 self.js.propagated_boundary_solution(),
             );
         }
-        let stable = stability(&sensitivities.tip, w);
-        Ok(CtrJacobians {
-            solution: CtrSolution {
-                unknowns: self.js.unknowns().to_vec(),
-                tip_arc_length: self.model.robot().tip_arc_length(q),
-                world_from_tip: sensitivities.tip.world_from_body,
-                report,
-                stable,
-            },
-            sensitivities,
-        })
+        let s = &mut out.solution;
+        s.stable = stability(&out.sensitivities.tip, w);
+        s.unknowns.clear();
+        s.unknowns.extend_from_slice(self.js.unknowns());
+        s.tip_arc_length = self.model.robot().tip_arc_length(q);
+        s.world_from_tip = out.sensitivities.tip.world_from_body;
+        s.report = report;
+        Ok(())
     }
 
     /// The warm path of [`Self::compute`] with derivative propagation: predicts the unknowns
@@ -649,11 +712,7 @@ impl<'m> CtrSolver<'m> {
     /// the derivative-propagation pass itself, which then also yields `J` and `C` (and the exact
     /// `B_u` for the next step). `None` when it does not converge within 12 steps (the unknowns
     /// are then as they were, for the full solve).
-    fn compute_warm(
-        &mut self,
-        q: &[f64],
-        w: &Wrench,
-    ) -> Result<Option<(NewtonReport, JacobianResult)>, CtrError> {
+    fn compute_warm(&mut self, q: &[f64], w: &Wrench) -> Result<Option<NewtonReport>, CtrError> {
         let m = self.quasi.m;
         let tol = self.options.newton.residual_tolerance;
         self.quasi.start.copy_from_slice(self.js.unknowns());
@@ -664,10 +723,10 @@ impl<'m> CtrSolver<'m> {
         }
         let direct = predicted && self.quasi.prediction_ok;
         let (mut evals, mut jac_evals, mut iterations) = (1, usize::from(direct), 0);
-        let mut last = match self.evaluate(false, direct, q, w)? {
+        let mut last_augmented = match self.evaluate(false, direct, q, w)? {
             Evaluation::Failed => return self.give_up(),
-            Evaluation::Plain => None,
-            Evaluation::Augmented(r) => Some(r),
+            Evaluation::Plain => false,
+            Evaluation::Augmented => true,
         };
         let mut rn = norm(&self.quasi.r);
         if predicted {
@@ -698,7 +757,7 @@ impl<'m> CtrSolver<'m> {
                     qn.broyden_update();
                     norm(&qn.rt)
                 }
-                Evaluation::Augmented(_) => {
+                Evaluation::Augmented => {
                     jac_evals += 1;
                     norm(&qn.rt)
                 }
@@ -710,35 +769,30 @@ impl<'m> CtrSolver<'m> {
             qn.x.copy_from_slice(&qn.xt);
             qn.r.copy_from_slice(&qn.rt);
             rn = rtn;
-            last = match trial {
-                Evaluation::Augmented(r) => Some(r),
-                _ => None,
-            };
+            last_augmented = matches!(trial, Evaluation::Augmented);
         }
         self.js.set_unknowns(&self.quasi.x)?;
-        let sensitivities = match last {
-            Some(r) => *r,
-            None => {
-                evals += 1;
-                self.js
-                    .jacobian_at_solution(JacobianMethod::DerivativePropagation, q, w)?
-            }
-        };
+        if !last_augmented {
+            evals += 1;
+            self.js.jacobian_at_solution_into(
+                JacobianMethod::DerivativePropagation,
+                q,
+                w,
+                &mut self.dp,
+            )?;
+        }
         self.remember(q, w);
-        Ok(Some((
-            NewtonReport {
-                termination: crate::solver::Termination::ResidualTolerance,
-                iterations,
-                residual_norm: rn,
-                residual_evaluations: evals,
-                jacobian_evaluations: jac_evals,
-            },
-            sensitivities,
-        )))
+        Ok(Some(NewtonReport {
+            termination: crate::solver::Termination::ResidualTolerance,
+            iterations,
+            residual_norm: rn,
+            residual_evaluations: evals,
+            jacobian_evaluations: jac_evals,
+        }))
     }
 
     /// Restores the unknowns a warm compute started from; `Ok(None)`.
-    fn give_up(&mut self) -> Result<Option<(NewtonReport, JacobianResult)>, CtrError> {
+    fn give_up(&mut self) -> Result<Option<NewtonReport>, CtrError> {
         self.quasi.prediction_ok = false;
         self.js.set_unknowns(&self.quasi.start)?;
         Ok(None)
@@ -746,7 +800,7 @@ impl<'m> CtrSolver<'m> {
 
     /// The residual at `quasi.x` (or, with `trial`, at `quasi.xt`) into `quasi.r` (`quasi.rt`):
     /// by a plain pass, or with `augmented` by the derivative-propagation pass, which also sets
-    /// `quasi.b` to the exact `B_u` there and returns `J` and `C`.
+    /// `quasi.b` to the exact `B_u` there and leaves `J` and `C` in `dp`.
     fn evaluate(
         &mut self,
         trial: bool,
@@ -762,11 +816,13 @@ impl<'m> CtrSolver<'m> {
         }
         let qn = &mut self.quasi;
         self.js.set_unknowns(if trial { &qn.xt } else { &qn.x })?;
-        match self
-            .js
-            .jacobian_at_solution(JacobianMethod::DerivativePropagation, q, w)
-        {
-            Ok(r) => {
+        match self.js.jacobian_at_solution_into(
+            JacobianMethod::DerivativePropagation,
+            q,
+            w,
+            &mut self.dp,
+        ) {
+            Ok(()) => {
                 let qn = &mut self.quasi;
                 let out = if trial { &mut qn.rt } else { &mut qn.r };
                 out.copy_from_slice(self.js.propagated_residual());
@@ -775,7 +831,7 @@ impl<'m> CtrSolver<'m> {
                 }
                 self.js.propagated_shooting_jacobian(&mut qn.b);
                 qn.have_b = true;
-                Ok(Evaluation::Augmented(Box::new(r)))
+                Ok(Evaluation::Augmented)
             }
             Err(SolveError::Model(e)) => Err(e.into()),
             Err(_) => Ok(Evaluation::Failed),

@@ -245,3 +245,22 @@ pub struct JacobianResult {
     /// What it cost.
     pub stats: JacobianStats,
 }
+
+impl JacobianResult {
+    /// An empty result, for the `…_into` methods to fill (they reshape it once, then reuse it).
+    pub fn empty() -> Self {
+        Self {
+            tip: PointSensitivity::empty(),
+            samples: Vec::new(),
+            unknowns: Vec::new(),
+            stats: JacobianStats {
+                method: JacobianMethod::DerivativePropagation,
+                ivp_integrations: 0,
+                augmented_integrations: 0,
+                bvp_solves: 0,
+                newton_iterations: 0,
+                rhs_evaluations: 0,
+            },
+        }
+    }
+}

@@ -390,12 +390,7 @@ impl<'m, M: RobotModel + ?Sized> JacobianSolver<'m, M> {
         q: &[f64],
         w: &Wrench,
     ) -> Result<JacobianResult, SolveError> {
-        let mut out = JacobianResult {
-            tip: PointSensitivity::empty(),
-            samples: Vec::new(),
-            unknowns: Vec::new(),
-            stats: self.stats_since(method, self.counters()),
-        };
+        let mut out = JacobianResult::empty();
         self.jacobian_at_solution_into(method, q, w, &mut out)?;
         Ok(out)
     }
