@@ -304,21 +304,30 @@ pub fn ctr(args: &BenchCtrArgs, out: &mut dyn Write) -> Result<()> {
             }
             let (mut forward, mut full) = (Vec::new(), Vec::new());
             let (mut iters, mut full_iters, mut passes) = (0, 0, 0);
+            // The allocation-free `…_into` calls a control loop would make.
+            let mut solution = cosserat::ctr::CtrSolution::empty();
+            let mut result = cosserat::ctr::CtrJacobians::empty();
             for _ in 0..args.repeats {
                 solver.reset();
-                solver.solve(&traj[0], &w)?;
+                solver.solve_into(&traj[0], &w, &mut solution)?;
                 let t0 = Instant::now();
                 for q in &traj {
-                    iters += solver.solve(q, &w)?.report.iterations;
+                    solver.solve_into(q, &w, &mut solution)?;
+                    iters += solution.report.iterations;
                 }
                 forward.push(traj.len() as f64 / t0.elapsed().as_secs_f64());
                 solver.reset();
-                solver.solve(&traj[0], &w)?;
+                solver.solve_into(&traj[0], &w, &mut solution)?;
                 let t0 = Instant::now();
                 for q in &traj {
-                    let r = solver.compute(JacobianMethod::DerivativePropagation, q, &w)?;
-                    full_iters += r.solution.report.iterations;
-                    passes += r.solution.report.residual_evaluations;
+                    solver.compute_into(
+                        JacobianMethod::DerivativePropagation,
+                        q,
+                        &w,
+                        &mut result,
+                    )?;
+                    full_iters += result.solution.report.iterations;
+                    passes += result.solution.report.residual_evaluations;
                 }
                 full.push(traj.len() as f64 / t0.elapsed().as_secs_f64());
             }
