@@ -236,7 +236,8 @@ fn table2(ctx: &Context) -> Result<Outcome> {
         o.summary,
         "With the low-order fixed-step schemes the finite-difference J of the β columns also \
          carries the discretisation error of the moving step grid divided by the difference \
-         step; derivative propagation differentiates the discrete map exactly."
+         step; derivative propagation integrates the sensitivity equations on the same grid, so \
+         its error is the scheme's truncation error alone, with no difference step in it."
     )?;
     writeln!(
         o.summary,

@@ -338,14 +338,23 @@ impl IntegratorWorkspace {
         let mut omega = Vector3::zeros();
         for i in 0..stages {
             let mut theta = Vector3::zeros();
-            self.x_stage.copy_from_slice(x);
+            // x_stage = x + h Σ_j a_ij k_j, the first term fused with the copy; the first
+            // stage reads x itself.
+            let mut first = true;
             for (j, &a) in tab.a[i].iter().enumerate() {
                 if a != 0.0 {
                     let ha = h * a;
                     theta += self.k_theta[j] * ha;
                     let k = &self.k_x[j * n..(j + 1) * n];
-                    for (xs, kv) in self.x_stage.iter_mut().zip(k) {
-                        *xs += ha * kv;
+                    if first {
+                        for ((xs, xv), kv) in self.x_stage.iter_mut().zip(x).zip(k) {
+                            *xs = xv + ha * kv;
+                        }
+                        first = false;
+                    } else {
+                        for (xs, kv) in self.x_stage.iter_mut().zip(k) {
+                            *xs += ha * kv;
+                        }
                     }
                 }
             }
@@ -356,13 +365,8 @@ impl IntegratorWorkspace {
             };
             let (head, tail) = self.k_x.split_at_mut(i * n);
             let _ = head;
-            sys.rhs(
-                s + tab.c[i] * h,
-                &r_stage,
-                &self.x_stage,
-                &mut omega,
-                &mut tail[..n],
-            );
+            let x_in: &[f64] = if first { x } else { &self.x_stage };
+            sys.rhs(s + tab.c[i] * h, &r_stage, x_in, &mut omega, &mut tail[..n]);
             self.rhs_evaluations += 1;
             self.k_theta[i] = if i == 0 {
                 omega
@@ -371,16 +375,26 @@ impl IntegratorWorkspace {
             };
         }
         let mut theta = Vector3::zeros();
-        self.x_new.copy_from_slice(x);
+        let mut first = true;
         for i in 0..stages {
             let hb = h * tab.b[i];
             if hb != 0.0 {
                 theta += self.k_theta[i] * hb;
                 let k = &self.k_x[i * n..(i + 1) * n];
-                for (xn, kv) in self.x_new.iter_mut().zip(k) {
-                    *xn += hb * kv;
+                if first {
+                    for ((xn, xv), kv) in self.x_new.iter_mut().zip(x).zip(k) {
+                        *xn = xv + hb * kv;
+                    }
+                    first = false;
+                } else {
+                    for (xn, kv) in self.x_new.iter_mut().zip(k) {
+                        *xn += hb * kv;
+                    }
                 }
             }
+        }
+        if first {
+            self.x_new.copy_from_slice(x);
         }
         let mut theta_err = Vector3::zeros();
         if error {
@@ -487,41 +501,49 @@ impl IntegratorWorkspace {
         let steps = Self::step_count(s1 - s0, step);
         let h = (s1 - s0) / steps as f64;
         let mut omega = Vector3::zeros();
+        // The history is a ring: entry `(k − j) mod 4` holds the rate j steps back.
+        let slot = |k: usize, j: usize| (k + 4 - j) % 4;
         for k in 0..steps {
             let s = s0 + k as f64 * h;
-            // Shift the history and record the rate at the current point.
-            self.hist_dx.copy_within(0..3 * n, n);
-            self.hist_omega.copy_within(0..3, 1);
-            self.hist_r.copy_within(0..3, 1);
+            let now = slot(k, 0);
             if k < 3 {
                 // Start-up: classical RK4. Its first stage is the rate at the current point,
                 // which becomes the history entry.
                 let (r_new, _) = self.rk_step(sys, &CLASSICAL_RK4, 4, s, h, rotation, x, false);
-                self.hist_dx[..n].copy_from_slice(&self.k_x[..n]);
-                self.hist_omega[0] = self.k_theta[0];
-                self.hist_r[0] = *rotation;
+                self.hist_dx[now * n..(now + 1) * n].copy_from_slice(&self.k_x[..n]);
+                self.hist_omega[now] = self.k_theta[0];
+                self.hist_r[now] = *rotation;
                 *rotation = r_new;
                 x.copy_from_slice(&self.x_new);
             } else {
-                sys.rhs(s, rotation, x, &mut omega, &mut self.hist_dx[..n]);
+                sys.rhs(
+                    s,
+                    rotation,
+                    x,
+                    &mut omega,
+                    &mut self.hist_dx[now * n..(now + 1) * n],
+                );
                 self.rhs_evaluations += 1;
-                self.hist_omega[0] = omega;
-                self.hist_r[0] = *rotation;
-                let mut theta = self.hist_omega[0] * (h * ADAMS_BASHFORTH_4[0]);
+                self.hist_omega[now] = omega;
+                self.hist_r[now] = *rotation;
+                let mut theta = omega * (h * ADAMS_BASHFORTH_4[0]);
                 for j in 1..4 {
                     // Rate of θ at the past point, in coordinates centred at R_n.
-                    let rel = rotation.tr_mul(&self.hist_r[j]);
+                    let past = slot(k, j);
+                    let rel = rotation.tr_mul(&self.hist_r[past]);
                     let th = so3::log(&nalgebra::Rotation3::from_matrix_unchecked(rel));
                     theta += so3::right_jacobian_inverse(&th)
-                        * self.hist_omega[j]
+                        * self.hist_omega[past]
                         * (h * ADAMS_BASHFORTH_4[j]);
                 }
-                for j in 0..4 {
-                    let hb = h * ADAMS_BASHFORTH_4[j];
-                    let d = &self.hist_dx[j * n..(j + 1) * n];
-                    for (xv, dv) in x.iter_mut().zip(d) {
-                        *xv += hb * dv;
-                    }
+                let c = ADAMS_BASHFORTH_4.map(|b| h * b);
+                let d = |j: usize| {
+                    let i = slot(k, j);
+                    &self.hist_dx[i * n..(i + 1) * n]
+                };
+                let (d0, d1, d2, d3) = (d(0), d(1), d(2), d(3));
+                for i in 0..n {
+                    x[i] += c[0] * d0[i] + c[1] * d1[i] + c[2] * d2[i] + c[3] * d3[i];
                 }
                 *rotation *= so3::exp_matrix(&theta);
             }

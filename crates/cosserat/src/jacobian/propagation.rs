@@ -280,14 +280,18 @@ impl<M: RobotModel + ?Sized> LieSystem for Rhs<'_, M> {
         self.model.derivative_partials(&at, self.fp);
         self.xi_y.as_mut_slice().fill(0.0);
         self.model.body_twist_jacobian(self.segment, y, self.xi_y);
-        // A = Ad_g ∂ξ/∂y: column c is (R a + p × R b, R b) for ∂ξ/∂y_c = (a, b).
-        for c in 0..n {
-            let a = Vector3::new(self.xi_y[(0, c)], self.xi_y[(1, c)], self.xi_y[(2, c)]);
-            let b = Vector3::new(self.xi_y[(3, c)], self.xi_y[(4, c)], self.xi_y[(5, c)]);
-            let rb = r * b;
-            let top = r * a + p.cross(&rb);
-            self.a[6 * c..6 * c + 3].copy_from_slice(top.as_slice());
-            self.a[6 * c + 3..6 * c + 6].copy_from_slice(rb.as_slice());
+        // A = Ad_g ∂ξ/∂y: column c is (R a + p × R b, R b) for ∂ξ/∂y_c = (a, b), zero where ξ
+        // does not depend on y_c.
+        for (c, col) in self.xi_y.as_slice().chunks_exact(6).enumerate() {
+            let out = &mut self.a[6 * c..6 * c + 6];
+            if col.iter().all(|&v| v == 0.0) {
+                out.fill(0.0);
+                continue;
+            }
+            let rb = r * Vector3::new(col[3], col[4], col[5]);
+            let top = r * Vector3::new(col[0], col[1], col[2]) + p.cross(&rb);
+            out[..3].copy_from_slice(top.as_slice());
+            out[3..].copy_from_slice(rb.as_slice());
         }
         // Row-wise updates over all columns j at once:
         //   dE[r, :] = Σ_c A[r, c] V[c, :]
@@ -325,8 +329,8 @@ impl<M: RobotModel + ?Sized> LieSystem for Rhs<'_, M> {
             if self.layout.columns == Columns::All {
                 let fq = self.fp.wrt_actuators.as_slice();
                 let fw = self.fp.wrt_wrench.as_slice();
-                for i in 0..nq {
-                    dv[i] = fq[i * n + r];
+                for (d, col) in dv[..nq].iter_mut().zip(fq.chunks_exact(n)) {
+                    *d = col[r];
                 }
                 let nw = self.layout.nw;
                 for (d, &i) in dv[nq..nq + nw].iter_mut().zip(&self.layout.wrench[..nw]) {
