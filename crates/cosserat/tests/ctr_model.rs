@@ -6,6 +6,7 @@
 use cosserat::ctr::{
     CtrError, CtrModel, CtrOptions, CtrRobot, CtrSolver, Tube, table2_configurations,
 };
+use cosserat::fixtures::{CTR_TRAJECTORY_CENTRE, ctr_trajectory};
 use cosserat::jacobian::{
     Integrator, JacobianMethod, JacobianOptions, JacobianSolver, Point, RobotModel, RodModel,
     check_model_partials,
@@ -543,25 +544,14 @@ fn quasi_newton_forward_path_matches_full_newton() {
 fn warm_compute_follows_a_trajectory_in_one_pass() {
     let model = table1();
     let w = Wrench::new(Vector3::new(0.0, 0.0, -0.4), Vector3::zeros());
-    let paper = CtrOptions::paper(Integrator::AdamsBashforth4 { step: 0.01 });
-    let mut warm = CtrSolver::new(&model, paper.clone()).unwrap();
-    let mut full = CtrSolver::new(
+    let (mut warm, mut full) = warm_and_full(
         &model,
-        CtrOptions {
-            fast_forward: false,
-            ..paper
-        },
-    )
-    .unwrap();
-    let q_at = |t: f64| {
-        [
-            0.3 * t.sin(),
-            0.5 + 0.2 * t,
-            -0.5,
-            -0.25 + 0.02 * t.sin(),
-            -0.15,
-            -0.05,
-        ]
+        CtrOptions::paper(Integrator::AdamsBashforth4 { step: 0.01 }),
+    );
+    let q_at = |k: usize| {
+        let mut q = [0.0; 6];
+        ctr_trajectory(&CTR_TRAJECTORY_CENTRE, 1e-3, k, &mut q);
+        q
     };
     let mut single_pass = 0;
     let steps = 40;
@@ -575,7 +565,7 @@ fn warm_compute_follows_a_trajectory_in_one_pass() {
         assert!(a.solution.report.residual_norm <= 1e-9, "{at}");
     };
     for k in 0..steps {
-        let q = q_at(1e-3 * k as f64);
+        let q = q_at(k);
         let a = warm
             .compute(JacobianMethod::DerivativePropagation, &q, &w)
             .unwrap();
@@ -602,6 +592,18 @@ fn warm_compute_follows_a_trajectory_in_one_pass() {
         .compute(JacobianMethod::DerivativePropagation, &jump, &w)
         .unwrap();
     check(&a, &b, "jump");
+}
+
+/// A solver with the warm paths and one without them (`fast_forward: false`), same options.
+fn warm_and_full(model: &CtrModel, options: CtrOptions) -> (CtrSolver<'_>, CtrSolver<'_>) {
+    let full = CtrOptions {
+        fast_forward: false,
+        ..options.clone()
+    };
+    (
+        CtrSolver::new(model, options).unwrap(),
+        CtrSolver::new(model, full).unwrap(),
+    )
 }
 
 /// A model that claims a different set of wrench components entering the IVP than the CTR's own
@@ -736,30 +738,17 @@ fn wrench_components_outside_the_ivp_are_skipped_exactly() {
 fn warm_solves_follow_a_trajectory_in_one_pass() {
     let model = table1();
     let w = Wrench::new(Vector3::new(0.0, 0.0, -0.4), Vector3::zeros());
-    let paper = CtrOptions {
-        stability_check: false,
-        ..CtrOptions::paper(Integrator::AdamsBashforth4 { step: 0.01 })
-    };
-    let mut warm = CtrSolver::new(&model, paper.clone()).unwrap();
-    let mut full = CtrSolver::new(
+    let (mut warm, mut full) = warm_and_full(
         &model,
         CtrOptions {
-            fast_forward: false,
-            ..paper
+            stability_check: false,
+            ..CtrOptions::paper(Integrator::AdamsBashforth4 { step: 0.01 })
         },
-    )
-    .unwrap();
+    );
     let (steps, mut single_pass) = (40, 0);
+    let mut q = [0.0; 6];
     for k in 0..steps {
-        let t = 1e-3 * k as f64;
-        let q = [
-            0.3 * t.sin(),
-            0.5 + 0.2 * t,
-            -0.5,
-            -0.25 + 0.02 * t.sin(),
-            -0.15,
-            -0.05,
-        ];
+        ctr_trajectory(&CTR_TRAJECTORY_CENTRE, 1e-3, k, &mut q);
         let a = warm.solve(&q, &w).unwrap();
         let b = full.solve(&q, &w).unwrap();
         let dp = (a.world_from_tip.translation.vector - b.world_from_tip.translation.vector).norm();

@@ -4,7 +4,7 @@
 //! The only `unsafe` in the workspace: a `GlobalAlloc` must be an `unsafe impl`.
 #![allow(unsafe_code)]
 
-use cosserat::fixtures::{combined_wrench, paper_rod};
+use cosserat::fixtures::{CTR_TRAJECTORY_CENTRE, combined_wrench, ctr_trajectory, paper_rod};
 use cosserat::solver::collocation::{CollocationOptions, CollocationSolver, MagnusOrder};
 use cosserat::solver::shooting::{IntegratorKind, ShootingOptions, ShootingSolver};
 use cosserat::{RodSolver, Wrench};
@@ -108,47 +108,24 @@ fn warm_ctr_solves_and_computes_allocate_nothing() {
         nalgebra::Vector3::new(0.0, 0.0, -0.4),
         nalgebra::Vector3::zeros(),
     );
-    let q_at = |k: usize| {
-        let t = 1e-3 * k as f64;
-        [
-            0.3 * t.sin(),
-            0.5 + 0.2 * t,
-            -0.5,
-            -0.25 + 0.02 * t.sin(),
-            -0.15,
-            -0.05,
-        ]
-    };
     for integrator in [
         Integrator::AdamsBashforth4 { step: 0.01 },
         Integrator::adaptive(1e-10, 1e-10),
     ] {
         let mut solver = CtrSolver::new(&model, CtrOptions::paper(integrator)).unwrap();
         let (mut solution, mut full) = (CtrSolution::empty(), CtrJacobians::empty());
+        let mut q = [0.0; 6];
+        let mut step = |k: usize| {
+            ctr_trajectory(&CTR_TRAJECTORY_CENTRE, 1e-3, k, &mut q);
+            solver.solve_into(&q, &w, &mut solution).unwrap();
+            solver
+                .compute_into(JacobianMethod::DerivativePropagation, &q, &w, &mut full)
+                .unwrap();
+        };
         // Warm-up: the buffers take their shapes, the predictors their history.
-        for k in 0..10 {
-            solver.solve_into(&q_at(k), &w, &mut solution).unwrap();
-            solver
-                .compute_into(
-                    JacobianMethod::DerivativePropagation,
-                    &q_at(k),
-                    &w,
-                    &mut full,
-                )
-                .unwrap();
-        }
+        (0..10).for_each(&mut step);
         let before = allocations();
-        for k in 10..30 {
-            solver.solve_into(&q_at(k), &w, &mut solution).unwrap();
-            solver
-                .compute_into(
-                    JacobianMethod::DerivativePropagation,
-                    &q_at(k),
-                    &w,
-                    &mut full,
-                )
-                .unwrap();
-        }
+        (10..30).for_each(&mut step);
         let n = allocations() - before;
         assert_eq!(
             n,

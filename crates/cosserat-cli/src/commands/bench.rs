@@ -13,6 +13,7 @@ use crate::scenario::Scenario;
 use crate::solvers::{self, Settings};
 use crate::sweep::{self, SetRun};
 use anyhow::{Context, Result, bail};
+use cosserat::fixtures::{CTR_TRAJECTORY_CENTRE, ctr_trajectory};
 use cosserat::metrics::{PAPER_RAMP_STEPS, paper_load_set};
 use std::io::Write;
 
@@ -157,25 +158,15 @@ pub fn run(args: &BenchRodArgs, out: &mut dyn Write) -> Result<()> {
 /// The Jacobian paper's Table I robot (`scenarios/ctr-table1.toml`), built in.
 pub const CTR_TABLE1: &str = include_str!("../../../../scenarios/ctr-table1.toml");
 
-/// Default centre of the CTR trajectories (3 tubes).
-pub const CTR_Q0: [f64; 6] = [0.0, 0.5, -0.5, -0.25, -0.15, -0.05];
-
 /// Every how many configurations the accuracy is checked against the reference.
 const ACCURACY_EVERY: usize = 100;
 
-/// The trajectory about `q0` (n tubes) with time step `dt`: `α₁ = α₁⁰ + 0.3 sin t`,
-/// `α₂ = α₂⁰ + 0.2 t`, `β₁ = β₁⁰ + 0.02 sin t` (m), `t = k·dt`; the rest fixed.
-fn ctr_trajectory(q0: &[f64], dt: f64, count: usize) -> Vec<Vec<f64>> {
-    let n = q0.len() / 2;
+/// The trajectory about `q0` (n tubes) with time step `dt` ([`ctr_trajectory`]).
+fn trajectory(q0: &[f64], dt: f64, count: usize) -> Vec<Vec<f64>> {
     (0..count)
         .map(|k| {
-            let t = k as f64 * dt;
             let mut q = q0.to_vec();
-            q[0] += 0.3 * t.sin();
-            if n > 1 {
-                q[1] += 0.2 * t;
-            }
-            q[n] += 0.02 * t.sin();
+            ctr_trajectory(q0, dt, k, &mut q);
             q
         })
         .collect()
@@ -212,7 +203,7 @@ pub fn ctr(args: &BenchCtrArgs, out: &mut dyn Write) -> Result<()> {
     let n = robot.robot.tube_count();
     let q0 = match &args.q0 {
         Some(q) => q.clone(),
-        None if n == 3 => CTR_Q0.to_vec(),
+        None if n == 3 => CTR_TRAJECTORY_CENTRE.to_vec(),
         None => bail!("--q0 is required for a robot of {n} tubes"),
     };
     let (mut options, settings, _) = super::ctr::options(&CtrSolverArgs {
@@ -228,7 +219,7 @@ pub fn ctr(args: &BenchCtrArgs, out: &mut dyn Write) -> Result<()> {
     let model = CtrModel::new(robot.robot.clone());
     let speeds = [1e-3, 1e-2];
     for dt in speeds {
-        for q in ctr_trajectory(&q0, dt, args.configurations) {
+        for q in trajectory(&q0, dt, args.configurations) {
             robot.robot.validate_configuration(&q).with_context(|| {
                 format!("the trajectory with Δt = {dt} leaves the valid configurations at q = {q:?}; choose another --q0")
             })?;
@@ -277,7 +268,7 @@ pub fn ctr(args: &BenchCtrArgs, out: &mut dyn Write) -> Result<()> {
     )?;
     let mut reference = CtrSolver::new(&model, CtrOptions::reference())?;
     for dt in speeds {
-        let traj = ctr_trajectory(&q0, dt, args.configurations);
+        let traj = trajectory(&q0, dt, args.configurations);
         for (label, w) in [
             ("none", Wrench::zero()),
             (
