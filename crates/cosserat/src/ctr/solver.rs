@@ -648,7 +648,28 @@ impl<'m> CtrSolver<'m> {
     }
 
     /// [`Self::compute`] into an existing result (the last call's): a warm compute by
-    /// derivative propagation then allocates nothing.
+    /// derivative propagation then allocates nothing. A control loop:
+    ///
+    /// ```
+    /// use cosserat::Wrench;
+    /// use cosserat::ctr::{CtrJacobians, CtrModel, CtrOptions, CtrRobot, CtrSolver};
+    /// use cosserat::jacobian::{Integrator, JacobianMethod};
+    ///
+    /// let model = CtrModel::new(CtrRobot::table1());
+    /// let options = CtrOptions::paper(Integrator::AdamsBashforth4 { step: 0.01 });
+    /// let mut solver = CtrSolver::new(&model, options)?;
+    /// let mut out = CtrJacobians::empty(); // reused by every call
+    /// for k in 0..50 {
+    ///     let t = 1e-3 * k as f64;
+    ///     let q = [0.3 * t.sin(), 0.5 + 0.2 * t, -0.5, -0.25, -0.15, -0.05];
+    ///     solver.compute_into(JacobianMethod::DerivativePropagation, &q, &Wrench::zero(), &mut out)?;
+    ///     let (j, c) = (&out.sensitivities.tip.jacobian, &out.sensitivities.tip.compliance);
+    ///     assert_eq!((j.shape(), c.shape()), ((6, 6), (6, 6)));
+    /// }
+    /// // Along a slow trajectory, a solve + J + C is one derivative-propagation pass.
+    /// assert_eq!(out.solution.report.residual_evaluations, 1);
+    /// # Ok::<(), cosserat::ctr::CtrError>(())
+    /// ```
     pub fn compute_into(
         &mut self,
         method: JacobianMethod,
