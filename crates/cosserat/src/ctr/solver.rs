@@ -247,7 +247,7 @@ struct Quasi {
     /// `‖r⁺‖ / ‖r‖` of the last step of a warm compute: how far the next step is expected to
     /// reduce the residual.
     contraction: Option<f64>,
-    /// Whether the last prediction of a warm compute landed within a tenth of the tolerance
+    /// Whether the last prediction of a warm compute landed within half the tolerance
     /// (the next one then goes straight to the derivative-propagation pass).
     prediction_ok: bool,
     /// The last [`HISTORY`] converged `(ζ, y_u)` of the warm path (the predictor), newest
@@ -273,9 +273,12 @@ struct Tangent {
     /// solve started from one.
     pending: Option<f64>,
     prediction: Vec<f64>,
-    /// The error of the newest point's two-point prediction and its step length.
+    /// The error of the newest point's two-point prediction and its step length, and the same
+    /// for the point before.
     defect: Option<f64>,
     defect_error: Vec<f64>,
+    defect_before: Option<f64>,
+    defect_error_before: Vec<f64>,
     scales: Vec<f64>,
     d: Vec<f64>,
 }
@@ -293,6 +296,8 @@ impl Tangent {
             prediction: Vec::new(),
             defect: None,
             defect_error: Vec::new(),
+            defect_before: None,
+            defect_error_before: Vec::new(),
             d: vec![0.0; scales.len()],
             scales,
         }
@@ -303,6 +308,7 @@ impl Tangent {
         self.points.clear();
         self.pending = None;
         self.defect = None;
+        self.defect_before = None;
     }
 
     fn scaled(&self, q: &[f64], w: &Wrench, out: &mut Vec<f64>) {
@@ -333,6 +339,8 @@ impl Tangent {
                 point.2.push(-boundary[(r, c)] * self.scales[c]);
             }
         }
+        std::mem::swap(&mut self.defect_error, &mut self.defect_error_before);
+        self.defect_before = self.defect;
         self.defect = self.pending.take();
         if self.defect.is_some() {
             self.defect_error.clear();
@@ -349,14 +357,16 @@ impl Tangent {
     /// tangent across it:
     ///
     /// ```text
-    /// y ≈ y₁ + τ (y₁ − y₀) + ½ τ (1 + τ) (D₁ − D₀) Δ + D₁ (d − τ Δ) + (‖d‖ / ‖d₁‖)³ e₁
+    /// y ≈ y₁ + τ (y₁ − y₀) + ½ τ (1 + τ) (D₁ − D₀) Δ + D₁ (d − τ Δ) + ‖d‖³ (2 g₁ − g₀)
     /// ```
     ///
     /// The solutions carry the discretisation's own dependence on ζ exactly; the propagated
     /// tangents (derivatives of the continuous model, off the discrete ones by the integration
-    /// error) enter only through the curvature and the sideways terms. The last term is the
-    /// error `e₁` of the same prediction at the newest point (step `‖d₁‖`), carried forward as
-    /// the third-order term it is: on a smooth trajectory it changes little from step to step.
+    /// error) enter only through the curvature and the sideways terms. The last term carries the
+    /// errors of the same prediction at the last two points forward as the third-order term they
+    /// are: `g_k = e_k / ‖d_k‖³`, the error per cubed step, extrapolated linearly (`g₁` alone
+    /// while the two differ by more than `g₁`'s size); on a smooth trajectory it changes little
+    /// from step to step.
     fn predict(&mut self, q: &[f64], w: &Wrench, x: &mut [f64]) -> bool {
         self.pending = None;
         let Some((z1, x1, d1)) = self.points.first() else {
@@ -395,9 +405,29 @@ impl Tangent {
                 self.prediction.extend_from_slice(x);
                 self.pending = Some(step);
                 if let Some(last) = self.defect.filter(|&l| l > 0.0) {
-                    let f = (step / last).powi(3);
-                    for (xr, e) in x.iter_mut().zip(&self.defect_error) {
-                        *xr += f * e;
+                    // The error per cubed step, extrapolated linearly from the last two while
+                    // they change by less than their size (else the last one alone).
+                    let f1 = (step / last).powi(3);
+                    let f0 = self
+                        .defect_before
+                        .filter(|&l| l > 0.0)
+                        .map_or(0.0, |l| (step / l).powi(3));
+                    let (e1, e0) = (&self.defect_error, &self.defect_error_before);
+                    let smooth = f0 > 0.0 && {
+                        let change: f64 = e1
+                            .iter()
+                            .zip(e0)
+                            .map(|(a, b)| (f1 * a - f0 * b).powi(2))
+                            .sum();
+                        let size: f64 = e1.iter().map(|a| (f1 * a).powi(2)).sum();
+                        change < size
+                    };
+                    for (r, xr) in x.iter_mut().enumerate() {
+                        *xr += if smooth {
+                            2.0 * f1 * e1[r] - f0 * e0[r]
+                        } else {
+                            f1 * e1[r]
+                        };
                     }
                 }
             }
@@ -729,7 +759,7 @@ impl<'m> CtrSolver<'m> {
     /// The warm path of [`Self::compute`] with derivative propagation: predicts the unknowns
     /// from the branch ([`Tangent`], else the secant), then quasi-Newton with plain passes, except
     /// that an evaluation expected to land within the tolerance — the prediction, when the last
-    /// one did by a factor of ten; a step, when the contraction of the last step says so — is
+    /// one landed within half of it; a step, when the contraction of the last step says so — is
     /// the derivative-propagation pass itself, which then also yields `J` and `C` (and the exact
     /// `B_u` for the next step). `None` when it does not converge within 12 steps (the unknowns
     /// are then as they were, for the full solve).
@@ -751,7 +781,7 @@ impl<'m> CtrSolver<'m> {
         };
         let mut rn = norm(&self.quasi.r);
         if predicted {
-            self.quasi.prediction_ok = rn <= 0.1 * tol;
+            self.quasi.prediction_ok = rn <= 0.5 * tol;
         }
         while rn > tol {
             if iterations >= 12 || !self.quasi.have_b {
@@ -768,7 +798,7 @@ impl<'m> CtrSolver<'m> {
             for i in 0..m {
                 qn.xt[i] = qn.x[i] + qn.dx[i];
             }
-            let augmented = qn.contraction.is_some_and(|rho| rho * rn <= 0.1 * tol);
+            let augmented = qn.contraction.is_some_and(|rho| rho * rn <= 0.5 * tol);
             evals += 1;
             let trial = self.evaluate(true, augmented, q, w)?;
             let qn = &mut self.quasi;
