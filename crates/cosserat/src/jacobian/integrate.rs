@@ -25,6 +25,7 @@
 //! into `⌈length / step⌉` equal steps; the multistep method restarts at every stop.
 
 use crate::ModelError;
+use crate::solver::shooting;
 use cosserat_lie::so3;
 use nalgebra::{Matrix3, Vector3};
 
@@ -35,7 +36,8 @@ pub struct ButcherTableau {
     pub name: &'static str,
     /// Nodes `c_i`.
     pub c: &'static [f64],
-    /// Strictly lower-triangular coefficients: row i holds `a_{i0} … a_{i,i−1}`.
+    /// Lower-triangular coefficients: row i holds `a_{i0} … a_{i,i−1}` (entries from `a_{ii}` on,
+    /// if present, are zero).
     pub a: &'static [&'static [f64]],
     /// Weights `b_i` of the propagated solution.
     pub b: &'static [f64],
@@ -53,56 +55,22 @@ impl ButcherTableau {
     }
 }
 
-/// Dormand & Prince, "A family of embedded Runge–Kutta formulae", J. Comput. Appl. Math. 6
-/// (1980); 5th-order propagated weights, 4th-order embedded (Hairer–Nørsett–Wanner I, Table 5.2).
+/// Dormand–Prince 5(4) with its 5th-order propagated weights and 4th-order embedded ones: the
+/// coefficients of [`shooting::DORMAND_PRINCE_45`] (one set of numbers for both solvers).
 pub const DORMAND_PRINCE_54: ButcherTableau = ButcherTableau {
     name: "Dormand–Prince 5(4) (Dormand & Prince 1980)",
-    c: &[0.0, 1.0 / 5.0, 3.0 / 10.0, 4.0 / 5.0, 8.0 / 9.0, 1.0, 1.0],
+    c: &shooting::DORMAND_PRINCE_45.c,
     a: &[
-        &[],
-        &[1.0 / 5.0],
-        &[3.0 / 40.0, 9.0 / 40.0],
-        &[44.0 / 45.0, -56.0 / 15.0, 32.0 / 9.0],
-        &[
-            19372.0 / 6561.0,
-            -25360.0 / 2187.0,
-            64448.0 / 6561.0,
-            -212.0 / 729.0,
-        ],
-        &[
-            9017.0 / 3168.0,
-            -355.0 / 33.0,
-            46732.0 / 5247.0,
-            49.0 / 176.0,
-            -5103.0 / 18656.0,
-        ],
-        &[
-            35.0 / 384.0,
-            0.0,
-            500.0 / 1113.0,
-            125.0 / 192.0,
-            -2187.0 / 6784.0,
-            11.0 / 84.0,
-        ],
+        &shooting::DORMAND_PRINCE_45.a[0],
+        &shooting::DORMAND_PRINCE_45.a[1],
+        &shooting::DORMAND_PRINCE_45.a[2],
+        &shooting::DORMAND_PRINCE_45.a[3],
+        &shooting::DORMAND_PRINCE_45.a[4],
+        &shooting::DORMAND_PRINCE_45.a[5],
+        &shooting::DORMAND_PRINCE_45.a[6],
     ],
-    b: &[
-        35.0 / 384.0,
-        0.0,
-        500.0 / 1113.0,
-        125.0 / 192.0,
-        -2187.0 / 6784.0,
-        11.0 / 84.0,
-        0.0,
-    ],
-    b_embedded: Some(&[
-        5179.0 / 57600.0,
-        0.0,
-        7571.0 / 16695.0,
-        393.0 / 640.0,
-        -92097.0 / 339200.0,
-        187.0 / 2100.0,
-        1.0 / 40.0,
-    ]),
+    b: &shooting::DORMAND_PRINCE_45.b,
+    b_embedded: Some(&shooting::DORMAND_PRINCE_45_EMBEDDED),
     order: 5,
 };
 
@@ -122,19 +90,25 @@ pub const BOGACKI_SHAMPINE_32: ButcherTableau = ButcherTableau {
     order: 3,
 };
 
-/// The classical 4th-order Runge–Kutta method (Kutta 1901), used to start Adams–Bashforth.
+/// The classical 4th-order Runge–Kutta method (Kutta 1901), used to start Adams–Bashforth: the
+/// coefficients of [`shooting::RK4`].
 pub const CLASSICAL_RK4: ButcherTableau = ButcherTableau {
     name: "classical Runge–Kutta 4 (Kutta 1901)",
-    c: &[0.0, 0.5, 0.5, 1.0],
-    a: &[&[], &[0.5], &[0.0, 0.5], &[0.0, 0.0, 1.0]],
-    b: &[1.0 / 6.0, 1.0 / 3.0, 1.0 / 3.0, 1.0 / 6.0],
+    c: &shooting::RK4.c,
+    a: &[
+        &shooting::RK4.a[0],
+        &shooting::RK4.a[1],
+        &shooting::RK4.a[2],
+        &shooting::RK4.a[3],
+    ],
+    b: &shooting::RK4.b,
     b_embedded: None,
     order: 4,
 };
 
 /// Adams–Bashforth 4 weights for `f_n, f_{n−1}, f_{n−2}, f_{n−3}` (Hairer–Nørsett–Wanner I,
-/// §III.1): `(55, −59, 37, −9) / 24`.
-pub const ADAMS_BASHFORTH_4: [f64; 4] = [55.0 / 24.0, -59.0 / 24.0, 37.0 / 24.0, -9.0 / 24.0];
+/// §III.1): `(55, −59, 37, −9) / 24`, shared with the shooting solver.
+pub use crate::solver::shooting::ADAMS_BASHFORTH_4;
 
 /// The integration method and its step (arc length, m) or tolerances.
 #[derive(Clone, Copy, Debug, PartialEq)]

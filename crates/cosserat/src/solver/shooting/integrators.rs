@@ -125,16 +125,19 @@ pub const DORMAND_PRINCE_45: ButcherTableau<7> = ButcherTableau {
         11.0 / 84.0,
         0.0,
     ],
-    b_embedded: Some([
-        5179.0 / 57600.0,
-        0.0,
-        7571.0 / 16695.0,
-        393.0 / 640.0,
-        -92097.0 / 339200.0,
-        187.0 / 2100.0,
-        1.0 / 40.0,
-    ]),
+    b_embedded: Some(DORMAND_PRINCE_45_EMBEDDED),
 };
+
+/// The embedded 4th-order weights `b̂` of [`DORMAND_PRINCE_45`].
+pub const DORMAND_PRINCE_45_EMBEDDED: [f64; 7] = [
+    5179.0 / 57600.0,
+    0.0,
+    7571.0 / 16695.0,
+    393.0 / 640.0,
+    -92097.0 / 339200.0,
+    187.0 / 2100.0,
+    1.0 / 40.0,
+];
 
 /// The 4th-order Adams–Bashforth weights, newest first (`f₀, f₋₁, f₋₂, f₋₃`), over 24.
 pub const ADAMS_BASHFORTH_4: [f64; 4] = [55.0 / 24.0, -59.0 / 24.0, 37.0 / 24.0, -9.0 / 24.0];

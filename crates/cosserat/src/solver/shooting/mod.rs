@@ -50,7 +50,10 @@ mod variational;
 #[cfg(test)]
 mod tests;
 
-pub use integrators::{ADAMS_BASHFORTH_4, ButcherTableau, DORMAND_PRINCE_45, IntegratorKind, RK4};
+pub use integrators::{
+    ADAMS_BASHFORTH_4, ButcherTableau, DORMAND_PRINCE_45, DORMAND_PRINCE_45_EMBEDDED,
+    IntegratorKind, RK4,
+};
 
 use integrators::{State, integrate};
 use variational::{RodEquations, U, vec3};
