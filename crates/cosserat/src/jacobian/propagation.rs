@@ -296,60 +296,58 @@ impl<M: RobotModel + ?Sized> LieSystem for Rhs<'_, M> {
         // Row-wise updates over all columns j at once:
         //   dE[r, :] = Σ_c A[r, c] V[c, :]
         //   dV[r, :] = ∂f/∂z[r, :] + Σ_c f_y[r, c] V[c, :] + Σ_c f_g[r, c] E[c, :]
+        // walking the (column-major) partials column by column, so that a zero column costs one
+        // contiguous test; each row still receives its terms in ascending c.
         let eo = self.layout.e_offset();
         let cols = self.layout.stride();
         let (e_rows, v_rows) = x[eo..].split_at(6 * cols);
         let (de_rows, dv_rows) = dx[eo..].split_at_mut(6 * cols);
-        for r6 in 0..6 {
-            let de = &mut de_rows[r6 * cols..(r6 + 1) * cols];
-            let mut assigned = false;
-            for c in 0..n {
-                let a = self.a[6 * c + r6];
+        let de_rows = &mut de_rows[..6 * cols];
+        de_rows.fill(0.0);
+        for (c, a_col) in self.a.chunks_exact(6).enumerate() {
+            if a_col.iter().all(|&a| a == 0.0) {
+                continue;
+            }
+            let v = &v_rows[c * cols..(c + 1) * cols];
+            for (de, &a) in de_rows.chunks_exact_mut(cols).zip(a_col) {
                 if a != 0.0 {
-                    let v = &v_rows[c * cols..(c + 1) * cols];
-                    if assigned {
-                        axpy(de, a, v);
-                    } else {
-                        for (d, vi) in de.iter_mut().zip(v) {
-                            *d = a * vi;
-                        }
-                        assigned = true;
-                    }
+                    axpy(de, a, v);
                 }
             }
-            if !assigned {
-                de.fill(0.0);
-            }
         }
-        let fy = self.fp.wrt_state.as_slice();
-        let fg = self.fp.wrt_pose.as_slice();
         let nq = self.layout.nq;
-        for r in 0..n {
-            let dv = &mut dv_rows[r * cols..(r + 1) * cols];
-            if self.layout.columns == Columns::All {
-                let fq = self.fp.wrt_actuators.as_slice();
-                let fw = self.fp.wrt_wrench.as_slice();
+        let dv_rows = &mut dv_rows[..n * cols];
+        if self.layout.columns == Columns::All {
+            let fq = self.fp.wrt_actuators.as_slice();
+            let fw = self.fp.wrt_wrench.as_slice();
+            let nw = self.layout.nw;
+            for (r, dv) in dv_rows.chunks_exact_mut(cols).enumerate() {
                 for (d, col) in dv[..nq].iter_mut().zip(fq.chunks_exact(n)) {
                     *d = col[r];
                 }
-                let nw = self.layout.nw;
                 for (d, &i) in dv[nq..nq + nw].iter_mut().zip(&self.layout.wrench[..nw]) {
                     *d = fw[i * n + r];
                 }
                 dv[nq + nw..].fill(0.0);
-            } else {
-                dv.fill(0.0);
             }
-            for c in 0..n {
-                let f = fy[c * n + r];
-                if f != 0.0 {
-                    axpy(dv, f, &v_rows[c * cols..(c + 1) * cols]);
-                }
+        } else {
+            dv_rows.fill(0.0);
+        }
+        let sources = v_rows[..n * cols]
+            .chunks_exact(cols)
+            .zip(self.fp.wrt_state.as_slice().chunks_exact(n))
+            .chain(
+                e_rows
+                    .chunks_exact(cols)
+                    .zip(self.fp.wrt_pose.as_slice().chunks_exact(n)),
+            );
+        for (src, f_col) in sources {
+            if f_col.iter().all(|&f| f == 0.0) {
+                continue;
             }
-            for c in 0..6 {
-                let f = fg[c * n + r];
+            for (dv, &f) in dv_rows.chunks_exact_mut(cols).zip(f_col) {
                 if f != 0.0 {
-                    axpy(dv, f, &e_rows[c * cols..(c + 1) * cols]);
+                    axpy(dv, f, src);
                 }
             }
         }
