@@ -26,14 +26,6 @@ struct Reference {
     stable: bool,
 }
 
-fn stacked(r: &cosserat::ctr::CtrJacobians) -> DMatrix<f64> {
-    let t = &r.sensitivities.tip;
-    let mut m = DMatrix::zeros(6, 12);
-    m.columns_mut(0, 6).copy_from(&t.jacobian);
-    m.columns_mut(6, 6).copy_from(&t.compliance);
-    m
-}
-
 fn main() {
     let robot = CtrRobot::table1();
     let model = CtrModel::new(robot.clone());
@@ -55,7 +47,7 @@ fn main() {
                 }
                 refs.push(Some(Reference {
                     tip: r.solution.world_from_tip.translation.vector,
-                    jc: stacked(&r),
+                    jc: r.sensitivities.tip.stacked(),
                     unknowns: r.solution.unknowns.clone(),
                     stable: r.solution.stable != Some(false),
                 }))
@@ -112,7 +104,7 @@ fn main() {
                     .compute(*method, &qs[i], &w)
                     .expect("solve at 0.01 m from the reference solution");
                 let e_p = (r.solution.world_from_tip.translation.vector - rf.tip).norm();
-                let e_jc = (stacked(&r) - &rf.jc).norm() / rf.jc.norm();
+                let e_jc = (r.sensitivities.tip.stacked() - &rf.jc).norm() / rf.jc.norm();
                 ep = ep.max(e_p);
                 ejc = ejc.max(e_jc);
                 if rf.stable {

@@ -79,13 +79,7 @@ fn main() {
         let bvp = s
             .jacobian_at_solution(JacobianMethod::BvpFiniteDifferences, &q, w)
             .expect("solves");
-        let stack = |r: &cosserat::jacobian::JacobianResult| {
-            let mut m = DMatrix::zeros(6, 12);
-            m.columns_mut(0, 6).copy_from(&r.tip.jacobian);
-            m.columns_mut(6, 6).copy_from(&r.tip.compliance);
-            m
-        };
-        let (a, b) = (stack(&dp), stack(&bvp));
+        let (a, b) = (dp.tip.stacked(), bvp.tip.stacked());
         worst = worst.max((&a - &b).norm() / b.norm());
     }
     println!(
@@ -200,10 +194,7 @@ fn main() {
                             .expect("jacobian");
                         total += t.elapsed().as_secs_f64();
                         if round == 0 {
-                            let mut m = DMatrix::zeros(6, 12);
-                            m.columns_mut(0, 6).copy_from(&r.tip.jacobian);
-                            m.columns_mut(6, 6).copy_from(&r.tip.compliance);
-                            tips[k].push(m);
+                            tips[k].push(r.tip.stacked());
                         }
                     }
                     times[k].push(total / wrenches.len() as f64 * 1e6);

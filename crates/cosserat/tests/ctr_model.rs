@@ -373,14 +373,6 @@ fn tight_solve_matches_an_independent_reference() {
     );
 }
 
-fn stacked(r: &cosserat::ctr::CtrJacobians) -> DMatrix<f64> {
-    let t = &r.sensitivities.tip;
-    let mut m = DMatrix::zeros(6, 12);
-    m.columns_mut(0, 6).copy_from(&t.jacobian);
-    m.columns_mut(6, 6).copy_from(&t.compliance);
-    m
-}
-
 #[test]
 fn three_methods_agree_with_central_bvp_differences() {
     let model = table1();
@@ -399,9 +391,9 @@ fn three_methods_agree_with_central_bvp_differences() {
     let bvp = solver
         .compute(JacobianMethod::BvpFiniteDifferences, &Q, &w)
         .unwrap();
-    let reference = stacked(&bvp);
+    let reference = bvp.sensitivities.tip.stacked();
     for (name, r) in [("propagation", &dp), ("IVP FD", &ivp)] {
-        let e = (stacked(r) - &reference).norm() / reference.norm();
+        let e = (r.sensitivities.tip.stacked() - &reference).norm() / reference.norm();
         assert!(e < 1e-5, "{name}: {e:e}");
         let js = &r.sensitivities.samples[0].jacobian;
         let jb = &bvp.sensitivities.samples[0].jacobian;
@@ -559,7 +551,7 @@ fn warm_compute_follows_a_trajectory_in_one_pass() {
         let dp = (a.solution.world_from_tip.translation.vector
             - b.solution.world_from_tip.translation.vector)
             .norm();
-        let (sa, sb) = (stacked(a), stacked(b));
+        let (sa, sb) = (a.sensitivities.tip.stacked(), b.sensitivities.tip.stacked());
         let e = (&sa - &sb).norm() / sb.norm();
         assert!(dp < 1e-9 && e < 1e-7, "{at}: tip {dp:e} m, [J C] {e:e}");
         assert!(a.solution.report.residual_norm <= 1e-9, "{at}");

@@ -45,14 +45,10 @@ fn frob_rel(a: &DMatrix<f64>, b: &DMatrix<f64>) -> f64 {
 }
 
 fn full(r: &JacobianResult, i: Option<usize>) -> DMatrix<f64> {
-    let p = match i {
-        None => &r.tip,
-        Some(i) => &r.samples[i],
-    };
-    let mut m = DMatrix::zeros(6, 12);
-    m.columns_mut(0, 6).copy_from(&p.jacobian);
-    m.columns_mut(6, 6).copy_from(&p.compliance);
-    m
+    match i {
+        None => r.tip.stacked(),
+        Some(i) => r.samples[i].stacked(),
+    }
 }
 
 /// The tight central-difference BVP reference for [`general_rod`] under [`wrench_3d`], computed

@@ -172,15 +172,6 @@ fn trajectory(q0: &[f64], dt: f64, count: usize) -> Vec<Vec<f64>> {
         .collect()
 }
 
-fn stacked(r: &cosserat::ctr::CtrJacobians) -> nalgebra::DMatrix<f64> {
-    let t = &r.sensitivities.tip;
-    let nq = t.jacobian.ncols();
-    let mut m = nalgebra::DMatrix::zeros(6, nq + 6);
-    m.columns_mut(0, nq).copy_from(&t.jacobian);
-    m.columns_mut(nq, 6).copy_from(&t.compliance);
-    m
-}
-
 /// Runs the CTR benchmark and prints its table to `out`.
 pub fn ctr(args: &BenchCtrArgs, out: &mut dyn Write) -> Result<()> {
     use cosserat::Wrench;
@@ -290,8 +281,8 @@ pub fn ctr(args: &BenchCtrArgs, out: &mut dyn Write) -> Result<()> {
                         - rf.solution.world_from_tip.translation.vector)
                         .norm(),
                 );
-                let s = stacked(&rf);
-                jc_err = jc_err.max((stacked(&r) - &s).norm() / s.norm());
+                let s = rf.sensitivities.tip.stacked();
+                jc_err = jc_err.max((r.sensitivities.tip.stacked() - &s).norm() / s.norm());
             }
             let (mut forward, mut full) = (Vec::new(), Vec::new());
             let (mut iters, mut full_iters, mut passes) = (0, 0, 0);

@@ -216,6 +216,18 @@ pub struct PointSensitivity {
     pub position_compliance: Matrix3x6<f64>,
 }
 
+impl PointSensitivity {
+    /// `[J^s C^s]`, 6 × (n_q + 6): the Jacobian and the compliance side by side, as compared
+    /// against a reference in one relative norm.
+    pub fn stacked(&self) -> DMatrix<f64> {
+        let nq = self.jacobian.ncols();
+        let mut m = DMatrix::zeros(6, nq + 6);
+        m.columns_mut(0, nq).copy_from(&self.jacobian);
+        m.columns_mut(nq, 6).copy_from(&self.compliance);
+        m
+    }
+}
+
 /// What a Jacobian computation cost.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct JacobianStats {
