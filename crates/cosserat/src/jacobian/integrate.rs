@@ -311,27 +311,9 @@ impl IntegratorWorkspace {
         let n = self.n;
         let mut omega = Vector3::zeros();
         for i in 0..stages {
-            let mut theta = Vector3::zeros();
-            // x_stage = x + h Σ_j a_ij k_j, the first term fused with the copy; the first
-            // stage reads x itself.
-            let mut first = true;
-            for (j, &a) in tab.a[i].iter().enumerate() {
-                if a != 0.0 {
-                    let ha = h * a;
-                    theta += self.k_theta[j] * ha;
-                    let k = &self.k_x[j * n..(j + 1) * n];
-                    if first {
-                        for ((xs, xv), kv) in self.x_stage.iter_mut().zip(x).zip(k) {
-                            *xs = xv + ha * kv;
-                        }
-                        first = false;
-                    } else {
-                        for (xs, kv) in self.x_stage.iter_mut().zip(k) {
-                            *xs += ha * kv;
-                        }
-                    }
-                }
-            }
+            // The first stage (no weights) reads x itself.
+            let (theta, any) =
+                weighted_sum(&mut self.x_stage, x, h, tab.a[i], &self.k_x, &self.k_theta);
             let r_stage = if i == 0 {
                 *rotation
             } else {
@@ -339,7 +321,7 @@ impl IntegratorWorkspace {
             };
             let (head, tail) = self.k_x.split_at_mut(i * n);
             let _ = head;
-            let x_in: &[f64] = if first { x } else { &self.x_stage };
+            let x_in: &[f64] = if any { &self.x_stage } else { x };
             sys.rhs(s + tab.c[i] * h, &r_stage, x_in, &mut omega, &mut tail[..n]);
             self.rhs_evaluations += 1;
             self.k_theta[i] = if i == 0 {
@@ -348,26 +330,15 @@ impl IntegratorWorkspace {
                 so3::right_jacobian_inverse(&theta) * omega
             };
         }
-        let mut theta = Vector3::zeros();
-        let mut first = true;
-        for i in 0..stages {
-            let hb = h * tab.b[i];
-            if hb != 0.0 {
-                theta += self.k_theta[i] * hb;
-                let k = &self.k_x[i * n..(i + 1) * n];
-                if first {
-                    for ((xn, xv), kv) in self.x_new.iter_mut().zip(x).zip(k) {
-                        *xn = xv + hb * kv;
-                    }
-                    first = false;
-                } else {
-                    for (xn, kv) in self.x_new.iter_mut().zip(k) {
-                        *xn += hb * kv;
-                    }
-                }
-            }
-        }
-        if first {
+        let (theta, any) = weighted_sum(
+            &mut self.x_new,
+            x,
+            h,
+            &tab.b[..stages],
+            &self.k_x,
+            &self.k_theta,
+        );
+        if !any {
             self.x_new.copy_from_slice(x);
         }
         let mut theta_err = Vector3::zeros();
@@ -594,6 +565,41 @@ impl IntegratorWorkspace {
         }
         finite(rotation, x)
     }
+}
+
+/// `out = x + h Σ_j w_j k_j` over the non-zero weights (the first term fused with the copy)
+/// and `θ = h Σ_j w_j kθ_j`, for stage rates `k_j` stored one after another in `k_x`; `false`,
+/// with `out` untouched, when every weight is zero.
+fn weighted_sum(
+    out: &mut [f64],
+    x: &[f64],
+    h: f64,
+    weights: &[f64],
+    k_x: &[f64],
+    k_theta: &[Vector3<f64>],
+) -> (Vector3<f64>, bool) {
+    let n = out.len();
+    let mut theta = Vector3::zeros();
+    let mut any = false;
+    for (j, &w) in weights.iter().enumerate() {
+        if w == 0.0 {
+            continue;
+        }
+        let hw = h * w;
+        theta += k_theta[j] * hw;
+        let k = &k_x[j * n..(j + 1) * n];
+        if any {
+            for (o, kv) in out.iter_mut().zip(k) {
+                *o += hw * kv;
+            }
+        } else {
+            for ((o, xv), kv) in out.iter_mut().zip(x).zip(k) {
+                *o = xv + hw * kv;
+            }
+            any = true;
+        }
+    }
+    (theta, any)
 }
 
 fn finite(rotation: &Matrix3<f64>, x: &[f64]) -> Result<(), IntegrationFailure> {
