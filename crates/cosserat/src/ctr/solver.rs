@@ -453,6 +453,25 @@ enum Evaluation {
 }
 
 impl Quasi {
+    /// The Newton step `dx = −B⁻¹ r`; false when B is unset or singular.
+    fn newton_step(&mut self) -> bool {
+        for (d, r) in self.dx.iter_mut().zip(&self.r) {
+            *d = -r;
+        }
+        self.have_b && lu_solve(&self.b, &mut self.lu, &mut self.piv, &mut self.dx)
+    }
+
+    /// The trial `xt = x + dx` of the Newton step; false as [`Self::newton_step`].
+    fn trial_step(&mut self) -> bool {
+        if !self.newton_step() {
+            return false;
+        }
+        for ((t, x), d) in self.xt.iter_mut().zip(&self.x).zip(&self.dx) {
+            *t = x + d;
+        }
+        true
+    }
+
     /// Broyden's rank-one update after the step `dx` from `x` (residual `r`) to `xt` (`rt`):
     /// `B += (Δr − B Δx) Δxᵀ / (Δxᵀ Δx)`.
     fn broyden_update(&mut self) {
@@ -732,10 +751,8 @@ impl<'m> CtrSolver<'m> {
             let qn = &mut self.quasi;
             self.js.propagated_shooting_jacobian(&mut qn.b);
             qn.have_b = true;
-            for (d, r) in qn.dx.iter_mut().zip(self.js.propagated_residual()) {
-                *d = -r;
-            }
-            if !lu_solve(&qn.b, &mut qn.lu, &mut qn.piv, &mut qn.dx) {
+            qn.r.copy_from_slice(self.js.propagated_residual());
+            if !qn.newton_step() {
                 qn.dx.fill(0.0);
             }
             self.tangent.record(
@@ -764,7 +781,6 @@ impl<'m> CtrSolver<'m> {
     /// `B_u` for the next step). `None` when it does not converge within 12 steps (the unknowns
     /// are then as they were, for the full solve).
     fn compute_warm(&mut self, q: &[f64], w: &Wrench) -> Result<Option<NewtonReport>, CtrError> {
-        let m = self.quasi.m;
         let tol = self.options.newton.residual_tolerance;
         self.quasi.start.copy_from_slice(self.js.unknowns());
         self.quasi.x.copy_from_slice(self.js.unknowns());
@@ -789,14 +805,8 @@ impl<'m> CtrSolver<'m> {
             }
             iterations += 1;
             let qn = &mut self.quasi;
-            for i in 0..m {
-                qn.dx[i] = -qn.r[i];
-            }
-            if !lu_solve(&qn.b, &mut qn.lu, &mut qn.piv, &mut qn.dx) {
+            if !qn.trial_step() {
                 return self.give_up();
-            }
-            for i in 0..m {
-                qn.xt[i] = qn.x[i] + qn.dx[i];
             }
             let augmented = qn.contraction.is_some_and(|rho| rho * rn <= 0.5 * tol);
             evals += 1;
@@ -1007,10 +1017,7 @@ impl<'m> CtrSolver<'m> {
         };
         self.tangent.scaled(q, w, &mut entry.0);
         let qn = &mut self.quasi;
-        for i in 0..qn.m {
-            qn.dx[i] = -qn.r[i];
-        }
-        if !(qn.have_b && lu_solve(&qn.b, &mut qn.lu, &mut qn.piv, &mut qn.dx)) {
+        if !qn.newton_step() {
             qn.dx.fill(0.0);
         }
         entry.1.clear();
@@ -1056,18 +1063,12 @@ impl<'m> CtrSolver<'m> {
             }
             iterations += 1;
             let qn = &mut self.quasi;
-            for i in 0..m {
-                qn.dx[i] = -qn.r[i];
-            }
-            if !lu_solve(&qn.b, &mut qn.lu, &mut qn.piv, &mut qn.dx) {
+            if !qn.trial_step() {
                 if refreshed {
                     return Ok(None);
                 }
                 qn.have_b = false;
                 continue;
-            }
-            for i in 0..m {
-                qn.xt[i] = qn.x[i] + qn.dx[i];
             }
             let trial = self.residual_at(true, q, w)?;
             evals += 1;
