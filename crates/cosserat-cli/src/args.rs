@@ -85,6 +85,25 @@ pub struct CtrSolverArgs {
     /// dp45: relative and absolute tolerance [default: 1e-10].
     #[arg(long)]
     pub tolerance: Option<f64>,
+    /// The elastic-stability test (conjugate points along s): `stable`, `stability_margin`.
+    #[arg(long, value_enum, default_value_t = StabilityArg::On)]
+    pub stability: StabilityArg,
+}
+
+/// `--stability on|off`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum StabilityArg {
+    /// Run the test (in the derivative-propagation pass when J and C are computed by `dp`).
+    On,
+    /// Skip it (`stable` and `stability_margin` are then null).
+    Off,
+}
+
+impl StabilityArg {
+    /// Whether the test runs.
+    pub fn on(self) -> bool {
+        self == Self::On
+    }
 }
 
 /// `cosserat ctr solve`
@@ -112,6 +131,11 @@ pub struct CtrSolveArgs {
     /// Also report the robot (and J, C) at these arc lengths (m, comma-separated).
     #[arg(long, value_delimiter = ',', num_args = 1..)]
     pub at: Option<Vec<f64>>,
+    /// Start Newton from these base unknowns y_u = (u₁ₓ, u₁ᵧ, u₁z, u₂z … u_nz)(0) (1/m; a
+    /// solution's `unknowns`) instead of the quasi-static path from the aligned robot: picks
+    /// the branch.
+    #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
+    pub unknowns: Option<Vec<f64>>,
 }
 
 /// `cosserat ctr batch`
@@ -261,6 +285,9 @@ pub struct SolverArgs {
     /// Newton/Levenberg–Marquardt iterations per attempt (a bound on a control loop's time).
     #[arg(long, default_value_t = 50)]
     pub max_iterations: usize,
+    /// The elastic-stability test (conjugate points along s): `stable`, `stability_margin`.
+    #[arg(long, value_enum, default_value_t = StabilityArg::On)]
+    pub stability: StabilityArg,
 }
 
 /// `cosserat rod solve`

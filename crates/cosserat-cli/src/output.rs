@@ -148,9 +148,56 @@ pub struct SolveJson {
     /// Time of the compliance computation (s).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub compliance_seconds: Option<f64>,
+    /// The stability test.
+    #[serde(flatten)]
+    pub stability: StabilityJson,
     /// Samples, when asked for.
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub samples: Vec<SampleJson>,
+}
+
+/// The elastic-stability test in every output (`null` fields with `--stability off`).
+#[derive(Clone, Copy, Debug, Default, Serialize)]
+pub struct StabilityJson {
+    /// No conjugate point along s.
+    pub stable: Option<bool>,
+    /// Smallest real eigenvalue of the cut rod's shooting Jacobian B_u(s) (positive ⟺ stable).
+    pub stability_margin: Option<f64>,
+    /// Whether the loads are conservative (no tip moment): `stable` is then the energy
+    /// criterion, else a divergence test only.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub stability_conservative: Option<bool>,
+}
+
+impl From<Option<cosserat::jacobian::Stability>> for StabilityJson {
+    fn from(s: Option<cosserat::jacobian::Stability>) -> Self {
+        Self {
+            stable: s.map(|s| s.stable),
+            stability_margin: s.map(|s| s.margin),
+            stability_conservative: s.map(|s| s.conservative),
+        }
+    }
+}
+
+impl StabilityJson {
+    /// One line for stderr when the test found a conjugate point.
+    pub fn warning(&self, what: &str) -> Option<String> {
+        if self.stable != Some(false) {
+            return None;
+        }
+        let margin = self.stability_margin.unwrap_or(f64::NAN);
+        Some(if self.stability_conservative == Some(false) {
+            format!(
+                "warning: {what}: a conjugate point (margin {margin:.3e}) under a tip moment: \
+                 the equilibrium is at or past a divergence (static bifurcation)"
+            )
+        } else {
+            format!(
+                "warning: {what}: the equilibrium is unstable (conjugate point, margin \
+                 {margin:.3e}); a real rod would snap to another shape"
+            )
+        })
+    }
 }
 
 /// Tip position and rotation rows of a pose.
@@ -190,6 +237,24 @@ pub fn table(report: &SolveJson) -> String {
             "warning      Magnus step {} exceeds the convergence bound: ∫‖X‖ds = {:.3} > π",
             w.step, w.integral
         );
+    }
+    match (report.stability.stable, report.stability.stability_margin) {
+        (Some(stable), Some(m)) => {
+            let _ = writeln!(
+                out,
+                "stability    {} (margin {m:.4}: smallest real eigenvalue of B_u(s); positive ⟺ \
+                 stable{})",
+                if stable { "stable" } else { "UNSTABLE" },
+                if report.stability.stability_conservative == Some(false) {
+                    "; tip moment: a divergence test only"
+                } else {
+                    ""
+                }
+            );
+        }
+        _ => {
+            let _ = writeln!(out, "stability    not tested (--stability off)");
+        }
     }
     let [fx, fy, fz] = report.tip_force;
     let [mx, my, mz] = report.tip_moment;

@@ -61,7 +61,8 @@ fn solve_reports_shape_jacobian_compliance_and_stability() {
         &matrix(&dp["compliance"], 6, 6),
     );
     assert!(ec < 1e-5, "BVP-FD vs DP compliance: {ec:.2e}");
-    // A tip moment: the stability test does not apply.
+    // A tip moment: the stability test runs and says the loads are not conservative; with
+    // --stability off it is not run.
     let m = json(&run(&[
         "ctr",
         "solve",
@@ -73,8 +74,25 @@ fn solve_reports_shape_jacobian_compliance_and_stability() {
         "--jacobian",
         "none",
     ]));
-    assert_eq!(m["stable"], Value::Null);
+    assert_eq!(m["stable"], Value::Bool(true));
+    assert_eq!(m["stability_conservative"], Value::Bool(false));
+    assert!(m["stability_margin"].as_f64().unwrap() > 0.0);
     assert!(m.get("jacobian").is_none());
+    assert_eq!(m["unknowns"].as_array().unwrap().len(), 5);
+    let off = json(&run(&[
+        "ctr",
+        "solve",
+        &r,
+        "--q",
+        Q,
+        "--jacobian",
+        "none",
+        "--stability",
+        "off",
+    ]));
+    assert_eq!(off["stable"], Value::Null);
+    assert_eq!(off["stability_margin"], Value::Null);
+    assert_eq!(off["settings"]["stability"], Value::from("off"));
     // The paper's fixed-step setting is one flag away and close to the accurate default.
     let ab4 = json(&run(&[
         "ctr",

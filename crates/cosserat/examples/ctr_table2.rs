@@ -42,14 +42,14 @@ fn main() {
             .and_then(|_| reference.compute(JacobianMethod::DerivativePropagation, q, &w));
         match solved {
             Ok(r) => {
-                if r.solution.stable == Some(false) {
+                if r.solution.stable() == Some(false) {
                     unstable += 1;
                 }
                 refs.push(Some(Reference {
                     tip: r.solution.world_from_tip.translation.vector,
                     jc: r.sensitivities.tip.stacked(),
                     unknowns: r.solution.unknowns.clone(),
-                    stable: r.solution.stable != Some(false),
+                    stable: r.solution.stable() != Some(false),
                 }))
             }
             Err(_) => refs.push(None),

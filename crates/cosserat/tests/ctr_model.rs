@@ -4,7 +4,8 @@
 //! central BVP differences, symmetry of `∂p/∂f`, and typed errors for invalid input.
 
 use cosserat::ctr::{
-    CtrError, CtrModel, CtrOptions, CtrRobot, CtrSolver, Tube, table2_configurations,
+    CtrError, CtrModel, CtrOptions, CtrRobot, CtrSolver, Tube, compliance_test,
+    table2_configurations,
 };
 use cosserat::fixtures::{CTR_TRAJECTORY_CENTRE, ctr_trajectory};
 use cosserat::jacobian::{
@@ -419,20 +420,27 @@ fn position_compliance_is_symmetric_under_a_pure_force() {
     let asym = (a - a.transpose()).norm() / a.norm();
     assert!(asym < 1e-6, "asymmetry {asym:e}");
     // This equilibrium (large relative rotations under a lateral, partly compressive force) is
-    // on an unstable branch: ∂p/∂f has a negative eigenvalue (about −0.065 m/N).
-    assert_eq!(r.solution.stable, Some(false));
+    // on an unstable branch: ∂p/∂f has a negative eigenvalue (about −0.065 m/N), and the full
+    // conjugate-point test agrees.
+    assert_eq!(compliance_test(&r.sensitivities.tip, &w), Some(false));
+    assert_eq!(r.solution.stable(), Some(false));
+    assert!(r.solution.stability.unwrap().margin < 0.0);
     // A moderate configuration under the same force is stable.
     let q = [0.0, 0.5, -0.5, -0.23, -0.13, -0.04];
     solver.reset();
     let r = solver
         .compute(JacobianMethod::DerivativePropagation, &q, &w)
         .unwrap();
-    assert_eq!(r.solution.stable, Some(true));
-    // A tip moment: the test does not apply.
+    assert_eq!(r.solution.stable(), Some(true));
+    assert_eq!(compliance_test(&r.sensitivities.tip, &w), Some(true));
+    // A tip moment: the compliance test does not apply; the conjugate-point test runs and says
+    // that the loads are not conservative.
     let r = solver
         .compute(JacobianMethod::DerivativePropagation, &q, &load())
         .unwrap();
-    assert_eq!(r.solution.stable, None);
+    assert_eq!(compliance_test(&r.sensitivities.tip, &load()), None);
+    let s = r.solution.stability.unwrap();
+    assert!(!s.conservative && s.stable, "{s:?}");
 }
 
 #[test]
@@ -520,7 +528,7 @@ fn quasi_newton_forward_path_matches_full_newton() {
         let b = full.solve(&q, &w).unwrap();
         let dp = (a.world_from_tip.translation.vector - b.world_from_tip.translation.vector).norm();
         assert!(dp < 1e-10, "step {k}: {dp:e}");
-        assert_eq!(a.stable, b.stable);
+        assert_eq!(a.stable(), b.stable());
     }
     let q = [0.04, 0.5, -0.5, -0.242, -0.15, -0.05];
     let again = fast.solve(&q, &w).unwrap();

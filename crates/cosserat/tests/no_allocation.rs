@@ -133,7 +133,7 @@ fn warm_ctr_solves_and_computes_allocate_nothing() {
             "{}: {n} allocations in 40 warm CTR calls",
             integrator.name()
         );
-        assert_eq!(solution.stable, Some(true));
+        assert_eq!(solution.stable(), Some(true));
     }
 }
 

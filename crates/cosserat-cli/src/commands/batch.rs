@@ -2,11 +2,11 @@
 //! (the control-loop case), one JSON object out per line in.
 
 use crate::args::BatchArgs;
-use crate::output::{self, StatsJson};
+use crate::output::{self, StabilityJson, StatsJson};
 use crate::scenario::{Scenario, WrenchSpec};
 use crate::{compliance, solvers};
 use anyhow::{Context, Result};
-use cosserat::jacobian::RodModel;
+use cosserat::jacobian::{RodModel, RodStability};
 use cosserat::{RodSolver, SolveError};
 use serde::{Deserialize, Serialize};
 use std::io::{BufRead, Write};
@@ -39,6 +39,8 @@ struct SolvedLine {
     /// Tip compliance (6 × 6 rows), with `--compliance`.
     #[serde(skip_serializing_if = "Option::is_none")]
     compliance: Option<[[f64; 6]; 6]>,
+    #[serde(flatten)]
+    stability: StabilityJson,
 }
 
 /// An error object in place of an output line.
@@ -74,6 +76,8 @@ pub struct BatchSummary {
     pub failed: usize,
     /// Lines rescued by load continuation.
     pub continued: usize,
+    /// Converged lines whose equilibrium the stability test found unstable.
+    pub unstable: usize,
     /// Solver seconds per converged line, in input order.
     pub solve_seconds: Vec<f64>,
 }
@@ -95,11 +99,12 @@ impl BatchSummary {
         };
         let total: f64 = t.iter().sum();
         format!(
-            "batch: {} lines, {} converged ({} by load continuation), {} failed to converge, \
-             {} malformed; median solve {:.1} µs, total solver time {:.3} s",
+            "batch: {} lines, {} converged ({} by load continuation, {} unstable), {} failed to \
+             converge, {} malformed; median solve {:.1} µs, total solver time {:.3} s",
             self.lines,
             self.converged,
             self.continued,
+            self.unstable,
             self.failed,
             self.malformed,
             median * 1e6,
@@ -117,6 +122,11 @@ pub fn run(args: &BatchArgs, out: &mut dyn Write) -> Result<BatchSummary> {
         Some(method) => Some(compliance::Engine::new(method, &settings, &model, &[])?),
         None => None,
     };
+    let mut stability = if args.solver.stability.on() {
+        Some(RodStability::new(&model)?)
+    } else {
+        None
+    };
     let file = std::fs::File::open(&args.loads)
         .with_context(|| format!("cannot read loads {}", args.loads.display()))?;
     let reader = std::io::BufReader::new(file);
@@ -129,7 +139,14 @@ pub fn run(args: &BatchArgs, out: &mut dyn Write) -> Result<BatchSummary> {
             continue;
         }
         summary.lines += 1;
-        let json = match solve_line(solver.as_mut(), engine.as_mut(), &text, line, &mut summary) {
+        let json = match solve_line(
+            solver.as_mut(),
+            engine.as_mut(),
+            stability.as_mut(),
+            &text,
+            line,
+            &mut summary,
+        ) {
             Ok(solved) => serde_json::to_string(&solved)?,
             Err(error) => serde_json::to_string(&ErrorLine {
                 line,
@@ -146,6 +163,7 @@ pub fn run(args: &BatchArgs, out: &mut dyn Write) -> Result<BatchSummary> {
 fn solve_line(
     solver: &mut dyn RodSolver,
     compliance: Option<&mut compliance::Engine<'_>>,
+    stability: Option<&mut RodStability<'_>>,
     text: &str,
     line: usize,
     summary: &mut BatchSummary,
@@ -176,10 +194,23 @@ fn solve_line(
         solver.reset();
     }
     let start = Instant::now();
-    let result = solver.solve(&wrench);
+    let result = solver.solve(&wrench).and_then(|stats| {
+        let test = match stability {
+            Some(t) => Some(t.test(solver, &wrench)?),
+            None => None,
+        };
+        Ok((stats, test))
+    });
     let mut solve_seconds = start.elapsed().as_secs_f64();
     match result {
-        Ok(stats) => {
+        Ok((stats, test)) => {
+            let stability: StabilityJson = test.into();
+            if stability.stable == Some(false) {
+                summary.unstable += 1;
+                if let Some(w) = stability.warning(&format!("line {line}")) {
+                    eprintln!("{w}");
+                }
+            }
             let compliance = match compliance {
                 Some(engine) => {
                     let start = Instant::now();
@@ -216,6 +247,7 @@ fn solve_line(
                 force: load.force,
                 moment: load.moment,
                 compliance,
+                stability,
             })
         }
         Err(e) => {

@@ -202,6 +202,7 @@ pub fn ctr(args: &BenchCtrArgs, out: &mut dyn Write) -> Result<()> {
         integrator: args.integrator,
         step: args.step,
         tolerance: args.tolerance,
+        stability: crate::args::StabilityArg::Off,
     })?;
     if settings.step.is_some() {
         options.newton = CtrOptions::paper(options.integrator).newton;

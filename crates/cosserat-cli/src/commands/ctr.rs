@@ -35,6 +35,8 @@ pub struct CtrSettings {
     pub tolerance: Option<f64>,
     /// `dp`, `ivp-fd`, `bvp-fd` or `none`.
     pub jacobian: &'static str,
+    /// `on` or `off`.
+    pub stability: &'static str,
 }
 
 /// Validates the arguments into library options and the settings' description.
@@ -78,6 +80,7 @@ pub fn options(args: &CtrSolverArgs) -> Result<(CtrOptions, CtrSettings, Option<
     };
     let options = CtrOptions {
         integrator,
+        stability_check: args.stability.on(),
         ..CtrOptions::default()
     };
     Ok((
@@ -87,6 +90,7 @@ pub fn options(args: &CtrSolverArgs) -> Result<(CtrOptions, CtrSettings, Option<
             step,
             tolerance,
             jacobian,
+            stability: if args.stability.on() { "on" } else { "off" },
         },
         method,
     ))
@@ -157,8 +161,24 @@ struct CtrSolveJson {
     iterations: usize,
     residual_norm: f64,
     solve_seconds: f64,
-    /// `true`/`false` under a pure tip force; `null` where the test does not apply.
+    /// The conjugate-point test; `null` with `--stability off`.
     stable: Option<bool>,
+    /// Smallest real eigenvalue of the cut robot's shooting Jacobian B_u(s) (positive ⟺
+    /// stable); `null` with `--stability off`.
+    stability_margin: Option<f64>,
+    /// Where det B_u(s) is smallest (m).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    stability_arc_length: Option<f64>,
+    /// Whether the loads are conservative (no tip moment), so `stable` is the energy
+    /// criterion; under a tip moment it is a divergence test only.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    stability_conservative: Option<bool>,
+    /// Where the cold solve's quasi-static path jumped to another branch (path parameter:
+    /// rotations in (0, 1], then the wrench in (1, 2]); `null` if it did not.
+    snapped: Option<f64>,
+    /// The base unknowns y_u = (u₁ₓ, u₁ᵧ, u₁z, u₂z … u_nz)(0) (1/m): `--unknowns` or a batch
+    /// line's `"unknowns"` starts from them.
+    unknowns: Vec<f64>,
     tip_arc_length: f64,
     tip_position: [f64; 3],
     tip_rotation: [[f64; 3]; 3],
@@ -220,7 +240,12 @@ fn solve_one(
         iterations: solution.report.iterations,
         residual_norm: solution.report.residual_norm,
         solve_seconds,
-        stable: solution.stable,
+        stable: solution.stable(),
+        stability_margin: solution.stability.map(|s| s.margin),
+        stability_arc_length: solution.stability.map(|s| s.arc_length),
+        stability_conservative: solution.stability.map(|s| s.conservative),
+        snapped: solution.snapped,
+        unknowns: solution.unknowns.clone(),
         tip_arc_length: solution.tip_arc_length,
         tip_position,
         tip_rotation,
@@ -233,11 +258,20 @@ fn solve_one(
 
 fn warn_if_unstable(report: &CtrSolveJson) {
     if report.stable == Some(false) {
-        eprintln!(
-            "warning: configuration {:?}: the equilibrium is unstable (a negative eigenvalue of \
-             the tip's ∂p/∂f); the robot would snap to another branch",
-            report.q
-        );
+        let margin = report.stability_margin.unwrap_or(f64::NAN);
+        if report.stability_conservative == Some(false) {
+            eprintln!(
+                "warning: configuration {:?}: a conjugate point (margin {margin:.3e}) under a \
+                 tip moment: the equilibrium is at or past a divergence (static bifurcation)",
+                report.q
+            );
+        } else {
+            eprintln!(
+                "warning: configuration {:?}: the equilibrium is unstable (conjugate point, \
+                 margin {margin:.3e}); the robot would snap to another branch",
+                report.q
+            );
+        }
     }
 }
 
@@ -292,12 +326,22 @@ fn table(name: &str, settings: &CtrSettings, r: &CtrSolveJson) -> String {
         r.iterations,
         r.residual_norm,
         r.solve_seconds * 1e6,
-        match r.stable {
-            Some(true) => "yes",
-            Some(false) => "NO",
-            None => "n/a (tip moment)",
+        match (r.stable, r.stability_conservative) {
+            (Some(true), Some(false)) => "yes (no divergence; tip moment: not an energy test)",
+            (Some(true), _) => "yes",
+            (Some(false), _) => "NO",
+            (None, _) => "not tested (--stability off)",
         }
     );
+    if let Some(m) = r.stability_margin {
+        let _ = writeln!(
+            out,
+            "stability    margin {m:.4} (smallest real eigenvalue of B_u(s); positive ⟺ stable)"
+        );
+    }
+    if let Some(t) = r.snapped {
+        let _ = writeln!(out, "path         snapped at path parameter {t:.4}");
+    }
     let [x, y, z] = r.tip_position;
     let _ = writeln!(
         out,

@@ -5,7 +5,7 @@ use crate::output::{self, SampleJson, SolveJson};
 use crate::scenario::Scenario;
 use crate::{compliance, solvers};
 use anyhow::{Context, Result, bail};
-use cosserat::jacobian::RodModel;
+use cosserat::jacobian::{RodModel, RodStability};
 use std::time::Instant;
 
 /// The arc lengths asked for by `--samples K` or `--at s1,s2,…`, validated against the rod.
@@ -37,12 +37,17 @@ pub fn run(args: &SolveArgs) -> Result<String> {
     let (settings, mut solver) = solvers::from_args(&args.solver, rod)?;
     let start = Instant::now();
     let stats = solver.solve_from_straight(&scenario.tip_load)?;
+    let model = RodModel::new(rod.clone());
+    let stability = if args.solver.stability.on() {
+        Some(RodStability::new(&model)?.test(solver.as_ref(), &scenario.tip_load)?)
+    } else {
+        None
+    };
     let solve_seconds = start.elapsed().as_secs_f64();
     let mut samples: Vec<SampleJson> = solver.samples(&at)?.iter().map(Into::into).collect();
     let (tip_position, tip_rotation) = output::tip_parts(&solver.world_from_tip());
     let (mut compliance, mut compliance_seconds) = (None, None);
     if let Some(method) = args.compliance {
-        let model = RodModel::new(rod.clone());
         let mut engine = compliance::Engine::new(method, &settings, &model, &at)?;
         let start = Instant::now();
         let result = engine.compute(solver.as_ref(), &scenario.tip_load, &at)?;
@@ -64,8 +69,15 @@ pub fn run(args: &SolveArgs) -> Result<String> {
         compliance,
         compliance_method: args.compliance.map(|c| c.name()),
         compliance_seconds,
+        stability: stability.into(),
         samples,
     };
+    if let Some(w) = report
+        .stability
+        .warning(&format!("scenario {}", scenario.name))
+    {
+        eprintln!("{w}");
+    }
     if let Some(path) = &args.csv {
         std::fs::write(path, output::csv(&report.samples))
             .with_context(|| format!("cannot write {}", path.display()))?;

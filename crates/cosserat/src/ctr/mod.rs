@@ -28,4 +28,4 @@ pub use error::CtrError;
 pub use model::CtrModel;
 pub use robot::{CtrRobot, Tube};
 pub use sample::table2_configurations;
-pub use solver::{CtrJacobians, CtrOptions, CtrSample, CtrSolution, CtrSolver, stability};
+pub use solver::{CtrJacobians, CtrOptions, CtrSample, CtrSolution, CtrSolver, compliance_test};

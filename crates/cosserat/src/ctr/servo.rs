@@ -20,7 +20,7 @@
 //! (`s_β` the insertion scale, so that radians and metres are weighted alike), until
 //! `‖e‖ ≤ tolerance`. Joint limits: a β that would leave its validity interval (shrunk by
 //! [`ServoOptions::joint_margin`]) is frozen and the step recomputed without it; if the step is
-//! still invalid (or the new equilibrium fails the [`super::stability`] test, or the solve fails)
+//! still invalid (or the new equilibrium fails the stability test ([`crate::jacobian::stability`]), or the solve fails)
 //! it is halved. The loop never leaves the valid, stable set.
 
 use super::{CtrError, CtrRobot, CtrSolver};
@@ -192,7 +192,7 @@ pub fn servo_v(
     let mut r = solver.compute(JacobianMethod::DerivativePropagation, &q, wrench)?;
     let start = r.solution.world_from_tip.translation.vector;
     let mut steps = Vec::new();
-    let mut all_stable = r.solution.stable != Some(false);
+    let mut all_stable = r.solution.stable() != Some(false);
     let lambda2 = options.damping * options.damping;
     let mut d = DVector::from_element(nq, 1.0);
     for i in n..nq {
@@ -246,7 +246,7 @@ pub fn servo_v(
                 if within_limits(robot, &trial, options.joint_margin) {
                     let saved = solver.unknowns().to_vec();
                     match solver.compute(JacobianMethod::DerivativePropagation, &trial, wrench) {
-                        Ok(nr) if nr.solution.stable != Some(false) => {
+                        Ok(nr) if nr.solution.stable() != Some(false) => {
                             q = trial;
                             r = nr;
                             moved = true;
@@ -264,7 +264,7 @@ pub fn servo_v(
             }
             p = r.solution.world_from_tip.translation.vector;
         }
-        all_stable &= r.solution.stable != Some(false);
+        all_stable &= r.solution.stable() != Some(false);
         let ell = robot.tip_arc_length(&q);
         let m = options.shape_points.max(2);
         let arc_lengths: Vec<f64> = (0..m).map(|k| ell * k as f64 / (m - 1) as f64).collect();
@@ -276,7 +276,7 @@ pub fn servo_v(
             on_path,
             q: q.clone(),
             iterations,
-            stable: r.solution.stable,
+            stable: r.solution.stable(),
             backbone: shape
                 .iter()
                 .map(|s| s.world_from_body.translation.vector)

@@ -5,7 +5,7 @@ use super::{CtrError, CtrModel};
 use crate::jacobian::integrate::{IntegratorWorkspace, LieSystem};
 use crate::jacobian::{
     FiniteDifference, Integrator, JacobianMethod, JacobianOptions, JacobianResult, JacobianSolver,
-    Point, PointSensitivity, RobotModel, ShootingJacobian,
+    Point, PointSensitivity, RobotModel, ShootingJacobian, Stability,
 };
 use crate::solver::NewtonOptions;
 use crate::solver::newton::NewtonReport;
@@ -26,8 +26,9 @@ pub struct CtrOptions {
     /// Arc lengths (besides the tip) at which [`CtrSolver::compute`] also returns `J^s`, `C^s`
     /// and `∂p/∂q`; they must lie in `[0, β₁ + L₁]` for every configuration solved.
     pub arc_lengths: Vec<f64>,
-    /// Whether [`CtrSolver::solve`] also runs the stability test (one extra derivative-
-    /// propagation pass for the compliance; default true).
+    /// Whether every solve also runs the elastic-stability test ([`crate::jacobian::stability`],
+    /// default true): in the derivative-propagation pass of a compute by that method (no extra
+    /// pass), else one extra pass with the unknowns' sensitivities.
     pub stability_check: bool,
     /// Whether warm solves first try the quasi-Newton forward path (default true): from a
     /// prediction by the last solutions along the trajectory, plain IVP passes only, with the
@@ -112,9 +113,20 @@ pub struct CtrSolution {
     pub world_from_tip: IsometryMatrix3<f64>,
     /// How the Newton solve ended and what it cost.
     pub report: NewtonReport,
-    /// The stability test (see [`stability`]): `Some(false)` proves the equilibrium unstable;
-    /// `None` where it does not apply (a tip moment) or was not run.
-    pub stable: Option<bool>,
+    /// The elastic-stability test ([`crate::jacobian::stability`]: the conjugate-point
+    /// criterion); `None` when it was not run ([`CtrOptions::stability_check`] off).
+    pub stability: Option<Stability>,
+    /// Where a cold solve's quasi-static path ([`CtrSolver::solve_from_straight`]) crossed a
+    /// fold and jumped to another branch: the path parameter `t ∈ (0, 2]` of the first jump
+    /// (rotations for `t ≤ 1`, then the wrench); `None` on a continuous path or a warm solve.
+    pub snapped: Option<f64>,
+}
+
+impl CtrSolution {
+    /// The stability flag: `Some(true)` when the test ran and found no conjugate point.
+    pub fn stable(&self) -> Option<bool> {
+        self.stability.map(|s| s.stable)
+    }
 }
 
 impl CtrSolution {
@@ -132,7 +144,8 @@ impl CtrSolution {
                 residual_evaluations: 0,
                 jacobian_evaluations: 0,
             },
-            stable: None,
+            stability: None,
+            snapped: None,
         }
     }
 }
@@ -175,13 +188,15 @@ pub struct CtrSample {
     pub present: Vec<bool>,
 }
 
-/// The stability test under a pure tip force: `A = ∂p/∂f` (the translational block of `C^s` at
+/// A cheaper, one-sided signal (the solutions' flag comes from the full test,
+/// [`crate::jacobian::stability`]): under a pure tip force `A = ∂p/∂f` (the translational block of `C^s` at
 /// the tip, `position_compliance` columns `f_x, f_y, f_z`) is symmetric at an equilibrium of a
 /// conservative load (it is the inverse of a reduced Hessian of the potential energy); a negative
 /// eigenvalue of its symmetric part proves the equilibrium unstable. Returns `None` when the tip
 /// moment is not zero (the test does not apply), `Some(false)` when the smallest eigenvalue is
 /// below `−1e-9 × ‖A‖`, else `Some(true)` (no instability detected).
-pub fn stability(tip: &PointSensitivity, wrench: &Wrench) -> Option<bool> {
+/// It cannot see torsional snapping.
+pub fn compliance_test(tip: &PointSensitivity, wrench: &Wrench) -> Option<bool> {
     if wrench.moment != Vector3::zeros() {
         return None;
     }
@@ -208,7 +223,7 @@ pub fn stability(tip: &PointSensitivity, wrench: &Wrench) -> Option<bool> {
 /// let w = Wrench::new(Vector3::new(0.0, 0.0, -0.1), Vector3::zeros());
 /// let r = solver.compute(JacobianMethod::DerivativePropagation, &q, &w)?;
 /// assert_eq!(r.sensitivities.tip.jacobian.shape(), (6, 6));
-/// assert_eq!(r.solution.stable, Some(true));
+/// assert_eq!(r.solution.stable(), Some(true));
 /// # Ok::<(), cosserat::ctr::CtrError>(())
 /// ```
 #[derive(Debug)]
@@ -548,7 +563,8 @@ impl<'m> CtrSolver<'m> {
     /// A solver for `model` with validated `options`, starting from the straight,
     /// torsion-free guess.
     pub fn new(model: &'m CtrModel, options: CtrOptions) -> Result<Self, CtrError> {
-        let js = JacobianSolver::new(model, options.jacobian_options())?;
+        let mut js = JacobianSolver::new(model, options.jacobian_options())?;
+        js.set_stability_test(options.stability_check);
         Ok(Self {
             model,
             pass: ShapePass::new(model),
@@ -635,17 +651,12 @@ impl<'m> CtrSolver<'m> {
     ) -> Result<(), CtrError> {
         self.model.robot().validate_configuration(q)?;
         let (report, tip) = self.forward(q, w, false)?;
-        out.stable = if self.options.stability_check && w.moment == Vector3::zeros() {
-            self.js.jacobian_at_solution_into(
-                JacobianMethod::DerivativePropagation,
-                q,
-                w,
-                &mut self.dp,
-            )?;
-            stability(&self.dp.tip, w)
+        out.stability = if self.options.stability_check {
+            Some(self.js.stability_at_solution(q, w)?)
         } else {
             None
         };
+        out.snapped = None;
         out.world_from_tip = match tip {
             Some(t) => t,
             None => self.tip_pose(q, w)?,
@@ -763,8 +774,14 @@ impl<'m> CtrSolver<'m> {
                 self.js.propagated_boundary_solution(),
             );
         }
+        let stability = match out.sensitivities.stability {
+            Some(st) if self.options.stability_check => Some(st),
+            _ if self.options.stability_check => Some(self.js.stability_at_solution(q, w)?),
+            _ => None,
+        };
         let s = &mut out.solution;
-        s.stable = stability(&out.sensitivities.tip, w);
+        s.stability = stability;
+        s.snapped = None;
         s.unknowns.clear();
         s.unknowns.extend_from_slice(self.js.unknowns());
         s.tip_arc_length = self.model.robot().tip_arc_length(q);

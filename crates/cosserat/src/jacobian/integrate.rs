@@ -222,6 +222,11 @@ pub(crate) trait LieSystem {
         omega: &mut Vector3<f64>,
         dx: &mut [f64],
     );
+
+    /// Called after every accepted step with the new point `(s, R, x)` (default: nothing).
+    fn accepted(&mut self, s: f64, rotation: &Matrix3<f64>, x: &[f64]) {
+        let _ = (s, rotation, x);
+    }
 }
 
 /// Why an integration failed.
@@ -429,6 +434,7 @@ impl IntegratorWorkspace {
             *rotation = r_new;
             x.copy_from_slice(&self.x_new);
             self.steps += 1;
+            sys.accepted(s + h, rotation, x);
         }
         finite(rotation, x)
     }
@@ -493,6 +499,7 @@ impl IntegratorWorkspace {
                 *rotation *= so3::exp_matrix(&theta);
             }
             self.steps += 1;
+            sys.accepted(s + h, rotation, x);
         }
         finite(rotation, x)
     }
@@ -552,6 +559,7 @@ impl IntegratorWorkspace {
                 *rotation = r_new;
                 x.copy_from_slice(&self.x_new);
                 self.steps += 1;
+                sys.accepted(s, rotation, x);
                 if !last {
                     self.last_adaptive_step = h;
                 }

@@ -52,12 +52,14 @@ pub mod model;
 mod propagation;
 pub mod rod;
 mod solve;
+pub mod stability;
 
 pub use check::{PartialsCheck, check_model_partials};
 pub use integrate::Integrator;
 pub use model::{BasePartials, Partials, Point, RobotModel};
-pub use rod::{RodModel, rod_compliance};
+pub use rod::{RodModel, RodStability, rod_compliance};
 pub use solve::JacobianSolver;
+pub use stability::Stability;
 
 use crate::ModelError;
 use crate::solver::NewtonOptions;
@@ -254,6 +256,9 @@ pub struct JacobianResult {
     pub samples: Vec<PointSensitivity>,
     /// The solved unknown base states `y_u`.
     pub unknowns: Vec<f64>,
+    /// The stability test ([`stability`]), which derivative propagation runs in the same pass;
+    /// `None` for the finite-difference methods.
+    pub stability: Option<Stability>,
     /// What it cost.
     pub stats: JacobianStats,
 }
@@ -265,6 +270,7 @@ impl JacobianResult {
             tip: PointSensitivity::empty(),
             samples: Vec::new(),
             unknowns: Vec::new(),
+            stability: None,
             stats: JacobianStats {
                 method: JacobianMethod::DerivativePropagation,
                 ivp_integrations: 0,

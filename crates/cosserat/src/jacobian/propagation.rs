@@ -33,6 +33,7 @@
 
 use super::integrate::{IntegrationFailure, Integrator, IntegratorWorkspace, LieSystem};
 use super::model::{BasePartials, Partials, Point, RobotModel};
+use super::stability::{Stability, StabilityTrack};
 use crate::{ModelError, Wrench};
 use cosserat_lie::Twist;
 use nalgebra::{DMatrix, IsometryMatrix3, Matrix3, Rotation3, Translation3, Vector3, Vector6};
@@ -154,6 +155,43 @@ impl Layout {
     fn v(&self, r: usize, j: usize) -> usize {
         self.v_offset() + r * self.stride() + j
     }
+    /// The propagated column of unknown u.
+    fn unknown_column(&self, u: usize) -> usize {
+        match self.columns {
+            Columns::All => self.nq + self.nw + u,
+            _ => u,
+        }
+    }
+}
+
+/// `B_u(s) = (∂b/∂y) V_u + (∂b/∂g) E_u` of the robot cut at the current point into
+/// `track.bu`, recorded at s (the stability test, [`super::stability`]).
+#[allow(clippy::too_many_arguments)]
+fn observe_cut<M: RobotModel + ?Sized>(
+    model: &M,
+    layout: Layout,
+    at: &Point<'_>,
+    x: &[f64],
+    bp: &mut Partials,
+    track: &mut StabilityTrack,
+) {
+    let (n, m) = (layout.n, layout.m);
+    bp.clear();
+    model.residual_partials(at, bp);
+    for r in 0..m {
+        for u in 0..m {
+            let j = layout.unknown_column(u);
+            let mut acc = 0.0;
+            for c in 0..n {
+                acc += bp.wrt_state[(r, c)] * x[layout.v(c, j)];
+            }
+            for c in 0..6 {
+                acc += bp.wrt_pose[(r, c)] * x[layout.e(c, j)];
+            }
+            track.bu[r * m + u] = acc;
+        }
+    }
+    track.observe(at.s);
 }
 
 /// The result of one pass.
@@ -173,6 +211,8 @@ pub(crate) struct Shot {
     pub sample_poses: Vec<IsometryMatrix3<f64>>,
     /// E at the requested arc lengths (6 × columns each).
     pub sample_e: Vec<DMatrix<f64>>,
+    /// The stability test, if the pass tracked it.
+    pub stability: Option<Stability>,
 }
 
 impl Shot {
@@ -185,6 +225,7 @@ impl Shot {
             tip_e: DMatrix::zeros(6, 0),
             sample_poses: Vec::new(),
             sample_e: Vec::new(),
+            stability: None,
         }
     }
 
@@ -235,6 +276,8 @@ struct Rhs<'a, M: RobotModel + ?Sized> {
     xi_y: &'a mut DMatrix<f64>,
     /// `Ad_g ∂ξ/∂y`, 6 × n column-major.
     a: &'a mut Vec<f64>,
+    /// The stability test's partials of b and its track, when the pass runs it.
+    track: Option<(&'a mut Partials, &'a mut StabilityTrack)>,
 }
 
 fn pose_of(r: &Matrix3<f64>, p: Vector3<f64>) -> IsometryMatrix3<f64> {
@@ -247,6 +290,22 @@ fn adjoint_twist(g: &IsometryMatrix3<f64>, xi: &Twist) -> Vector6<f64> {
 }
 
 impl<M: RobotModel + ?Sized> LieSystem for Rhs<'_, M> {
+    fn accepted(&mut self, s: f64, r: &Matrix3<f64>, x: &[f64]) {
+        if let Some((bp, track)) = self.track.as_mut() {
+            let n = self.layout.n;
+            let pose = pose_of(r, Vector3::new(x[0], x[1], x[2]));
+            let at = Point {
+                segment: self.segment,
+                s,
+                state: &x[3..3 + n],
+                world_from_body: &pose,
+                actuators: self.actuators,
+                wrench: self.wrench,
+            };
+            observe_cut(self.model, self.layout, &at, x, bp, track);
+        }
+    }
+
     fn rhs(
         &mut self,
         s: f64,
@@ -393,6 +452,9 @@ pub(crate) struct Propagator<'m, M: RobotModel + ?Sized> {
     pub(crate) plain_passes: usize,
     /// Passes with sensitivities since creation.
     pub(crate) augmented_passes: usize,
+    /// Whether passes with the unknowns' sensitivities also run the stability test.
+    pub(crate) track_stability: bool,
+    track: StabilityTrack,
 }
 
 impl<'m, M: RobotModel + ?Sized> Propagator<'m, M> {
@@ -424,6 +486,8 @@ impl<'m, M: RobotModel + ?Sized> Propagator<'m, M> {
             y_minus: vec![0.0; n],
             plain_passes: 0,
             augmented_passes: 0,
+            track_stability: false,
+            track: StabilityTrack::default(),
         })
     }
 
@@ -542,6 +606,27 @@ impl<'m, M: RobotModel + ?Sized> Propagator<'m, M> {
             }
         }
 
+        let tracking = self.track_stability && cols > 0;
+        out.stability = None;
+        if tracking {
+            self.track.begin(m);
+            let at = Point {
+                segment: 0,
+                s: s_first,
+                state: &self.x[3..3 + n],
+                world_from_body: &g0,
+                actuators: q,
+                wrench: w,
+            };
+            observe_cut(
+                self.model,
+                layout,
+                &at,
+                &self.x,
+                &mut self.bp,
+                &mut self.track,
+            );
+        }
         let segments = self.breaks.len() - 1;
         let mut next_sample = 0;
         for seg in 0..segments {
@@ -576,6 +661,11 @@ impl<'m, M: RobotModel + ?Sized> Propagator<'m, M> {
                     fp: &mut self.fp,
                     xi_y: &mut self.xi_y,
                     a: &mut self.a,
+                    track: if tracking {
+                        Some((&mut self.bp, &mut self.track))
+                    } else {
+                        None
+                    },
                 };
                 self.ws
                     .advance(
@@ -652,6 +742,17 @@ impl<'m, M: RobotModel + ?Sized> Propagator<'m, M> {
                     }
                     out.b[(r, k)] = acc;
                 }
+            }
+            if tracking {
+                let first = layout.output_count() - m;
+                for r in 0..m {
+                    for u in 0..m {
+                        self.track.bu[r * m + u] = out.b[(r, first + u)];
+                    }
+                }
+                let tip_bu = std::mem::take(&mut self.track.bu);
+                out.stability = Some(self.track.finish(&tip_bu, w));
+                self.track.bu = tip_bu;
             }
         }
         if out.residual.iter().all(|v| v.is_finite()) {

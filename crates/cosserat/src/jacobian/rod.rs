@@ -214,3 +214,57 @@ pub fn rod_compliance(
     solver.set_unknowns(shooting.unknowns())?;
     solver.compute(method, &[0.0; 6], wrench)
 }
+
+/// The elastic-stability test ([`super::stability`]) of any rod solver's solution: the rod in
+/// the general model form, its shooting unknowns `u(0)` seeded with the solution's base
+/// curvature, and one pass with their sensitivities along s (fixed-step Dormand–Prince at
+/// `L / 64`, enough for the eigenvalues of `B_u` to ~1e-8). Allocation-free after the first call.
+///
+/// ```
+/// use cosserat::jacobian::{RodModel, RodStability};
+/// use cosserat::solver::collocation::{CollocationOptions, CollocationSolver};
+/// use cosserat::{CrossSection, Material, Rod, RodSolver, Wrench};
+/// use nalgebra::Vector3;
+///
+/// let rod = Rod::builder(0.2, CrossSection::solid(1e-3)?, Material::from_poisson(70e9, 0.3)?).build()?;
+/// let model = RodModel::new(rod.clone());
+/// let mut test = RodStability::new(&model)?;
+/// let mut solver = CollocationSolver::new(&rod, CollocationOptions::default())?;
+/// // Pulled sideways: stable.
+/// let w = Wrench::new(Vector3::new(0.5, 0.0, 0.0), Vector3::zeros());
+/// solver.solve(&w)?;
+/// assert!(test.test(&solver, &w)?.stable);
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
+#[derive(Debug)]
+pub struct RodStability<'m> {
+    solver: JacobianSolver<'m, RodModel>,
+}
+
+impl<'m> RodStability<'m> {
+    /// The test for `model`'s rod.
+    pub fn new(model: &'m RodModel) -> Result<Self, ModelError> {
+        let options = JacobianOptions {
+            integrator: super::Integrator::Rk45 {
+                step: model.rod().length() / 64.0,
+            },
+            ..JacobianOptions::default()
+        };
+        Ok(Self {
+            solver: JacobianSolver::new(model, options)?,
+        })
+    }
+
+    /// The stability of `rod_solver`'s current solution under `wrench` (the load it was solved
+    /// for; a world-frame tip moment makes the loads non-conservative, see
+    /// [`super::Stability::conservative`]).
+    pub fn test(
+        &mut self,
+        rod_solver: &dyn RodSolver,
+        wrench: &Wrench,
+    ) -> Result<super::Stability, SolveError> {
+        let u0 = rod_solver.sample(0.0)?.curvature;
+        self.solver.set_unknowns(u0.as_slice())?;
+        self.solver.stability_at_solution(&[0.0; 6], wrench)
+    }
+}

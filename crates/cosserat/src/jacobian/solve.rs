@@ -61,6 +61,10 @@ pub struct JacobianSolver<'m, M: RobotModel + ?Sized> {
     shot: Shot,
     full: Shot,
     probe: Shot,
+    /// The last stability pass.
+    cut: Shot,
+    /// Whether derivative propagation also runs the stability test (default true).
+    stability_test: bool,
     plus: Shot,
     minus: Shot,
     newton_ws: NewtonWorkspace,
@@ -177,6 +181,8 @@ impl<'m, M: RobotModel + ?Sized> JacobianSolver<'m, M> {
             shot: Shot::new(),
             full: Shot::new(),
             probe: Shot::new(),
+            cut: Shot::new(),
+            stability_test: true,
             plus: Shot::new(),
             minus: Shot::new(),
             newton_ws: NewtonWorkspace::new(m),
@@ -425,6 +431,37 @@ impl<'m, M: RobotModel + ?Sized> JacobianSolver<'m, M> {
         Ok(())
     }
 
+    /// Whether [`JacobianMethod::DerivativePropagation`] also runs the stability test in its
+    /// pass (default true; it costs a few percent of the pass).
+    pub fn set_stability_test(&mut self, on: bool) {
+        self.stability_test = on;
+    }
+
+    /// The stability test ([`super::stability`]) of the equilibrium that the current unknowns
+    /// solve (after [`Self::solve`]): one pass with the unknowns' sensitivities only.
+    pub fn stability_at_solution(
+        &mut self,
+        q: &[f64],
+        w: &Wrench,
+    ) -> Result<super::Stability, SolveError> {
+        self.check_inputs(q, w)?;
+        self.prop.track_stability = true;
+        let shot = self
+            .prop
+            .shoot(&self.unknowns, q, w, Columns::Unknowns, &[], &mut self.cut);
+        self.prop.track_stability = false;
+        shot.map_err(|e| shot_error(e, &self.unknowns))?;
+        self.cut
+            .stability
+            .ok_or_else(|| SolveError::DidNotConverge {
+                reason: Termination::NonFinite,
+                iterations: 0,
+                residual_norm: f64::NAN,
+                last_iterate: self.unknowns.clone(),
+                continuation_tried: false,
+            })
+    }
+
     /// The distal residual `b` of the last derivative-propagation pass (at the unknowns it was
     /// run from).
     pub(crate) fn propagated_residual(&self) -> &[f64] {
@@ -459,16 +496,18 @@ impl<'m, M: RobotModel + ?Sized> JacobianSolver<'m, M> {
         out: &mut JacobianResult,
     ) -> Result<(), SolveError> {
         let (nq, m) = (self.prop.nq, self.prop.m);
-        self.prop
-            .shoot(
-                &self.unknowns,
-                q,
-                w,
-                Columns::All,
-                &self.options.arc_lengths,
-                &mut self.full,
-            )
-            .map_err(|e| shot_error(e, &self.unknowns))?;
+        self.prop.track_stability = self.stability_test;
+        let shot = self.prop.shoot(
+            &self.unknowns,
+            q,
+            w,
+            Columns::All,
+            &self.options.arc_lengths,
+            &mut self.full,
+        );
+        self.prop.track_stability = false;
+        shot.map_err(|e| shot_error(e, &self.unknowns))?;
+        out.stability = self.full.stability;
         boundary_solve_into(
             &self.full.b,
             nq,
