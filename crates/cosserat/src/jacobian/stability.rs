@@ -101,8 +101,8 @@ impl StabilityTrack {
             self.det0 = det;
         }
         let ratio = det / self.det0;
-        // NaN compares false: a non-finite value is kept as the minimum.
-        if !(ratio >= self.min_ratio) {
+        // A non-finite value is kept as the minimum.
+        if ratio.is_nan() || ratio < self.min_ratio {
             self.min_ratio = ratio;
             self.min_s = s;
             self.at_min.copy_from_slice(&self.bu);
