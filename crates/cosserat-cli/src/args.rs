@@ -143,7 +143,8 @@ pub struct CtrSolveArgs {
 pub struct CtrBatchArgs {
     /// Robot file (TOML).
     pub robot: PathBuf,
-    /// Case lines: `{"q": [...], "wrench": [fx, fy, fz, lx, ly, lz]}` with optional `"reset": true`.
+    /// Case lines: `{"q": [...], "wrench": [fx, fy, fz, lx, ly, lz]}` with optional `"reset": true`
+    /// (the next solve is cold: the quasi-static path) and `"unknowns": [...]` (start from them).
     #[arg(long)]
     pub cases: PathBuf,
     /// Solver settings.
@@ -203,6 +204,27 @@ pub enum BenchCommand {
     /// Warm-started rates of a concentric-tube robot (forward solve; forward solve + J + C by
     /// derivative propagation) along smooth trajectories, with their accuracy.
     Ctr(BenchCtrArgs),
+    /// Cold solves of a concentric-tube robot (the quasi-static path from the aligned robot) on
+    /// random valid configurations, unloaded and loaded: time per solve (median, max),
+    /// failures, stability, snap-throughs, and the tip against a tight-tolerance reference.
+    CtrCold(BenchCtrColdArgs),
+}
+
+/// `cosserat bench ctr-cold`
+#[derive(Debug, Args)]
+pub struct BenchCtrColdArgs {
+    /// Robot file (TOML); the Jacobian paper's Table I robot when omitted.
+    #[arg(long)]
+    pub robot: Option<PathBuf>,
+    /// Random configurations per load case.
+    #[arg(long, default_value_t = 100)]
+    pub configurations: usize,
+    /// Seed of the random configurations and wrenches.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Solver settings (the `ctr solve` defaults unless given).
+    #[command(flatten)]
+    pub solver: CtrSolverArgs,
 }
 
 /// Which solver to use.

@@ -242,7 +242,7 @@ pub fn table(report: &SolveJson) -> String {
         (Some(stable), Some(m)) => {
             let _ = writeln!(
                 out,
-                "stability    {} (margin {m:.4}: smallest real eigenvalue of B_u(s); positive ⟺ \
+                "stability    {} (margin {m:.4}: min det B_u(s)/det B_u(0); positive ⟺ \
                  stable{})",
                 if stable { "stable" } else { "UNSTABLE" },
                 if report.stability.stability_conservative == Some(false) {

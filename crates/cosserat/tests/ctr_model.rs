@@ -408,6 +408,8 @@ fn position_compliance_is_symmetric_under_a_pure_force() {
     let model = table1();
     let w = Wrench::new(Vector3::new(0.1, -0.2, -0.15), Vector3::zeros());
     let mut solver = CtrSolver::new(&model, options(4e-3)).unwrap();
+    // Newton straight from the torsion-free guess (not the cold path).
+    solver.set_unknowns(&[0.0; 5]).unwrap();
     let r = solver
         .compute(JacobianMethod::DerivativePropagation, &Q, &w)
         .unwrap();
@@ -425,6 +427,20 @@ fn position_compliance_is_symmetric_under_a_pure_force() {
     assert_eq!(compliance_test(&r.sensitivities.tip, &w), Some(false));
     assert_eq!(r.solution.stable(), Some(false));
     assert!(r.solution.stability.unwrap().margin < 0.0);
+    // The cold solve's quasi-static path reaches a stable equilibrium there.
+    solver.reset();
+    let cold = solver
+        .compute(JacobianMethod::DerivativePropagation, &Q, &w)
+        .unwrap();
+    assert_eq!(cold.solution.stable(), Some(true), "{:?}", cold.solution);
+    let a: Matrix3<f64> = cold
+        .sensitivities
+        .tip
+        .position_compliance
+        .fixed_columns::<3>(0)
+        .into_owned();
+    assert!((a - a.transpose()).norm() / a.norm() < 1e-6);
+    assert_eq!(compliance_test(&cold.sensitivities.tip, &w), Some(true));
     // A moderate configuration under the same force is stable.
     let q = [0.0, 0.5, -0.5, -0.23, -0.13, -0.04];
     solver.reset();

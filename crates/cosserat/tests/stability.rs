@@ -37,21 +37,24 @@ fn axial(factor: f64, ei: f64, length: f64) -> Wrench {
     )
 }
 
-/// The margin of a straight column is `cos(L √(P/EI))` (the smallest eigenvalue of `B_u(L)`,
-/// a double one: both bending planes).
-fn expected_margin(factor: f64) -> f64 {
-    (0.5 * PI * factor.sqrt()).cos()
-}
-
+/// `det B_u(s)` of a straight column is `cos²(s √(P/EI))` (both bending planes; torsion
+/// contributes 1), so below Euler's load the margin is its value at the tip; above it, the two
+/// conjugate points come at once (the determinant touches zero without changing sign).
 fn check_side(label: &str, factor: f64, s: Stability) {
     assert_eq!(s.stable, factor < 1.0, "{label} at {factor} P_c: {s:?}");
     assert!(s.conservative);
-    let expected = expected_margin(factor);
-    assert!(
-        (s.margin - expected).abs() < 1e-4,
-        "{label} at {factor} P_c: margin {} vs cos(L√(P/EI)) = {expected}",
-        s.margin
-    );
+    if factor < 1.0 {
+        let expected = (0.5 * PI * factor.sqrt()).cos().powi(2);
+        assert!(
+            (s.margin - expected).abs() < 1e-6,
+            "{label} at {factor} P_c: margin {} vs cos²(L√(P/EI)) = {expected}",
+            s.margin
+        );
+        assert_eq!(s.conjugate_points, 0);
+    } else {
+        assert!(s.margin < 0.0, "{label}: {s:?}");
+        assert_eq!(s.conjugate_points, 2, "{label}: {s:?}");
+    }
 }
 
 #[test]
@@ -148,20 +151,31 @@ fn two_tube_snapping_threshold() {
         let model = CtrModel::new(robot);
         let mut solver = CtrSolver::new(&model, CtrOptions::default()).unwrap();
         let q = [0.0, PI, 0.0, 0.0];
+        // The untwisted equilibrium (no torsion anywhere): Newton from the torsion-free guess
+        // stays on it by symmetry.
+        solver.set_unknowns(&[0.0; 4]).unwrap();
         let r = solver.solve(&q, &Wrench::zero()).unwrap();
-        // The untwisted equilibrium: no torsion anywhere.
         assert!(
             r.unknowns[2].abs() < 1e-9 && r.unknowns[3].abs() < 1e-9,
-            "{:?}",
+            "{factor}: {:?}",
             r.unknowns
         );
+        if factor < 1.0 {
+            // Below the threshold the equilibrium is unique for every rotation: the cold
+            // solve's path reaches the same one.
+            solver.reset();
+            let cold = solver.solve(&q, &Wrench::zero()).unwrap();
+            let d = cold
+                .unknowns
+                .iter()
+                .zip(&r.unknowns)
+                .fold(0.0f64, |a, (x, y)| a.max((x - y).abs()));
+            assert!(d < 1e-6, "cold {:?} vs {:?}", cold.unknowns, r.unknowns);
+        }
         let s = r.stability.unwrap();
         assert_eq!(s.stable, factor < 1.0, "L√c = {factor} π/2: {s:?}");
-        let expected = (0.5 * PI * factor).cos();
-        assert!(
-            (s.margin - expected).abs() < 1e-3,
-            "L√c = {factor} π/2: margin {} vs cos(L√c) = {expected}",
-            s.margin
-        );
+        // One conjugate point past the threshold; close to it, the margin is small either way.
+        assert_eq!(s.conjugate_points, usize::from(factor > 1.0), "{s:?}");
+        assert!(s.margin.abs() < 0.1, "L√c = {factor} π/2: {s:?}");
     }
 }

@@ -284,6 +284,11 @@ pub fn solve(args: &CtrSolveArgs) -> Result<String> {
     let wrench = wrench_of(args.wrench.as_deref().unwrap_or(&[0.0; 6]))?;
     let model = CtrModel::new(robot.robot.clone());
     let mut solver = CtrSolver::new(&model, options)?;
+    if let Some(u) = &args.unknowns {
+        solver
+            .set_unknowns(u)
+            .context("--unknowns (u₁ₓ, u₁ᵧ, u₁z, u₂z … u_nz at s = 0, 1/m)")?;
+    }
     let report = solve_one(&mut solver, method, &args.q, &wrench, &at)?;
     warn_if_unstable(&report);
     Ok(match args.format {
@@ -336,7 +341,7 @@ fn table(name: &str, settings: &CtrSettings, r: &CtrSolveJson) -> String {
     if let Some(m) = r.stability_margin {
         let _ = writeln!(
             out,
-            "stability    margin {m:.4} (smallest real eigenvalue of B_u(s); positive ⟺ stable)"
+            "stability    margin {m:.4} (min over s of det B_u(s) / det B_u(0); positive ⟺ stable)"
         );
     }
     if let Some(t) = r.snapped {
@@ -372,6 +377,9 @@ struct CaseLine {
     wrench: Option<Vec<f64>>,
     #[serde(default)]
     reset: bool,
+    /// Start Newton from these base unknowns (a solution's `unknowns`): picks the branch.
+    #[serde(default)]
+    unknowns: Option<Vec<f64>>,
 }
 
 #[derive(Serialize)]
@@ -415,6 +423,11 @@ pub fn batch(args: &CtrBatchArgs, out: &mut dyn Write) -> Result<(usize, usize)>
                     .map_err(|e| ("invalid_configuration", format!("line {line}: {e}")))?;
                 if case.reset {
                     solver.reset();
+                }
+                if let Some(u) = &case.unknowns {
+                    solver
+                        .set_unknowns(u)
+                        .map_err(|e| ("malformed", format!("line {line}: unknowns: {e}")))?;
                 }
                 solve_one(&mut solver, method, &case.q, &w, &[]).map_err(|e| {
                     // The next line starts from the straight robot.

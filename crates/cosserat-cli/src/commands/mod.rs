@@ -2,6 +2,7 @@
 
 pub mod batch;
 pub mod bench;
+pub mod bench_cold;
 pub mod ctr;
 pub mod demo;
 pub mod solve;

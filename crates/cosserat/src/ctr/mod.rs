@@ -27,5 +27,5 @@ mod solver;
 pub use error::CtrError;
 pub use model::CtrModel;
 pub use robot::{CtrRobot, Tube};
-pub use sample::table2_configurations;
+pub use sample::{SplitMix64, random_configurations, table2_configurations};
 pub use solver::{CtrJacobians, CtrOptions, CtrSample, CtrSolution, CtrSolver, compliance_test};

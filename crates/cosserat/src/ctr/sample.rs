@@ -114,3 +114,54 @@ fn well_separated(robot: &CtrRobot, q: &[f64]) -> bool {
         len >= 1e-3 && (mm - mm.round()).abs() * 1e-3 > 1e-6
     })
 }
+
+/// The SplitMix64 generator (Steele, Lea & Flood 2014): a deterministic stream of uniform
+/// numbers in [0, 1) for reproducible random samples (no statistical claims beyond that).
+#[derive(Clone, Debug)]
+pub struct SplitMix64(u64);
+
+impl SplitMix64 {
+    /// A stream from `seed`.
+    pub fn new(seed: u64) -> Self {
+        Self(seed)
+    }
+
+    /// The next number in [0, 1) (53 random bits).
+    pub fn next_f64(&mut self) -> f64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^= z >> 31;
+        (z >> 11) as f64 / (1u64 << 53) as f64
+    }
+}
+
+/// `count` random valid configurations: `α_i` uniform in (−π, π], then, outermost tube first,
+/// `β_i` uniform on the interval the validity rules leave given the outer tubes' β (the rules of
+/// [`CtrRobot::validate_configuration`], no margin). Deterministic for a given `rng` state.
+pub fn random_configurations(
+    robot: &CtrRobot,
+    count: usize,
+    rng: &mut SplitMix64,
+) -> Vec<Vec<f64>> {
+    let n = robot.tube_count();
+    let tubes = robot.tubes();
+    (0..count)
+        .map(|_| {
+            let mut q = vec![0.0; 2 * n];
+            for a in q.iter_mut().take(n) {
+                *a = PI - 2.0 * PI * rng.next_f64();
+            }
+            for i in (0..n).rev() {
+                let (mut lo, mut hi) = (-tubes[i].straight_length, 0.0f64);
+                if i + 1 < n {
+                    hi = q[n + i + 1];
+                    lo = lo.max(q[n + i + 1] + tubes[i + 1].length() - tubes[i].length());
+                }
+                q[n + i] = lo + rng.next_f64() * (hi - lo).max(0.0);
+            }
+            q
+        })
+        .collect()
+}

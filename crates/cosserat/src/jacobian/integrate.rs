@@ -153,14 +153,20 @@ impl Default for Integrator {
 }
 
 impl Integrator {
-    /// The adaptive Dormand–Prince integrator with the given tolerances and a 100 000-step limit.
+    /// The adaptive Dormand–Prince integrator with the given tolerances and a limit of
+    /// [`Self::ADAPTIVE_MAX_STEPS`] steps per interval: a physical pass of a continuum robot
+    /// takes a few hundred even at 1e-12, while a wild Newton trial (a guess far from any
+    /// equilibrium) would otherwise crawl on with ever smaller steps instead of failing fast.
     pub fn adaptive(relative_tolerance: f64, absolute_tolerance: f64) -> Self {
         Integrator::AdaptiveDormandPrince {
             relative_tolerance,
             absolute_tolerance,
-            max_steps: 100_000,
+            max_steps: Self::ADAPTIVE_MAX_STEPS,
         }
     }
+
+    /// The step limit per interval of [`Self::adaptive`].
+    pub const ADAPTIVE_MAX_STEPS: usize = 5_000;
 
     /// A short name for tables.
     pub fn name(&self) -> &'static str {

@@ -744,15 +744,7 @@ impl<'m, M: RobotModel + ?Sized> Propagator<'m, M> {
                 }
             }
             if tracking {
-                let first = layout.output_count() - m;
-                for r in 0..m {
-                    for u in 0..m {
-                        self.track.bu[r * m + u] = out.b[(r, first + u)];
-                    }
-                }
-                let tip_bu = std::mem::take(&mut self.track.bu);
-                out.stability = Some(self.track.finish(&tip_bu, w));
-                self.track.bu = tip_bu;
+                out.stability = Some(self.track.finish(w));
             }
         }
         if out.residual.iter().all(|v| v.is_finite()) {

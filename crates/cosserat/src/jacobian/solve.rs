@@ -7,7 +7,7 @@ use super::{
     PointSensitivity, RobotModel, ShootingJacobian,
 };
 use crate::solver::newton::{self, NewtonReport, NewtonWorkspace, NonlinearSystem};
-use crate::solver::{CONTINUATION_SCHEDULE, Termination};
+use crate::solver::{CONTINUATION_SCHEDULE, NewtonOptions, Termination};
 use crate::{ModelError, SolveError, Wrench};
 use nalgebra::{DMatrix, IsometryMatrix3};
 
@@ -283,6 +283,22 @@ impl<'m, M: RobotModel + ?Sized> JacobianSolver<'m, M> {
                 continuation_tried: false,
             })
         }
+    }
+
+    /// One Newton solve of the BVP from the current unknowns with the Newton options `newton`
+    /// (instead of [`JacobianOptions::newton`]) and no load continuation: a step of a
+    /// continuation path. On failure the unknowns are the last iterate.
+    pub fn solve_once(
+        &mut self,
+        q: &[f64],
+        w: &Wrench,
+        newton: &NewtonOptions,
+    ) -> Result<NewtonReport, SolveError> {
+        self.check_inputs(q, w)?;
+        let saved = std::mem::replace(&mut self.options.newton, *newton);
+        let r = self.newton(q, w);
+        self.options.newton = saved;
+        r
     }
 
     /// Solves the BVP for actuators `q` and tip wrench `w`, warm-started from the current

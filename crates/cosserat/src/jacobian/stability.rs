@@ -20,19 +20,23 @@
 //! through zero. So the equilibrium is stable when no real eigenvalue of `B_u(s)` reaches zero
 //! on `[s₀, ℓ]`, and unstable past the first one that does.
 //!
-//! The pass evaluates `det B_u(s)` after every accepted integration step. A sign change of the
-//! determinant is a conjugate point of odd multiplicity; an even number at once (a symmetric
-//! cross-section under an axial load buckles in two planes at the same load, so `det` touches
-//! zero without changing sign) shows as negative real eigenvalues at the distal end or where
-//! the determinant is smallest, so the eigenvalues of `B_u` are taken at those two points.
+//! The pass evaluates `det B_u(s)` after every accepted integration step and counts the
+//! conjugate points: a sign change of the determinant between two steps is one of odd
+//! multiplicity. An even number at once — a symmetric cross-section under an axial load buckles
+//! in two planes at the same load, so the determinant touches zero without changing sign —
+//! shows at a local minimum of `|det B_u(s)|`: there the real eigenvalue of `B_u` nearest zero
+//! is compared on both sides, and a sign change without one of the determinant is counted as
+//! two. (`B_u` is not symmetric and its eigenvalues far from zero carry no verdict: a complex
+//! pair may meet on the negative real axis without any conjugate point.)
 //!
 //! # The margin
-//! [`Stability::margin`] is the smallest real eigenvalue of `B_u(s)` at the distal end and at the
-//! arc length where `det B_u(s) / det B_u(s₀)` is smallest ([`Stability::arc_length`]). `b` and
-//! `y_u` are the same physical quantities (the rod's and the CTR's are curvatures), so it is
-//! dimensionless and independent of units: 1 at `s₀`, `cos(L √(P/EI))` for a uniform straight
-//! cantilever under an axial compressive dead load P (zero at Euler's load), `cos(L √c)` for the
-//! untwisted two-tube robot at a relative rotation of π. Positive ⟺ stable.
+//! [`Stability::margin`] is the smallest value over s of `det B_u(s) / det B_u(s₀)`: 1 for a
+//! robot cut at its base, approaching 0 at a conjugate point, and made negative (its magnitude
+//! kept) when a conjugate point was counted. `b` and `y_u` are the same physical quantities (the
+//! rod's and the CTR's are curvatures), so it is dimensionless. For a uniform straight cantilever
+//! under an axial compressive dead load P it is `cos²(L √(P/EI))` (both bending planes); for the
+//! untwisted two-tube robot at a relative rotation of π it is proportional to `cos(L √c)`.
+//! Positive ⟺ stable. [`Stability::arc_length`] is where it is attained.
 //!
 //! # What it proves
 //! For conservative loads — tip and distributed dead forces — the test is the Jacobi condition of
@@ -50,20 +54,23 @@ use nalgebra::{DMatrix, SMatrix};
 /// The outcome of the stability test (see the module docs).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Stability {
-    /// No conjugate point on `[s₀, ℓ]`: `margin > 0`.
+    /// No conjugate point on `[s₀, ℓ]`.
     pub stable: bool,
-    /// The smallest real eigenvalue of `B_u(s)` at the distal end and at [`Self::arc_length`]
-    /// (dimensionless; positive ⟺ stable).
+    /// `min_s det B_u(s) / det B_u(s₀)`, negative (same magnitude) when a conjugate point was
+    /// counted: positive ⟺ stable (dimensionless).
     pub margin: f64,
-    /// Where `det B_u(s) / det B_u(s₀)` is smallest (m).
+    /// Where that minimum is attained (m).
     pub arc_length: f64,
-    /// That smallest determinant ratio (1 at s₀; ≤ 0 past a conjugate point of odd
-    /// multiplicity).
-    pub determinant_ratio: f64,
+    /// Conjugate points counted on `[s₀, ℓ]` (with multiplicity).
+    pub conjugate_points: usize,
     /// Whether the loads are conservative (no tip moment), so that `stable` is the energy
     /// criterion; false under a world-fixed tip moment (divergence test only).
     pub conservative: bool,
 }
+
+/// A local minimum of `|det|` below this fraction of `|det B_u(s₀)|` is checked for an even
+/// number of conjugate points.
+const DIP: f64 = 0.5;
 
 /// Accumulates `B_u(s)` along one derivative-propagation pass (allocation-free once sized).
 #[derive(Clone, Debug, Default)]
@@ -75,29 +82,34 @@ pub(crate) struct StabilityTrack {
     det0: f64,
     min_ratio: f64,
     min_s: f64,
-    at_min: Vec<f64>,
-    started: bool,
+    /// The two points before the current one: `B_u` and the determinant ratio.
+    back2: Vec<f64>,
+    back1: Vec<f64>,
+    ratio2: f64,
+    ratio1: f64,
+    seen: usize,
+    crossings: usize,
 }
 
 impl StabilityTrack {
     /// Starts a pass for m unknowns.
     pub(crate) fn begin(&mut self, m: usize) {
         self.m = m;
-        self.bu.resize(m * m, 0.0);
-        self.lu.resize(m * m, 0.0);
-        self.at_min.resize(m * m, 0.0);
+        for v in [&mut self.bu, &mut self.lu, &mut self.back2, &mut self.back1] {
+            v.resize(m * m, 0.0);
+        }
         self.det0 = f64::NAN;
         self.min_ratio = f64::INFINITY;
         self.min_s = f64::NAN;
-        self.started = false;
+        self.seen = 0;
+        self.crossings = 0;
     }
 
     /// Records [`Self::bu`] as the value at arc length s.
     pub(crate) fn observe(&mut self, s: f64) {
         self.lu.copy_from_slice(&self.bu);
         let det = determinant(&mut self.lu, self.m);
-        if !self.started {
-            self.started = true;
+        if self.seen == 0 {
             self.det0 = det;
         }
         let ratio = det / self.det0;
@@ -105,36 +117,64 @@ impl StabilityTrack {
         if ratio.is_nan() || ratio < self.min_ratio {
             self.min_ratio = ratio;
             self.min_s = s;
-            self.at_min.copy_from_slice(&self.bu);
         }
+        if self.seen >= 1 && (ratio > 0.0) != (self.ratio1 > 0.0) {
+            self.crossings += 1;
+        }
+        if self.seen >= 2 {
+            let dip = self.ratio1.abs() <= self.ratio2.abs()
+                && self.ratio1.abs() <= ratio.abs()
+                && self.ratio1.abs() < DIP;
+            if dip && (ratio > 0.0) == (self.ratio2 > 0.0) {
+                self.crossings += even_crossings(&self.back2, &self.bu, self.m);
+            }
+        }
+        std::mem::swap(&mut self.back2, &mut self.back1);
+        self.back1.copy_from_slice(&self.bu);
+        self.ratio2 = self.ratio1;
+        self.ratio1 = ratio;
+        self.seen += 1;
     }
 
-    /// The verdict, given `B_u` at the distal end (row-major m × m) and the wrench.
-    pub(crate) fn finish(&self, tip_bu: &[f64], wrench: &Wrench) -> Stability {
-        let m = self.m;
-        let tip = smallest_real_eigenvalue(tip_bu, m);
-        let inner = smallest_real_eigenvalue(&self.at_min, m);
-        let margin = match (tip, inner) {
-            (Some(a), Some(b)) => a.min(b),
-            (Some(a), None) | (None, Some(a)) => a,
-            (None, None) => self.min_ratio,
-        };
-        let margin = if self.min_ratio.is_nan() || !self.det0.is_finite() || self.det0 == 0.0 {
+    /// The verdict after the last point (the distal end) was observed.
+    pub(crate) fn finish(&self, wrench: &Wrench) -> Stability {
+        let mut crossings = self.crossings;
+        // A dip at the distal end: compare with the point before.
+        if self.seen >= 2
+            && self.ratio1.abs() <= self.ratio2.abs()
+            && self.ratio1.abs() < DIP
+            && (self.ratio1 > 0.0) == (self.ratio2 > 0.0)
+        {
+            crossings += even_crossings(&self.back2, &self.back1, self.m);
+        }
+        let finite = self.min_ratio.is_finite() && self.det0.is_finite() && self.det0 != 0.0;
+        let margin = if !finite {
             f64::NAN
-        } else if self.min_ratio <= 0.0 {
-            // An odd conjugate point: B_u there has a non-positive real eigenvalue; keep the
-            // margin's sign consistent even if the eigenvalue solver misses it.
-            margin.min(self.min_ratio)
+        } else if crossings > 0 {
+            -self.min_ratio.abs()
         } else {
-            margin
+            self.min_ratio
         };
         Stability {
-            stable: margin > 0.0,
+            stable: finite && crossings == 0 && margin > 0.0,
             margin,
             arc_length: self.min_s,
-            determinant_ratio: self.min_ratio,
+            conjugate_points: crossings,
             conservative: wrench.moment.iter().all(|&v| v == 0.0),
         }
+    }
+}
+
+/// 2 if the real eigenvalue nearest zero has opposite signs in `before` and `after` (both
+/// row-major m × m), else 0: an even number of conjugate points between them when their
+/// determinants have the same sign.
+fn even_crossings(before: &[f64], after: &[f64], m: usize) -> usize {
+    match (
+        nearest_zero_real_eigenvalue(before, m),
+        nearest_zero_real_eigenvalue(after, m),
+    ) {
+        (Some(a), Some(b)) if (a > 0.0) != (b > 0.0) => 2,
+        _ => 0,
     }
 }
 
@@ -178,17 +218,17 @@ fn determinant(a: &mut [f64], m: usize) -> f64 {
     det
 }
 
-/// The smallest real eigenvalue of the row-major m × m matrix `a` (an eigenvalue counts as real
-/// when its imaginary part is below 1e-7 of the spectral scale); `None` if there is none or the
-/// matrix is not finite. Fixed-size (allocation-free) for m ≤ 8.
-pub(crate) fn smallest_real_eigenvalue(a: &[f64], m: usize) -> Option<f64> {
+/// The real eigenvalue nearest zero of the row-major m × m matrix `a` (an eigenvalue counts as
+/// real when its imaginary part is below 1e-7 of the spectral scale); `None` if there is none or
+/// the matrix is not finite. Fixed-size (allocation-free) for m ≤ 8.
+pub(crate) fn nearest_zero_real_eigenvalue(a: &[f64], m: usize) -> Option<f64> {
     if !a.iter().all(|v| v.is_finite()) {
         return None;
     }
     macro_rules! fixed {
         ($n:literal) => {{
             let mat = SMatrix::<f64, $n, $n>::from_row_slice(a);
-            smallest_real(mat.complex_eigenvalues().iter().map(|z| (z.re, z.im)))
+            nearest_zero_real(mat.complex_eigenvalues().iter().map(|z| (z.re, z.im)))
         }};
     }
     match m {
@@ -203,12 +243,12 @@ pub(crate) fn smallest_real_eigenvalue(a: &[f64], m: usize) -> Option<f64> {
         8 => fixed!(8),
         _ => {
             let mat = DMatrix::from_row_slice(m, m, a);
-            smallest_real(mat.complex_eigenvalues().iter().map(|z| (z.re, z.im)))
+            nearest_zero_real(mat.complex_eigenvalues().iter().map(|z| (z.re, z.im)))
         }
     }
 }
 
-fn smallest_real(eigenvalues: impl Iterator<Item = (f64, f64)> + Clone) -> Option<f64> {
+fn nearest_zero_real(eigenvalues: impl Iterator<Item = (f64, f64)> + Clone) -> Option<f64> {
     let scale = eigenvalues
         .clone()
         .fold(0.0f64, |s, (re, im)| s.max(re.hypot(im)));
@@ -218,12 +258,13 @@ fn smallest_real(eigenvalues: impl Iterator<Item = (f64, f64)> + Clone) -> Optio
     eigenvalues
         .filter(|&(_, im)| im.abs() <= 1e-7 * scale.max(f64::MIN_POSITIVE))
         .map(|(re, _)| re)
-        .reduce(f64::min)
+        .reduce(|a, b| if b.abs() < a.abs() { b } else { a })
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use std::f64::consts::PI;
 
     #[test]
     fn determinant_of_known_matrices() {
@@ -236,12 +277,12 @@ mod tests {
     }
 
     #[test]
-    fn smallest_real_eigenvalue_ignores_complex_pairs() {
+    fn nearest_zero_real_eigenvalue_ignores_complex_pairs() {
         // A rotation by 90° scaled (eigenvalues ±2i) next to a real −0.5.
         let a = [0.0, -2.0, 0.0, 2.0, 0.0, 0.0, 0.0, 0.0, -0.5];
-        assert_eq!(smallest_real_eigenvalue(&a, 3), Some(-0.5));
+        assert_eq!(nearest_zero_real_eigenvalue(&a, 3), Some(-0.5));
         let r = [0.0, -2.0, 2.0, 0.0];
-        assert_eq!(smallest_real_eigenvalue(&r, 2), None);
+        assert_eq!(nearest_zero_real_eigenvalue(&r, 2), None);
         let d: Vec<f64> = (0..81)
             .map(|k| {
                 if k % 10 == 0 {
@@ -251,23 +292,66 @@ mod tests {
                 }
             })
             .collect();
-        assert_eq!(smallest_real_eigenvalue(&d, 9), Some(1.0));
+        assert_eq!(nearest_zero_real_eigenvalue(&d, 9), Some(1.0));
+    }
+
+    fn run(values: impl Iterator<Item = [f64; 9]>) -> Stability {
+        let mut t = StabilityTrack::default();
+        t.begin(3);
+        for (k, b) in values.enumerate() {
+            t.bu.copy_from_slice(&b);
+            t.observe(k as f64);
+        }
+        t.finish(&Wrench::zero())
+    }
+
+    fn diag(a: f64, b: f64) -> [f64; 9] {
+        [a, 0.0, 0.0, 0.0, b, 0.0, 0.0, 0.0, 1.0]
     }
 
     #[test]
-    fn a_double_root_that_touches_zero_is_found_by_the_eigenvalues() {
-        // det = c² ≥ 0 for B = diag(c, c, 1): the determinant never changes sign.
-        let mut t = StabilityTrack::default();
-        t.begin(3);
-        for k in 0..=10 {
-            let c = (k as f64 * 0.17).cos();
-            t.bu.copy_from_slice(&[c, 0.0, 0.0, 0.0, c, 0.0, 0.0, 0.0, 1.0]);
-            t.observe(k as f64);
+    fn a_double_root_that_touches_zero_is_counted_twice() {
+        // det = c² ≥ 0 for B = diag(c, c, 1): the determinant never changes sign, in the
+        // interior and at the end.
+        for last in [10, 12] {
+            let s = run((0..=last).map(|k| {
+                let c = (k as f64 * 0.17).cos();
+                diag(c, c)
+            }));
+            assert!(
+                !s.stable && s.margin < 0.0 && s.conjugate_points == 2,
+                "{s:?}"
+            );
         }
-        let c = 1.7f64.cos();
-        let s = t.finish(&[c, 0.0, 0.0, 0.0, c, 0.0, 0.0, 0.0, 1.0], &Wrench::zero());
-        assert!(!s.stable && s.margin < 0.0, "{s:?}");
-        assert!(s.determinant_ratio > 0.0);
-        assert!(s.conservative);
+        // Approaching zero without crossing: stable, margin small.
+        let s = run((0..=9).map(|k| {
+            let c = (k as f64 * 0.17).cos();
+            diag(c, c)
+        }));
+        assert!(s.stable && s.margin > 0.0 && s.margin < 0.01, "{s:?}");
+    }
+
+    #[test]
+    fn a_single_crossing_changes_the_sign_and_a_pair_of_negative_eigenvalues_does_not_count() {
+        let s = run((0..=12).map(|k| diag((k as f64 * 0.17).cos(), 1.0)));
+        assert!(!s.stable && s.conjugate_points == 1, "{s:?}");
+        // Eigenvalues −2 ± small, far from zero, reached through the complex plane: a rotation
+        // of the 2 × 2 block by angle φ scaled to modulus 2 (det 4 all along).
+        let s = run((0..=12).map(|k| {
+            let phi = k as f64 * PI / 12.0;
+            let (sn, cs) = phi.sin_cos();
+            [
+                2.0 * cs,
+                -2.0 * sn,
+                0.0,
+                2.0 * sn,
+                2.0 * cs,
+                0.0,
+                0.0,
+                0.0,
+                1.0,
+            ]
+        }));
+        assert!(s.stable && (s.margin - 1.0).abs() < 1e-12, "{s:?}");
     }
 }

@@ -1,6 +1,8 @@
 //! The CTR solver: warm-started shooting solves, shapes along s, Jacobians and compliance by
 //! any of the three methods, and the stability test.
 
+mod path;
+
 use super::{CtrError, CtrModel};
 use crate::jacobian::integrate::{IntegratorWorkspace, LieSystem};
 use crate::jacobian::{
@@ -231,12 +233,16 @@ pub struct CtrSolver<'m> {
     model: &'m CtrModel,
     options: CtrOptions,
     js: JacobianSolver<'m, CtrModel>,
+    /// The cold path's solver ([`path`]).
+    path_js: JacobianSolver<'m, CtrModel>,
     pass: ShapePass,
     scratch: Vec<CtrSample>,
     quasi: Quasi,
     tangent: Tangent,
     /// The last derivative-propagation result of a warm path (swapped into the caller's).
     dp: JacobianResult,
+    /// No warm state: the next solve follows the cold path ([`path`]).
+    cold: bool,
 }
 
 /// Converged solutions the warm path's predictor keeps.
@@ -565,14 +571,24 @@ impl<'m> CtrSolver<'m> {
     pub fn new(model: &'m CtrModel, options: CtrOptions) -> Result<Self, CtrError> {
         let mut js = JacobianSolver::new(model, options.jacobian_options())?;
         js.set_stability_test(options.stability_check);
+        let path_js = JacobianSolver::new(
+            model,
+            JacobianOptions {
+                integrator: path::PATH_INTEGRATOR,
+                arc_lengths: Vec::new(),
+                ..options.jacobian_options()
+            },
+        )?;
         Ok(Self {
             model,
             pass: ShapePass::new(model),
             options,
             js,
+            path_js,
             scratch: Vec::new(),
             tangent: Tangent::new(model),
             dp: JacobianResult::empty(),
+            cold: true,
             quasi: {
                 let m = model.unknown_dim();
                 let mut scales = vec![1.0; m];
@@ -615,15 +631,20 @@ impl<'m> CtrSolver<'m> {
         self.js.unknowns()
     }
 
-    /// Overwrites the current unknowns (a saved solution or a guess).
+    /// Overwrites the current unknowns (a saved solution's `unknowns`, or a guess): the next
+    /// solve starts Newton from them (a warm solve), which picks the branch.
     pub fn set_unknowns(&mut self, unknowns: &[f64]) -> Result<(), CtrError> {
         self.quasi.history.clear();
         self.tangent.clear();
-        Ok(self.js.set_unknowns(unknowns)?)
+        self.js.set_unknowns(unknowns)?;
+        self.cold = false;
+        Ok(())
     }
 
-    /// Resets the initial guess to the straight, torsion-free robot (`y_u = 0`).
+    /// Forgets the warm state: the next solve is cold and follows the quasi-static path from
+    /// the aligned, unloaded robot ([`Self::solve`]).
     pub fn reset(&mut self) {
+        self.cold = true;
         self.quasi.history.clear();
         self.tangent.clear();
         self.quasi.have_b = false;
@@ -632,9 +653,15 @@ impl<'m> CtrSolver<'m> {
         let _ = self.js.set_unknowns(&zeros);
     }
 
-    /// Solves the BVP for `q` and `w` from the current unknowns (with wrench continuation on
-    /// failure), leaving the solution as the next guess; runs the stability test when
-    /// [`CtrOptions::stability_check`] is set.
+    /// Solves the BVP for `q` and `w`, leaving the solution as the next guess; runs the
+    /// stability test when [`CtrOptions::stability_check`] is set.
+    ///
+    /// A warm solve (after a solve, or [`Self::set_unknowns`]) starts from the current unknowns
+    /// (with wrench continuation on failure). A cold solve (a new solver, after
+    /// [`Self::reset`]) returns the equilibrium a real robot reaches: it follows the
+    /// quasi-static path from the aligned, unloaded robot — the relative rotations the short way
+    /// to their targets, then the wrench — across any snap-through to the branch the robot
+    /// jumps to ([`CtrSolution::snapped`]; the rule in full: the `path` module).
     pub fn solve(&mut self, q: &[f64], w: &Wrench) -> Result<CtrSolution, CtrError> {
         let mut out = CtrSolution::empty();
         self.solve_into(q, w, &mut out)?;
@@ -650,13 +677,15 @@ impl<'m> CtrSolver<'m> {
         out: &mut CtrSolution,
     ) -> Result<(), CtrError> {
         self.model.robot().validate_configuration(q)?;
+        let snapped = self.leave_cold(q, w)?;
         let (report, tip) = self.forward(q, w, false)?;
+        self.cold = false;
         out.stability = if self.options.stability_check {
             Some(self.js.stability_at_solution(q, w)?)
         } else {
             None
         };
-        out.snapped = None;
+        out.snapped = snapped;
         out.world_from_tip = match tip {
             Some(t) => t,
             None => self.tip_pose(q, w)?,
@@ -668,30 +697,27 @@ impl<'m> CtrSolver<'m> {
         Ok(())
     }
 
-    /// A cold solve: from the straight, torsion-free guess; if Newton fails there, by
-    /// continuation in the relative rotations and the wrench: `α_i(t) = α₁ + t (α_i − α₁)`,
-    /// `w(t) = t w` for `t = k/16`, each step warm-started from the last solution (or last
-    /// iterate, when a step fails: past a snapping point the branch may end), then the target.
-    /// At `t = 0` all tubes are aligned and the solution is torsion-free.
+    /// A cold solve: [`Self::reset`], then [`Self::solve`] (the quasi-static path).
     pub fn solve_from_straight(&mut self, q: &[f64], w: &Wrench) -> Result<CtrSolution, CtrError> {
         self.model.robot().validate_configuration(q)?;
         self.reset();
-        if let Ok(s) = self.solve(q, w) {
-            return Ok(s);
-        }
-        let n = self.model.tubes();
-        let mut qt = q.to_vec();
-        let steps = 16;
-        self.reset();
-        for k in 0..steps {
-            let t = k as f64 / steps as f64;
-            for i in 1..n {
-                qt[i] = q[0] + t * (q[i] - q[0]);
-            }
-            // A failed step leaves its last iterate as the next guess.
-            let _ = self.js.solve(&qt, &w.scaled(t));
-        }
         self.solve(q, w)
+    }
+
+    /// If cold, runs the cold path to `(q, w)` and returns where it snapped; if the path fails,
+    /// leaves the straight guess for the direct solve.
+    fn leave_cold(&mut self, q: &[f64], w: &Wrench) -> Result<Option<f64>, CtrError> {
+        if !self.cold {
+            return Ok(None);
+        }
+        match self.cold_path(q, w) {
+            Ok(snapped) => Ok(snapped),
+            Err(CtrError::Solve(_)) => {
+                self.js.set_unknowns(&vec![0.0; self.model.unknown_dim()])?;
+                Ok(None)
+            }
+            Err(e) => Err(e),
+        }
     }
 
     /// Solves, then computes `J^s`, `C^s` and the point Jacobians by `method` at the tip and at
@@ -738,6 +764,7 @@ impl<'m> CtrSolver<'m> {
         out: &mut CtrJacobians,
     ) -> Result<(), CtrError> {
         self.model.robot().validate_configuration(q)?;
+        let snapped = self.leave_cold(q, w)?;
         let learn = method == JacobianMethod::DerivativePropagation && self.options.fast_forward;
         let warm = if learn {
             self.compute_warm(q, w)?
@@ -779,9 +806,10 @@ impl<'m> CtrSolver<'m> {
             _ if self.options.stability_check => Some(self.js.stability_at_solution(q, w)?),
             _ => None,
         };
+        self.cold = false;
         let s = &mut out.solution;
         s.stability = stability;
-        s.snapped = None;
+        s.snapped = snapped;
         s.unknowns.clear();
         s.unknowns.extend_from_slice(self.js.unknowns());
         s.tip_arc_length = self.model.robot().tip_arc_length(q);

@@ -1,0 +1,278 @@
+//! Cold solves: which equilibrium comes back. A concentric-tube robot is multi-stable over much
+//! of its workspace, so a cold solve (no warm state: a new solver, after
+//! [`CtrSolver::reset`]) follows the quasi-static path a real robot takes to the target:
+//!
+//! 1. from the aligned, unloaded robot (every `α_i = α₁`, the target insertions): its equilibrium
+//!    is torsion-free and unique;
+//! 2. each tube's relative rotation goes the short way, `α_i(t) = α₁ + t Δ_i` with
+//!    `Δ_i = α_i − α₁` wrapped to `(−π, π]`, for the path parameter `t ∈ [0, 1]`;
+//! 3. then the wrench: `w(t) = (t − 1) w` for `t ∈ [1, 2]`.
+//!
+//! Each step starts from the secant prediction of the last two path points and must converge
+//! close to it (a short Newton correction, so that it cannot jump to a distant branch) onto a
+//! stable equilibrium (the conjugate-point test, [`crate::jacobian::stability`]); a step that
+//! does not is halved. Where the step falls below [`MIN_STEP`] the path has reached a fold
+//! (snap-through): the branch it followed ends there, and the path continues just past it on
+//! the stable equilibrium the robot jumps to — the first stable one of Newton from the last
+//! path point, from the straight robot and from the last point with its torsions pushed either
+//! way — and reports the path parameter of the first jump ([`CtrSolution::snapped`]). If no
+//! stable equilibrium is found there, the path continues on the unstable one, and the solution
+//! says so.
+
+use super::{CtrError, CtrSolver};
+use crate::Wrench;
+use crate::jacobian::RobotModel;
+use crate::solver::NewtonOptions;
+use std::f64::consts::PI;
+
+/// The first path step (and the largest).
+const FIRST_STEP: f64 = 0.25;
+/// Below this step the path has reached a fold.
+pub(super) const MIN_STEP: f64 = 1.0 / 256.0;
+/// At most this many path steps (a bound on the cost of a cold solve).
+const MAX_STEPS: usize = 400;
+
+/// The path's integrator: fixed-step Dormand–Prince 5 at 1 cm, whatever the solver's own (the
+/// path only has to stay on its branch; its tip is within ~1e-9 m of a tight solve on the
+/// Table I robot). The solve at the target then starts from the path's end.
+pub(super) const PATH_INTEGRATOR: crate::jacobian::Integrator =
+    crate::jacobian::Integrator::Rk45 { step: 0.01 };
+
+/// `x` wrapped to `(−π, π]`.
+fn wrap(x: f64) -> f64 {
+    let y = (x + PI).rem_euclid(2.0 * PI) - PI;
+    if y == -PI { PI } else { y }
+}
+
+/// One point of the path: its parameter and solution.
+#[derive(Clone, Debug)]
+struct PathPoint {
+    t: f64,
+    x: Vec<f64>,
+}
+
+/// The path's configuration and wrench at parameter t.
+struct Path<'a> {
+    target: &'a [f64],
+    wrench: &'a Wrench,
+    delta: Vec<f64>,
+    n: usize,
+}
+
+impl Path<'_> {
+    fn at(&self, t: f64, q: &mut [f64]) -> Wrench {
+        q.copy_from_slice(self.target);
+        let r = t.min(1.0);
+        for i in 1..self.n {
+            q[i] = self.target[0] + r * self.delta[i];
+        }
+        self.wrench.scaled((t - 1.0).clamp(0.0, 1.0))
+    }
+}
+
+impl CtrSolver<'_> {
+    /// The cold path to `(q, w)` (module docs); leaves the unknowns at the path's end (an
+    /// equilibrium of `(q, w)` up to 2π in the rotations) and returns where it first snapped.
+    pub(super) fn cold_path(&mut self, q: &[f64], w: &Wrench) -> Result<Option<f64>, CtrError> {
+        let n = self.model.tubes();
+        let m = self.model.unknown_dim();
+        let mut scale = vec![1.0; m];
+        self.model.unknown_scales(&mut scale);
+        let kmax = scale.iter().fold(0.0f64, |a, &b| a.max(b));
+        let path = Path {
+            target: q,
+            wrench: w,
+            delta: (0..n).map(|i| wrap(q[i] - q[0])).collect(),
+            n,
+        };
+        let rotates = path.delta.iter().any(|&d| d != 0.0);
+        let loads = w.force != nalgebra::Vector3::zeros() || w.moment != nalgebra::Vector3::zeros();
+        let t_end = if loads { 2.0 } else { 1.0 };
+        // A path step should converge in a few iterations from its prediction; one that does
+        // not is halved rather than rescued by line search and damping.
+        let step_newton = NewtonOptions {
+            residual_tolerance: 1e-8_f64.max(self.options.newton.residual_tolerance),
+            max_iterations: 8,
+            max_backtracks: 3,
+            max_damping_steps: 4,
+            max_step: 0.5 * kmax,
+        };
+        let mut qt = q.to_vec();
+        // The aligned, unloaded robot.
+        let mut t: f64 = if rotates { 0.0 } else { 1.0 };
+        let w0 = path.at(t, &mut qt);
+        self.path_js.set_unknowns(&vec![0.0; m])?;
+        self.path_js.solve_once(&qt, &w0, &step_newton)?;
+        let mut last = PathPoint {
+            t,
+            x: self.path_js.unknowns().to_vec(),
+        };
+        let mut before: Option<PathPoint> = None;
+        let mut h = FIRST_STEP;
+        let mut snapped = None;
+        let mut steps = 0;
+        let mut pred = vec![0.0; m];
+        while t < t_end {
+            steps += 1;
+            if steps > MAX_STEPS {
+                return Err(CtrError::Solve(crate::SolveError::DidNotConverge {
+                    reason: crate::solver::Termination::MaxIterations,
+                    iterations: steps,
+                    residual_norm: f64::NAN,
+                    last_iterate: last.x.clone(),
+                    continuation_tried: true,
+                }));
+            }
+            // Do not step across the end of the rotations.
+            let mut next = (t + h).min(t_end);
+            if t < 1.0 && next > 1.0 {
+                next = 1.0;
+            }
+            // The secant prediction within a phase.
+            pred.copy_from_slice(&last.x);
+            let mut predicted_move = 0.0f64;
+            if let Some(b) = &before {
+                // Extrapolate along the wrench only from wrench steps.
+                if last.t > b.t && (next <= 1.0 || b.t >= 1.0) {
+                    let r = (next - last.t) / (last.t - b.t);
+                    for i in 0..m {
+                        pred[i] += r * (last.x[i] - b.x[i]);
+                        predicted_move = predicted_move.max((pred[i] - last.x[i]).abs());
+                    }
+                }
+            }
+            let wt = path.at(next, &mut qt);
+            let close = self
+                .path_step(&qt, &wt, &pred, &step_newton)?
+                .is_some_and(|correction| correction <= 0.1 * kmax + 0.5 * predicted_move);
+            if close && self.path_point_stable(&qt, &wt)? {
+                before = Some(std::mem::replace(
+                    &mut last,
+                    PathPoint {
+                        t: next,
+                        x: self.path_js.unknowns().to_vec(),
+                    },
+                ));
+                t = next;
+                h = (2.0 * h).min(FIRST_STEP);
+                continue;
+            }
+            h *= 0.5;
+            if h >= MIN_STEP {
+                continue;
+            }
+            // A fold: the branch ends between t and t + MIN_STEP; land on the branch the robot
+            // jumps to, just past it.
+            let past = (t + MIN_STEP).min(t_end);
+            let past = if t < 1.0 && past > 1.0 { 1.0 } else { past };
+            let wt = path.at(past, &mut qt);
+            let x = self.land_after_fold(&qt, &wt, &last.x, &step_newton)?;
+            snapped.get_or_insert(past);
+            before = None;
+            last = PathPoint { t: past, x };
+            t = past;
+            h = FIRST_STEP / 4.0;
+        }
+        self.js.set_unknowns(&last.x)?;
+        Ok(snapped)
+    }
+
+    /// One Newton solve from `start`; the correction's ∞-norm if it converged.
+    fn path_step(
+        &mut self,
+        q: &[f64],
+        w: &Wrench,
+        start: &[f64],
+        newton: &NewtonOptions,
+    ) -> Result<Option<f64>, CtrError> {
+        self.path_js.set_unknowns(start)?;
+        match self.path_js.solve_once(q, w, newton) {
+            Ok(_) => Ok(Some(
+                self.path_js
+                    .unknowns()
+                    .iter()
+                    .zip(start)
+                    .fold(0.0f64, |a, (x, s)| a.max((x - s).abs())),
+            )),
+            Err(crate::SolveError::Model(e)) => Err(e.into()),
+            Err(_) => Ok(None),
+        }
+    }
+
+    /// Whether the equilibrium in the unknowns is stable.
+    fn path_point_stable(&mut self, q: &[f64], w: &Wrench) -> Result<bool, CtrError> {
+        match self.path_js.stability_at_solution(q, w) {
+            Ok(s) => Ok(s.stable),
+            Err(crate::SolveError::Model(e)) => Err(e.into()),
+            Err(_) => Ok(false),
+        }
+    }
+
+    /// The equilibrium of `(q, w)` the robot jumps to from the end `from` of a branch: the first
+    /// stable one of Newton from `from`, from the straight robot, and from `from` with the
+    /// torsions pushed either way; else the first that converged (unstable); else an error.
+    fn land_after_fold(
+        &mut self,
+        q: &[f64],
+        w: &Wrench,
+        from: &[f64],
+        newton: &NewtonOptions,
+    ) -> Result<Vec<f64>, CtrError> {
+        let m = from.len();
+        let mut scale = vec![1.0; m];
+        self.model.unknown_scales(&mut scale);
+        let free = NewtonOptions {
+            max_iterations: 20,
+            max_damping_steps: 8,
+            max_step: f64::INFINITY,
+            ..*newton
+        };
+        // Newton from the branch's end, from the straight robot, then from the branch's end
+        // with one torsion pushed either way by growing amounts (a torsional snap moves the
+        // torsions by a sizeable fraction of the tubes' curvature).
+        let mut starts = vec![from.to_vec(), vec![0.0; m]];
+        for a in [0.1, 0.25, 0.5, 1.0] {
+            for j in 2..m {
+                for sign in [1.0, -1.0] {
+                    let mut x = from.to_vec();
+                    x[j] += sign * a * scale[j];
+                    starts.push(x);
+                }
+            }
+        }
+        let mut fallback = None;
+        for start in &starts {
+            if self.path_step(q, w, start, &free)?.is_none() {
+                continue;
+            }
+            if self.path_point_stable(q, w)? {
+                return Ok(self.path_js.unknowns().to_vec());
+            }
+            fallback.get_or_insert_with(|| self.path_js.unknowns().to_vec());
+        }
+        fallback.ok_or_else(|| {
+            CtrError::Solve(crate::SolveError::DidNotConverge {
+                reason: crate::solver::Termination::Stalled,
+                iterations: 0,
+                residual_norm: f64::NAN,
+                last_iterate: from.to_vec(),
+                continuation_tried: true,
+            })
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::wrap;
+    use std::f64::consts::PI;
+
+    #[test]
+    fn rotations_go_the_short_way() {
+        assert_eq!(wrap(0.5), 0.5);
+        assert!((wrap(3.0 * PI / 2.0) + PI / 2.0).abs() < 1e-15);
+        assert!((wrap(-3.0 * PI / 2.0) - PI / 2.0).abs() < 1e-15);
+        assert_eq!(wrap(PI), PI);
+        assert_eq!(wrap(-PI), PI);
+    }
+}
