@@ -273,3 +273,75 @@ fn bench_ctr_prints_rates_beside_accuracy() {
     assert_eq!(err.trim().lines().count(), 1, "{err}");
     assert!(err.contains("--repeats"), "{err}");
 }
+
+#[test]
+fn unknowns_round_trip_through_solve_and_batch() {
+    let r = robot();
+    let q = "-2.9025,2.3639,-0.2028,-0.23054,-0.18080,-0.045236";
+    let cold = json(&run(&[
+        "ctr",
+        "solve",
+        &r,
+        "--q",
+        q,
+        "--wrench",
+        "0,0,-0.4,0,0,0",
+        "--jacobian",
+        "none",
+    ]));
+    assert_eq!(cold["stable"], Value::Bool(true));
+    assert!(cold["snapped"].as_f64().unwrap() > 0.0, "{cold}");
+    let unknowns: Vec<String> = cold["unknowns"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| format!("{:e}", v.as_f64().unwrap()))
+        .collect();
+    let warm = json(&run(&[
+        "ctr",
+        "solve",
+        &r,
+        "--q",
+        q,
+        "--wrench",
+        "0,0,-0.4,0,0,0",
+        "--jacobian",
+        "none",
+        "--unknowns",
+        &unknowns.join(","),
+    ]));
+    assert_eq!(warm["snapped"], Value::Null);
+    assert!(warm["iterations"].as_u64().unwrap() <= 1, "{warm}");
+    assert_eq!(warm["tip_position"], cold["tip_position"]);
+    // The same from a batch line; unknowns of the wrong length are a malformed line.
+    let dir = scratch("ctr-unknowns");
+    let cases = dir.join("cases.jsonl");
+    std::fs::write(
+        &cases,
+        format!(
+            "{{\"q\": [{q}], \"wrench\": [0, 0, -0.4, 0, 0, 0], \"unknowns\": {}}}\n\
+             {{\"q\": [{q}], \"unknowns\": [1, 2]}}\n",
+            cold["unknowns"]
+        ),
+    )
+    .unwrap();
+    let out = run(&[
+        "ctr",
+        "batch",
+        &r,
+        "--cases",
+        cases.to_str().unwrap(),
+        "--jacobian",
+        "none",
+    ]);
+    let lines: Vec<Value> = String::from_utf8_lossy(&out.stdout)
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(
+        lines[0]["tip_position"], cold["tip_position"],
+        "{}",
+        lines[0]
+    );
+    assert_eq!(lines[1]["error"]["kind"], "malformed", "{}", lines[1]);
+}

@@ -1340,6 +1340,8 @@ impl ShapePass {
         self.order
             .sort_by(|&a, &b| samples[a].total_cmp(&samples[b]));
         out.clear();
+        // The pass depends on its inputs only (as the propagator's).
+        self.ws.reset_adaptive_step();
         let mut recorded: Vec<Option<CtrSample>> = vec![None; samples.len()];
         let g0 = model.base_pose(unknowns, q, w);
         let mut rotation = *g0.rotation.matrix();
