@@ -385,6 +385,10 @@ pub struct BenchCtrArgs {
     /// Repetitions of each trajectory (the median rate is reported).
     #[arg(long, default_value_t = 5)]
     pub repeats: usize,
+    /// Instead of the trajectory table: every integrator at several steps (and dp45 at several
+    /// tolerances) on the fast all-joint trajectory under 0.1 N, rate beside tip error.
+    #[arg(long)]
+    pub work_precision: bool,
 }
 
 /// `cosserat bench rod`

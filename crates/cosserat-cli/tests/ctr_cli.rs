@@ -233,8 +233,8 @@ fn servo_tracks_the_v_loaded_and_unloaded() {
     assert!(svg.contains("inner tube") && svg.contains("x (mm)"));
 }
 
-/// `bench ctr` prints a row per speed and load with finite rates and errors, the settings in
-/// its header; invalid arguments are one-line errors.
+/// `bench ctr` prints a row per trajectory and load with finite rates and errors, the settings
+/// in its header; invalid arguments are one-line errors.
 #[test]
 fn bench_ctr_prints_rates_beside_accuracy() {
     let out = run(&["bench", "ctr", "--configurations", "101", "--repeats", "1"]);
@@ -250,10 +250,10 @@ fn bench_ctr_prints_rates_beside_accuracy() {
     );
     let rows: Vec<Vec<&str>> = text
         .lines()
-        .filter(|l| l.starts_with("1e-"))
+        .filter(|l| l.starts_with("paper path") || l.starts_with("all joints"))
         .map(|l| l.split('|').collect())
         .collect();
-    assert_eq!(rows.len(), 4, "{text}");
+    assert_eq!(rows.len(), 8, "{text}");
     for r in &rows {
         let numbers: Vec<f64> = r[1..]
             .iter()
@@ -264,7 +264,7 @@ fn bench_ctr_prints_rates_beside_accuracy() {
         assert!(numbers.iter().all(|v| v.is_finite() && *v >= 0.0), "{r:?}");
         // Rates, and errors at the coarse fixed step: small but not zero.
         assert!(numbers[0] > 0.0 && numbers[2] > 0.0, "{r:?}");
-        assert!(numbers[5] > 0.0 && numbers[5] < 1e-3, "tip error {r:?}");
+        assert!(numbers[4] > 0.0 && numbers[4] < 1e-3, "tip error {r:?}");
         assert!(numbers[6] > 0.0 && numbers[6] < 1e-2, "[J C] error {r:?}");
     }
     let bad = run(&["bench", "ctr", "--repeats", "0"]);
@@ -344,4 +344,66 @@ fn unknowns_round_trip_through_solve_and_batch() {
         lines[0]
     );
     assert_eq!(lines[1]["error"]["kind"], "malformed", "{}", lines[1]);
+}
+
+/// `bench ctr-cold` prints a row per load with finite times and no failures on a small sample;
+/// `bench ctr --work-precision` a row per setting.
+#[test]
+fn cold_and_work_precision_benches_print_their_rows() {
+    let out = run(&[
+        "bench",
+        "ctr-cold",
+        "--configurations",
+        "4",
+        "--jacobian",
+        "none",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = String::from_utf8_lossy(&out.stdout);
+    let rows: Vec<Vec<f64>> = text
+        .lines()
+        .filter(|l| l.starts_with("none") || l.starts_with("0.4 N") || l.starts_with("mixed"))
+        .map(|l| {
+            l.split('|')
+                .skip(1)
+                .flat_map(|c| c.split_whitespace())
+                .map(|v| v.parse().unwrap())
+                .collect()
+        })
+        .collect();
+    assert_eq!(rows.len(), 3, "{text}");
+    for r in &rows {
+        assert_eq!(r.len(), 8, "{r:?}");
+        assert!(r[0] > 0.0 && r[1] >= r[0], "{r:?}");
+        assert_eq!(r[3], 0.0, "failures: {text}");
+        assert!(r[7] < 1e-6, "tip error: {text}");
+    }
+    let out = run(&[
+        "bench",
+        "ctr",
+        "--work-precision",
+        "--configurations",
+        "101",
+        "--repeats",
+        "1",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = String::from_utf8_lossy(&out.stdout);
+    let settings = text
+        .lines()
+        .filter(|l| {
+            ["ab4 ", "rk23 ", "rk4 ", "rk45 ", "dp45 "]
+                .iter()
+                .any(|p| l.starts_with(p))
+        })
+        .count();
+    assert_eq!(settings, 16, "{text}");
 }

@@ -48,3 +48,30 @@ pub fn ctr_trajectory(centre: &[f64], dt: f64, k: usize, q: &mut [f64]) {
     }
     q[n] += 0.02 * t.sin();
 }
+
+/// Configuration k of a trajectory on which every joint moves (the control-loop case nobody
+/// tuned for): `α_i = α_i⁰ + 0.5 sin(ω_i t + φ_i)`, `β_i = β_i⁰ + 0.015 sin(ν_i t + φ_i + 1)` (m),
+/// `t = k·dt`, with `ω = (1.0, 1.3, 0.7, …)`, `ν = (1.2, 0.9, 1.1, …)` (cycled for more tubes)
+/// and `φ_i = phase · (i + 1)`. Per step, rotations move by up to `0.65 dt` rad and insertions
+/// by up to `0.018 dt` m: `dt = 0.0075` is ~5 mrad and ~0.14 mm per step.
+///
+/// ```
+/// let c = cosserat::fixtures::CTR_TRAJECTORY_CENTRE;
+/// let (mut a, mut b) = ([0.0; 6], [0.0; 6]);
+/// cosserat::fixtures::ctr_joint_trajectory(&c, 0.0075, 0.4, 10, &mut a);
+/// cosserat::fixtures::ctr_joint_trajectory(&c, 0.0075, 0.4, 11, &mut b);
+/// assert!((0..6).all(|i| a[i] != b[i]));
+/// assert!((0..3).all(|i| (a[i] - b[i]).abs() < 5e-3 && (a[3 + i] - b[3 + i]).abs() < 1.4e-4));
+/// ```
+pub fn ctr_joint_trajectory(centre: &[f64], dt: f64, phase: f64, k: usize, q: &mut [f64]) {
+    const OMEGA: [f64; 3] = [1.0, 1.3, 0.7];
+    const NU: [f64; 3] = [1.2, 0.9, 1.1];
+    let n = centre.len() / 2;
+    let t = k as f64 * dt;
+    q.copy_from_slice(centre);
+    for i in 0..n {
+        let phi = phase * (i + 1) as f64;
+        q[i] += 0.5 * (OMEGA[i % 3] * t + phi).sin();
+        q[n + i] += 0.015 * (NU[i % 3] * t + phi + 1.0).sin();
+    }
+}

@@ -13,7 +13,7 @@ use crate::scenario::Scenario;
 use crate::solvers::{self, Settings};
 use crate::sweep::{self, SetRun};
 use anyhow::{Context, Result, bail};
-use cosserat::fixtures::{CTR_TRAJECTORY_CENTRE, ctr_trajectory};
+use cosserat::fixtures::{CTR_TRAJECTORY_CENTRE, ctr_joint_trajectory, ctr_trajectory};
 use cosserat::metrics::{PAPER_RAMP_STEPS, paper_load_set};
 use std::io::Write;
 
@@ -161,23 +161,194 @@ pub const CTR_TABLE1: &str = include_str!("../../../../scenarios/ctr-table1.toml
 /// Every how many configurations the accuracy is checked against the reference.
 const ACCURACY_EVERY: usize = 100;
 
-/// The trajectory about `q0` (n tubes) with time step `dt` ([`ctr_trajectory`]).
-fn trajectory(q0: &[f64], dt: f64, count: usize) -> Vec<Vec<f64>> {
-    (0..count)
-        .map(|k| {
-            let mut q = q0.to_vec();
-            ctr_trajectory(q0, dt, k, &mut q);
-            q
-        })
-        .collect()
+/// The benchmark's trajectories about `q0` ([`ctr_trajectory`], [`ctr_joint_trajectory`]).
+fn trajectories(q0: &[f64], count: usize) -> Vec<(&'static str, Vec<Vec<f64>>)> {
+    let make = |f: &dyn Fn(usize, &mut [f64])| -> Vec<Vec<f64>> {
+        (0..count)
+            .map(|k| {
+                let mut q = q0.to_vec();
+                f(k, &mut q);
+                q
+            })
+            .collect()
+    };
+    vec![
+        ("paper path", make(&|k, q| ctr_trajectory(q0, 1e-2, k, q))),
+        (
+            "all joints fast φ=0.4",
+            make(&|k, q| ctr_joint_trajectory(q0, 0.0075, 0.4, k, q)),
+        ),
+        (
+            "all joints fast φ=2.1",
+            make(&|k, q| ctr_joint_trajectory(q0, 0.0075, 2.1, k, q)),
+        ),
+        (
+            "all joints slow φ=1.3",
+            make(&|k, q| ctr_joint_trajectory(q0, 0.002, 1.3, k, q)),
+        ),
+    ]
+}
+
+/// One row of `bench ctr`: rates and accuracy of `options` along `traj` under `w`.
+struct Row {
+    forward: f64,
+    iterations: f64,
+    full: f64,
+    passes: f64,
+    tip_max: f64,
+    tip_median: f64,
+    jc: f64,
+}
+
+impl std::fmt::Display for Row {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "{:>9.0} {:>5.2} | {:>10.0} {:>6.2} | {:>11.2e} {:>11.2e} {:>10.2e}",
+            self.forward,
+            self.iterations,
+            self.full,
+            self.passes,
+            self.tip_max,
+            self.tip_median,
+            self.jc
+        )
+    }
+}
+
+/// Measures forward solves (stability off) and solve + J + C + stability (on) along `traj`.
+fn measure(
+    model: &cosserat::ctr::CtrModel,
+    options: &cosserat::ctr::CtrOptions,
+    reference: &mut cosserat::ctr::CtrSolver<'_>,
+    traj: &[Vec<f64>],
+    w: &cosserat::Wrench,
+    repeats: usize,
+) -> Result<Row> {
+    use cosserat::ctr::{CtrJacobians, CtrOptions, CtrSolution, CtrSolver};
+    use cosserat::jacobian::JacobianMethod;
+    use std::time::Instant;
+    let forward_options = CtrOptions {
+        stability_check: false,
+        ..options.clone()
+    };
+    let full_options = CtrOptions {
+        stability_check: true,
+        ..options.clone()
+    };
+    let mut forward_solver = CtrSolver::new(model, forward_options)?;
+    let mut solver = CtrSolver::new(model, full_options)?;
+    let (mut tip_err, mut jc_err) = (Vec::new(), 0.0f64);
+    // Along the trajectory, warm, as the timed runs (the reference cold, then warm).
+    reference.reset();
+    for (k, q) in traj.iter().enumerate() {
+        let r = solver.compute(JacobianMethod::DerivativePropagation, q, w)?;
+        if k % ACCURACY_EVERY == 0 {
+            let rf = reference.compute(JacobianMethod::DerivativePropagation, q, w)?;
+            tip_err.push(
+                (r.solution.world_from_tip.translation.vector
+                    - rf.solution.world_from_tip.translation.vector)
+                    .norm(),
+            );
+            let s = rf.sensitivities.tip.stacked();
+            jc_err = jc_err.max((r.sensitivities.tip.stacked() - &s).norm() / s.norm());
+        }
+    }
+    let (mut forward, mut full) = (Vec::new(), Vec::new());
+    let (mut iters, mut passes) = (0, 0);
+    // The allocation-free `…_into` calls a control loop would make.
+    let mut solution = CtrSolution::empty();
+    let mut result = CtrJacobians::empty();
+    for _ in 0..repeats {
+        forward_solver.reset();
+        forward_solver.solve_into(&traj[0], w, &mut solution)?;
+        let t0 = Instant::now();
+        for q in traj {
+            forward_solver.solve_into(q, w, &mut solution)?;
+            iters += solution.report.iterations;
+        }
+        forward.push(traj.len() as f64 / t0.elapsed().as_secs_f64());
+        solver.reset();
+        solver.solve_into(&traj[0], w, &mut result.solution)?;
+        let t0 = Instant::now();
+        for q in traj {
+            solver.compute_into(JacobianMethod::DerivativePropagation, q, w, &mut result)?;
+            passes += result.solution.report.residual_evaluations;
+        }
+        full.push(traj.len() as f64 / t0.elapsed().as_secs_f64());
+    }
+    let per = (repeats * traj.len()) as f64;
+    Ok(Row {
+        forward: median(forward),
+        iterations: iters as f64 / per,
+        full: median(full),
+        passes: passes as f64 / per,
+        tip_max: tip_err.iter().copied().fold(0.0f64, f64::max),
+        tip_median: median(tip_err),
+        jc: jc_err,
+    })
+}
+
+/// `bench ctr --work-precision`: every integrator at several steps (tolerances for dp45) on one
+/// trajectory and load.
+fn work_precision(
+    model: &cosserat::ctr::CtrModel,
+    reference: &mut cosserat::ctr::CtrSolver<'_>,
+    (name, traj): &(&'static str, Vec<Vec<f64>>),
+    (label, w): &(&'static str, cosserat::Wrench),
+    args: &BenchCtrArgs,
+    out: &mut dyn Write,
+) -> Result<()> {
+    use cosserat::ctr::CtrOptions;
+    use cosserat::jacobian::Integrator;
+    writeln!(
+        out,
+        "work–precision on {name} under {label} (Newton 1e-9 fixed-step, 1e-10 adaptive)\n"
+    )?;
+    writeln!(
+        out,
+        "{:<22} | {:>9} {:>5} | {:>10} {:>6} | {:>11} {:>11} {:>10}",
+        "setting",
+        "forward/s",
+        "iter",
+        "+J+C+stab/s",
+        "passes",
+        "tip err max",
+        "tip err med",
+        "[J C] err"
+    )?;
+    let mut settings: Vec<(String, Integrator)> = Vec::new();
+    for h in [0.02, 0.01, 0.005, 0.0025] {
+        settings.push((
+            format!("ab4 {h} m"),
+            Integrator::AdamsBashforth4 { step: h },
+        ));
+    }
+    for h in [0.01, 0.005, 0.0025] {
+        settings.push((format!("rk23 {h} m"), Integrator::Rk23 { step: h }));
+    }
+    for h in [0.02, 0.01, 0.005] {
+        settings.push((format!("rk4 {h} m"), Integrator::Rk4 { step: h }));
+        settings.push((format!("rk45 {h} m"), Integrator::Rk45 { step: h }));
+    }
+    for t in [1e-6, 1e-8, 1e-10] {
+        settings.push((format!("dp45 tol {t:e}"), Integrator::adaptive(t, t)));
+    }
+    for (setting, integrator) in settings {
+        let mut options = CtrOptions::paper(integrator);
+        if matches!(integrator, Integrator::AdaptiveDormandPrince { .. }) {
+            options.newton.residual_tolerance = 1e-10;
+        }
+        let row = measure(model, &options, reference, traj, w, args.repeats)?;
+        writeln!(out, "{setting:<22} | {row}")?;
+    }
+    Ok(())
 }
 
 /// Runs the CTR benchmark and prints its table to `out`.
 pub fn ctr(args: &BenchCtrArgs, out: &mut dyn Write) -> Result<()> {
     use cosserat::Wrench;
     use cosserat::ctr::{CtrModel, CtrOptions, CtrSolver};
-    use cosserat::jacobian::JacobianMethod;
-    use std::time::Instant;
     if args.repeats == 0 {
         bail!("--repeats must be at least 1");
     }
@@ -208,12 +379,14 @@ pub fn ctr(args: &BenchCtrArgs, out: &mut dyn Write) -> Result<()> {
         options.newton = CtrOptions::paper(options.integrator).newton;
     }
     options.stability_check = false;
+    let mut with_stability = options.clone();
+    with_stability.stability_check = true;
     let model = CtrModel::new(robot.robot.clone());
-    let speeds = [1e-3, 1e-2];
-    for dt in speeds {
-        for q in trajectory(&q0, dt, args.configurations) {
-            robot.robot.validate_configuration(&q).with_context(|| {
-                format!("the trajectory with Δt = {dt} leaves the valid configurations at q = {q:?}; choose another --q0")
+    let trajectories = trajectories(&q0, args.configurations);
+    for (name, traj) in &trajectories {
+        for q in traj {
+            robot.robot.validate_configuration(q).with_context(|| {
+                format!("trajectory {name} leaves the valid configurations at q = {q:?}; choose another --q0")
             })?;
         }
     }
@@ -231,7 +404,7 @@ pub fn ctr(args: &BenchCtrArgs, out: &mut dyn Write) -> Result<()> {
     writeln!(out, "machine: {}, 1 thread", machine())?;
     writeln!(
         out,
-        "trajectory: α₁ = α₁⁰ + 0.3 sin t, α₂ = α₂⁰ + 0.2 t, β₁ = β₁⁰ + 0.02 sin t (m), t = k·Δt, about q0 = {q0:?}"
+        "trajectories about q0 = {q0:?}, t = k·Δt:\n  paper path: α₁ = α₁⁰ + 0.3 sin t, α₂ = α₂⁰ + 0.2 t, β₁ = β₁⁰ + 0.02 sin t, Δt = 0.01\n  all joints: α_i = α_i⁰ + 0.5 sin(ω_i t + φ_i), β_i = β_i⁰ + 0.015 sin(ν_i t + φ_i + 1) m (fixtures::ctr_joint_trajectory); fast: Δt = 0.0075 (≤ 4.9 mrad, ≤ 0.14 mm per step), slow: Δt = 0.002"
     )?;
     let reference_integrator = CtrOptions::reference().integrator;
     let tolerance = match reference_integrator {
@@ -247,95 +420,52 @@ pub fn ctr(args: &BenchCtrArgs, out: &mut dyn Write) -> Result<()> {
     )?;
     writeln!(
         out,
-        "{:<6} {:<14} | {:>10} {:>6} | {:>10} {:>6} {:>6} | {:>12} {:>12}",
-        "Δt",
+        "{:<22} {:<9} | {:>9} {:>5} | {:>10} {:>6} | {:>11} {:>11} {:>10}",
+        "trajectory",
         "tip load",
         "forward/s",
         "iter",
-        "fwd+J+C/s",
-        "iter",
+        "+J+C+stab/s",
         "passes",
-        "tip err (m)",
+        "tip err max",
+        "tip err med",
         "[J C] err"
     )?;
     let mut reference = CtrSolver::new(&model, CtrOptions::reference())?;
-    for dt in speeds {
-        let traj = trajectory(&q0, dt, args.configurations);
-        for (label, w) in [
-            ("none", Wrench::zero()),
-            (
-                "0.4 N along −z",
-                Wrench::new(
-                    nalgebra::Vector3::new(0.0, 0.0, -0.4),
-                    nalgebra::Vector3::zeros(),
-                ),
+    let loads = [
+        ("none", Wrench::zero()),
+        (
+            "0.1 N −z",
+            Wrench::new(
+                nalgebra::Vector3::new(0.0, 0.0, -0.1),
+                nalgebra::Vector3::zeros(),
             ),
-        ] {
-            let mut solver = CtrSolver::new(&model, options.clone())?;
-            let (mut tip_err, mut jc_err) = (0.0f64, 0.0f64);
-            reference.reset();
-            for q in traj.iter().step_by(ACCURACY_EVERY) {
-                let r = solver.compute(JacobianMethod::DerivativePropagation, q, &w)?;
-                let rf = reference.compute(JacobianMethod::DerivativePropagation, q, &w)?;
-                tip_err = tip_err.max(
-                    (r.solution.world_from_tip.translation.vector
-                        - rf.solution.world_from_tip.translation.vector)
-                        .norm(),
-                );
-                let s = rf.sensitivities.tip.stacked();
-                jc_err = jc_err.max((r.sensitivities.tip.stacked() - &s).norm() / s.norm());
-            }
-            let (mut forward, mut full) = (Vec::new(), Vec::new());
-            let (mut iters, mut full_iters, mut passes) = (0, 0, 0);
-            // The allocation-free `…_into` calls a control loop would make.
-            let mut solution = cosserat::ctr::CtrSolution::empty();
-            let mut result = cosserat::ctr::CtrJacobians::empty();
-            for _ in 0..args.repeats {
-                solver.reset();
-                solver.solve_into(&traj[0], &w, &mut solution)?;
-                let t0 = Instant::now();
-                for q in &traj {
-                    solver.solve_into(q, &w, &mut solution)?;
-                    iters += solution.report.iterations;
-                }
-                forward.push(traj.len() as f64 / t0.elapsed().as_secs_f64());
-                solver.reset();
-                solver.solve_into(&traj[0], &w, &mut solution)?;
-                let t0 = Instant::now();
-                for q in &traj {
-                    solver.compute_into(
-                        JacobianMethod::DerivativePropagation,
-                        q,
-                        &w,
-                        &mut result,
-                    )?;
-                    full_iters += result.solution.report.iterations;
-                    passes += result.solution.report.residual_evaluations;
-                }
-                full.push(traj.len() as f64 / t0.elapsed().as_secs_f64());
-            }
-            let per = (args.repeats * traj.len()) as f64;
-            writeln!(
-                out,
-                "{:<6} {:<14} | {:>10.0} {:>6.2} | {:>10.0} {:>6.2} {:>6.2} | {:>12.2e} {:>12.2e}",
-                format!("{dt:e}"),
-                label,
-                median(forward),
-                iters as f64 / per,
-                median(full),
-                full_iters as f64 / per,
-                passes as f64 / per,
-                tip_err,
-                jc_err
-            )?;
+        ),
+    ];
+    if args.work_precision {
+        return work_precision(
+            &model,
+            &mut reference,
+            &trajectories[1],
+            &loads[1],
+            args,
+            out,
+        );
+    }
+    for (name, traj) in &trajectories {
+        for (label, w) in &loads {
+            let row = measure(&model, &options, &mut reference, traj, w, args.repeats)?;
+            writeln!(out, "{:<22} {:<9} | {row}", name, label)?;
         }
     }
     writeln!(
         out,
-        "\nforward/s, fwd+J+C/s: median over {} repeats of (configurations / wall time of the \
-         trajectory); iter: mean Newton iterations per solve; passes: mean IVP passes per \
-         solve + J + C (each derivative-propagation pass also evaluates the residual); errors: \
-         max over the checked configurations, tip position and ‖[J C] − ref‖_F / ‖ref‖_F",
+        "\nforward/s: warm solves without the stability test; +J+C+stab/s: warm solve + J + C by \
+         derivative propagation + the stability test (in the same pass); both medians over {} \
+         repeats of (configurations / wall time of the trajectory); iter: mean Newton iterations \
+         per forward solve; passes: mean IVP passes per solve + J + C; errors against the \
+         reference: tip position (m, max and median over the checked configurations) and \
+         max ‖[J C] − ref‖_F / ‖ref‖_F",
         args.repeats
     )?;
     Ok(())

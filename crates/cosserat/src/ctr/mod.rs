@@ -8,7 +8,7 @@
 //! * [`CtrModel`]: the model (states, segments, transitions, base/distal conditions and every
 //!   partial; see [`model`]).
 //! * [`CtrSolver`]: warm-started solves, shapes along s ([`CtrSample`]), `J^s`, `C^s`, `∂p/∂q`
-//!   at any s by any [`crate::jacobian::JacobianMethod`], and the [`stability`] test.
+//!   at any s by any [`crate::jacobian::JacobianMethod`], and the elastic-stability test ([`crate::jacobian::stability`]).
 //! * [`table2_configurations`]: the 100 evenly distributed valid configurations of the
 //!   Table II timing study.
 //! * [`servo`]: damped-least-squares resolved-rate servoing along a letter "V" (Figs. 2–3).
