@@ -1,0 +1,676 @@
+//! The warm paths of the CTR solver along a trajectory: the quasi-Newton forward solve from a
+//! prediction by the last solutions (Broyden updates of the last `B_u`), and the warm compute by
+//! derivative propagation predicted from the branch's tangent, whose augmented pass evaluates a
+//! prediction expected within the tolerance.
+
+use super::{CtrError, CtrSolver};
+use crate::ctr::CtrModel;
+use crate::jacobian::{JacobianMethod, RobotModel};
+use crate::solver::newton::NewtonReport;
+use crate::{SolveError, Wrench};
+use nalgebra::{DMatrix, IsometryMatrix3};
+
+/// Converged solutions the warm path's predictor keeps.
+pub(super) const HISTORY: usize = 4;
+
+/// Buffers of the quasi-Newton forward path (all of length m or m × m, row-major).
+#[derive(Clone, Debug)]
+pub(super) struct Quasi {
+    pub(super) m: usize,
+    /// The current `B_u` estimate and whether it is set.
+    pub(super) b: Vec<f64>,
+    pub(super) have_b: bool,
+    pub(super) lu: Vec<f64>,
+    pub(super) piv: Vec<usize>,
+    pub(super) x: Vec<f64>,
+    pub(super) xt: Vec<f64>,
+    pub(super) r: Vec<f64>,
+    pub(super) rt: Vec<f64>,
+    pub(super) dx: Vec<f64>,
+    pub(super) scales: Vec<f64>,
+    /// The unknowns a warm compute started from (restored when it gives up).
+    pub(super) start: Vec<f64>,
+    /// `‖r⁺‖ / ‖r‖` of the last step of a warm compute: how far the next step is expected to
+    /// reduce the residual.
+    pub(super) contraction: Option<f64>,
+    /// Whether the last prediction of a warm compute landed within half the tolerance
+    /// (the next one then goes straight to the derivative-propagation pass).
+    pub(super) prediction_ok: bool,
+    /// The last [`HISTORY`] converged `(ζ, y_u)` of the warm path (the predictor), newest
+    /// first, `y_u` refined by one more step.
+    pub(super) history: Vec<(Vec<f64>, Vec<f64>)>,
+    /// The newest converged unknowns (a prediction applies only from there).
+    pub(super) last_solution: Vec<f64>,
+    /// Scratch: the scaled `(q, w)` of a prediction.
+    pub(super) z: Vec<f64>,
+}
+
+/// The solution branch at the last two derivative-propagation computes: the predictor of the
+/// next warm compute. Coordinates `ζ = (q, w)` divided by the model's natural scales, so that
+/// the inner products below weigh angles, lengths and loads alike.
+#[derive(Clone, Debug)]
+pub(super) struct Tangent {
+    /// The newest point's solution (a prediction applies only from there).
+    pub(super) solution: Vec<f64>,
+    /// `(ζ, y_u, ∂y_u/∂ζ)` (the last row-major m × (n_q + 6)), newest first, at most two; `y_u`
+    /// refined by one Newton step beyond the solution.
+    pub(super) points: Vec<(Vec<f64>, Vec<f64>, Vec<f64>)>,
+    /// The two-point prediction of the point being solved and its step length `‖d‖`, if the
+    /// solve started from one.
+    pub(super) pending: Option<f64>,
+    pub(super) prediction: Vec<f64>,
+    /// The error of the newest point's two-point prediction and its step length, and the same
+    /// for the point before.
+    pub(super) defect: Option<f64>,
+    pub(super) defect_error: Vec<f64>,
+    pub(super) defect_before: Option<f64>,
+    pub(super) defect_error_before: Vec<f64>,
+    pub(super) scales: Vec<f64>,
+    pub(super) d: Vec<f64>,
+}
+
+impl Tangent {
+    pub(super) fn new(model: &CtrModel) -> Self {
+        let nq = model.actuator_dim();
+        let mut scales = vec![1.0; nq];
+        model.actuator_scales(&mut scales);
+        scales.extend_from_slice(&model.wrench_scales());
+        Self {
+            solution: Vec::new(),
+            points: Vec::with_capacity(2),
+            pending: None,
+            prediction: Vec::new(),
+            defect: None,
+            defect_error: Vec::new(),
+            defect_before: None,
+            defect_error_before: Vec::new(),
+            d: vec![0.0; scales.len()],
+            scales,
+        }
+    }
+
+    pub(super) fn clear(&mut self) {
+        self.solution.clear();
+        self.points.clear();
+        self.pending = None;
+        self.defect = None;
+        self.defect_before = None;
+    }
+
+    pub(super) fn scaled(&self, q: &[f64], w: &Wrench, out: &mut Vec<f64>) {
+        out.clear();
+        out.extend(q.iter().chain(w.to_force_first().iter()));
+        for (v, s) in out.iter_mut().zip(&self.scales) {
+            *v /= s;
+        }
+    }
+
+    /// Records the solution `x` at `(q, w)`, its Newton correction `dx` and
+    /// `X = B_u⁻¹ [B_q B_w]` (no allocation once two points are held).
+    pub(super) fn record(
+        &mut self,
+        q: &[f64],
+        w: &Wrench,
+        x: &[f64],
+        dx: &[f64],
+        boundary: &DMatrix<f64>,
+    ) {
+        self.solution.clear();
+        self.solution.extend_from_slice(x);
+        let mut point = if self.points.len() == 2 {
+            self.points.pop().unwrap_or_default()
+        } else {
+            Default::default()
+        };
+        self.scaled(q, w, &mut point.0);
+        point.1.clear();
+        point.1.extend(x.iter().zip(dx).map(|(a, b)| a + b));
+        let (m, nz) = boundary.shape();
+        point.2.clear();
+        for r in 0..m {
+            for c in 0..nz {
+                point.2.push(-boundary[(r, c)] * self.scales[c]);
+            }
+        }
+        std::mem::swap(&mut self.defect_error, &mut self.defect_error_before);
+        self.defect_before = self.defect;
+        self.defect = self.pending.take();
+        if self.defect.is_some() {
+            self.defect_error.clear();
+            self.defect_error
+                .extend(point.1.iter().zip(&self.prediction).map(|(a, b)| a - b));
+        }
+        self.points.insert(0, point);
+    }
+
+    /// The predicted unknowns at `(q, w)` into `x`, when the newest point's solution is `x`.
+    /// With one point, the tangent step `y₁ + D₁ d` (`d = ζ − ζ₁`, `D = ∂y_u/∂ζ`). With two,
+    /// along the last move `Δ = ζ₁ − ζ₀` (`τ = ⟨d, Δ⟩ / ‖Δ‖²`, clamped to [0, 2]) the quadratic
+    /// through both solutions with the curvature from the change of the tangent, and the
+    /// tangent across it:
+    ///
+    /// ```text
+    /// y ≈ y₁ + τ (y₁ − y₀) + ½ τ (1 + τ) (D₁ − D₀) Δ + D₁ (d − τ Δ) + ‖d‖³ (2 g₁ − g₀)
+    /// ```
+    ///
+    /// The solutions carry the discretisation's own dependence on ζ exactly; the propagated
+    /// tangents (derivatives of the continuous model, off the discrete ones by the integration
+    /// error) enter only through the curvature and the sideways terms. The last term carries the
+    /// errors of the same prediction at the last two points forward as the third-order term they
+    /// are: `g_k = e_k / ‖d_k‖³`, the error per cubed step, extrapolated linearly (`g₁` alone
+    /// while the two differ by more than `g₁`'s size); on a smooth trajectory it changes little
+    /// from step to step.
+    pub(super) fn predict(&mut self, q: &[f64], w: &Wrench, x: &mut [f64]) -> bool {
+        self.pending = None;
+        let Some((z1, x1, d1)) = self.points.first() else {
+            return false;
+        };
+        if self.solution.as_slice() != x {
+            return false;
+        }
+        x.copy_from_slice(x1);
+        let mut d = std::mem::take(&mut self.d);
+        self.scaled(q, w, &mut d);
+        for (di, zi) in d.iter_mut().zip(z1) {
+            *di -= zi;
+        }
+        let nz = d.len();
+        let mv =
+            |row: &[f64], v: &dyn Fn(usize) -> f64| (0..nz).map(|c| row[c] * v(c)).sum::<f64>();
+        match self.points.get(1) {
+            Some((z0, x0, d0)) => {
+                let delta = |i: usize| z1[i] - z0[i];
+                let den: f64 = (0..nz).map(|i| delta(i) * delta(i)).sum();
+                let tau = if den > 0.0 {
+                    ((0..nz).map(|i| d[i] * delta(i)).sum::<f64>() / den).clamp(0.0, 2.0)
+                } else {
+                    0.0
+                };
+                for (r, xr) in x.iter_mut().enumerate() {
+                    let row1 = &d1[r * nz..(r + 1) * nz];
+                    let row0 = &d0[r * nz..(r + 1) * nz];
+                    let curvature = mv(row1, &delta) - mv(row0, &delta);
+                    let sideways = mv(row1, &|c| d[c] - tau * delta(c));
+                    *xr += tau * (x1[r] - x0[r]) + 0.5 * tau * (1.0 + tau) * curvature + sideways;
+                }
+                let step = d.iter().map(|v| v * v).sum::<f64>().sqrt();
+                self.prediction.clear();
+                self.prediction.extend_from_slice(x);
+                self.pending = Some(step);
+                if let Some(last) = self.defect.filter(|&l| l > 0.0) {
+                    // The error per cubed step, extrapolated linearly from the last two while
+                    // they change by less than their size (else the last one alone).
+                    let f1 = (step / last).powi(3);
+                    let f0 = self
+                        .defect_before
+                        .filter(|&l| l > 0.0)
+                        .map_or(0.0, |l| (step / l).powi(3));
+                    let (e1, e0) = (&self.defect_error, &self.defect_error_before);
+                    let smooth = f0 > 0.0 && {
+                        let change: f64 = e1
+                            .iter()
+                            .zip(e0)
+                            .map(|(a, b)| (f1 * a - f0 * b).powi(2))
+                            .sum();
+                        let size: f64 = e1.iter().map(|a| (f1 * a).powi(2)).sum();
+                        change < size
+                    };
+                    for (r, xr) in x.iter_mut().enumerate() {
+                        *xr += if smooth {
+                            2.0 * f1 * e1[r] - f0 * e0[r]
+                        } else {
+                            f1 * e1[r]
+                        };
+                    }
+                }
+            }
+            None => {
+                for (r, xr) in x.iter_mut().enumerate() {
+                    *xr += mv(&d1[r * nz..(r + 1) * nz], &|c| d[c]);
+                }
+            }
+        }
+        self.d = d;
+        true
+    }
+}
+
+/// How a residual evaluation of the warm compute went.
+pub(super) enum Evaluation {
+    /// The pass failed or the residual is not finite.
+    Failed,
+    /// A plain pass.
+    Plain,
+    /// The derivative-propagation pass (its J and C in `CtrSolver::dp`).
+    Augmented,
+}
+
+impl Quasi {
+    /// The Newton step `dx = −B⁻¹ r`; false when B is unset or singular.
+    pub(super) fn newton_step(&mut self) -> bool {
+        for (d, r) in self.dx.iter_mut().zip(&self.r) {
+            *d = -r;
+        }
+        self.have_b && lu_solve(&self.b, &mut self.lu, &mut self.piv, &mut self.dx)
+    }
+
+    /// The trial `xt = x + dx` of the Newton step; false as [`Self::newton_step`].
+    pub(super) fn trial_step(&mut self) -> bool {
+        if !self.newton_step() {
+            return false;
+        }
+        for ((t, x), d) in self.xt.iter_mut().zip(&self.x).zip(&self.dx) {
+            *t = x + d;
+        }
+        true
+    }
+
+    /// Broyden's rank-one update after the step `dx` from `x` (residual `r`) to `xt` (`rt`):
+    /// `B += (Δr − B Δx) Δxᵀ / (Δxᵀ Δx)`.
+    pub(super) fn broyden_update(&mut self) {
+        let m = self.m;
+        let dd: f64 = self.dx.iter().map(|v| v * v).sum();
+        if dd > 0.0 {
+            for i in 0..m {
+                let mut bdx = 0.0;
+                for j in 0..m {
+                    bdx += self.b[i * m + j] * self.dx[j];
+                }
+                let k = (self.rt[i] - self.r[i] - bdx) / dd;
+                for j in 0..m {
+                    self.b[i * m + j] += k * self.dx[j];
+                }
+            }
+        }
+    }
+}
+
+pub(super) fn norm(v: &[f64]) -> f64 {
+    v.iter().map(|x| x * x).sum::<f64>().sqrt()
+}
+
+/// Solves `A x = b` (row-major m × m, copied into `lu`) by Gaussian elimination with partial
+/// pivoting; false when singular.
+pub(super) fn lu_solve(a: &[f64], lu: &mut [f64], piv: &mut [usize], b: &mut [f64]) -> bool {
+    let m = b.len();
+    lu.copy_from_slice(a);
+    for (i, p) in piv.iter_mut().enumerate() {
+        *p = i;
+    }
+    for k in 0..m {
+        let (mut best, mut arg) = (0.0, k);
+        for i in k..m {
+            let v = lu[i * m + k].abs();
+            if v > best {
+                best = v;
+                arg = i;
+            }
+        }
+        if best == 0.0 || !best.is_finite() {
+            return false;
+        }
+        if arg != k {
+            for j in 0..m {
+                lu.swap(k * m + j, arg * m + j);
+            }
+            b.swap(k, arg);
+            piv.swap(k, arg);
+        }
+        let d = lu[k * m + k];
+        for i in k + 1..m {
+            let f = lu[i * m + k] / d;
+            if f != 0.0 {
+                for j in k..m {
+                    lu[i * m + j] -= f * lu[k * m + j];
+                }
+                b[i] -= f * b[k];
+            }
+        }
+    }
+    for k in (0..m).rev() {
+        let mut acc = b[k];
+        for j in k + 1..m {
+            acc -= lu[k * m + j] * b[j];
+        }
+        b[k] = acc / lu[k * m + k];
+    }
+    b.iter().all(|v| v.is_finite())
+}
+
+impl CtrSolver<'_> {
+    /// The warm path of [`Self::compute`] with derivative propagation: predicts the unknowns
+    /// from the branch ([`Tangent`], else the secant), then quasi-Newton with plain passes, except
+    /// that an evaluation expected to land within the tolerance — the prediction, when the last
+    /// one landed within half of it; a step, when the contraction of the last step says so — is
+    /// the derivative-propagation pass itself, which then also yields `J` and `C` (and the exact
+    /// `B_u` for the next step). `None` when it does not converge within 12 steps (the unknowns
+    /// are then as they were, for the full solve).
+    pub(super) fn compute_warm(
+        &mut self,
+        q: &[f64],
+        w: &Wrench,
+    ) -> Result<Option<NewtonReport>, CtrError> {
+        let tol = self.options.newton.residual_tolerance;
+        self.quasi.start.copy_from_slice(self.js.unknowns());
+        self.quasi.x.copy_from_slice(self.js.unknowns());
+        let predicted = self.tangent.predict(q, w, &mut self.quasi.x);
+        if !predicted {
+            self.predict(q, w);
+        }
+        let direct = predicted && self.quasi.prediction_ok;
+        let (mut evals, mut jac_evals, mut iterations) = (1, usize::from(direct), 0);
+        let mut last_augmented = match self.evaluate(false, direct, q, w)? {
+            Evaluation::Failed => return self.give_up(),
+            Evaluation::Plain => false,
+            Evaluation::Augmented => true,
+        };
+        let mut rn = norm(&self.quasi.r);
+        if predicted {
+            self.quasi.prediction_ok = rn <= 0.5 * tol;
+        }
+        while rn > tol {
+            if iterations >= 12 || !self.quasi.have_b {
+                return self.give_up();
+            }
+            iterations += 1;
+            let qn = &mut self.quasi;
+            if !qn.trial_step() {
+                return self.give_up();
+            }
+            let augmented = qn.contraction.is_some_and(|rho| rho * rn <= 0.5 * tol);
+            evals += 1;
+            let trial = self.evaluate(true, augmented, q, w)?;
+            let qn = &mut self.quasi;
+            let rtn = match trial {
+                Evaluation::Failed => f64::INFINITY,
+                Evaluation::Plain => {
+                    qn.broyden_update();
+                    norm(&qn.rt)
+                }
+                Evaluation::Augmented => {
+                    jac_evals += 1;
+                    norm(&qn.rt)
+                }
+            };
+            if !(rtn < 0.9 * rn || rtn <= tol) {
+                return self.give_up();
+            }
+            qn.contraction = Some(rtn / rn);
+            qn.x.copy_from_slice(&qn.xt);
+            qn.r.copy_from_slice(&qn.rt);
+            rn = rtn;
+            last_augmented = matches!(trial, Evaluation::Augmented);
+        }
+        self.js.set_unknowns(&self.quasi.x)?;
+        if !last_augmented {
+            evals += 1;
+            self.js.jacobian_at_solution_into(
+                JacobianMethod::DerivativePropagation,
+                q,
+                w,
+                &mut self.dp,
+            )?;
+        }
+        self.remember(q, w);
+        Ok(Some(NewtonReport {
+            termination: crate::solver::Termination::ResidualTolerance,
+            iterations,
+            residual_norm: rn,
+            residual_evaluations: evals,
+            jacobian_evaluations: jac_evals,
+        }))
+    }
+
+    /// Restores the unknowns a warm compute started from; `Ok(None)`.
+    pub(super) fn give_up(&mut self) -> Result<Option<NewtonReport>, CtrError> {
+        self.quasi.prediction_ok = false;
+        self.js.set_unknowns(&self.quasi.start)?;
+        Ok(None)
+    }
+
+    /// The residual at `quasi.x` (or, with `trial`, at `quasi.xt`) into `quasi.r` (`quasi.rt`):
+    /// by a plain pass, or with `augmented` by the derivative-propagation pass, which also sets
+    /// `quasi.b` to the exact `B_u` there and leaves `J` and `C` in `dp`.
+    pub(super) fn evaluate(
+        &mut self,
+        trial: bool,
+        augmented: bool,
+        q: &[f64],
+        w: &Wrench,
+    ) -> Result<Evaluation, CtrError> {
+        if !augmented {
+            return Ok(match self.residual_at(trial, q, w)? {
+                Some(_) => Evaluation::Plain,
+                None => Evaluation::Failed,
+            });
+        }
+        let qn = &mut self.quasi;
+        self.js.set_unknowns(if trial { &qn.xt } else { &qn.x })?;
+        match self.js.jacobian_at_solution_into(
+            JacobianMethod::DerivativePropagation,
+            q,
+            w,
+            &mut self.dp,
+        ) {
+            Ok(()) => {
+                let qn = &mut self.quasi;
+                let out = if trial { &mut qn.rt } else { &mut qn.r };
+                out.copy_from_slice(self.js.propagated_residual());
+                if !out.iter().all(|v| v.is_finite()) {
+                    return Ok(Evaluation::Failed);
+                }
+                self.js.propagated_shooting_jacobian(&mut qn.b);
+                qn.have_b = true;
+                Ok(Evaluation::Augmented)
+            }
+            Err(SolveError::Model(e)) => Err(e.into()),
+            Err(_) => Ok(Evaluation::Failed),
+        }
+    }
+
+    /// The forward solve: the quasi-Newton path if enabled and successful (with the tip pose
+    /// of its last pass), else the full Newton solve.
+    pub(super) fn forward(
+        &mut self,
+        q: &[f64],
+        w: &Wrench,
+        predicted: bool,
+    ) -> Result<(NewtonReport, Option<IsometryMatrix3<f64>>), CtrError> {
+        if self.options.fast_forward {
+            if let Some((report, tip)) = self.quasi_newton(q, w, predicted)? {
+                return Ok((report, Some(tip)));
+            }
+            self.quasi.have_b = false;
+            self.quasi.history.clear();
+        }
+        Ok((self.js.solve(q, w)?, None))
+    }
+
+    /// One plain pass: the residual at `x` into `r`, the tip pose returned; None if not finite.
+    pub(super) fn residual_at(
+        &mut self,
+        x_is_trial: bool,
+        q: &[f64],
+        w: &Wrench,
+    ) -> Result<Option<IsometryMatrix3<f64>>, CtrError> {
+        let qn = &mut self.quasi;
+        let (x, r) = if x_is_trial {
+            (&qn.xt, &mut qn.rt)
+        } else {
+            (&qn.x, &mut qn.r)
+        };
+        match self
+            .pass
+            .shoot(self.model, &self.options.integrator, x, q, w, r)
+        {
+            Ok(tip) if r.iter().all(|v| v.is_finite()) => Ok(Some(tip)),
+            Ok(_) | Err(CtrError::Solve(_)) => Ok(None),
+            Err(e) => Err(e),
+        }
+    }
+
+    /// `B_u` by forward differences at `quasi.x` (residual `quasi.r`); false on failure.
+    pub(super) fn refresh_jacobian(&mut self, q: &[f64], w: &Wrench) -> Result<bool, CtrError> {
+        let m = self.quasi.m;
+        for c in 0..m {
+            self.quasi.xt.copy_from_slice(&self.quasi.x);
+            let h = 1e-7 * self.quasi.scales[c];
+            self.quasi.xt[c] += h;
+            if self.residual_at(true, q, w)?.is_none() {
+                return Ok(false);
+            }
+            for i in 0..m {
+                self.quasi.b[i * m + c] = (self.quasi.rt[i] - self.quasi.r[i]) / h;
+            }
+        }
+        self.quasi.have_b = true;
+        Ok(true)
+    }
+
+    /// The predictor of a warm solve along a trajectory, from the last converged solutions
+    /// (each refined by one more quasi-Newton step), newest `(ζ₁, x₁)` first, `ζ = (q, w)`
+    /// scaled as in [`Tangent`], while the current unknowns are still the newest solution. The
+    /// solutions are placed along the last move `Δ = ζ₁ − ζ₀` at `t = ⟨ζ_k − ζ₁, Δ⟩ / ‖Δ‖²`
+    /// (0, −1, …; the older ones kept while successive spacings stay within a factor of 5 of
+    /// each other) and the target at `τ` likewise (clamped to [0, 2]); the prediction is their
+    /// Lagrange polynomial at `τ` — with the four of [`HISTORY`], fourth-order accurate on a
+    /// smooth trajectory.
+    pub(super) fn predict(&mut self, q: &[f64], w: &Wrench) {
+        let mut z = std::mem::take(&mut self.quasi.z);
+        self.tangent.scaled(q, w, &mut z);
+        let qn = &mut self.quasi;
+        if qn.history.len() >= 2 && qn.last_solution == qn.x {
+            let (z1, z0) = (&qn.history[0].0, &qn.history[1].0);
+            let along = |a: &[f64], b: &[f64]| {
+                (0..z.len())
+                    .map(|i| (a[i] - b[i]) * (z1[i] - z0[i]))
+                    .sum::<f64>()
+            };
+            let den = along(z1, z0);
+            if den > 0.0 {
+                let tau = (along(&z, z1) / den).clamp(0.0, 2.0);
+                let mut t = [0.0, -1.0, 0.0, 0.0];
+                let mut used = 2;
+                while used < qn.history.len() {
+                    let gap = along(&qn.history[used - 1].0, &qn.history[used].0) / den;
+                    let last_gap = t[used - 2] - t[used - 1];
+                    if !(gap >= 0.2 * last_gap && gap <= 5.0 * last_gap) {
+                        break;
+                    }
+                    t[used] = t[used - 1] - gap;
+                    used += 1;
+                }
+                qn.x.fill(0.0);
+                for k in 0..used {
+                    let mut weight = 1.0;
+                    for j in (0..used).filter(|&j| j != k) {
+                        weight *= (tau - t[j]) / (t[k] - t[j]);
+                    }
+                    for (x, v) in qn.x.iter_mut().zip(&qn.history[k].1) {
+                        *x += weight * v;
+                    }
+                }
+            }
+        }
+        self.quasi.z = z;
+    }
+
+    /// Records the converged warm-path solution `quasi.x` (residual `quasi.r`) at `(q, w)` for
+    /// the predictor, refined by one more step with the current `B_u` (no allocation once
+    /// [`HISTORY`] are held).
+    pub(super) fn remember(&mut self, q: &[f64], w: &Wrench) {
+        let mut entry = if self.quasi.history.len() == HISTORY {
+            self.quasi.history.pop().unwrap_or_default()
+        } else {
+            Default::default()
+        };
+        self.tangent.scaled(q, w, &mut entry.0);
+        let qn = &mut self.quasi;
+        if !qn.newton_step() {
+            qn.dx.fill(0.0);
+        }
+        entry.1.clear();
+        entry.1.extend(qn.x.iter().zip(&qn.dx).map(|(x, d)| x + d));
+        qn.last_solution.clear();
+        qn.last_solution.extend_from_slice(&qn.x);
+        qn.history.insert(0, entry);
+    }
+
+    /// Broyden quasi-Newton from the current unknowns with plain passes only; `None` when it
+    /// does not converge (the caller falls back to the full Newton solve).
+    pub(super) fn quasi_newton(
+        &mut self,
+        q: &[f64],
+        w: &Wrench,
+        predicted: bool,
+    ) -> Result<Option<(NewtonReport, IsometryMatrix3<f64>)>, CtrError> {
+        let m = self.quasi.m;
+        let tol = self.options.newton.residual_tolerance;
+        if !predicted {
+            self.quasi.x.copy_from_slice(self.js.unknowns());
+            self.predict(q, w);
+        }
+        let Some(mut tip) = self.residual_at(false, q, w)? else {
+            return Ok(None);
+        };
+        let mut evals = 1;
+        let mut jac_evals = 0;
+        let mut rn = norm(&self.quasi.r);
+        let mut iterations = 0;
+        let mut refreshed = false;
+        while rn > tol {
+            if iterations >= 12 {
+                return Ok(None);
+            }
+            if !self.quasi.have_b {
+                if !self.refresh_jacobian(q, w)? {
+                    return Ok(None);
+                }
+                evals += m;
+                jac_evals += 1;
+                refreshed = true;
+            }
+            iterations += 1;
+            let qn = &mut self.quasi;
+            if !qn.trial_step() {
+                if refreshed {
+                    return Ok(None);
+                }
+                qn.have_b = false;
+                continue;
+            }
+            let trial = self.residual_at(true, q, w)?;
+            evals += 1;
+            let qn = &mut self.quasi;
+            let rtn = norm(&qn.rt);
+            match trial {
+                Some(t) if rtn < 0.9 * rn || rtn <= tol => {
+                    qn.broyden_update();
+                    qn.x.copy_from_slice(&qn.xt);
+                    qn.r.copy_from_slice(&qn.rt);
+                    rn = rtn;
+                    tip = t;
+                    refreshed = false;
+                }
+                _ => {
+                    if refreshed {
+                        return Ok(None);
+                    }
+                    qn.have_b = false;
+                }
+            }
+        }
+        self.js.set_unknowns(&self.quasi.x)?;
+        self.remember(q, w);
+        Ok(Some((
+            NewtonReport {
+                termination: crate::solver::Termination::ResidualTolerance,
+                iterations,
+                residual_norm: rn,
+                residual_evaluations: evals,
+                jacobian_evaluations: jac_evals,
+            },
+            tip,
+        )))
+    }
+}
