@@ -61,6 +61,8 @@ pub struct Compliances {
     pub tip: Matrix6<f64>,
     /// At each requested arc length, in order.
     pub samples: Vec<Matrix6<f64>>,
+    /// The stability test, where the method's pass ran it (derivative propagation).
+    pub stability: Option<cosserat::jacobian::Stability>,
 }
 
 /// Where the compliance comes from: the general model form's solver for the Jacobian paper's
@@ -97,6 +99,13 @@ impl<'m> Engine<'m> {
         }
     }
 
+    /// Whether derivative propagation also runs the stability test in its pass.
+    pub fn set_stability_test(&mut self, on: bool) {
+        if let Self::Jacobian(_, j) = self {
+            j.set_stability_test(on);
+        }
+    }
+
     /// Compliance of `rod_solver`'s current solution for `wrench` at the tip and `arc_lengths`.
     pub fn compute(
         &mut self,
@@ -116,6 +125,7 @@ impl<'m> Engine<'m> {
                 Ok(Compliances {
                     tip: r.tip.compliance,
                     samples: r.samples.iter().map(|p| p.compliance).collect(),
+                    stability: r.stability,
                 })
             }
             Self::Collocation(c) => {
@@ -130,6 +140,7 @@ impl<'m> Engine<'m> {
                 Ok(Compliances {
                     tip: c.compliance()?,
                     samples,
+                    stability: None,
                 })
             }
         }

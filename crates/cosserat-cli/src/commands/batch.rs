@@ -122,7 +122,12 @@ pub fn run(args: &BatchArgs, out: &mut dyn Write) -> Result<BatchSummary> {
         Some(method) => Some(compliance::Engine::new(method, &settings, &model, &[])?),
         None => None,
     };
-    let mut stability = if args.solver.stability.on() {
+    if let Some(e) = engine.as_mut() {
+        e.set_stability_test(args.solver.stability.on());
+    }
+    // With `--compliance dp` the test runs in the compliance's own pass.
+    let in_dp_pass = args.compliance == Some(crate::args::ComplianceArg::Dp);
+    let mut stability = if args.solver.stability.on() && !in_dp_pass {
         Some(RodStability::new(&model)?)
     } else {
         None
@@ -203,21 +208,17 @@ fn solve_line(
     });
     let mut solve_seconds = start.elapsed().as_secs_f64();
     match result {
-        Ok((stats, test)) => {
-            let stability: StabilityJson = test.into();
-            if stability.stable == Some(false) {
-                summary.unstable += 1;
-                if let Some(w) = stability.warning(&format!("line {line}")) {
-                    eprintln!("{w}");
-                }
-            }
+        Ok((stats, mut test)) => {
             let compliance = match compliance {
                 Some(engine) => {
                     let start = Instant::now();
                     let c = engine.compute(solver, &wrench, &[]);
                     solve_seconds += start.elapsed().as_secs_f64();
                     match c {
-                        Ok(result) => Some(compliance::rows6(&result.tip)),
+                        Ok(result) => {
+                            test = test.or(result.stability);
+                            Some(compliance::rows6(&result.tip))
+                        }
                         Err(e) => {
                             summary.failed += 1;
                             return Err(ErrorJson {
@@ -232,6 +233,13 @@ fn solve_line(
                 }
                 None => None,
             };
+            let stability: StabilityJson = test.into();
+            if stability.stable == Some(false) {
+                summary.unstable += 1;
+                if let Some(w) = stability.warning(&format!("line {line}")) {
+                    eprintln!("{w}");
+                }
+            }
             summary.converged += 1;
             if stats.continuation_steps > 0 {
                 summary.continued += 1;

@@ -38,7 +38,9 @@ pub fn run(args: &SolveArgs) -> Result<String> {
     let start = Instant::now();
     let stats = solver.solve_from_straight(&scenario.tip_load)?;
     let model = RodModel::new(rod.clone());
-    let stability = if args.solver.stability.on() {
+    // With `--compliance dp` the test runs in the compliance's own pass (below).
+    let in_dp_pass = args.compliance == Some(crate::args::ComplianceArg::Dp);
+    let mut stability = if args.solver.stability.on() && !in_dp_pass {
         Some(RodStability::new(&model)?.test(solver.as_ref(), &scenario.tip_load)?)
     } else {
         None
@@ -53,6 +55,9 @@ pub fn run(args: &SolveArgs) -> Result<String> {
         let result = engine.compute(solver.as_ref(), &scenario.tip_load, &at)?;
         compliance_seconds = Some(start.elapsed().as_secs_f64());
         compliance = Some(compliance::rows6(&result.tip));
+        if args.solver.stability.on() && in_dp_pass {
+            stability = result.stability;
+        }
         for (sample, c) in samples.iter_mut().zip(&result.samples) {
             sample.compliance = Some(compliance::rows6(c));
         }
