@@ -91,6 +91,8 @@ pub fn run(args: &BenchCtrColdArgs, out: &mut dyn Write) -> Result<()> {
         let (mut times, mut errors) = (Vec::new(), Vec::new());
         let (mut failed, mut unstable, mut snapped) = (0, 0, 0);
         let mut first_failure = None;
+        let mut slowest = (0.0f64, String::new());
+        let mut first_unstable = None;
         for (k, q) in qs.iter().enumerate() {
             let w = wrenches[k];
             solver.reset();
@@ -99,7 +101,14 @@ pub fn run(args: &BenchCtrColdArgs, out: &mut dyn Write) -> Result<()> {
                 Some(m) => solver.compute(m, q, &w).map(|r| r.solution),
                 None => solver.solve(q, &w),
             };
-            times.push(t0.elapsed().as_secs_f64());
+            let seconds = t0.elapsed().as_secs_f64();
+            times.push(seconds);
+            if seconds > slowest.0 {
+                slowest = (
+                    seconds,
+                    format!("q = {q:?}, wrench = {:?}", w.to_force_first()),
+                );
+            }
             let s = match r {
                 Ok(s) => s,
                 Err(e) => {
@@ -108,7 +117,14 @@ pub fn run(args: &BenchCtrColdArgs, out: &mut dyn Write) -> Result<()> {
                     continue;
                 }
             };
-            unstable += usize::from(s.stable() == Some(false));
+            if s.stable() == Some(false) {
+                unstable += 1;
+                first_unstable.get_or_insert(format!(
+                    "q = {q:?}, wrench = {:?}: {:?}",
+                    w.to_force_first(),
+                    s.stability
+                ));
+            }
             snapped += usize::from(s.snapped.is_some());
             reference.reset();
             if let Ok(rf) = reference.solve(q, &w) {
@@ -137,6 +153,10 @@ pub fn run(args: &BenchCtrColdArgs, out: &mut dyn Write) -> Result<()> {
         if let Some(f) = first_failure {
             writeln!(out, "  first failure: {f}")?;
         }
+        if let Some(u) = first_unstable {
+            writeln!(out, "  first unstable: {u}")?;
+        }
+        writeln!(out, "  slowest ({:.1} ms): {}", 1e3 * slowest.0, slowest.1)?;
     }
     writeln!(
         out,

@@ -63,6 +63,10 @@ pub struct Stability {
     pub arc_length: f64,
     /// Conjugate points counted on `[s₀, ℓ]` (with multiplicity).
     pub conjugate_points: usize,
+    /// `det B_u(ℓ) / det B_u(s₀)` of the whole robot: its sign changes where an equilibrium
+    /// branch folds (the only places where stability can change along a path of conservative
+    /// loads).
+    pub distal_ratio: f64,
     /// Whether the loads are conservative (no tip moment), so that `stable` is the energy
     /// criterion; false under a world-fixed tip moment (divergence test only).
     pub conservative: bool,
@@ -160,6 +164,7 @@ impl StabilityTrack {
             margin,
             arc_length: self.min_s,
             conjugate_points: crossings,
+            distal_ratio: self.ratio1,
             conservative: wrench.moment.iter().all(|&v| v == 0.0),
         }
     }

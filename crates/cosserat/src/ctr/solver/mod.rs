@@ -388,8 +388,10 @@ impl<'m> CtrSolver<'m> {
         self.solve(q, w)
     }
 
-    /// If cold, runs the cold path to `(q, w)` and returns where it snapped; if the path fails,
-    /// leaves the straight guess for the direct solve.
+    /// If cold, runs the cold path to `(q, w)` and returns where it snapped. If the path fails
+    /// (no equilibrium found past a fold), one Newton solve from the straight guess at the target
+    /// is the last resort; its failure is the error (reported at once: no load continuation,
+    /// whose cost on a configuration without a reachable equilibrium is unbounded in practice).
     fn leave_cold(&mut self, q: &[f64], w: &Wrench) -> Result<Option<f64>, CtrError> {
         if !self.cold {
             return Ok(None);
@@ -398,6 +400,8 @@ impl<'m> CtrSolver<'m> {
             Ok(snapped) => Ok(snapped),
             Err(CtrError::Solve(_)) => {
                 self.js.set_unknowns(&vec![0.0; self.model.unknown_dim()])?;
+                let newton = self.options.newton;
+                self.js.solve_once(q, w, &newton)?;
                 Ok(None)
             }
             Err(e) => Err(e),

@@ -9,9 +9,11 @@
 //! 3. then the wrench: `w(t) = (t − 1) w` for `t ∈ [1, 2]`.
 //!
 //! Each step starts from the secant prediction of the last two path points and must converge
-//! close to it (a short Newton correction, so that it cannot jump to a distant branch) onto a
-//! stable equilibrium (the conjugate-point test, [`crate::jacobian::stability`]); a step that
-//! does not is halved. Where the step falls below [`MIN_STEP`] the path has reached a fold
+//! close to it (a short Newton correction, so that it cannot jump to a distant branch) without
+//! crossing a fold: the sign of the whole robot's `det B_u(ℓ)`
+//! ([`crate::jacobian::Stability::distal_ratio`]) must stay that of the last point — for
+//! conservative loads stability can change only where it vanishes, so a path that starts on the
+//! stable aligned robot stays on stable equilibria. A step that fails is halved. Where the step falls below [`MIN_STEP`] the path has reached a fold
 //! (snap-through): the branch it followed ends there, and the path continues just past it on
 //! the stable equilibrium the robot jumps to — the first stable one of Newton from the last
 //! path point, from the straight robot and from the last point with its torsions pushed either
@@ -107,6 +109,7 @@ impl CtrSolver<'_> {
             t,
             x: self.path_js.unknowns().to_vec(),
         };
+        let mut sign = self.path_point_sign(&qt, &w0)?.unwrap_or(true);
         let mut before: Option<PathPoint> = None;
         let mut h = FIRST_STEP;
         let mut snapped = None;
@@ -145,7 +148,9 @@ impl CtrSolver<'_> {
             let close = self
                 .path_step(&qt, &wt, &pred, &step_newton)?
                 .is_some_and(|correction| correction <= 0.1 * kmax + 0.5 * predicted_move);
-            if close && self.path_point_stable(&qt, &wt)? {
+            // No fold crossed: the branch's `det B_u(ℓ)` keeps its sign (stability can only
+            // change where it vanishes).
+            if close && self.path_point_sign(&qt, &wt)? == Some(sign) {
                 before = Some(std::mem::replace(
                     &mut last,
                     PathPoint {
@@ -167,6 +172,8 @@ impl CtrSolver<'_> {
             let past = if t < 1.0 && past > 1.0 { 1.0 } else { past };
             let wt = path.at(past, &mut qt);
             let x = self.land_after_fold(&qt, &wt, &last.x, &step_newton)?;
+            self.path_js.set_unknowns(&x)?;
+            sign = self.path_point_sign(&qt, &wt)?.unwrap_or(sign);
             snapped.get_or_insert(past);
             before = None;
             last = PathPoint { t: past, x };
@@ -205,6 +212,18 @@ impl CtrSolver<'_> {
             Ok(s) => Ok(s.stable),
             Err(crate::SolveError::Model(e)) => Err(e.into()),
             Err(_) => Ok(false),
+        }
+    }
+
+    /// The sign of `det B_u(ℓ)` at the equilibrium in the unknowns (`None`: not finite or zero).
+    fn path_point_sign(&mut self, q: &[f64], w: &Wrench) -> Result<Option<bool>, CtrError> {
+        match self.path_js.stability_at_solution(q, w) {
+            Ok(s) if s.distal_ratio.is_finite() && s.distal_ratio != 0.0 => {
+                Ok(Some(s.distal_ratio > 0.0))
+            }
+            Ok(_) => Ok(None),
+            Err(crate::SolveError::Model(e)) => Err(e.into()),
+            Err(_) => Ok(None),
         }
     }
 
