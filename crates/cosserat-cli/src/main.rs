@@ -10,8 +10,10 @@ mod compliance;
 mod output;
 mod plot;
 mod reproduce;
-mod robot;
-mod scenario;
+// The file formats live in `cosserat-files` (shared with the Python package); these names keep
+// the commands' `crate::scenario::…` / `crate::robot::…` paths.
+use cosserat_files as robot;
+use cosserat_files as scenario;
 mod solvers;
 mod sweep;
 

@@ -1,10 +1,12 @@
 //! Concentric-tube robot files (TOML): a list of `[[tube]]` tables, innermost first. Unknown
 //! keys are errors. The format is documented in the README.
 
-use anyhow::{Context, Result};
+use crate::FileError;
 use cosserat::ctr::{CtrRobot, Tube};
 use serde::Deserialize;
 use std::path::Path;
+
+type Result<T> = std::result::Result<T, FileError>;
 
 /// A parsed robot file.
 #[derive(Clone, Debug, Deserialize)]
@@ -46,24 +48,12 @@ pub struct RobotScenario {
 impl RobotScenario {
     /// Reads and validates a robot file.
     pub fn load(path: &Path) -> Result<Self> {
-        let text = std::fs::read_to_string(path)
-            .with_context(|| format!("cannot read robot {}", path.display()))?;
-        let stem = path
-            .file_stem()
-            .map(|s| s.to_string_lossy().into_owned())
-            .unwrap_or_default();
-        Self::parse(&text, &stem).with_context(|| format!("robot {}", path.display()))
+        crate::load("robot", path, Self::parse)
     }
 
     /// Parses and validates robot text.
     pub fn parse(text: &str, default_name: &str) -> Result<Self> {
-        let file: RobotFile = toml::from_str(text).map_err(|e| {
-            let loc = e
-                .span()
-                .map(|span| format!(" (line {})", text[..span.start].matches('\n').count() + 1))
-                .unwrap_or_default();
-            anyhow::anyhow!("{}{loc}", e.message())
-        })?;
+        let file: RobotFile = crate::from_toml(text)?;
         let tubes = file
             .tube
             .iter()

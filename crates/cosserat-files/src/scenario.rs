@@ -1,11 +1,13 @@
 //! Scenario files (TOML): a rod and its tip load. The format is documented in the README; unknown
 //! keys are errors so a typo never silently falls back to a default.
 
-use anyhow::{Context, Result, bail};
+use crate::FileError;
 use cosserat::{CrossSection, Material, Rod, Wrench};
 use nalgebra::{IsometryMatrix3, Rotation3, Translation3, Vector3};
 use serde::Deserialize;
 use std::path::Path;
+
+type Result<T> = std::result::Result<T, FileError>;
 
 /// A parsed scenario file.
 #[derive(Clone, Debug, Deserialize)]
@@ -16,10 +18,6 @@ pub struct ScenarioFile {
     pub name: Option<String>,
     /// Optional description (for people reading the file; not used by the solvers).
     #[serde(default)]
-    #[expect(
-        dead_code,
-        reason = "a documentation-only key, accepted so files can carry it"
-    )]
     pub description: Option<String>,
     /// The rod.
     pub rod: RodSpec,
@@ -144,30 +142,12 @@ pub struct Scenario {
 impl Scenario {
     /// Reads and validates a scenario file.
     pub fn load(path: &Path) -> Result<Self> {
-        let text = std::fs::read_to_string(path)
-            .with_context(|| format!("cannot read scenario {}", path.display()))?;
-        let stem = path
-            .file_stem()
-            .map(|s| s.to_string_lossy().into_owned())
-            .unwrap_or_default();
-        Self::parse(&text, &stem).with_context(|| format!("scenario {}", path.display()))
+        crate::load("scenario", path, Self::parse)
     }
 
     /// Parses and validates scenario text; `default_name` names it when the file does not.
     pub fn parse(text: &str, default_name: &str) -> Result<Self> {
-        let file: ScenarioFile = toml::from_str(text).map_err(|e| {
-            // toml's message spans several lines (it quotes the source); keep the first one and
-            // the location so the CLI prints a single line.
-            let loc = e
-                .span()
-                .map(|span| {
-                    let line = text[..span.start].matches('\n').count() + 1;
-                    format!(" (line {line})")
-                })
-                .unwrap_or_default();
-            anyhow::anyhow!("{}{loc}", e.message())
-        })?;
-        file.into_scenario(default_name)
+        crate::from_toml::<ScenarioFile>(text)?.into_scenario(default_name)
     }
 }
 
@@ -186,9 +166,15 @@ impl ScenarioFile {
             (Some(g), None) => Material::new(m.youngs_modulus, g)?,
             (None, Some(nu)) => Material::from_poisson(m.youngs_modulus, nu)?,
             (Some(_), Some(_)) => {
-                bail!("[rod.material] gives both shear_modulus and poisson_ratio; give one")
+                return Err(FileError::Conflict(
+                    "[rod.material] gives both shear_modulus and poisson_ratio; give one".into(),
+                ));
             }
-            (None, None) => bail!("[rod.material] needs shear_modulus or poisson_ratio"),
+            (None, None) => {
+                return Err(FileError::Conflict(
+                    "[rod.material] needs shear_modulus or poisson_ratio".into(),
+                ));
+            }
         };
         let mut builder = Rod::builder(r.length, section, material);
         if let Some(u) = r.precurvature {
@@ -203,7 +189,9 @@ impl ScenarioFile {
         if let Some(b) = &r.base {
             let rv = Vector3::from(b.rotation_vector);
             if rv.iter().any(|x| !x.is_finite()) {
-                bail!("[rod.base] rotation_vector must be finite, got {rv:?}");
+                return Err(FileError::Conflict(format!(
+                    "[rod.base] rotation_vector must be finite, got {rv:?}"
+                )));
             }
             let pose = IsometryMatrix3::from_parts(
                 Translation3::from(Vector3::from(b.position)),
