@@ -629,9 +629,11 @@ impl PyCtrSolver {
     /// on the thread count only through where the warm starts restart. `warm=False` solves
     /// every row from the straight robot: bitwise identical for any thread count.
     ///
-    /// Invalid input raises ValueError (the first invalid row named); a row that fails to solve
-    /// is data: NaN in its arrays, `converged` False and its `reason`. Returns a dict of numpy
-    /// arrays, batch axis first.
+    /// A row is solved exactly as `cosserat ctr batch` solves its line; if that fails, it is
+    /// retried once by the cold solve's rotation/wrench continuation from the straight robot.
+    /// Invalid input raises ValueError (the first invalid row named); a row that still fails is
+    /// data: NaN in its arrays, `converged` False and its `reason`, and the next row starts
+    /// from the straight robot. Returns a dict of numpy arrays, batch axis first.
     #[pyo3(signature = (q, wrench=None, *, jacobian=Some("dp"), warm=true, threads=None))]
     fn solve_many(
         &self,
@@ -764,14 +766,22 @@ fn solve_ctr_chunk(
         if !warm {
             solver.reset();
         }
-        let outcome = match method {
-            Some(m) => solver
-                .compute_into(m, qi, &wi, &mut result)
-                .map(|()| &result.solution),
-            None => solver
-                .solve_into(qi, &wi, &mut solution)
-                .map(|()| &solution),
+        let mut attempt = |solver: &mut CtrSolver<'_>| match method {
+            Some(m) => solver.compute_into(m, qi, &wi, &mut result),
+            None => solver.solve_into(qi, &wi, &mut solution),
         };
+        let mut status = attempt(&mut solver);
+        if status.is_err() {
+            // Rescue by the cold solve's rotation/wrench continuation, then the same call from
+            // its solution (rows that converge directly are untouched by this).
+            status = solver
+                .solve_from_straight(qi, &wi)
+                .and_then(|_| attempt(&mut solver));
+        }
+        let outcome = status.map(|()| match method {
+            Some(_) => &result.solution,
+            None => &solution,
+        });
         match outcome {
             Ok(s) => {
                 push_pose(&mut out.pose, &s.world_from_tip);
