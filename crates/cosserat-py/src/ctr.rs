@@ -626,8 +626,11 @@ impl PyCtrSolver {
     /// with `J^s` and `C^s` by `jacobian`. With `warm=True` each row starts from the previous
     /// row's solution; `threads` (None: all cores) contiguous chunks run in parallel in a
     /// pool made for this call, each chunk starting from the straight robot — so results depend
-    /// on the thread count only through where the warm starts restart. `warm=False` solves
-    /// every row from the straight robot: bitwise identical for any thread count.
+    /// on the thread count only through where the warm starts restart. Where the robot has
+    /// several equilibria for a configuration (snapping), a restart may land on another branch
+    /// than the one a warm trajectory followed; use `threads=1` (or `warm=False`) where the
+    /// branch matters. `warm=False` solves every row from the straight robot: bitwise identical
+    /// for any thread count.
     ///
     /// A row is solved exactly as `cosserat ctr batch` solves its line; if that fails, it is
     /// retried once by the cold solve's rotation/wrench continuation from the straight robot.

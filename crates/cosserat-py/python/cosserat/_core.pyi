@@ -1,0 +1,385 @@
+"""Type stubs of the extension module ``cosserat._core`` (hand-written; keep in step with
+``crates/cosserat-py/src``). Units are SI, arrays float64 with the batch axis first."""
+
+from os import PathLike
+from typing import Literal, Optional, TypedDict, Union
+
+import numpy as np
+import numpy.typing as npt
+
+ArrayLike = npt.ArrayLike
+F64 = npt.NDArray[np.float64]
+Path = Union[str, PathLike[str]]
+
+class SolveError(RuntimeError):
+    """A solve failed (e.g. a singular shooting Jacobian)."""
+
+    termination: str
+    """Why the iteration stopped."""
+    iterations: Optional[int]
+    """Iterations spent, over all attempts (None where not applicable)."""
+    residual_norm: Optional[float]
+    """Residual norm at the last iterate (None where not applicable)."""
+    last_iterate: Optional[F64]
+    """The unknowns at the last iterate (None where not applicable)."""
+
+class ConvergenceError(SolveError):
+    """The nonlinear solve did not meet its residual tolerance."""
+
+class Rod:
+    """A Cosserat (Kirchhoff) rod, validated at construction and immutable.
+
+    The section is solid (``radius``) or a tube (``outer_radius``, optional ``inner_radius``);
+    the material takes exactly one of ``shear_modulus`` and ``poisson_ratio``. ``gravity``
+    (m/s², world frame, default ``(0, 0, -9.81)``) applies with ``density`` (kg/m³).
+    """
+
+    def __init__(
+        self,
+        length: float,
+        *,
+        youngs_modulus: float,
+        radius: Optional[float] = None,
+        inner_radius: Optional[float] = None,
+        outer_radius: Optional[float] = None,
+        shear_modulus: Optional[float] = None,
+        poisson_ratio: Optional[float] = None,
+        precurvature: Optional[ArrayLike] = None,
+        distributed_force: Optional[ArrayLike] = None,
+        density: Optional[float] = None,
+        gravity: Optional[ArrayLike] = None,
+        base_position: Optional[ArrayLike] = None,
+        base_rotation_vector: Optional[ArrayLike] = None,
+    ) -> None: ...
+    @staticmethod
+    def paper() -> Rod:
+        """The collocation paper's rod: solid Nitinol, 2 mm diameter, 0.2 m, E = 70 GPa, ν = 0.3."""
+    @staticmethod
+    def from_scenario(path: Path) -> Rod:
+        """The rod of a scenario TOML file (the CLI's format)."""
+    @property
+    def length(self) -> float:
+        """Length L (m)."""
+    @property
+    def stiffness(self) -> F64:
+        """diag(EI, EI, GJ) (N m²), (3,)."""
+    @property
+    def precurvature(self) -> F64:
+        """Body-frame precurvature u* (1/m), (3,)."""
+    @property
+    def distributed_force(self) -> F64:
+        """World-frame force per length (N/m), gravity included, (3,)."""
+    @property
+    def world_from_base(self) -> F64:
+        """The base pose, 4 x 4."""
+
+class Scenario:
+    """A scenario file: name, rod and world-frame tip load."""
+
+    @property
+    def name(self) -> str:
+        """The file's ``name``, else its stem."""
+    @property
+    def rod(self) -> Rod:
+        """The rod."""
+    @property
+    def force(self) -> F64:
+        """Tip force (N), (3,)."""
+    @property
+    def moment(self) -> F64:
+        """Tip moment (N m), (3,)."""
+
+def load_scenario(path: Path) -> Scenario:
+    """Reads a scenario TOML file; OSError if it cannot be read, ValueError if invalid."""
+
+def parse_scenario(text: str, name: str = "scenario") -> Scenario:
+    """Parses scenario TOML text."""
+
+class RodSamples(TypedDict):
+    """The solution at the requested arc lengths (K of them)."""
+
+    s: F64
+    pose: F64
+    curvature: F64
+    internal_moment: F64
+    internal_force: F64
+
+class RodResult:
+    """The result of one rod solve."""
+
+    @property
+    def tip_pose(self) -> F64:
+        """``world_from_tip``, 4 x 4."""
+    @property
+    def converged(self) -> bool:
+        """Whether the residual tolerance was met."""
+    @property
+    def termination(self) -> str:
+        """Why the iteration stopped."""
+    @property
+    def iterations(self) -> int:
+        """Newton/LM iterations over all attempts."""
+    @property
+    def residual_norm(self) -> float:
+        """Scaled residual norm."""
+    @property
+    def residual_evaluations(self) -> int:
+        """Residual evaluations."""
+    @property
+    def jacobian_evaluations(self) -> int:
+        """Jacobian evaluations."""
+    @property
+    def load_steps(self) -> int:
+        """Equal load steps taken from the previous state."""
+    @property
+    def continuation_steps(self) -> int:
+        """Continuation steps of the fallback from the straight rod (0: none)."""
+    @property
+    def magnus_bound_warning(self) -> bool:
+        """Collocation: a Magnus step exceeded the convergence bound."""
+    @property
+    def samples(self) -> Optional[RodSamples]:
+        """The solution at ``at`` (None without ``at``)."""
+    @property
+    def compliance(self) -> Optional[F64]:
+        """Tip compliance (6, 6), rows ``[v; ω]``, columns ``[f; l]``."""
+
+class RodBatch(TypedDict, total=False):
+    """``RodSolver.solve_many``'s arrays (B rows)."""
+
+    tip_pose: F64
+    compliance: F64
+    converged: npt.NDArray[np.bool_]
+    iterations: npt.NDArray[np.int64]
+    residual: F64
+    continuation_steps: npt.NDArray[np.int64]
+    reason: list[str]
+
+class RodSolver:
+    """A rod solver (collocation with ``nodes`` / ``magnus_order``, or shooting with
+    ``integrator`` / ``step`` / ``tolerance``) holding its current state."""
+
+    def __init__(
+        self,
+        rod: Rod,
+        method: Literal["collocation", "shooting"] = "collocation",
+        *,
+        nodes: int = 10,
+        magnus_order: Literal[4, 6] = 6,
+        omitted_equation: Literal["nearest-base", "nearest-tip"] = "nearest-base",
+        integrator: Literal["dp45", "rk4", "ab4"] = "dp45",
+        step: Optional[float] = None,
+        tolerance: Optional[float] = None,
+        max_iterations: int = 50,
+    ) -> None: ...
+    @property
+    def rod(self) -> Rod:
+        """The rod."""
+    @property
+    def unknowns(self) -> F64:
+        """The current unknowns (solver-specific layout)."""
+    def reset(self) -> None:
+        """Makes the straight rod the current state."""
+    def solve(
+        self,
+        force: Optional[ArrayLike] = None,
+        moment: Optional[ArrayLike] = None,
+        *,
+        at: Optional[ArrayLike] = None,
+        compliance: Optional[Literal["ift", "dp", "ivp-fd", "bvp-fd"]] = None,
+    ) -> RodResult:
+        """Solves for a world-frame tip ``force`` (N) and ``moment`` (N m), warm-started;
+        raises ConvergenceError if it fails."""
+    def solve_many(
+        self,
+        forces: Optional[ArrayLike] = None,
+        moments: Optional[ArrayLike] = None,
+        *,
+        compliance: Optional[Literal["ift", "dp", "ivp-fd", "bvp-fd"]] = None,
+        threads: Optional[int] = None,
+    ) -> RodBatch:
+        """Solves loads (B, 3) each warm-started from the previous row; failures are data."""
+
+class Tube:
+    """One tube (SI units), validated with its robot."""
+
+    def __init__(
+        self,
+        *,
+        inner_diameter: float,
+        outer_diameter: float,
+        straight_length: float,
+        curved_length: float,
+        curvature: float,
+        youngs_modulus: float,
+        shear_modulus: float,
+    ) -> None: ...
+    @property
+    def inner_diameter(self) -> float:
+        """Inner diameter (m)."""
+    @property
+    def outer_diameter(self) -> float:
+        """Outer diameter (m)."""
+    @property
+    def straight_length(self) -> float:
+        """Straight length (m)."""
+    @property
+    def curved_length(self) -> float:
+        """Curved length (m)."""
+    @property
+    def curvature(self) -> float:
+        """Precurvature (1/m)."""
+    @property
+    def youngs_modulus(self) -> float:
+        """E (Pa)."""
+    @property
+    def shear_modulus(self) -> float:
+        """G (Pa)."""
+    @property
+    def length(self) -> float:
+        """Straight + curved length (m)."""
+
+class CtrRobot:
+    """A concentric-tube robot, tubes innermost first; ``q = (α₁…α_n, β₁…β_n)``."""
+
+    def __init__(self, tubes: list[Tube], name: str = "ctr") -> None: ...
+    @staticmethod
+    def table1() -> CtrRobot:
+        """The Jacobian paper's Table I robot (3 tubes)."""
+    @staticmethod
+    def from_toml(path: Path) -> CtrRobot:
+        """Reads a robot TOML file (the CLI's format)."""
+    @staticmethod
+    def parse_toml(text: str, name: str = "ctr") -> CtrRobot:
+        """Parses robot TOML text."""
+    @property
+    def name(self) -> str:
+        """The robot's name."""
+    @property
+    def tubes(self) -> list[Tube]:
+        """The tubes, innermost first."""
+    @property
+    def tube_count(self) -> int:
+        """n."""
+    @property
+    def actuator_count(self) -> int:
+        """2n."""
+    def validate(self, q: ArrayLike) -> None:
+        """Raises ValueError naming the broken rule if ``q`` (2n,) is invalid."""
+    def is_valid(self, q: ArrayLike) -> npt.NDArray[np.bool_]:
+        """Whether each row of ``q`` (B, 2n) is valid."""
+    def sample_configurations(self, count: int) -> F64:
+        """``count`` evenly spread valid configurations (Halton), (count, 2n)."""
+    def tip_arc_length(self, q: ArrayLike) -> float:
+        """Tube 1's tip arc length β₁ + L₁ (m)."""
+
+class CtrSamples(TypedDict, total=False):
+    """The robot at the requested arc lengths (K of them)."""
+
+    s: F64
+    pose: F64
+    curvature: F64
+    angles: F64
+    torsions: F64
+    present: npt.NDArray[np.bool_]
+    jacobian: F64
+    compliance: F64
+
+class CtrResult:
+    """The result of one CTR solve."""
+
+    @property
+    def tip_pose(self) -> F64:
+        """``world_from_tip``, 4 x 4."""
+    @property
+    def tip_arc_length(self) -> float:
+        """β₁ + L₁ (m)."""
+    @property
+    def jacobian(self) -> Optional[F64]:
+        """J^s (6, 2n): rows ``[v; ω]``, columns α₁…α_n, β₁…β_n."""
+    @property
+    def compliance(self) -> Optional[F64]:
+        """C^s (6, 6): rows ``[v; ω]``, columns ``[f; l]``."""
+    @property
+    def position_jacobian(self) -> Optional[F64]:
+        """∂p/∂q (3, 2n)."""
+    @property
+    def converged(self) -> bool:
+        """Whether the residual tolerance was met."""
+    @property
+    def termination(self) -> str:
+        """Why Newton stopped."""
+    @property
+    def iterations(self) -> int:
+        """Newton iterations."""
+    @property
+    def residual_norm(self) -> float:
+        """Residual norm (1/m)."""
+    @property
+    def stable(self) -> Optional[bool]:
+        """False proves the equilibrium unstable; None where the test does not apply."""
+    @property
+    def unknowns(self) -> F64:
+        """y_u = (u₁ₓ, u₁ᵧ, u₁z, u₂z … u_nz)(0), (n + 2,)."""
+    @property
+    def samples(self) -> Optional[CtrSamples]:
+        """The robot at ``at`` (None without ``at``)."""
+
+class CtrBatch(TypedDict, total=False):
+    """``CtrSolver.solve_many``'s arrays (B rows)."""
+
+    tip_pose: F64
+    jacobian: F64
+    compliance: F64
+    tip_arc_length: F64
+    converged: npt.NDArray[np.bool_]
+    stable: F64
+    unknowns: F64
+    residual: F64
+    iterations: npt.NDArray[np.int64]
+    reason: list[str]
+
+JacobianName = Literal["dp", "ivp-fd", "bvp-fd"]
+
+class CtrSolver:
+    """A CTR solver: options and the last solution (the next solve's initial guess)."""
+
+    def __init__(
+        self,
+        robot: CtrRobot,
+        *,
+        integrator: Literal["dp45", "rk45", "rk23", "ab4", "rk4"] = "dp45",
+        step: Optional[float] = None,
+        tolerance: Optional[float] = None,
+        residual_tolerance: float = 1e-12,
+        max_iterations: int = 50,
+        stability_check: bool = True,
+    ) -> None: ...
+    @property
+    def robot(self) -> CtrRobot:
+        """The robot."""
+    @property
+    def unknowns(self) -> Optional[F64]:
+        """The last solution's unknowns, or None."""
+    def reset(self) -> None:
+        """The next solve starts from the straight robot."""
+    def solve(
+        self,
+        q: ArrayLike,
+        wrench: Optional[ArrayLike] = None,
+        *,
+        jacobian: Optional[JacobianName] = "dp",
+        at: Optional[ArrayLike] = None,
+    ) -> CtrResult:
+        """Solves ``q`` (2n,) under the tip ``wrench`` ``[f; l]`` (6,); raises
+        ConvergenceError if it fails."""
+    def solve_many(
+        self,
+        q: ArrayLike,
+        wrench: Optional[ArrayLike] = None,
+        *,
+        jacobian: Optional[JacobianName] = "dp",
+        warm: bool = True,
+        threads: Optional[int] = None,
+    ) -> CtrBatch:
+        """Solves ``q`` (B, 2n) under ``wrench`` (B, 6) or (6,); failures are data."""
