@@ -116,7 +116,9 @@ def solve_many(
     if invalid.size:
         i = int(invalid[0])
         solver.robot.validate(q[i])
-    remote = client.scatter(solver, broadcast=True)
+    # hash=False: a key of its own per call (a hashed key shared with an earlier call can be
+    # released by that call while this one still needs it).
+    remote = client.scatter(solver, broadcast=True, hash=False)
     futures = [
         client.submit(_solve_chunk, remote, qc, wc, jacobian, warm, pure=False)
         for qc, wc in _split(q, wrench, chunk_size)
@@ -176,7 +178,9 @@ def to_parquet(
     if max_in_flight is None:
         max_in_flight = 2 * max(1, len(client.scheduler_info().get("workers", {})))
     default_wrench = None if wrench is None else np.asarray(wrench, dtype=np.float64)
-    remote = client.scatter(solver, broadcast=True)
+    # hash=False: a key of its own per call (a hashed key shared with an earlier call can be
+    # released by that call while this one still needs it).
+    remote = client.scatter(solver, broadcast=True, hash=False)
     start = time.perf_counter()
     totals = {"rows": 0, "converged": 0, "failed": 0, "shards": 0}
     source = enumerate(_chunks_of(chunks, chunk_size))
