@@ -477,7 +477,10 @@ impl PyCtrSolver {
     /// warm-started from the last solution, with `J^s`, `C^s` and `∂p/∂q` by `jacobian`
     /// ('dp', 'ivp-fd', 'bvp-fd' or None) and the shape at the arc lengths `at`. Raises
     /// `ConvergenceError` if the solve fails, `ValueError` for invalid input.
-    #[pyo3(signature = (q, wrench=None, *, jacobian=Some("dp"), at=None))]
+    #[pyo3(
+        signature = (q, wrench=None, *, jacobian=Some("dp"), at=None),
+        text_signature = "(self, q, wrench=None, *, jacobian='dp', at=None)"
+    )]
     fn solve(
         &mut self,
         py: Python<'_>,
@@ -637,7 +640,10 @@ impl PyCtrSolver {
     /// Invalid input raises ValueError (the first invalid row named); a row that still fails is
     /// data: NaN in its arrays, `converged` False and its `reason`, and the next row starts
     /// from the straight robot. Returns a dict of numpy arrays, batch axis first.
-    #[pyo3(signature = (q, wrench=None, *, jacobian=Some("dp"), warm=true, threads=None))]
+    #[pyo3(
+        signature = (q, wrench=None, *, jacobian=Some("dp"), warm=true, threads=None),
+        text_signature = "(self, q, wrench=None, *, jacobian='dp', warm=True, threads=None)"
+    )]
     fn solve_many(
         &self,
         py: Python<'_>,

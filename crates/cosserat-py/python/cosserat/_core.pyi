@@ -2,7 +2,9 @@
 ``crates/cosserat-py/src``). Units are SI, arrays float64 with the batch axis first."""
 
 from os import PathLike
-from typing import Literal, Optional, TypedDict, Union
+from typing import Literal, Optional, TypedDict, Union, final
+
+from typing_extensions import Self
 
 import numpy as np
 import numpy.typing as npt
@@ -26,6 +28,7 @@ class SolveError(RuntimeError):
 class ConvergenceError(SolveError):
     """The nonlinear solve did not meet its residual tolerance."""
 
+@final
 class Rod:
     """A Cosserat (Kirchhoff) rod, validated at construction and immutable.
 
@@ -34,8 +37,8 @@ class Rod:
     (m/s², world frame, default ``(0, 0, -9.81)``) applies with ``density`` (kg/m³).
     """
 
-    def __init__(
-        self,
+    def __new__(
+        cls,
         length: float,
         *,
         youngs_modulus: float,
@@ -50,7 +53,7 @@ class Rod:
         gravity: Optional[ArrayLike] = None,
         base_position: Optional[ArrayLike] = None,
         base_rotation_vector: Optional[ArrayLike] = None,
-    ) -> None: ...
+    ) -> Self: ...
     @staticmethod
     def paper() -> Rod:
         """The collocation paper's rod: solid Nitinol, 2 mm diameter, 0.2 m, E = 70 GPa, ν = 0.3."""
@@ -73,6 +76,7 @@ class Rod:
     def world_from_base(self) -> F64:
         """The base pose, 4 x 4."""
 
+@final
 class Scenario:
     """A scenario file: name, rod and world-frame tip load."""
 
@@ -104,6 +108,7 @@ class RodSamples(TypedDict):
     internal_moment: F64
     internal_force: F64
 
+@final
 class RodResult:
     """The result of one rod solve."""
 
@@ -155,12 +160,13 @@ class RodBatch(TypedDict, total=False):
     continuation_steps: npt.NDArray[np.int64]
     reason: list[str]
 
+@final
 class RodSolver:
     """A rod solver (collocation with ``nodes`` / ``magnus_order``, or shooting with
     ``integrator`` / ``step`` / ``tolerance``) holding its current state."""
 
-    def __init__(
-        self,
+    def __new__(
+        cls,
         rod: Rod,
         method: Literal["collocation", "shooting"] = "collocation",
         *,
@@ -171,7 +177,7 @@ class RodSolver:
         step: Optional[float] = None,
         tolerance: Optional[float] = None,
         max_iterations: int = 50,
-    ) -> None: ...
+    ) -> Self: ...
     @property
     def rod(self) -> Rod:
         """The rod."""
@@ -200,11 +206,12 @@ class RodSolver:
     ) -> RodBatch:
         """Solves loads (B, 3) each warm-started from the previous row; failures are data."""
 
+@final
 class Tube:
     """One tube (SI units), validated with its robot."""
 
-    def __init__(
-        self,
+    def __new__(
+        cls,
         *,
         inner_diameter: float,
         outer_diameter: float,
@@ -213,7 +220,7 @@ class Tube:
         curvature: float,
         youngs_modulus: float,
         shear_modulus: float,
-    ) -> None: ...
+    ) -> Self: ...
     @property
     def inner_diameter(self) -> float:
         """Inner diameter (m)."""
@@ -239,10 +246,11 @@ class Tube:
     def length(self) -> float:
         """Straight + curved length (m)."""
 
+@final
 class CtrRobot:
     """A concentric-tube robot, tubes innermost first; ``q = (α₁…α_n, β₁…β_n)``."""
 
-    def __init__(self, tubes: list[Tube], name: str = "ctr") -> None: ...
+    def __new__(cls, tubes: list[Tube], name: str = "ctr") -> Self: ...
     @staticmethod
     def table1() -> CtrRobot:
         """The Jacobian paper's Table I robot (3 tubes)."""
@@ -285,6 +293,7 @@ class CtrSamples(TypedDict, total=False):
     jacobian: F64
     compliance: F64
 
+@final
 class CtrResult:
     """The result of one CTR solve."""
 
@@ -341,11 +350,12 @@ class CtrBatch(TypedDict, total=False):
 
 JacobianName = Literal["dp", "ivp-fd", "bvp-fd"]
 
+@final
 class CtrSolver:
     """A CTR solver: options and the last solution (the next solve's initial guess)."""
 
-    def __init__(
-        self,
+    def __new__(
+        cls,
         robot: CtrRobot,
         *,
         integrator: Literal["dp45", "rk45", "rk23", "ab4", "rk4"] = "dp45",
@@ -354,7 +364,7 @@ class CtrSolver:
         residual_tolerance: float = 1e-12,
         max_iterations: int = 50,
         stability_check: bool = True,
-    ) -> None: ...
+    ) -> Self: ...
     @property
     def robot(self) -> CtrRobot:
         """The robot."""
