@@ -147,7 +147,7 @@ def test_threads_warm_true_differs_only_by_warm_starts(solver):
 
 
 def test_gil_is_released_during_a_batch(solver):
-    q = trajectory(3000)
+    q = trajectory(8000)  # about half a second
     ticks = 0
     stop = threading.Event()
 
@@ -158,7 +158,10 @@ def test_gil_is_released_during_a_batch(solver):
 
     t = threading.Thread(target=count)
     t.start()
-    time.sleep(0.05)
+    time.sleep(0.1)
+    a, t0 = ticks, time.perf_counter()
+    time.sleep(0.2)
+    alone = (ticks - a) / (time.perf_counter() - t0)  # ticks/s with the main thread asleep
     before = ticks
     start = time.perf_counter()
     solver.solve_many(q, PUSH, threads=1)
@@ -166,8 +169,9 @@ def test_gil_is_released_during_a_batch(solver):
     during = ticks - before
     stop.set()
     t.join()
-    # Holding the GIL for the whole call would leave the counter at (almost) zero.
-    assert elapsed > 0.05 and during > 10_000, (elapsed, during)
+    # Holding the GIL for the call would leave the counter at most one switch interval (5 ms)
+    # of ticks, ~1 % of the call; released, it keeps at least a share of a core.
+    assert elapsed > 0.2 and during > 0.1 * alone * elapsed, (elapsed, during, alone)
 
 
 def test_invalid_input_raises_value_error_naming_it(solver):
