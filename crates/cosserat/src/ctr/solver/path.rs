@@ -11,9 +11,11 @@
 //! Each step starts from the secant prediction of the last two path points and must converge
 //! close to it (a short Newton correction, so that it cannot jump to a distant branch) without
 //! crossing a fold: the sign of the whole robot's `det B_u(ℓ)`
-//! ([`crate::jacobian::Stability::distal_ratio`]) must stay that of the last point — for
-//! conservative loads stability can change only where it vanishes, so a path that starts on the
-//! stable aligned robot stays on stable equilibria. A step that fails is halved. Where the step falls below [`MIN_STEP`] the path has reached a fold
+//! ([`crate::jacobian::Stability::distal_ratio`]) must stay that of the last point, and under
+//! conservative loads the point must be stable (the conjugate-point test,
+//! [`crate::jacobian::stability`]); under a tip moment, which is not conservative, the sign
+//! alone (the test is then a divergence test, and a path must be able to pass it). A step that
+//! fails is halved. Where the step falls below [`MIN_STEP`] the path has reached a fold
 //! (snap-through): the branch it followed ends there, and the path continues just past it on
 //! the stable equilibrium the robot jumps to — the first stable one of Newton from the last
 //! path point, from the straight robot and from the last point with its torsions pushed either
@@ -148,9 +150,9 @@ impl CtrSolver<'_> {
             let close = self
                 .path_step(&qt, &wt, &pred, &step_newton)?
                 .is_some_and(|correction| correction <= 0.1 * kmax + 0.5 * predicted_move);
-            // No fold crossed: the branch's `det B_u(ℓ)` keeps its sign (stability can only
-            // change where it vanishes).
-            if close && self.path_point_sign(&qt, &wt)? == Some(sign) {
+            // No fold crossed: the branch's `det B_u(ℓ)` keeps its sign; under conservative
+            // loads the point must also be stable (a conjugate point between two steps).
+            if close && self.path_point_ok(&qt, &wt, sign)? {
                 before = Some(std::mem::replace(
                     &mut last,
                     PathPoint {
@@ -210,6 +212,19 @@ impl CtrSolver<'_> {
     fn path_point_stable(&mut self, q: &[f64], w: &Wrench) -> Result<bool, CtrError> {
         match self.path_js.stability_at_solution(q, w) {
             Ok(s) => Ok(s.stable),
+            Err(crate::SolveError::Model(e)) => Err(e.into()),
+            Err(_) => Ok(false),
+        }
+    }
+
+    /// Whether the equilibrium in the unknowns keeps the sign `sign` of `det B_u(ℓ)` and, under
+    /// conservative loads, is stable.
+    fn path_point_ok(&mut self, q: &[f64], w: &Wrench, sign: bool) -> Result<bool, CtrError> {
+        match self.path_js.stability_at_solution(q, w) {
+            Ok(s) => Ok(s.distal_ratio.is_finite()
+                && s.distal_ratio != 0.0
+                && (s.distal_ratio > 0.0) == sign
+                && (s.stable || !s.conservative)),
             Err(crate::SolveError::Model(e)) => Err(e.into()),
             Err(_) => Ok(false),
         }
