@@ -59,10 +59,11 @@ def test_solve_many_shapes_and_dtypes(solver):
     assert "jacobian" not in plain and plain["tip_pose"].shape == (5, 4, 4)
 
 
-def test_stable_is_nan_under_a_tip_moment(solver):
+def test_stable_is_evaluated_under_a_tip_moment(solver):
+    # The conjugate-point test runs under a (non-conservative) tip moment too: a divergence test.
     out = solver.solve_many(trajectory(3), [0, 0, 0, 0.01, 0, 0], threads=1)
-    assert out["converged"].all() and np.isnan(out["stable"]).all()
-    assert solver.solve(Q0, [0, 0, 0, 0.01, 0, 0]).stable is None
+    assert out["converged"].all() and np.isin(out["stable"], [0.0, 1.0]).all()
+    assert solver.solve(Q0, [0, 0, 0, 0.01, 0, 0]).stable is not None
 
 
 def test_solve_agrees_with_cli_to_the_last_bit(cli):

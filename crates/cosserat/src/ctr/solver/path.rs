@@ -94,9 +94,11 @@ impl CtrSolver<'_> {
         let t_end = if loads { 2.0 } else { 1.0 };
         // A path step should converge in a few iterations from its prediction; one that does
         // not is halved rather than rescued by line search and damping.
+        // The user's iteration limit bounds every Newton solve of the path too.
+        let limit = self.options.newton.max_iterations;
         let step_newton = NewtonOptions {
             residual_tolerance: 1e-8_f64.max(self.options.newton.residual_tolerance),
-            max_iterations: 8,
+            max_iterations: limit.min(8),
             max_backtracks: 3,
             max_damping_steps: 4,
             max_step: 0.5 * kmax,
@@ -256,7 +258,7 @@ impl CtrSolver<'_> {
         let mut scale = vec![1.0; m];
         self.model.unknown_scales(&mut scale);
         let free = NewtonOptions {
-            max_iterations: 20,
+            max_iterations: self.options.newton.max_iterations.min(20),
             max_damping_steps: 8,
             max_step: f64::INFINITY,
             ..*newton
