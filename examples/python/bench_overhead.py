@@ -41,6 +41,7 @@ ROOT = os.path.dirname(os.path.dirname(HERE))
 FAILED_RUST: set = set()
 Q0 = np.array([0.0, 0.5, -0.5, -0.25, -0.15, -0.05])
 PUSH = np.array([0.0, 0.0, -0.4, 0.0, 0.0, 0.0])
+PUSH_SMALL = np.array([0.0, 0.0, -0.1, 0.0, 0.0, 0.0])  # the tip load of `cosserat bench ctr`
 
 
 def trajectory(count: int, dt: float, centre=Q0, phase: float = 0.0) -> np.ndarray:
@@ -62,32 +63,49 @@ def median_time(f, repeats: int) -> float:
     return float(np.median(times))
 
 
+def joint_trajectory(count: int, dt: float, phase: float, centre=Q0) -> np.ndarray:
+    """``cosserat::fixtures::ctr_joint_trajectory``: every joint moves,
+    α_i += 0.5 sin(ω_i t + φ_i), β_i += 0.015 sin(ν_i t + φ_i + 1), φ_i = phase (i + 1)."""
+    omega, nu = (1.0, 1.3, 0.7), (1.2, 0.9, 1.1)
+    t = np.arange(count) * dt
+    q = np.tile(centre, (count, 1))
+    for i in range(3):
+        phi = phase * (i + 1)
+        q[:, i] += 0.5 * np.sin(omega[i] * t + phi)
+        q[:, 3 + i] += 0.015 * np.sin(nu[i] * t + phi + 1.0)
+    return q
+
+
 def rust_ctr_rates(cli: str, count: int, repeats: int) -> dict:
-    """fwd+J+C/s of ``cosserat bench ctr`` per (Δt, load)."""
+    """+J+C+stab/s of ``cosserat bench ctr`` per (all-joint trajectory, load)."""
     run = subprocess.run(
         [cli, "bench", "ctr", "--integrator", "ab4", "--step", "0.01",
          "--configurations", str(count), "--repeats", str(repeats)],
         capture_output=True, text=True,
     )
-    out = run.stdout
     if run.returncode != 0:
-        # The bench stops at the first trajectory that fails (the fast one of 10,000
-        # configurations does: it leaves its equilibrium branch); the rows before it stand.
         FAILED_RUST.add(run.stderr.strip().splitlines()[-1])
     rates = {}
-    for line in out.splitlines():
+    for line in run.stdout.splitlines():
         parts = line.split("|")
-        if len(parts) == 4 and parts[0].split() and parts[0].split()[0] in ("1e-3", "1e-2"):
-            dt = float(parts[0].split()[0])
-            load = "none" if "none" in parts[0] else "push"
-            rates[(dt, load)] = float(parts[2].split()[0])
+        if not line.startswith("all joints"):
+            continue
+        if "failed" in parts[1]:
+            FAILED_RUST.add(line.strip())
+            continue
+        name = parts[0].split()
+        dt = 0.0075 if name[2] == "fast" else 0.002
+        phase = float(name[3].split("=")[1])
+        load = "none" if name[4] == "none" else "push"
+        rates[(dt, phase, load)] = float(parts[2].split()[0])
     return rates
 
 
 def bench_ctr_overhead(cli: str, count: int, repeats: int) -> None:
-    print(f"\n1. CTR solve + J + C (dp), AB4 0.01 m, Newton 1e-9, {count:,} warm configurations, 1 thread")
+    print(f"\n1. CTR solve + J + C (dp) + stability, AB4 0.01 m, Newton 1e-9, {count:,} warm "
+          "configurations on the all-joint trajectories of `cosserat bench ctr`, 1 thread")
     solver = cosserat.CtrSolver(cosserat.CtrRobot.table1(), integrator="ab4", step=0.01,
-                                residual_tolerance=1e-9, stability_check=False)
+                                residual_tolerance=1e-9, stability_check=True)
     rust: dict = {}
     python: dict = {}
     # Interleaved (one Rust run, then the same work from Python, repeated), so that other load
@@ -95,19 +113,19 @@ def bench_ctr_overhead(cli: str, count: int, repeats: int) -> None:
     for _ in range(repeats):
         for key, rate in rust_ctr_rates(cli, count, 1).items():
             rust.setdefault(key, []).append(rate)
-            dt, load = key
-            q = trajectory(count, dt)
-            w = PUSH if load == "push" else None
+            dt, phase, load = key
+            q = joint_trajectory(count, dt, phase)
+            w = PUSH_SMALL if load == "push" else None
             start = time.perf_counter()
             out = solver.solve_many(q, w, threads=1)
             python.setdefault(key, []).append(count / (time.perf_counter() - start))
             assert out["converged"].all()
-    for message in FAILED_RUST:
-        print(f"   (cosserat bench ctr stopped early: {message})")
-    print(f"   {'Δt':<6} {'tip load':<9} {'Rust /s':>10} {'Python /s':>10} {'ratio':>7}")
+    for message in sorted(FAILED_RUST):
+        print(f"   (cosserat bench ctr: {message})")
+    print(f"   {'Δt':<7} {'φ':<4} {'tip load':<9} {'Rust /s':>10} {'Python /s':>10} {'ratio':>7}")
     for key in sorted(rust):
         r, p = float(np.median(rust[key])), float(np.median(python[key]))
-        print(f"   {key[0]:<6g} {key[1]:<9} {r:>10,.0f} {p:>10,.0f} {p / r:>7.3f}")
+        print(f"   {key[0]:<7g} {key[1]:<4g} {key[2]:<9} {r:>10,.0f} {p:>10,.0f} {p / r:>7.3f}")
 
 
 def bench_rod_overhead(cli: str, count: int, repeats: int) -> None:
@@ -124,8 +142,9 @@ def bench_rod_overhead(cli: str, count: int, repeats: int) -> None:
         solver = cosserat.RodSolver(cosserat.Rod.paper())
         rust_times, py_times = [], []
         for _ in range(repeats):  # interleaved, as in part 1
+            # Without the stability test, which the Python rod solver does not run.
             out = subprocess.run([cli, "rod", "batch", os.path.join(ROOT, "scenarios", "nitinol-rod.toml"),
-                                  "--loads", path], capture_output=True, text=True).stdout
+                                  "--loads", path, "--stability", "off"], capture_output=True, text=True).stdout
             rust_times.append(sum(json.loads(line).get("solve_seconds", 0.0) for line in out.splitlines()))
             start = time.perf_counter()
             result = solver.solve_many(forces, moments, threads=1)

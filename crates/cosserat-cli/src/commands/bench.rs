@@ -454,8 +454,12 @@ pub fn ctr(args: &BenchCtrArgs, out: &mut dyn Write) -> Result<()> {
     }
     for (name, traj) in &trajectories {
         for (label, w) in &loads {
-            let row = measure(&model, &options, &mut reference, traj, w, args.repeats)?;
-            writeln!(out, "{:<22} {:<9} | {row}", name, label)?;
+            // A warm solve that fails (the trajectory left its branch at a fold) is reported in
+            // its row; the other trajectories still run.
+            match measure(&model, &options, &mut reference, traj, w, args.repeats) {
+                Ok(row) => writeln!(out, "{:<22} {:<9} | {row}", name, label)?,
+                Err(e) => writeln!(out, "{:<22} {:<9} | failed: {e:#}", name, label)?,
+            }
         }
     }
     writeln!(
