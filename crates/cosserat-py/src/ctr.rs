@@ -608,6 +608,8 @@ impl PyCtrSolver {
             Some(d.into_any().unbind())
         };
         let stable = stability_value(&solution);
+        let stability_margin = solution.stability.map(|st| st.margin);
+        let snapped = solution.snapped;
         let u = solution.unknowns.clone();
         Ok(PyCtrResult {
             tip_pose: to_numpy(py, pose, &[4, 4])?,
@@ -620,6 +622,8 @@ impl PyCtrSolver {
             iterations: solution.report.iterations,
             residual_norm: solution.report.residual_norm,
             stable: (!stable.is_nan()).then_some(stable == 1.0),
+            stability_margin,
+            snapped,
             unknowns: to_numpy(py, u.clone(), &[u.len()])?,
             samples,
         })
@@ -693,6 +697,8 @@ impl PyCtrSolver {
         d.set_item("tip_arc_length", to_numpy(py, all.tip_s, &[rows])?)?;
         d.set_item("converged", bools_to_numpy(py, all.converged, &[rows])?)?;
         d.set_item("stable", to_numpy(py, all.stable, &[rows])?)?;
+        d.set_item("stability_margin", to_numpy(py, all.margin, &[rows])?)?;
+        d.set_item("snapped", to_numpy(py, all.snapped, &[rows])?)?;
         d.set_item("unknowns", to_numpy(py, all.unknowns, &[rows, m])?)?;
         d.set_item("residual", to_numpy(py, all.residual, &[rows])?)?;
         d.set_item("iterations", ints_to_numpy(py, all.iterations, &[rows])?)?;
@@ -730,6 +736,8 @@ struct CtrChunk {
     tip_s: Vec<f64>,
     converged: Vec<bool>,
     stable: Vec<f64>,
+    margin: Vec<f64>,
+    snapped: Vec<f64>,
     unknowns: Vec<f64>,
     residual: Vec<f64>,
     iterations: Vec<i64>,
@@ -744,6 +752,8 @@ impl CtrChunk {
         self.tip_s.extend(c.tip_s);
         self.converged.extend(c.converged);
         self.stable.extend(c.stable);
+        self.margin.extend(c.margin);
+        self.snapped.extend(c.snapped);
         self.unknowns.extend(c.unknowns);
         self.residual.extend(c.residual);
         self.iterations.extend(c.iterations);
@@ -797,6 +807,8 @@ fn solve_ctr_chunk(
                 out.tip_s.push(s.tip_arc_length);
                 out.converged.push(s.report.termination.converged());
                 out.stable.push(stability_value(s));
+                out.margin.push(s.stability.map_or(f64::NAN, |st| st.margin));
+                out.snapped.push(s.snapped.unwrap_or(f64::NAN));
                 out.unknowns.extend_from_slice(&s.unknowns);
                 out.residual.push(s.report.residual_norm);
                 out.iterations.push(s.report.iterations as i64);
@@ -819,6 +831,8 @@ fn solve_ctr_chunk(
                 out.tip_s.push(robot.tip_arc_length(qi));
                 out.converged.push(false);
                 out.stable.push(f64::NAN);
+                out.margin.push(f64::NAN);
+                out.snapped.push(f64::NAN);
                 out.unknowns.extend(std::iter::repeat_n(f64::NAN, n + 2));
                 out.residual.push(residual);
                 out.iterations.push(iterations);
@@ -871,6 +885,14 @@ pub struct PyCtrResult {
     /// tip moment: past a divergence); None where it did not run.
     #[pyo3(get)]
     stable: Option<bool>,
+    /// `min_s det B_u(s) / det B_u(0)`, negative past a conjugate point (positive ⟺ stable);
+    /// None where the test did not run.
+    #[pyo3(get)]
+    stability_margin: Option<f64>,
+    /// Where a cold solve's quasi-static path first snapped (path parameter: rotations in
+    /// (0, 1], then the wrench in (1, 2]); None if it did not (or the solve was warm).
+    #[pyo3(get)]
+    snapped: Option<f64>,
     /// The solved unknowns `y_u` (n + 2,).
     #[pyo3(get)]
     unknowns: Py<PyAny>,

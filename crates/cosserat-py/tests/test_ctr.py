@@ -50,7 +50,8 @@ def test_solve_many_shapes_and_dtypes(solver):
     shapes = {k: v.shape for k, v in out.items() if k != "reason"}
     assert shapes == {
         "tip_pose": (20, 4, 4), "jacobian": (20, 6, 6), "compliance": (20, 6, 6),
-        "tip_arc_length": (20,), "converged": (20,), "stable": (20,), "unknowns": (20, 5),
+        "tip_arc_length": (20,), "converged": (20,), "stable": (20,), "stability_margin": (20,),
+        "snapped": (20,), "unknowns": (20, 5),
         "residual": (20,), "iterations": (20,),
     }
     assert out["converged"].dtype == np.bool_ and out["iterations"].dtype == np.int64
@@ -222,3 +223,20 @@ def test_pickle_round_trip(solver):
     a = solver.solve_many(trajectory(10), PUSH, threads=1)
     b = copy.solve_many(trajectory(10), PUSH, threads=1)
     np.testing.assert_array_equal(a["jacobian"], b["jacobian"])
+
+
+def test_cold_solves_follow_the_path_and_report_snaps_and_margins():
+    # The configuration whose former cold solve failed after ~40 s: the quasi-static path
+    # snaps once in the rotations and ends on a stable equilibrium.
+    q = [-2.9025, 2.3639, -0.2028, -0.23054, -0.18080, -0.045236]
+    fresh = cosserat.CtrSolver(cosserat.CtrRobot.table1())
+    r = fresh.solve(q, PUSH)
+    assert r.converged and r.stable is True and r.stability_margin > 0.0
+    assert 0.0 < r.snapped <= 1.0
+    out = cosserat.CtrSolver(cosserat.CtrRobot.table1()).solve_many([q, q], PUSH, warm=False,
+                                                                    threads=1)
+    assert np.all(out["snapped"] == r.snapped) and np.all(out["stability_margin"] > 0.0)
+    np.testing.assert_allclose(out["tip_pose"][0], r.tip_pose, rtol=0, atol=1e-9)
+    # Warm from its unknowns: no snap, the same equilibrium.
+    again = fresh.solve(q, PUSH)
+    assert again.snapped is None and again.iterations == 0

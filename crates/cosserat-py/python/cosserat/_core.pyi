@@ -328,6 +328,12 @@ class CtrResult:
     def stable(self) -> Optional[bool]:
         """The conjugate-point stability test: False means unstable (under a tip moment: past a divergence); None where it did not run."""
     @property
+    def stability_margin(self) -> Optional[float]:
+        """min over s of det B_u(s) / det B_u(0), negative past a conjugate point (positive means stable); None where the test did not run."""
+    @property
+    def snapped(self) -> Optional[float]:
+        """Path parameter where a cold solve's quasi-static path first snapped (rotations in (0, 1], then the wrench in (1, 2]); None if it did not."""
+    @property
     def unknowns(self) -> F64:
         """y_u = (u₁ₓ, u₁ᵧ, u₁z, u₂z … u_nz)(0), (n + 2,)."""
     @property
@@ -343,6 +349,8 @@ class CtrBatch(TypedDict, total=False):
     tip_arc_length: F64
     converged: npt.NDArray[np.bool_]
     stable: F64
+    stability_margin: F64
+    snapped: F64
     unknowns: F64
     residual: F64
     iterations: npt.NDArray[np.int64]

@@ -4,7 +4,8 @@ A dataset is a directory of shards ``part-00000.parquet``, ``part-00001.parquet`
 order. Each row is one configuration: ``row`` (its index in the whole input), ``q`` (2n,),
 ``wrench`` (6,), ``tip_pose`` (16, the 4 x 4 matrix row by row), ``jacobian`` (6 * 2n, row by
 row) and ``compliance`` (36) when computed, ``unknowns`` (n + 2), ``tip_arc_length``,
-``converged``, ``stable`` (1.0 / 0.0 / NaN: see ``CtrSolver.solve_many``), ``residual``,
+``converged``, ``stable`` (1.0 / 0.0 / NaN: see ``CtrSolver.solve_many``), ``stability_margin``,
+``snapped`` (NaN: none), ``residual``,
 ``iterations`` and ``reason`` ("" when converged). Vectors are fixed-size list columns, so any
 Parquet reader (pandas, polars, Spark, DuckDB) can read them; :func:`read_dataset` gives them
 back as shaped numpy arrays.
@@ -64,7 +65,7 @@ def write_shard(
         if name in result:
             columns[name] = fixed(result[name])
     columns["unknowns"] = fixed(result["unknowns"])
-    for name in ("tip_arc_length", "stable", "residual"):
+    for name in ("tip_arc_length", "stable", "stability_margin", "snapped", "residual"):
         columns[name] = pa.array(np.asarray(result[name], dtype=np.float64))
     columns["converged"] = pa.array(np.asarray(result["converged"], dtype=bool))
     columns["iterations"] = pa.array(np.asarray(result["iterations"], dtype=np.int64))
