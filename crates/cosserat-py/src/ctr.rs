@@ -807,7 +807,8 @@ fn solve_ctr_chunk(
                 out.tip_s.push(s.tip_arc_length);
                 out.converged.push(s.report.termination.converged());
                 out.stable.push(stability_value(s));
-                out.margin.push(s.stability.map_or(f64::NAN, |st| st.margin));
+                out.margin
+                    .push(s.stability.map_or(f64::NAN, |st| st.margin));
                 out.snapped.push(s.snapped.unwrap_or(f64::NAN));
                 out.unknowns.extend_from_slice(&s.unknowns);
                 out.residual.push(s.report.residual_norm);
