@@ -72,6 +72,15 @@ pub struct Stability {
     pub conservative: bool,
 }
 
+impl Stability {
+    /// The sign of `det B_u(ℓ)` (true: positive), `None` where it is zero or not finite. It
+    /// changes where an equilibrium branch folds.
+    pub fn fold_sign(&self) -> Option<bool> {
+        (self.distal_ratio.is_finite() && self.distal_ratio != 0.0)
+            .then_some(self.distal_ratio > 0.0)
+    }
+}
+
 /// A local minimum of `|det|` below this fraction of `|det B_u(s₀)|` is checked for an even
 /// number of conjugate points.
 const DIP: f64 = 0.5;
@@ -83,6 +92,7 @@ pub(crate) struct StabilityTrack {
     /// `B_u(s)` of the current point, row-major m × m.
     pub(crate) bu: Vec<f64>,
     lu: Vec<f64>,
+    piv: Vec<usize>,
     det0: f64,
     min_ratio: f64,
     min_s: f64,
@@ -102,6 +112,7 @@ impl StabilityTrack {
         for v in [&mut self.bu, &mut self.lu, &mut self.back2, &mut self.back1] {
             v.resize(m * m, 0.0);
         }
+        self.piv.resize(m, 0);
         self.det0 = f64::NAN;
         self.min_ratio = f64::INFINITY;
         self.min_s = f64::NAN;
@@ -112,7 +123,7 @@ impl StabilityTrack {
     /// Records [`Self::bu`] as the value at arc length s.
     pub(crate) fn observe(&mut self, s: f64) {
         self.lu.copy_from_slice(&self.bu);
-        let det = determinant(&mut self.lu, self.m);
+        let det = determinant(&mut self.lu, &mut self.piv, self.m);
         if self.seen == 0 {
             self.det0 = det;
         }
@@ -183,44 +194,20 @@ fn even_crossings(before: &[f64], after: &[f64], m: usize) -> usize {
     }
 }
 
-/// `det A` of the row-major m × m matrix `a` (destroyed), by LU with partial pivoting; exactly
-/// 0 for a singular matrix, NaN for a non-finite one.
-fn determinant(a: &mut [f64], m: usize) -> f64 {
-    let mut det = 1.0;
-    for k in 0..m {
-        let mut p = k;
-        let mut best = a[k * m + k].abs();
-        for i in k + 1..m {
-            let v = a[i * m + k].abs();
-            if v > best || v.is_nan() {
-                best = v;
-                p = i;
-            }
-        }
-        if best.is_nan() {
-            return f64::NAN;
-        }
-        if best == 0.0 {
-            return 0.0;
-        }
-        if p != k {
-            for j in 0..m {
-                a.swap(k * m + j, p * m + j);
-            }
-            det = -det;
-        }
-        let pivot = a[k * m + k];
-        det *= pivot;
-        for i in k + 1..m {
-            let l = a[i * m + k] / pivot;
-            if l != 0.0 {
-                for j in k + 1..m {
-                    a[i * m + j] -= l * a[k * m + j];
-                }
-            }
-        }
+/// `det A` of the row-major m × m matrix `a` (destroyed), by the solver's LU with partial
+/// pivoting (`piv`: m entries); 0 for a matrix singular to working precision, NaN for a
+/// non-finite one.
+fn determinant(a: &mut [f64], piv: &mut [usize], m: usize) -> f64 {
+    if !a.iter().all(|v| v.is_finite()) {
+        return f64::NAN;
     }
-    det
+    if crate::solver::dense::lu_factor(a, piv, m).is_err() {
+        return 0.0;
+    }
+    (0..m).fold(1.0, |det, k| {
+        let d = det * a[k * m + k];
+        if piv[k] == k { d } else { -d }
+    })
 }
 
 /// The real eigenvalue nearest zero of the row-major m × m matrix `a` (an eigenvalue counts as
@@ -273,12 +260,15 @@ mod tests {
 
     #[test]
     fn determinant_of_known_matrices() {
+        let mut piv = [0; 3];
         let mut a = [2.0, 1.0, 0.0, 0.0, 3.0, 1.0, 1.0, 0.0, 1.0];
-        assert!((determinant(&mut a, 3) - 7.0).abs() < 1e-14);
+        assert!((determinant(&mut a, &mut piv, 3) - 7.0).abs() < 1e-14);
         let mut s = [1.0, 2.0, 2.0, 4.0];
-        assert_eq!(determinant(&mut s, 2), 0.0);
+        assert_eq!(determinant(&mut s, &mut piv, 2), 0.0);
         let mut p = [0.0, 1.0, 1.0, 0.0];
-        assert_eq!(determinant(&mut p, 2), -1.0);
+        assert_eq!(determinant(&mut p, &mut piv, 2), -1.0);
+        let mut n = [f64::NAN, 1.0, 1.0, 0.0];
+        assert!(determinant(&mut n, &mut piv, 2).is_nan());
     }
 
     #[test]

@@ -6,7 +6,7 @@
 //! retries by load continuation from the straight rod.
 
 pub mod collocation;
-mod dense;
+pub(crate) mod dense;
 pub mod newton;
 pub mod shooting;
 

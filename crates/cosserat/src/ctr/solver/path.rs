@@ -25,7 +25,7 @@
 
 use super::{CtrError, CtrSolver};
 use crate::Wrench;
-use crate::jacobian::RobotModel;
+use crate::jacobian::{RobotModel, Stability};
 use crate::solver::NewtonOptions;
 use std::f64::consts::PI;
 
@@ -113,7 +113,10 @@ impl CtrSolver<'_> {
             t,
             x: self.path_js.unknowns().to_vec(),
         };
-        let mut sign = self.path_point_sign(&qt, &w0)?.unwrap_or(true);
+        let mut sign = self
+            .path_stability(&qt, &w0)?
+            .and_then(|s| s.fold_sign())
+            .unwrap_or(true);
         let mut before: Option<PathPoint> = None;
         let mut h = FIRST_STEP;
         let mut snapped = None;
@@ -154,7 +157,11 @@ impl CtrSolver<'_> {
                 .is_some_and(|correction| correction <= 0.1 * kmax + 0.5 * predicted_move);
             // No fold crossed: the branch's `det B_u(ℓ)` keeps its sign; under conservative
             // loads the point must also be stable (a conjugate point between two steps).
-            if close && self.path_point_ok(&qt, &wt, sign)? {
+            let ok = close
+                && self
+                    .path_stability(&qt, &wt)?
+                    .is_some_and(|s| s.fold_sign() == Some(sign) && (s.stable || !s.conservative));
+            if ok {
                 before = Some(std::mem::replace(
                     &mut last,
                     PathPoint {
@@ -175,9 +182,12 @@ impl CtrSolver<'_> {
             let past = (t + MIN_STEP).min(t_end);
             let past = if t < 1.0 && past > 1.0 { 1.0 } else { past };
             let wt = path.at(past, &mut qt);
-            let x = self.land_after_fold(&qt, &wt, &last.x, &step_newton)?;
+            let x = self.land_after_fold(&qt, &wt, &last.x, &scale, &step_newton)?;
             self.path_js.set_unknowns(&x)?;
-            sign = self.path_point_sign(&qt, &wt)?.unwrap_or(sign);
+            sign = self
+                .path_stability(&qt, &wt)?
+                .and_then(|s| s.fold_sign())
+                .unwrap_or(sign);
             snapped.get_or_insert(past);
             before = None;
             last = PathPoint { t: past, x };
@@ -210,35 +220,10 @@ impl CtrSolver<'_> {
         }
     }
 
-    /// Whether the equilibrium in the unknowns is stable.
-    fn path_point_stable(&mut self, q: &[f64], w: &Wrench) -> Result<bool, CtrError> {
+    /// The stability test of the equilibrium in the unknowns (`None` when its pass failed).
+    fn path_stability(&mut self, q: &[f64], w: &Wrench) -> Result<Option<Stability>, CtrError> {
         match self.path_js.stability_at_solution(q, w) {
-            Ok(s) => Ok(s.stable),
-            Err(crate::SolveError::Model(e)) => Err(e.into()),
-            Err(_) => Ok(false),
-        }
-    }
-
-    /// Whether the equilibrium in the unknowns keeps the sign `sign` of `det B_u(ℓ)` and, under
-    /// conservative loads, is stable.
-    fn path_point_ok(&mut self, q: &[f64], w: &Wrench, sign: bool) -> Result<bool, CtrError> {
-        match self.path_js.stability_at_solution(q, w) {
-            Ok(s) => Ok(s.distal_ratio.is_finite()
-                && s.distal_ratio != 0.0
-                && (s.distal_ratio > 0.0) == sign
-                && (s.stable || !s.conservative)),
-            Err(crate::SolveError::Model(e)) => Err(e.into()),
-            Err(_) => Ok(false),
-        }
-    }
-
-    /// The sign of `det B_u(ℓ)` at the equilibrium in the unknowns (`None`: not finite or zero).
-    fn path_point_sign(&mut self, q: &[f64], w: &Wrench) -> Result<Option<bool>, CtrError> {
-        match self.path_js.stability_at_solution(q, w) {
-            Ok(s) if s.distal_ratio.is_finite() && s.distal_ratio != 0.0 => {
-                Ok(Some(s.distal_ratio > 0.0))
-            }
-            Ok(_) => Ok(None),
+            Ok(s) => Ok(Some(s)),
             Err(crate::SolveError::Model(e)) => Err(e.into()),
             Err(_) => Ok(None),
         }
@@ -246,17 +231,17 @@ impl CtrSolver<'_> {
 
     /// The equilibrium of `(q, w)` the robot jumps to from the end `from` of a branch: the first
     /// stable one of Newton from `from`, from the straight robot, and from `from` with the
-    /// torsions pushed either way; else the first that converged (unstable); else an error.
+    /// torsions pushed either way (by fractions of the unknowns' `scale`); else the first that
+    /// converged (unstable); else an error.
     fn land_after_fold(
         &mut self,
         q: &[f64],
         w: &Wrench,
         from: &[f64],
+        scale: &[f64],
         newton: &NewtonOptions,
     ) -> Result<Vec<f64>, CtrError> {
         let m = from.len();
-        let mut scale = vec![1.0; m];
-        self.model.unknown_scales(&mut scale);
         let free = NewtonOptions {
             max_iterations: self.options.newton.max_iterations.min(20),
             max_damping_steps: 8,
@@ -281,7 +266,7 @@ impl CtrSolver<'_> {
             if self.path_step(q, w, start, &free)?.is_none() {
                 continue;
             }
-            if self.path_point_stable(q, w)? {
+            if self.path_stability(q, w)?.is_some_and(|s| s.stable) {
                 return Ok(self.path_js.unknowns().to_vec());
             }
             fallback.get_or_insert_with(|| self.path_js.unknowns().to_vec());
