@@ -161,7 +161,8 @@ pub struct SolveJson {
 pub struct StabilityJson {
     /// No conjugate point along s.
     pub stable: Option<bool>,
-    /// Smallest real eigenvalue of the cut rod's shooting Jacobian B_u(s) (positive ⟺ stable).
+    /// `min_s det B_u(s) / det B_u(0)` of the cut robot's shooting Jacobian, negative past a
+    /// conjugate point (positive ⟺ stable).
     pub stability_margin: Option<f64>,
     /// Whether the loads are conservative (no tip moment): `stable` is then the energy
     /// criterion, else a divergence test only.
@@ -194,7 +195,7 @@ impl StabilityJson {
         } else {
             format!(
                 "warning: {what}: the equilibrium is unstable (conjugate point, margin \
-                 {margin:.3e}); a real rod would snap to another shape"
+                 {margin:.3e}); it would snap to another equilibrium"
             )
         })
     }

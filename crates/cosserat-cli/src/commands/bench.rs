@@ -200,6 +200,16 @@ struct Row {
     jc: f64,
 }
 
+impl Row {
+    /// The header of the [`Row`] columns, after the row labels `labels`.
+    fn header(labels: &str) -> String {
+        format!(
+            "{labels} | {:>9} {:>5} | {:>10} {:>6} | {:>11} {:>11} {:>10}",
+            "forward/s", "iter", "+J+C+stab/s", "passes", "tip err max", "tip err med", "[J C] err"
+        )
+    }
+}
+
 impl std::fmt::Display for Row {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         write!(
@@ -305,18 +315,7 @@ fn work_precision(
         out,
         "work–precision on {name} under {label} (Newton 1e-9 fixed-step, 1e-10 adaptive)\n"
     )?;
-    writeln!(
-        out,
-        "{:<22} | {:>9} {:>5} | {:>10} {:>6} | {:>11} {:>11} {:>10}",
-        "setting",
-        "forward/s",
-        "iter",
-        "+J+C+stab/s",
-        "passes",
-        "tip err max",
-        "tip err med",
-        "[J C] err"
-    )?;
+    writeln!(out, "{}", Row::header(&format!("{:<22}", "setting")))?;
     let mut settings: Vec<(String, Integrator)> = Vec::new();
     for h in [0.02, 0.01, 0.005, 0.0025] {
         settings.push((
@@ -420,16 +419,8 @@ pub fn ctr(args: &BenchCtrArgs, out: &mut dyn Write) -> Result<()> {
     )?;
     writeln!(
         out,
-        "{:<22} {:<9} | {:>9} {:>5} | {:>10} {:>6} | {:>11} {:>11} {:>10}",
-        "trajectory",
-        "tip load",
-        "forward/s",
-        "iter",
-        "+J+C+stab/s",
-        "passes",
-        "tip err max",
-        "tip err med",
-        "[J C] err"
+        "{}",
+        Row::header(&format!("{:<22} {:<9}", "trajectory", "tip load"))
     )?;
     let mut reference = CtrSolver::new(&model, CtrOptions::reference())?;
     let loads = [

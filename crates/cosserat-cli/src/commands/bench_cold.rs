@@ -43,21 +43,13 @@ pub fn run(args: &BenchCtrColdArgs, out: &mut dyn Write) -> Result<()> {
         .collect();
     writeln!(
         out,
-        "cosserat bench ctr-cold: {} ({} tubes), {} random valid configurations (seed {}), {}{}{}, \
+        "cosserat bench ctr-cold: {} ({} tubes), {} random valid configurations (seed {}), {}, \
          jacobian {}, stability {}",
         robot.name,
         robot.robot.tube_count(),
         qs.len(),
         args.seed,
-        settings.integrator,
-        settings
-            .step
-            .map(|h| format!(" step {h} m"))
-            .unwrap_or_default(),
-        settings
-            .tolerance
-            .map(|t| format!(" tolerance {t:e}"))
-            .unwrap_or_default(),
+        settings.integrator_description(),
         settings.jacobian,
         settings.stability,
     )?;

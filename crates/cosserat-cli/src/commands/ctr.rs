@@ -5,7 +5,7 @@
 use crate::args::{
     CtrBatchArgs, CtrIntegratorArg, CtrSolveArgs, CtrSolverArgs, Format, JacobianArg,
 };
-use crate::output::{arr, rows, tip_parts};
+use crate::output::{StabilityJson, arr, rows, tip_parts};
 use crate::robot::RobotScenario;
 use anyhow::{Context, Result, bail};
 use cosserat::Wrench;
@@ -37,6 +37,20 @@ pub struct CtrSettings {
     pub jacobian: &'static str,
     /// `on` or `off`.
     pub stability: &'static str,
+}
+
+impl CtrSettings {
+    /// The integrator and its step or tolerance, e.g. `dp45 tolerance 1e-10`, `ab4 step 0.01 m`.
+    pub fn integrator_description(&self) -> String {
+        let mut d = self.integrator.to_string();
+        if let Some(h) = self.step {
+            d += &format!(" step {h} m");
+        }
+        if let Some(t) = self.tolerance {
+            d += &format!(" tolerance {t:e}");
+        }
+        d
+    }
 }
 
 /// Validates the arguments into library options and the settings' description.
@@ -161,18 +175,12 @@ struct CtrSolveJson {
     iterations: usize,
     residual_norm: f64,
     solve_seconds: f64,
-    /// The conjugate-point test; `null` with `--stability off`.
-    stable: Option<bool>,
-    /// Smallest real eigenvalue of the cut robot's shooting Jacobian B_u(s) (positive ⟺
-    /// stable); `null` with `--stability off`.
-    stability_margin: Option<f64>,
+    /// The conjugate-point test (`null` fields with `--stability off`).
+    #[serde(flatten)]
+    stability: StabilityJson,
     /// Where det B_u(s) is smallest (m).
     #[serde(skip_serializing_if = "Option::is_none")]
     stability_arc_length: Option<f64>,
-    /// Whether the loads are conservative (no tip moment), so `stable` is the energy
-    /// criterion; under a tip moment it is a divergence test only.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    stability_conservative: Option<bool>,
     /// Where the cold solve's quasi-static path jumped to another branch (path parameter:
     /// rotations in (0, 1], then the wrench in (1, 2]); `null` if it did not.
     snapped: Option<f64>,
@@ -240,10 +248,8 @@ fn solve_one(
         iterations: solution.report.iterations,
         residual_norm: solution.report.residual_norm,
         solve_seconds,
-        stable: solution.stable(),
-        stability_margin: solution.stability.map(|s| s.margin),
+        stability: solution.stability.into(),
         stability_arc_length: solution.stability.map(|s| s.arc_length),
-        stability_conservative: solution.stability.map(|s| s.conservative),
         snapped: solution.snapped,
         unknowns: solution.unknowns.clone(),
         tip_arc_length: solution.tip_arc_length,
@@ -257,21 +263,11 @@ fn solve_one(
 }
 
 fn warn_if_unstable(report: &CtrSolveJson) {
-    if report.stable == Some(false) {
-        let margin = report.stability_margin.unwrap_or(f64::NAN);
-        if report.stability_conservative == Some(false) {
-            eprintln!(
-                "warning: configuration {:?}: a conjugate point (margin {margin:.3e}) under a \
-                 tip moment: the equilibrium is at or past a divergence (static bifurcation)",
-                report.q
-            );
-        } else {
-            eprintln!(
-                "warning: configuration {:?}: the equilibrium is unstable (conjugate point, \
-                 margin {margin:.3e}); the robot would snap to another branch",
-                report.q
-            );
-        }
+    if let Some(w) = report
+        .stability
+        .warning(&format!("configuration {:?}", report.q))
+    {
+        eprintln!("{w}");
     }
 }
 
@@ -307,16 +303,8 @@ fn table(name: &str, settings: &CtrSettings, r: &CtrSolveJson) -> String {
     let _ = writeln!(out, "robot        {name}");
     let _ = writeln!(
         out,
-        "settings     {}{}{}, jacobian {}",
-        settings.integrator,
-        settings
-            .step
-            .map(|h| format!(" step {h} m"))
-            .unwrap_or_default(),
-        settings
-            .tolerance
-            .map(|t| format!(" tolerance {t:e}"))
-            .unwrap_or_default(),
+        "settings     {}, jacobian {}",
+        settings.integrator_description(),
         settings.jacobian
     );
     let _ = writeln!(out, "q            {:?}", r.q);
@@ -331,14 +319,14 @@ fn table(name: &str, settings: &CtrSettings, r: &CtrSolveJson) -> String {
         r.iterations,
         r.residual_norm,
         r.solve_seconds * 1e6,
-        match (r.stable, r.stability_conservative) {
+        match (r.stability.stable, r.stability.stability_conservative) {
             (Some(true), Some(false)) => "yes (no divergence; tip moment: not an energy test)",
             (Some(true), _) => "yes",
             (Some(false), _) => "NO",
             (None, _) => "not tested (--stability off)",
         }
     );
-    if let Some(m) = r.stability_margin {
+    if let Some(m) = r.stability.stability_margin {
         let _ = writeln!(
             out,
             "stability    margin {m:.4} (min over s of det B_u(s) / det B_u(0); positive ⟺ stable)"
@@ -439,7 +427,7 @@ pub fn batch(args: &CtrBatchArgs, out: &mut dyn Write) -> Result<(usize, usize)>
             Ok(mut r) => {
                 r.line = Some(line);
                 times.push(r.solve_seconds);
-                if r.stable == Some(false) {
+                if r.stability.stable == Some(false) {
                     unstable += 1;
                     warn_if_unstable(&r);
                 }

@@ -166,7 +166,6 @@ impl Layout {
 
 /// `B_u(s) = (∂b/∂y) V_u + (∂b/∂g) E_u` of the robot cut at the current point into
 /// `track.bu`, recorded at s (the stability test, [`super::stability`]).
-#[allow(clippy::too_many_arguments)]
 fn observe_cut<M: RobotModel + ?Sized>(
     model: &M,
     layout: Layout,

@@ -133,9 +133,7 @@ impl CtrSolution {
     pub fn stable(&self) -> Option<bool> {
         self.stability.map(|s| s.stable)
     }
-}
 
-impl CtrSolution {
     /// An empty solution for [`CtrSolver::solve_into`] to fill; until then it reads as not
     /// converged (no iterations, residual NaN).
     pub fn empty() -> Self {
