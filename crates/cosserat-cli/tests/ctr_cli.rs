@@ -312,7 +312,7 @@ fn unknowns_round_trip_through_solve_and_batch() {
     ]));
     assert_eq!(warm["snapped"], Value::Null);
     assert!(warm["iterations"].as_u64().unwrap() <= 1, "{warm}");
-    assert_eq!(warm["tip_position"], cold["tip_position"]);
+    assert_eq!(warm["tip_position"], cold["tip_position"], "{warm} {cold}");
     // The same from a batch line; unknowns of the wrong length are a malformed line.
     let dir = scratch("ctr-unknowns");
     let cases = dir.join("cases.jsonl");

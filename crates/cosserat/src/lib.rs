@@ -7,6 +7,9 @@
 //!   errors, and the Newton/Levenberg–Marquardt kernel; [`solver::shooting`] and
 //!   [`solver::collocation`] are the two independent solvers.
 //! * [`fixtures`]: the papers' test rods and loads, shared by tests, benches and the CLI.
+//! * [`integrate`]: the Lie-group integrators on SO(3) × ℝᴺ (Runge–Kutta–Munthe-Kaas with
+//!   tableaus as data, adaptive Dormand–Prince, Adams–Bashforth 4 with a Magnus rotation step)
+//!   that every solver uses.
 //! * [`jacobian`]: the Jacobian paper's general model form, with BVP/IVP finite differences and
 //!   derivative propagation for spatial Jacobians and compliance matrices along the robot.
 //! * [`ctr`]: concentric-tube robots (Rucker–Jones–Webster model, Jacobians, servoing).
@@ -34,6 +37,7 @@
 pub mod ctr;
 pub mod error;
 pub mod fixtures;
+pub mod integrate;
 pub mod jacobian;
 pub mod load;
 pub mod metrics;

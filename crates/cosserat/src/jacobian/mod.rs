@@ -4,8 +4,9 @@
 //! * [`model`]: the general model form (eqs. 1–3) as the trait [`RobotModel`]: states y, body
 //!   twist ξ(y), `f`, base maps `H`/`h`, distal residual `b`, unknowns `y_u`, actuators `q`, tip
 //!   wrench `w`, segments with moving breakpoints and transition maps, and all their partials.
-//! * [`integrate`]: fixed-step RK 4/5 (Dormand–Prince), RK 2/3 (Bogacki–Shampine), Adams–Bashforth
-//!   4 and adaptive Dormand–Prince on SO(3) × ℝᴺ (the paper's Table II), tableaus as data.
+//! * [`Integrator`] ([`crate::integrate`], shared with the rod's shooting solver): fixed-step
+//!   RK 4/5 (Dormand–Prince), RK 2/3 (Bogacki–Shampine), Adams–Bashforth 4 and adaptive
+//!   Dormand–Prince on SO(3) × ℝᴺ (the paper's Table II), tableaus as data.
 //! * `propagation`: one pass of the IVP (eq. 5), optionally with derivative propagation
 //!   (eqs. 13–16, transitions included).
 //! * [`JacobianSolver`]: the shooting BVP solve (Newton on `b(y_u) = 0` with `B_u` from
@@ -16,8 +17,8 @@
 //!   [`rod_compliance`].
 //! * [`check_model_partials`]: every model partial against central differences.
 //!
-//! Code map: `model.rs` (trait, partial-derivative holders) → `integrate.rs` (methods, tableaus)
-//! → `propagation.rs` (one IVP pass, plain or augmented, segments and transitions) →
+//! Code map: `model.rs` (trait, partial-derivative holders) → `crate::integrate` (methods,
+//! tableaus) → `propagation.rs` (one IVP pass, plain or augmented, segments and transitions) →
 //! `solve.rs` (Newton shooting, the three methods) with `fd.rs` (finite-difference twists,
 //! eqs. 8–9) → `rod.rs` (the single rod) and `check.rs` (partials against finite differences).
 //! Invariants: no I/O; nothing panics on user input (options, actuators, wrench and arc lengths
@@ -47,15 +48,14 @@
 
 mod check;
 mod fd;
-pub mod integrate;
 pub mod model;
 mod propagation;
 pub mod rod;
 mod solve;
 pub mod stability;
 
+pub use crate::integrate::Integrator;
 pub use check::{PartialsCheck, check_model_partials};
-pub use integrate::Integrator;
 pub use model::{BasePartials, Partials, Point, RobotModel};
 pub use rod::{RodModel, RodStability, rod_compliance};
 pub use solve::JacobianSolver;

@@ -31,9 +31,9 @@
 //! moves adds `(∂b/∂y f + ∂b/∂g Ad_g ξ) σ_ℓ` to B and `Ad_g ξ σ_ℓ` to the *tip* sensitivity
 //! (the frame at `ℓ(q)`), while sensitivities at requested arc lengths are at fixed s.
 
-use super::integrate::{IntegrationFailure, Integrator, IntegratorWorkspace, LieSystem};
 use super::model::{BasePartials, Partials, Point, RobotModel};
 use super::stability::{Stability, StabilityTrack};
+use crate::integrate::{IntegrationFailure, Integrator, IntegratorWorkspace, LieSystem};
 use crate::{ModelError, Wrench};
 use cosserat_lie::Twist;
 use nalgebra::{DMatrix, IsometryMatrix3, Matrix3, Rotation3, Translation3, Vector3, Vector6};

@@ -1,7 +1,7 @@
 //! The plain IVP pass of the CTR solver's shape output and quasi-Newton residuals.
 
 use crate::ctr::{CtrError, CtrModel, CtrSample};
-use crate::jacobian::integrate::{IntegratorWorkspace, LieSystem};
+use crate::integrate::{IntegratorWorkspace, LieSystem};
 use crate::jacobian::{Integrator, Point, RobotModel};
 use crate::{ModelError, SolveError, Wrench};
 use nalgebra::{IsometryMatrix3, Matrix3, Rotation3, Translation3, Vector3};

@@ -50,13 +50,11 @@ mod variational;
 #[cfg(test)]
 mod tests;
 
-pub use integrators::{
-    ADAMS_BASHFORTH_4, ButcherTableau, DORMAND_PRINCE_45, DORMAND_PRINCE_45_EMBEDDED,
-    IntegratorKind, RK4,
-};
+pub use integrators::IntegratorKind;
 
+use crate::integrate::IntegratorWorkspace;
 use integrators::{State, integrate};
-use variational::{RodEquations, U, vec3};
+use variational::{RodEquations, U, VECTOR_DIM, vec3};
 
 use super::newton::{self, NewtonOptions, NewtonWorkspace, NonlinearSystem};
 use super::{RodSample, RodSolver, SolveStats};
@@ -159,6 +157,7 @@ pub struct ShootingSolver {
     /// Base-frame tip pose of the current state.
     base_from_tip: (Matrix3<f64>, Vector3<f64>),
     newton: NewtonWorkspace,
+    integration: IntegratorWorkspace,
 }
 
 /// Derivatives of the tip state with respect to the unknowns `u(0)` (columns `u₀ₓ, u₀ᵧ, u₀𝓏`),
@@ -177,6 +176,7 @@ pub struct TipSensitivities {
 struct BoundaryResidual<'a> {
     eq: RodEquations,
     integrator: &'a IntegratorKind,
+    ws: &'a mut IntegratorWorkspace,
     /// Trial points with `‖K (u(0) − u*)‖` above this are rejected (non-finite residual) without
     /// integrating; see [`ShootingSolver`]'s docs.
     moment_bound: f64,
@@ -196,7 +196,7 @@ impl NonlinearSystem for BoundaryResidual<'_> {
             .stiffness
             .component_mul(&(u0 - self.eq.precurvature));
         let tip = if m0.norm() <= self.moment_bound {
-            tip_state(&self.eq, self.integrator, &u0, jacobian.is_some())
+            tip_state(self.ws, &self.eq, self.integrator, &u0, jacobian.is_some())
         } else {
             None
         };
@@ -225,6 +225,7 @@ impl NonlinearSystem for BoundaryResidual<'_> {
 
 /// Integrates from the base to the tip; `None` if the integration failed.
 fn tip_state(
+    ws: &mut IntegratorWorkspace,
     eq: &RodEquations,
     integrator: &IntegratorKind,
     u0: &Vector3<f64>,
@@ -236,9 +237,15 @@ fn tip_state(
         y: eq.initial(u0),
     };
     let mut tip = None;
-    integrate(integrator, eq, &init, &[eq.length], variations, |_, st| {
-        tip = Some(*st)
-    })
+    integrate(
+        ws,
+        integrator,
+        eq,
+        &init,
+        &[eq.length],
+        variations,
+        |_, st| tip = Some(*st),
+    )
     .ok()?;
     tip
 }
@@ -255,6 +262,7 @@ impl ShootingSolver {
             wrench: Wrench::zero(),
             base_from_tip: (Matrix3::identity(), Vector3::zeros()),
             newton: NewtonWorkspace::new(3),
+            integration: IntegratorWorkspace::new(VECTOR_DIM),
         };
         solver.reset();
         Ok(solver)
@@ -280,32 +288,38 @@ impl ShootingSolver {
 
     /// The boundary residual `r = L (u(L) − u* − K⁻¹ R(L)ᵀ l)` at `u(0) = u0` for the world-frame
     /// `tip_wrench`, and its exact Jacobian `∂r/∂u(0)` (variational equations). Does not change
-    /// the solver's state.
+    /// the solver's state (only its integration buffers).
     pub fn residual_and_jacobian(
-        &self,
+        &mut self,
         tip_wrench: &Wrench,
         u0: &Vector3<f64>,
     ) -> Result<(Vector3<f64>, Matrix3<f64>), SolveError> {
         tip_wrench.validate()?;
         let eq = self.equations(tip_wrench);
-        let tip = tip_state(&eq, &self.options.integrator, u0, true).ok_or(
-            SolveError::DidNotConverge {
-                reason: super::Termination::NonFinite,
-                iterations: 0,
-                residual_norm: f64::NAN,
-                last_iterate: u0.as_slice().to_vec(),
-                continuation_tried: false,
-            },
-        )?;
+        let tip = tip_state(
+            &mut self.integration,
+            &eq,
+            &self.options.integrator,
+            u0,
+            true,
+        )
+        .ok_or(SolveError::DidNotConverge {
+            reason: super::Termination::NonFinite,
+            iterations: 0,
+            residual_norm: f64::NAN,
+            last_iterate: u0.as_slice().to_vec(),
+            continuation_tried: false,
+        })?;
         Ok(eq.residual(&tip.r, &tip.y))
     }
 
     /// The sensitivities of the tip frame and curvature to `u(0)` at the current state (one
     /// integration with the variational equations, tip wrench fixed); `None` if the integration
     /// of the current state fails.
-    pub fn tip_sensitivities(&self) -> Option<TipSensitivities> {
+    pub fn tip_sensitivities(&mut self) -> Option<TipSensitivities> {
         let eq = self.equations(&self.wrench);
         let tip = tip_state(
+            &mut self.integration,
             &eq,
             &self.options.integrator,
             &Vector3::from(self.unknowns),
@@ -323,7 +337,13 @@ impl ShootingSolver {
     fn refresh_tip(&mut self) {
         let eq = self.equations(&self.wrench);
         let u0 = Vector3::from(self.unknowns);
-        self.base_from_tip = match tip_state(&eq, &self.options.integrator, &u0, false) {
+        self.base_from_tip = match tip_state(
+            &mut self.integration,
+            &eq,
+            &self.options.integrator,
+            &u0,
+            false,
+        ) {
             Some(tip) => (tip.r, vec3(&tip.y, 0)),
             None => (
                 Matrix3::from_element(f64::NAN),
@@ -375,6 +395,7 @@ impl RodSolver for ShootingSolver {
         let mut system = BoundaryResidual {
             eq,
             integrator: &self.options.integrator,
+            ws: &mut self.integration,
             moment_bound: (2.0 * eq.base_moment_bound()).max(1.5 * start),
             last: None,
         };
@@ -454,7 +475,10 @@ impl RodSolver for ShootingSolver {
             y: eq.initial(&Vector3::from(self.unknowns)),
         };
         let mut out = vec![None; arc_lengths.len()];
+        // Sampling takes `&self`, so it integrates in buffers of its own.
+        let mut ws = IntegratorWorkspace::new(VECTOR_DIM);
         let result = integrate(
+            &mut ws,
             &self.options.integrator,
             &eq,
             &init,

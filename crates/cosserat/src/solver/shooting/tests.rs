@@ -36,7 +36,7 @@ fn paper_rod(precurvature: Vector3<f64>, distributed: Vector3<f64>) -> Rod {
 }
 
 /// Central differences of the residual, step `h` per unknown.
-fn fd_jacobian(solver: &ShootingSolver, w: &Wrench, u0: &Vector3<f64>, h: f64) -> Matrix3<f64> {
+fn fd_jacobian(solver: &mut ShootingSolver, w: &Wrench, u0: &Vector3<f64>, h: f64) -> Matrix3<f64> {
     let mut j = Matrix3::zeros();
     for k in 0..3 {
         let mut up = *u0;
@@ -68,11 +68,11 @@ fn variational_jacobian_matches_central_differences() {
             ShootingOptions::default(),
             ShootingOptions::with_integrator(IntegratorKind::AdamsBashforth4 { steps: 200 }),
         ] {
-            let solver = ShootingSolver::new(&rod, options).unwrap();
+            let mut solver = ShootingSolver::new(&rod, options).unwrap();
             let (_, jac) = solver.residual_and_jacobian(&w, &u0).unwrap();
             // Finite differences always on the fine fixed grid, whose residual is smooth in u0.
-            let fd_solver = ShootingSolver::new(&rod, fine).unwrap();
-            let fd = fd_jacobian(&fd_solver, &w, &u0, 1e-4);
+            let mut fd_solver = ShootingSolver::new(&rod, fine).unwrap();
+            let fd = fd_jacobian(&mut fd_solver, &w, &u0, 1e-4);
             let err = (jac - fd).norm() / fd.norm();
             assert!(
                 err < 1e-6,
@@ -87,7 +87,7 @@ fn variational_jacobian_matches_central_differences() {
 fn residual_is_zero_for_the_unloaded_rod() {
     let u_star = Vector3::new(3.0, -2.0, 1.0);
     let rod = paper_rod(u_star, Vector3::zeros());
-    let solver = ShootingSolver::new(&rod, ShootingOptions::default()).unwrap();
+    let mut solver = ShootingSolver::new(&rod, ShootingOptions::default()).unwrap();
     let (r, _) = solver
         .residual_and_jacobian(&Wrench::zero(), &u_star)
         .unwrap();

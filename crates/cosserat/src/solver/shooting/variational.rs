@@ -27,14 +27,17 @@
 //! The initial sensitivities are `Θ(0) = P(0) = 0`, `U(0) = I`.
 
 use cosserat_lie::so3::hat;
-use nalgebra::{Matrix3, SVector, Vector3};
+use nalgebra::{Matrix3, Vector3};
 
 /// Length of the vector part `y = (p, u, Θ, P, U)`.
 pub(crate) const VECTOR_DIM: usize = 33;
 
+/// Length of the vector part without sensitivities, `(p, u)`.
+pub(crate) const STATE_DIM: usize = 6;
+
 /// The vector part of the state: `[p (0..3), u (3..6), Θ (6..15), P (15..24), U (24..33)]`, each
 /// 3 × 3 block column-major (column j = derivative with respect to `u_j(0)`).
-pub(crate) type Vector = SVector<f64, VECTOR_DIM>;
+pub(crate) type Vector = [f64; VECTOR_DIM];
 
 /// Offsets of the blocks in [`Vector`].
 pub(crate) const P: usize = 0;
@@ -62,19 +65,19 @@ pub(crate) struct RodEquations {
 
 /// Reads the 3 × 3 block at `offset` (column-major).
 #[inline]
-pub(crate) fn block(y: &Vector, offset: usize) -> Matrix3<f64> {
-    Matrix3::from_column_slice(&y.as_slice()[offset..offset + 9])
+pub(crate) fn block(y: &[f64], offset: usize) -> Matrix3<f64> {
+    Matrix3::from_column_slice(&y[offset..offset + 9])
 }
 
 /// Writes the 3 × 3 block at `offset` (column-major).
 #[inline]
-pub(crate) fn set_block(y: &mut Vector, offset: usize, m: &Matrix3<f64>) {
-    y.as_mut_slice()[offset..offset + 9].copy_from_slice(m.as_slice());
+pub(crate) fn set_block(y: &mut [f64], offset: usize, m: &Matrix3<f64>) {
+    y[offset..offset + 9].copy_from_slice(m.as_slice());
 }
 
 /// Reads the 3-vector at `offset`.
 #[inline]
-pub(crate) fn vec3(y: &Vector, offset: usize) -> Vector3<f64> {
+pub(crate) fn vec3(y: &[f64], offset: usize) -> Vector3<f64> {
     Vector3::new(y[offset], y[offset + 1], y[offset + 2])
 }
 
@@ -94,25 +97,27 @@ impl RodEquations {
 
     /// The initial vector part for `u(0) = u0`: `p = 0`, `Θ = P = 0`, `U = I`.
     pub fn initial(&self, u0: &Vector3<f64>) -> Vector {
-        let mut y = Vector::zeros();
-        y.fixed_rows_mut::<3>(U).copy_from(u0);
+        let mut y = [0.0; VECTOR_DIM];
+        y[U..U + 3].copy_from_slice(u0.as_slice());
         set_block(&mut y, U_SENS, &Matrix3::identity());
         y
     }
 
-    /// `y' = f(s, R, y)`; the sensitivity blocks are left zero unless `variations` is set.
+    /// `dy = y' = f(s, R, y)` for `y = (p, u)` (6 components) or, with the sensitivity
+    /// blocks, all 33.
     #[inline]
-    pub fn rhs(&self, s: f64, r: &Matrix3<f64>, y: &Vector, variations: bool) -> Vector {
+    pub fn rhs(&self, s: f64, r: &Matrix3<f64>, y: &[f64], dy: &mut [f64]) {
         let k = &self.stiffness;
         let u = vec3(y, U);
         let m_b = k.component_mul(&(u - self.precurvature));
         let n_b = r.tr_mul(&self.internal_force(s));
         let e3 = Vector3::z();
         let du = -(u.cross(&m_b) + e3.cross(&n_b)).component_div(k);
-        let mut dy = Vector::zeros();
-        dy.fixed_rows_mut::<3>(P).copy_from(&r.column(2));
-        dy.fixed_rows_mut::<3>(U).copy_from(&du);
-        if variations {
+        for i in 0..3 {
+            dy[P + i] = r[(i, 2)];
+        }
+        dy[U..U + 3].copy_from_slice(du.as_slice());
+        if y.len() == VECTOR_DIM {
             let theta = block(y, THETA_SENS);
             let us = block(y, U_SENS);
             let u_hat = hat(&u);
@@ -143,18 +148,17 @@ impl RodEquations {
                 e3_theta[(0, j)] = -theta[(1, j)];
                 e3_theta[(1, j)] = theta[(0, j)];
             }
-            set_block(&mut dy, THETA_SENS, &(us - u_hat * theta));
-            set_block(&mut dy, P_SENS, &(-(r * e3_theta)));
-            set_block(&mut dy, U_SENS, &du_rhs);
+            set_block(dy, THETA_SENS, &(us - u_hat * theta));
+            set_block(dy, P_SENS, &(-(r * e3_theta)));
+            set_block(dy, U_SENS, &du_rhs);
         }
-        dy
     }
 
     /// The dimensionless boundary residual `r = L (u(L) − u* − K⁻¹ R(L)ᵀ l)` (tip condition,
     /// collocation paper eq. 5 with precurvature) and, from the sensitivities, its Jacobian
     /// `∂r/∂u(0) = L (U(L) − K⁻¹ l̂_b Θ(L))` with `l_b = R(L)ᵀ l` (from
     /// `δ(Rᵀ l) = −δθ × l_b = l̂_b δθ`).
-    pub fn residual(&self, r_tip: &Matrix3<f64>, y_tip: &Vector) -> (Vector3<f64>, Matrix3<f64>) {
+    pub fn residual(&self, r_tip: &Matrix3<f64>, y_tip: &[f64]) -> (Vector3<f64>, Matrix3<f64>) {
         let l_b = r_tip.tr_mul(&self.tip_moment);
         let u_tip = self.precurvature + l_b.component_div(&self.stiffness);
         let res = (vec3(y_tip, U) - u_tip) * self.length;
