@@ -142,9 +142,9 @@ def bench_rod_overhead(cli: str, count: int, repeats: int) -> None:
         solver = cosserat.RodSolver(cosserat.Rod.paper())
         rust_times, py_times = [], []
         for _ in range(repeats):  # interleaved, as in part 1
-            # Without the stability test, which the Python rod solver does not run.
+            # With the stability test on both sides (the default of both).
             out = subprocess.run([cli, "rod", "batch", os.path.join(ROOT, "scenarios", "nitinol-rod.toml"),
-                                  "--loads", path, "--stability", "off"], capture_output=True, text=True).stdout
+                                  "--loads", path], capture_output=True, text=True).stdout
             rust_times.append(sum(json.loads(line).get("solve_seconds", 0.0) for line in out.splitlines()))
             start = time.perf_counter()
             result = solver.solve_many(forces, moments, threads=1)

@@ -5,7 +5,9 @@ use crate::convert::{
     Array, bools_to_numpy, chain, compliance_error, file_error, ints_to_numpy, model_error,
     push_pose, push_rows, py_bool, run_chunks, solve_error, thread_count, to_numpy,
 };
-use cosserat::jacobian::{JacobianMethod, JacobianOptions, JacobianSolver, RodModel};
+use cosserat::jacobian::{
+    JacobianMethod, JacobianOptions, JacobianSolver, RodModel, RodStability, Stability,
+};
 use cosserat::solver::NewtonOptions;
 use cosserat::solver::collocation::{
     CollocationOptions, CollocationSolver, ComplianceError, MagnusOrder, OmittedEquation,
@@ -307,6 +309,17 @@ struct Settings {
     step: Option<f64>,
     tolerance: Option<f64>,
     max_iterations: usize,
+    stability_check: bool,
+}
+
+/// The stability verdict as a number (1.0 stable, 0.0 unstable, NaN where the test did not
+/// run), as the CTR's `stability_value`.
+fn verdict(st: Option<&Stability>) -> f64 {
+    match st.map(|s| s.stable) {
+        Some(true) => 1.0,
+        Some(false) => 0.0,
+        None => f64::NAN,
+    }
 }
 
 /// The stateful solver of one method.
@@ -422,16 +435,17 @@ impl Failure {
     }
 }
 
-/// The compliance of `engine`'s current solution for `w`.
+/// The compliance of `engine`'s current solution for `w`, and the stability verdict when
+/// derivative propagation ran it in the same pass.
 fn compliance(
     engine: &mut Engine,
     kind: ComplianceKind,
     js: Option<&mut JacobianSolver<'_, RodModel>>,
     w: &Wrench,
-) -> Result<Matrix6<f64>, Failure> {
+) -> Result<(Matrix6<f64>, Option<Stability>), Failure> {
     match (kind, engine, js) {
         (ComplianceKind::Ift, Engine::Collocation(c), _) => {
-            c.compliance().map_err(Failure::Compliance)
+            Ok((c.compliance().map_err(Failure::Compliance)?, None))
         }
         (ComplianceKind::Method(m), engine, Some(js)) => {
             // The rod solution's base curvature seeds the model form's shooting unknowns, so
@@ -446,7 +460,7 @@ fn compliance(
             let r = js
                 .jacobian_at_solution(m, &[0.0; 6], w)
                 .map_err(Failure::Solve)?;
-            Ok(r.tip.compliance)
+            Ok((r.tip.compliance, r.stability))
         }
         _ => Err(Failure::Model(ModelError::InvalidOption {
             name: "compliance",
@@ -470,7 +484,7 @@ impl PyRodSolver {
     #[new]
     #[pyo3(signature = (rod, method="collocation", *, nodes=10, magnus_order=6,
         omitted_equation="nearest-base", integrator="dp45", step=None, tolerance=None,
-        max_iterations=50))]
+        max_iterations=50, stability_check=true))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         rod: PyRod,
@@ -482,6 +496,7 @@ impl PyRodSolver {
         step: Option<f64>,
         tolerance: Option<f64>,
         max_iterations: usize,
+        stability_check: bool,
     ) -> PyResult<Self> {
         let err = |m: String| Err(PyValueError::new_err(m));
         let method = match method {
@@ -548,6 +563,7 @@ impl PyRodSolver {
             step,
             tolerance,
             max_iterations,
+            stability_check,
         };
         let engine = Engine::build(&settings, &rod.rod).map_err(|e| model_error(&e))?;
         Ok(Self {
@@ -615,29 +631,37 @@ impl PyRodSolver {
         let kind = compliance_kind(compliance, &self.settings)?;
         let engine = &mut self.engine;
         let rod = &self.rod.rod;
+        let stability_check = self.settings.stability_check;
         let outcome = py.detach(|| -> Result<_, Failure> {
             let stats = engine.solver().solve(&w).map_err(Failure::Solve)?;
-            let c = match kind {
-                None => None,
+            let model = RodModel::new(rod.clone());
+            let (c, mut stability) = match kind {
+                None => (None, None),
                 Some(kind) => {
-                    let model = RodModel::new(rod.clone());
                     let mut js = match kind {
-                        ComplianceKind::Method(_) => Some(
-                            JacobianSolver::new(&model, JacobianOptions::default())
-                                .map_err(Failure::Model)?,
-                        ),
+                        ComplianceKind::Method(_) => {
+                            let mut js = JacobianSolver::new(&model, JacobianOptions::default())
+                                .map_err(Failure::Model)?;
+                            js.set_stability_test(stability_check);
+                            Some(js)
+                        }
                         ComplianceKind::Ift => None,
                     };
-                    Some(self::compliance(engine, kind, js.as_mut(), &w)?)
+                    let (c, st) = self::compliance(engine, kind, js.as_mut(), &w)?;
+                    (Some(c), st)
                 }
             };
+            if stability_check && stability.is_none() {
+                let mut test = RodStability::new(&model).map_err(Failure::Model)?;
+                stability = Some(test.test(engine.solver(), &w).map_err(Failure::Solve)?);
+            }
             let samples = match &at {
                 Some(s) => Some(engine.solver().samples(s).map_err(Failure::Model)?),
                 None => None,
             };
-            Ok((stats, c, samples))
+            Ok((stats, c, stability, samples))
         });
-        let (stats, c, samples) = outcome.map_err(|e| {
+        let (stats, c, stability, samples) = outcome.map_err(|e| {
             // A failed solve leaves the last iterate; start the next one from the straight rod.
             self.engine.solver().reset();
             e.to_py(py)
@@ -674,7 +698,7 @@ impl PyRodSolver {
             }
             None => None,
         };
-        PyRodResult::new(py, &stats, pose, samples, compliance)
+        PyRodResult::new(py, &stats, pose, samples, compliance, stability.as_ref())
     }
 
     /// Solves the loads `forces` (B, 3) and `moments` (B, 3) (either may be (3,) or None,
@@ -749,6 +773,8 @@ impl PyRodSolver {
             all.residual.extend(c.residual);
             all.continuation.extend(c.continuation);
             all.reason.extend(c.reason);
+            all.stable.extend(c.stable);
+            all.margin.extend(c.margin);
         }
         let d = PyDict::new(py);
         d.set_item("tip_pose", to_numpy(py, all.pose, &[rows, 4, 4])?)?;
@@ -763,6 +789,10 @@ impl PyRodSolver {
             ints_to_numpy(py, all.continuation, &[rows])?,
         )?;
         d.set_item("reason", all.reason)?;
+        if self.settings.stability_check {
+            d.set_item("stable", to_numpy(py, all.stable, &[rows])?)?;
+            d.set_item("stability_margin", to_numpy(py, all.margin, &[rows])?)?;
+        }
         Ok(d.unbind())
     }
 
@@ -778,6 +808,7 @@ impl PyRodSolver {
         kwargs.set_item("step", s.step)?;
         kwargs.set_item("tolerance", s.tolerance)?;
         kwargs.set_item("max_iterations", s.max_iterations)?;
+        kwargs.set_item("stability_check", s.stability_check)?;
         let f = py.import("cosserat._core")?.getattr("_construct")?;
         PyTuple::new(
             py,
@@ -816,6 +847,9 @@ struct RodChunk {
     residual: Vec<f64>,
     continuation: Vec<i64>,
     reason: Vec<String>,
+    /// 1.0 stable, 0.0 unstable, NaN: not tested (or failed).
+    stable: Vec<f64>,
+    margin: Vec<f64>,
 }
 
 fn solve_rod_chunk(
@@ -828,9 +862,16 @@ fn solve_rod_chunk(
     let model = RodModel::new(rod.clone());
     let mut js = match kind {
         Some(ComplianceKind::Method(_)) => {
-            Some(JacobianSolver::new(&model, JacobianOptions::default())?)
+            let mut js = JacobianSolver::new(&model, JacobianOptions::default())?;
+            js.set_stability_test(settings.stability_check);
+            Some(js)
         }
         _ => None,
+    };
+    let mut test = if settings.stability_check {
+        Some(RodStability::new(&model)?)
+    } else {
+        None
     };
     let mut out = RodChunk::default();
     for w in loads {
@@ -839,14 +880,22 @@ fn solve_rod_chunk(
             .solve(w)
             .map_err(Failure::Solve)
             .and_then(|stats| {
-                let c = match kind {
-                    Some(k) => Some(compliance(&mut engine, k, js.as_mut(), w)?),
-                    None => None,
+                let (c, mut st) = match kind {
+                    Some(k) => {
+                        let (c, st) = compliance(&mut engine, k, js.as_mut(), w)?;
+                        (Some(c), st)
+                    }
+                    None => (None, None),
                 };
-                Ok((stats, c))
+                if let (Some(test), None) = (test.as_mut(), st) {
+                    st = Some(test.test(engine.solver(), w).map_err(Failure::Solve)?);
+                }
+                Ok((stats, c, st))
             });
         match result {
-            Ok((stats, c)) => {
+            Ok((stats, c, st)) => {
+                out.stable.push(verdict(st.as_ref()));
+                out.margin.push(st.map_or(f64::NAN, |st| st.margin));
                 push_pose(&mut out.pose, &engine.solver().world_from_tip());
                 if let Some(c) = c {
                     push_rows(&mut out.compliance, &c);
@@ -871,6 +920,8 @@ fn solve_rod_chunk(
                     _ => (0, f64::NAN),
                 };
                 out.converged.push(false);
+                out.stable.push(f64::NAN);
+                out.margin.push(f64::NAN);
                 out.iterations.push(iterations);
                 out.residual.push(residual);
                 out.continuation.push(0);
@@ -923,6 +974,15 @@ pub struct PyRodResult {
     /// The tip compliance (6, 6), rows `[v; ω]`, columns `[f; l]`; None unless asked for.
     #[pyo3(get)]
     compliance: Option<Py<PyAny>>,
+    /// The elastic-stability test (conjugate points along s): False means unstable (under a
+    /// tip moment, which is not conservative: past a divergence); None with
+    /// `stability_check=False`.
+    #[pyo3(get)]
+    stable: Option<bool>,
+    /// `min_s det B_u(s) / det B_u(0)`, negative past a conjugate point (positive ⟺ stable);
+    /// None with `stability_check=False`.
+    #[pyo3(get)]
+    stability_margin: Option<f64>,
 }
 
 impl PyRodResult {
@@ -932,6 +992,7 @@ impl PyRodResult {
         pose: Vec<f64>,
         samples: Option<Py<PyAny>>,
         compliance: Option<Py<PyAny>>,
+        stability: Option<&Stability>,
     ) -> PyResult<Self> {
         Ok(Self {
             tip_pose: to_numpy(py, pose, &[4, 4])?,
@@ -946,6 +1007,8 @@ impl PyRodResult {
             magnus_bound_warning: stats.magnus_bound.is_some(),
             samples,
             compliance,
+            stable: stability.map(|s| s.stable),
+            stability_margin: stability.map(|s| s.margin),
         })
     }
 }
@@ -954,10 +1017,11 @@ impl PyRodResult {
 impl PyRodResult {
     fn __repr__(&self) -> String {
         format!(
-            "RodResult(converged={}, iterations={}, residual_norm={:.3e})",
+            "RodResult(converged={}, iterations={}, residual_norm={:.3e}, stable={})",
             py_bool(self.converged),
             self.iterations,
-            self.residual_norm
+            self.residual_norm,
+            self.stable.map_or("None", py_bool)
         )
     }
 }

@@ -165,3 +165,30 @@ def test_pickle_round_trip():
     a = solver.solve([0.1, 0.0, 0.0])
     b = copy.solve([0.1, 0.0, 0.0])
     np.testing.assert_array_equal(a.tip_pose, b.tip_pose)
+
+
+def test_euler_buckling_is_flagged_on_both_sides():
+    # A straight cantilever under an axial compressive dead load P is stable iff
+    # P < π² EI / (4 L²); the straight solution is an equilibrium on both sides.
+    rod = cosserat.Rod.paper()
+    ei, length = rod.stiffness[0], rod.length
+    p_c = np.pi**2 * ei / (4 * length**2)
+    for method in ["collocation", "shooting"]:
+        solver = cosserat.RodSolver(rod, method)
+        below = solver.solve([0.0, 0.0, -0.98 * p_c])
+        above = solver.solve([0.0, 0.0, -1.02 * p_c])
+        assert below.stable is True and above.stable is False, method
+        # The margin of a straight column is cos²(L √(P/EI)).
+        k = np.sqrt(0.98 * p_c / ei)
+        assert abs(below.stability_margin - np.cos(k * length) ** 2) < 1e-5
+        assert above.stability_margin < 0
+        out = solver.solve_many(np.array([[0, 0, -0.98], [0, 0, -1.02]]) * p_c, threads=1)
+        assert out["stable"].tolist() == [1.0, 0.0]
+        np.testing.assert_allclose(out["stability_margin"][0], below.stability_margin, atol=1e-9)
+        # The dp compliance pass carries the test itself.
+        assert solver.solve([0.0, 0.0, -1.02 * p_c], compliance="dp").stable is False
+    off = cosserat.RodSolver(rod, stability_check=False)
+    r = off.solve([0.0, 0.0, -1.02 * p_c])
+    assert r.stable is None and r.stability_margin is None
+    assert "stable" not in off.solve_many(np.zeros((2, 3)), threads=1)
+    assert pickle.loads(pickle.dumps(off)).solve([0.0, 0.0, -1.02 * p_c]).stable is None

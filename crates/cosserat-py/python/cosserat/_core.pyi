@@ -148,6 +148,12 @@ class RodResult:
     @property
     def compliance(self) -> Optional[F64]:
         """Tip compliance (6, 6), rows ``[v; ω]``, columns ``[f; l]``."""
+    @property
+    def stable(self) -> Optional[bool]:
+        """The conjugate-point stability test: False means unstable (under a tip moment: past a divergence); None with ``stability_check=False``."""
+    @property
+    def stability_margin(self) -> Optional[float]:
+        """min over s of det B_u(s) / det B_u(0), negative past a conjugate point (positive means stable); None with ``stability_check=False``."""
 
 class RodBatch(TypedDict, total=False):
     """``RodSolver.solve_many``'s arrays (B rows)."""
@@ -159,11 +165,14 @@ class RodBatch(TypedDict, total=False):
     residual: F64
     continuation_steps: npt.NDArray[np.int64]
     reason: list[str]
+    stable: F64
+    stability_margin: F64
 
 @final
 class RodSolver:
     """A rod solver (collocation with ``nodes`` / ``magnus_order``, or shooting with
-    ``integrator`` / ``step`` / ``tolerance``) holding its current state."""
+    ``integrator`` / ``step`` / ``tolerance``) holding its current state; with
+    ``stability_check`` (default) every solve also runs the elastic-stability test."""
 
     def __new__(
         cls,
@@ -177,6 +186,7 @@ class RodSolver:
         step: Optional[float] = None,
         tolerance: Optional[float] = None,
         max_iterations: int = 50,
+        stability_check: bool = True,
     ) -> Self: ...
     @property
     def rod(self) -> Rod:
