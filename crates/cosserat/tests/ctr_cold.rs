@@ -79,3 +79,70 @@ fn relative_rotations_go_the_short_way() {
     let d = (a.world_from_tip.translation.vector - b.world_from_tip.translation.vector).norm();
     assert!(d < 1e-9, "{d:e}");
 }
+
+/// A warm trajectory that rotates one tube of a bistable two-tube robot (both tubes curved over
+/// their whole length, L√c = 1.4 × π/2: past the snapping threshold) through a full turn: the
+/// robot snaps once past α = π. Every solve must come back on a stable equilibrium, the snap
+/// must be reported at the step where it happens, and the state after it must be the one the
+/// cold path finds there (the untwisted branch is unique away from α = π).
+#[test]
+fn a_warm_trajectory_through_a_snap_lands_on_the_stable_branch() {
+    use cosserat::ctr::Tube;
+    use std::f64::consts::PI;
+    let tube = |length: f64, od: f64, id: f64, curvature: f64| Tube {
+        inner_diameter: id,
+        outer_diameter: od,
+        straight_length: 0.0,
+        curved_length: length,
+        curvature,
+        youngs_modulus: 60e9,
+        shear_modulus: 60e9 / (2.0 * 1.33),
+    };
+    let (od1, id1, od2, id2) = (1.0e-3, 0.8e-3, 1.4e-3, 1.2e-3);
+    let (k1, k2) = (12.0, 9.0);
+    let probe = [tube(1.0, od1, id1, k1), tube(1.0, od2, id2, k2)];
+    let (ei1, ei2) = (probe[0].bending_stiffness(), probe[1].bending_stiffness());
+    let (j1, j2) = (
+        probe[0].torsional_stiffness(),
+        probe[1].torsional_stiffness(),
+    );
+    let c = k1 * k2 * (ei1 * ei2 / (ei1 + ei2)) * (1.0 / j1 + 1.0 / j2);
+    let length = 1.4 * 0.5 * PI / c.sqrt();
+    let robot =
+        CtrRobot::new(vec![tube(length, od1, id1, k1), tube(length, od2, id2, k2)]).unwrap();
+    let model = CtrModel::new(robot);
+    let mut solver = CtrSolver::new(&model, CtrOptions::default()).unwrap();
+    let mut cold = CtrSolver::new(&model, CtrOptions::default()).unwrap();
+    let steps = 200;
+    let mut snaps = Vec::new();
+    for k in 0..=steps {
+        let alpha = 2.0 * PI * k as f64 / steps as f64;
+        let q = [0.0, alpha, 0.0, 0.0];
+        let r = solver
+            .solve(&q, &Wrench::zero())
+            .unwrap_or_else(|e| panic!("step {k}, α = {alpha}: {e}"));
+        assert_eq!(
+            r.stable(),
+            Some(true),
+            "step {k}, α = {alpha}: {:?}",
+            r.stability
+        );
+        if let Some(t) = r.snapped {
+            assert!(t > 0.0 && t <= 1.0, "step {k}: snapped at {t}");
+            snaps.push(k);
+        }
+        // Away from α = π the stable equilibrium is unique up to the winding: the tip agrees
+        // with the cold solve's.
+        if (alpha - PI).abs() > 0.6 {
+            let c = cold.solve_from_straight(&q, &Wrench::zero()).unwrap();
+            let d =
+                (c.world_from_tip.translation.vector - r.world_from_tip.translation.vector).norm();
+            assert!(
+                d < 1e-6,
+                "step {k}, α = {alpha}: {d:e} m from the cold solve"
+            );
+        }
+    }
+    assert_eq!(snaps.len(), 1, "snaps at steps {snaps:?}");
+    assert!(snaps[0] > steps / 2, "snapped at step {} (α ≤ π)", snaps[0]);
+}

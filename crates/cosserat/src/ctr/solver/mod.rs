@@ -122,9 +122,11 @@ pub struct CtrSolution {
     /// The elastic-stability test ([`crate::jacobian::stability`]: the conjugate-point
     /// criterion); `None` when it was not run ([`CtrOptions::stability_check`] off).
     pub stability: Option<Stability>,
-    /// Where a cold solve's quasi-static path ([`CtrSolver::solve_from_straight`]) crossed a
-    /// fold and jumped to another branch: the path parameter `t ∈ (0, 2]` of the first jump
-    /// (rotations for `t ≤ 1`, then the wrench); `None` on a continuous path or a warm solve.
+    /// Where the solve's quasi-static path crossed a fold and jumped to another branch: for a
+    /// cold solve ([`CtrSolver::solve_from_straight`]) the path parameter `t ∈ (0, 2]` of the
+    /// first jump (rotations for `t ≤ 1`, then the wrench); for a warm solve, the fraction
+    /// `t ∈ (0, 1]` of the move from the last `(q, w)` (see [`CtrSolver::solve`]); `None` on a
+    /// continuous path.
     pub snapped: Option<f64>,
 }
 
@@ -245,6 +247,32 @@ pub struct CtrSolver<'m> {
     dp: JacobianResult,
     /// No warm state: the next solve follows the cold path ([`path`]).
     cold: bool,
+    /// The last solve's configuration, wrench, solution and verdict: where a warm solve's path
+    /// starts when the solve from it fails or comes back unstable ([`path`]).
+    previous: Previous,
+}
+
+/// The last solved `(q, w)`, its unknowns and whether it was stable under conservative loads.
+#[derive(Clone, Debug)]
+struct Previous {
+    q: Vec<f64>,
+    w: Wrench,
+    x: Vec<f64>,
+    stable: bool,
+    /// Whether the fields hold a solve's (not after `reset` or `set_unknowns`).
+    valid: bool,
+}
+
+impl Previous {
+    fn record(&mut self, q: &[f64], w: &Wrench, x: &[f64], stability: Option<Stability>) {
+        self.q.clear();
+        self.q.extend_from_slice(q);
+        self.w = *w;
+        self.x.clear();
+        self.x.extend_from_slice(x);
+        self.stable = stability.is_some_and(|s| s.stable && s.conservative);
+        self.valid = true;
+    }
 }
 
 impl<'m> CtrSolver<'m> {
@@ -271,6 +299,13 @@ impl<'m> CtrSolver<'m> {
             tangent: Tangent::new(model),
             dp: JacobianResult::empty(),
             cold: true,
+            previous: Previous {
+                q: Vec::with_capacity(model.actuator_dim()),
+                w: Wrench::zero(),
+                x: Vec::with_capacity(model.unknown_dim()),
+                stable: false,
+                valid: false,
+            },
             quasi: {
                 let m = model.unknown_dim();
                 let mut scales = vec![1.0; m];
@@ -316,6 +351,7 @@ impl<'m> CtrSolver<'m> {
     /// Overwrites the current unknowns (a saved solution's `unknowns`, or a guess): the next
     /// solve starts Newton from them (a warm solve), which picks the branch.
     pub fn set_unknowns(&mut self, unknowns: &[f64]) -> Result<(), CtrError> {
+        self.previous.valid = false;
         self.quasi.history.clear();
         self.tangent.clear();
         self.js.set_unknowns(unknowns)?;
@@ -327,6 +363,7 @@ impl<'m> CtrSolver<'m> {
     /// the aligned, unloaded robot ([`Self::solve`]).
     pub fn reset(&mut self) {
         self.cold = true;
+        self.previous.valid = false;
         self.quasi.history.clear();
         self.tangent.clear();
         self.quasi.have_b = false;
@@ -339,7 +376,9 @@ impl<'m> CtrSolver<'m> {
     /// stability test when [`CtrOptions::stability_check`] is set.
     ///
     /// A warm solve (after a solve, or [`Self::set_unknowns`]) starts from the current unknowns
-    /// (with wrench continuation on failure). A cold solve (a new solver, after
+    /// (with wrench continuation on failure); after a solve, where that fails or comes back
+    /// unstable from a stable last solution, the robot snapped on the way: the solve follows
+    /// the straight path from the last `(q, w)` and lands as a cold path does. A cold solve (a new solver, after
     /// [`Self::reset`]) returns the equilibrium a real robot reaches: it follows the
     /// quasi-static path from the aligned, unloaded robot — the relative rotations the short way
     /// to their targets, then the wrench — across any snap-through to the branch the robot
@@ -359,14 +398,21 @@ impl<'m> CtrSolver<'m> {
         out: &mut CtrSolution,
     ) -> Result<(), CtrError> {
         self.model.robot().validate_configuration(q)?;
-        let snapped = self.leave_cold(q, w)?;
-        let (report, tip) = self.forward(q, w, false)?;
-        self.cold = false;
-        out.stability = if self.options.stability_check {
-            Some(self.js.stability_at_solution(q, w)?)
-        } else {
-            None
+        let warm = !self.cold && self.previous.valid;
+        let mut snapped = self.leave_cold(q, w)?;
+        let ((report, tip), stability) = match self.forward_tested(q, w) {
+            Err(CtrError::Solve(_)) if warm => {
+                snapped = self.snap_from_previous(q, w)?;
+                self.forward_tested(q, w)?
+            }
+            Ok(done) if warm && self.lost_stability(done.1) => {
+                snapped = self.snap_from_previous(q, w)?;
+                self.forward_tested(q, w)?
+            }
+            done => done?,
         };
+        self.cold = false;
+        out.stability = stability;
         out.snapped = snapped;
         out.world_from_tip = match tip {
             Some(t) => t,
@@ -376,7 +422,46 @@ impl<'m> CtrSolver<'m> {
         out.unknowns.extend_from_slice(self.js.unknowns());
         out.tip_arc_length = self.model.robot().tip_arc_length(q);
         out.report = report;
+        self.previous.record(q, w, self.js.unknowns(), stability);
         Ok(())
+    }
+
+    /// The forward solve and, when enabled, the stability test.
+    #[allow(clippy::type_complexity)]
+    fn forward_tested(
+        &mut self,
+        q: &[f64],
+        w: &Wrench,
+    ) -> Result<
+        (
+            (NewtonReport, Option<IsometryMatrix3<f64>>),
+            Option<Stability>,
+        ),
+        CtrError,
+    > {
+        let done = self.forward(q, w, false)?;
+        let stability = if self.options.stability_check {
+            Some(self.js.stability_at_solution(q, w)?)
+        } else {
+            None
+        };
+        Ok((done, stability))
+    }
+
+    /// Whether a warm solve from a stable last solution came back unstable under conservative
+    /// loads: it crossed a fold, where the robot snaps.
+    fn lost_stability(&self, stability: Option<Stability>) -> bool {
+        self.previous.stable && stability.is_some_and(|s| s.conservative && !s.stable)
+    }
+
+    /// The warm path ([`path`]) from the last solve to `(q, w)`; returns where it snapped.
+    fn snap_from_previous(&mut self, q: &[f64], w: &Wrench) -> Result<Option<f64>, CtrError> {
+        self.quasi.history.clear();
+        self.tangent.clear();
+        self.quasi.have_b = false;
+        let from_q = self.previous.q.clone();
+        let from_x = self.previous.x.clone();
+        self.warm_path((&from_q, self.previous.w), &from_x, q, w)
     }
 
     /// A cold solve: [`Self::reset`], then [`Self::solve`] (the quasi-static path).
@@ -450,7 +535,40 @@ impl<'m> CtrSolver<'m> {
         out: &mut CtrJacobians,
     ) -> Result<(), CtrError> {
         self.model.robot().validate_configuration(q)?;
-        let snapped = self.leave_cold(q, w)?;
+        let warm = !self.cold && self.previous.valid;
+        let mut snapped = self.leave_cold(q, w)?;
+        let (report, stability) = match self.compute_tested(method, q, w, out) {
+            Err(CtrError::Solve(_)) if warm => {
+                snapped = self.snap_from_previous(q, w)?;
+                self.compute_tested(method, q, w, out)?
+            }
+            Ok(done) if warm && self.lost_stability(done.1) => {
+                snapped = self.snap_from_previous(q, w)?;
+                self.compute_tested(method, q, w, out)?
+            }
+            done => done?,
+        };
+        self.cold = false;
+        let s = &mut out.solution;
+        s.stability = stability;
+        s.snapped = snapped;
+        s.unknowns.clear();
+        s.unknowns.extend_from_slice(self.js.unknowns());
+        s.tip_arc_length = self.model.robot().tip_arc_length(q);
+        s.world_from_tip = out.sensitivities.tip.world_from_body;
+        s.report = report;
+        self.previous.record(q, w, self.js.unknowns(), stability);
+        Ok(())
+    }
+
+    /// The solve, J and C by `method`, and the stability test when enabled.
+    fn compute_tested(
+        &mut self,
+        method: JacobianMethod,
+        q: &[f64],
+        w: &Wrench,
+        out: &mut CtrJacobians,
+    ) -> Result<(NewtonReport, Option<Stability>), CtrError> {
         let learn = method == JacobianMethod::DerivativePropagation && self.options.fast_forward;
         let warm = if learn {
             self.compute_warm(q, w)?
@@ -492,16 +610,7 @@ impl<'m> CtrSolver<'m> {
             _ if self.options.stability_check => Some(self.js.stability_at_solution(q, w)?),
             _ => None,
         };
-        self.cold = false;
-        let s = &mut out.solution;
-        s.stability = stability;
-        s.snapped = snapped;
-        s.unknowns.clear();
-        s.unknowns.extend_from_slice(self.js.unknowns());
-        s.tip_arc_length = self.model.robot().tip_arc_length(q);
-        s.world_from_tip = out.sensitivities.tip.world_from_body;
-        s.report = report;
-        Ok(())
+        Ok((report, stability))
     }
 
     /// The tip pose for the current unknowns (one plain IVP pass).

@@ -22,6 +22,13 @@
 //! way — and reports the path parameter of the first jump ([`CtrSolution::snapped`]). If no
 //! stable equilibrium is found there, the path continues on the unstable one, and the solution
 //! says so.
+//!
+//! A warm solve (along a trajectory) starts Newton from the last solution. Where that fails, or
+//! comes back on an unstable equilibrium from a stable last one under conservative loads, the
+//! move crossed a fold and the robot snapped on the way: the solve then follows the straight
+//! path from the last `(q, w)` to the target by the same rules (`t ∈ [0, 1]`), landing past the
+//! fold as above — with, as a last resort, the equilibrium the cold path reaches there — and
+//! reports the fraction of the move where it snapped.
 
 use super::{CtrError, CtrSolver};
 use crate::Wrench;
@@ -55,22 +62,73 @@ struct PathPoint {
     x: Vec<f64>,
 }
 
-/// The path's configuration and wrench at parameter t.
-struct Path<'a> {
-    target: &'a [f64],
-    wrench: &'a Wrench,
-    delta: Vec<f64>,
-    n: usize,
+/// A quasi-static path: the configuration and wrench at each path parameter t.
+enum Path<'a> {
+    /// A cold solve's: the relative rotations the short way (`t ∈ [0, 1]`), then the wrench
+    /// (`t ∈ [1, 2]`).
+    Cold {
+        target: &'a [f64],
+        wrench: &'a Wrench,
+        delta: Vec<f64>,
+        n: usize,
+    },
+    /// A warm solve's, after the solve from the last solution failed or came back unstable:
+    /// the straight line `t ∈ [0, 1]` from the last solved `(q, w)` to the target.
+    Warm {
+        from: (&'a [f64], Wrench),
+        to: (&'a [f64], &'a Wrench),
+    },
 }
 
 impl Path<'_> {
     fn at(&self, t: f64, q: &mut [f64]) -> Wrench {
-        q.copy_from_slice(self.target);
-        let r = t.min(1.0);
-        for i in 1..self.n {
-            q[i] = self.target[0] + r * self.delta[i];
+        match self {
+            Path::Cold {
+                target,
+                wrench,
+                delta,
+                n,
+            } => {
+                q.copy_from_slice(target);
+                let r = t.min(1.0);
+                for i in 1..*n {
+                    q[i] = target[0] + r * delta[i];
+                }
+                wrench.scaled((t - 1.0).clamp(0.0, 1.0))
+            }
+            Path::Warm { from, to } => {
+                for (qi, (a, b)) in q.iter_mut().zip(from.0.iter().zip(to.0)) {
+                    *qi = a + t * (b - a);
+                }
+                Wrench::new(
+                    from.1.force + (to.1.force - from.1.force) * t,
+                    from.1.moment + (to.1.moment - from.1.moment) * t,
+                )
+            }
         }
-        self.wrench.scaled((t - 1.0).clamp(0.0, 1.0))
+    }
+
+    /// The parameter where one phase of the path ends and the next begins: steps stop there and
+    /// predictions do not extrapolate across it.
+    fn phase_end(&self) -> f64 {
+        match self {
+            Path::Cold { .. } => 1.0,
+            Path::Warm { .. } => f64::INFINITY,
+        }
+    }
+}
+
+/// The Newton options of the path's steps, from the solver's.
+fn step_options(options: &NewtonOptions, kmax: f64) -> NewtonOptions {
+    // A path step should converge in a few iterations from its prediction; one that does not is
+    // halved rather than rescued by line search and damping. The user's iteration limit bounds
+    // every Newton solve of the path too.
+    NewtonOptions {
+        residual_tolerance: 1e-8_f64.max(options.residual_tolerance),
+        max_iterations: options.max_iterations.min(8),
+        max_backtracks: 3,
+        max_damping_steps: 4,
+        max_step: 0.5 * kmax,
     }
 }
 
@@ -80,39 +138,71 @@ impl CtrSolver<'_> {
     pub(super) fn cold_path(&mut self, q: &[f64], w: &Wrench) -> Result<Option<f64>, CtrError> {
         let n = self.model.tubes();
         let m = self.model.unknown_dim();
-        let mut scale = vec![1.0; m];
-        self.model.unknown_scales(&mut scale);
-        let kmax = scale.iter().fold(0.0f64, |a, &b| a.max(b));
-        let path = Path {
+        let path = Path::Cold {
             target: q,
             wrench: w,
             delta: (0..n).map(|i| wrap(q[i] - q[0])).collect(),
             n,
         };
-        let rotates = path.delta.iter().any(|&d| d != 0.0);
+        let rotates = (1..n).any(|i| wrap(q[i] - q[0]) != 0.0);
         let loads = w.force != nalgebra::Vector3::zeros() || w.moment != nalgebra::Vector3::zeros();
         let t_end = if loads { 2.0 } else { 1.0 };
-        // A path step should converge in a few iterations from its prediction; one that does
-        // not is halved rather than rescued by line search and damping.
-        // The user's iteration limit bounds every Newton solve of the path too.
-        let limit = self.options.newton.max_iterations;
-        let step_newton = NewtonOptions {
-            residual_tolerance: 1e-8_f64.max(self.options.newton.residual_tolerance),
-            max_iterations: limit.min(8),
-            max_backtracks: 3,
-            max_damping_steps: 4,
-            max_step: 0.5 * kmax,
-        };
         let mut qt = q.to_vec();
         // The aligned, unloaded robot.
-        let mut t: f64 = if rotates { 0.0 } else { 1.0 };
+        let t: f64 = if rotates { 0.0 } else { 1.0 };
         let w0 = path.at(t, &mut qt);
+        let step_newton = step_options(&self.options.newton, self.path_scales().1);
         self.path_js.set_unknowns(&vec![0.0; m])?;
         self.path_js.solve_once(&qt, &w0, &step_newton)?;
-        let mut last = PathPoint {
+        let start = PathPoint {
             t,
             x: self.path_js.unknowns().to_vec(),
         };
+        self.follow(&path, start, t_end)
+    }
+
+    /// The warm path (module docs) from the last solution `from_x` of `from` to `(q, w)`; leaves
+    /// the unknowns at its end and returns where it first snapped (the fraction of the move).
+    pub(super) fn warm_path(
+        &mut self,
+        from: (&[f64], Wrench),
+        from_x: &[f64],
+        q: &[f64],
+        w: &Wrench,
+    ) -> Result<Option<f64>, CtrError> {
+        let path = Path::Warm { from, to: (q, w) };
+        let start = PathPoint {
+            t: 0.0,
+            x: from_x.to_vec(),
+        };
+        self.path_js.set_unknowns(from_x)?;
+        self.follow(&path, start, 1.0)
+    }
+
+    /// The unknowns' scales and the largest of them.
+    fn path_scales(&self) -> (Vec<f64>, f64) {
+        let mut scale = vec![1.0; self.model.unknown_dim()];
+        self.model.unknown_scales(&mut scale);
+        let kmax = scale.iter().fold(0.0f64, |a, &b| a.max(b));
+        (scale, kmax)
+    }
+
+    /// Follows `path` from the equilibrium `last` (in `path_js`'s unknowns too) to `t_end`
+    /// (module docs); leaves the solver's unknowns at the end and returns where it first
+    /// snapped.
+    fn follow(
+        &mut self,
+        path: &Path<'_>,
+        mut last: PathPoint,
+        t_end: f64,
+    ) -> Result<Option<f64>, CtrError> {
+        let m = self.model.unknown_dim();
+        let (scale, kmax) = self.path_scales();
+        let step_newton = step_options(&self.options.newton, kmax);
+        let phase_end = path.phase_end();
+        let mut t = last.t;
+        let mut qt = vec![0.0; self.model.actuator_dim()];
+        let w0 = path.at(t, &mut qt);
         let mut sign = self
             .path_stability(&qt, &w0)?
             .and_then(|s| s.fold_sign())
@@ -133,17 +223,17 @@ impl CtrSolver<'_> {
                     continuation_tried: true,
                 }));
             }
-            // Do not step across the end of the rotations.
+            // Do not step across the end of a phase (the rotations').
             let mut next = (t + h).min(t_end);
-            if t < 1.0 && next > 1.0 {
-                next = 1.0;
+            if t < phase_end && next > phase_end {
+                next = phase_end;
             }
             // The secant prediction within a phase.
             pred.copy_from_slice(&last.x);
             let mut predicted_move = 0.0f64;
             if let Some(b) = &before {
                 // Extrapolate along the wrench only from wrench steps.
-                if last.t > b.t && (next <= 1.0 || b.t >= 1.0) {
+                if last.t > b.t && (next <= phase_end || b.t >= phase_end) {
                     let r = (next - last.t) / (last.t - b.t);
                     for i in 0..m {
                         pred[i] += r * (last.x[i] - b.x[i]);
@@ -180,9 +270,22 @@ impl CtrSolver<'_> {
             // A fold: the branch ends between t and t + MIN_STEP; land on the branch the robot
             // jumps to, just past it.
             let past = (t + MIN_STEP).min(t_end);
-            let past = if t < 1.0 && past > 1.0 { 1.0 } else { past };
+            let past = if t < phase_end && past > phase_end {
+                phase_end
+            } else {
+                past
+            };
             let wt = path.at(past, &mut qt);
-            let x = self.land_after_fold(&qt, &wt, &last.x, &scale, &step_newton)?;
+            let x = match self.land_after_fold(&qt, &wt, &last.x, &scale, &step_newton) {
+                Ok(x) => x,
+                // A warm path's last resort: the equilibrium the cold path reaches there.
+                Err(CtrError::Solve(_)) if matches!(path, Path::Warm { .. }) => {
+                    let wq = qt.clone();
+                    self.cold_path(&wq, &wt)?;
+                    self.js.unknowns().to_vec()
+                }
+                Err(e) => return Err(e),
+            };
             self.path_js.set_unknowns(&x)?;
             sign = self
                 .path_stability(&qt, &wt)?
