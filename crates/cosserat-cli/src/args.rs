@@ -70,24 +70,51 @@ pub enum CtrIntegratorArg {
     Rk4,
 }
 
+/// Integration and Newton settings of the CTR commands (defaults: `CtrOptions::default()`).
+#[derive(Clone, Debug, Args)]
+pub struct CtrIntegrationArgs {
+    /// Integrator.
+    #[arg(long, value_enum, default_value_t = CtrIntegratorArg::Dp45)]
+    pub integrator: CtrIntegratorArg,
+    /// Fixed-step integrators: maximum step length (m); each interval between tube ends and
+    /// curvature steps is split into equal steps no longer than this [default: 0.01].
+    #[arg(long, conflicts_with = "tolerance")]
+    pub step: Option<f64>,
+    /// dp45: the local error tolerance per step (relative and absolute) [default: 1e-10].
+    #[arg(long)]
+    pub tolerance: Option<f64>,
+    /// Newton iterations per solve (a bound on a control loop's time).
+    #[arg(long, default_value_t = cosserat::solver::NewtonOptions::DEFAULT_MAX_ITERATIONS)]
+    pub max_iterations: usize,
+    /// Newton's residual tolerance (1/m) [default: 1e-12; the Jacobian paper's setting with
+    /// a 0.01 m fixed step is 1e-9].
+    #[arg(long)]
+    pub newton_tolerance: Option<f64>,
+}
+
 /// Solver settings shared by the CTR commands.
 #[derive(Clone, Debug, Args)]
 pub struct CtrSolverArgs {
     /// Jacobian and compliance method.
     #[arg(long, value_enum, default_value_t = JacobianArg::Dp)]
     pub jacobian: JacobianArg,
-    /// Integrator.
-    #[arg(long, value_enum, default_value_t = CtrIntegratorArg::Dp45)]
-    pub integrator: CtrIntegratorArg,
-    /// Fixed-step integrators: step length (m) [default: 0.01, the paper's].
-    #[arg(long, conflicts_with = "tolerance")]
-    pub step: Option<f64>,
-    /// dp45: relative and absolute tolerance [default: 1e-10].
-    #[arg(long)]
-    pub tolerance: Option<f64>,
+    /// Integration and Newton settings.
+    #[command(flatten)]
+    pub integration: CtrIntegrationArgs,
     /// The elastic-stability test (conjugate points along s): `stable`, `stability_margin`.
     #[arg(long, value_enum, default_value_t = StabilityArg::On)]
     pub stability: StabilityArg,
+}
+
+/// The tip load, world frame: the same words for every robot.
+#[derive(Clone, Debug, Default, Args)]
+pub struct LoadArgs {
+    /// Tip force fx,fy,fz (N), world frame [default: 0,0,0].
+    #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
+    pub force: Option<Vec<f64>>,
+    /// Tip moment lx,ly,lz (N·m), world frame [default: 0,0,0].
+    #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
+    pub moment: Option<Vec<f64>>,
 }
 
 /// `--stability on|off`.
@@ -119,8 +146,13 @@ pub struct CtrSolveArgs {
         required = true
     )]
     pub q: Vec<f64>,
-    /// Tip wrench fx,fy,fz,lx,ly,lz (N, N·m), world frame [default: zero].
-    #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
+    /// The tip load.
+    #[command(flatten)]
+    pub load: LoadArgs,
+    /// Deprecated alias of `--force`/`--moment`: the six-vector [f; l] = fx,fy,fz,lx,ly,lz
+    /// (N, N·m), world frame.
+    #[arg(long, value_delimiter = ',', allow_hyphen_values = true,
+          conflicts_with_all = ["force", "moment"])]
     pub wrench: Option<Vec<f64>>,
     /// Solver settings.
     #[command(flatten)]
@@ -143,8 +175,9 @@ pub struct CtrSolveArgs {
 pub struct CtrBatchArgs {
     /// Robot file (TOML).
     pub robot: PathBuf,
-    /// Case lines: `{"q": [...], "wrench": [fx, fy, fz, lx, ly, lz]}` with optional `"reset": true`
-    /// (the next solve is cold: the quasi-static path) and `"unknowns": [...]` (start from them).
+    /// Case lines: `{"q": [...], "force": [fx, fy, fz], "moment": [lx, ly, lz]}` (loads optional,
+    /// world frame; `"wrench": [f; l]` is a deprecated alias) with optional `"reset": true` (the
+    /// next solve is cold: the quasi-static path) and `"unknowns": [...]` (start from them).
     #[arg(long)]
     pub cases: PathBuf,
     /// Solver settings.
@@ -160,12 +193,21 @@ pub struct CtrServoArgs {
     /// The path: `v` (the outline of a letter V).
     #[arg(long, default_value = "v")]
     pub path: String,
-    /// Starting configuration α₁…α_n, β₁…β_n [default for 3 tubes: 0,0,0,-0.25,-0.15,-0.05].
-    #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
-    pub q0: Option<Vec<f64>>,
-    /// Width and height of the V (m).
+    /// Starting configuration α₁…α_n (rad), β₁…β_n (m) [default for 3 tubes:
+    /// 0,0,0,-0.25,-0.15,-0.05]; `--q0` is a deprecated alias.
+    #[arg(
+        long,
+        visible_alias = "q0",
+        value_delimiter = ',',
+        allow_hyphen_values = true
+    )]
+    pub q: Option<Vec<f64>>,
+    /// Width and height of the V (m), at most 0.2.
     #[arg(long, default_value_t = 0.03)]
     pub size: f64,
+    /// Integration and Newton settings (J by derivative propagation).
+    #[command(flatten)]
+    pub integration: CtrIntegrationArgs,
     /// Output directory for the figures and the CSV.
     #[arg(long, default_value = ".")]
     pub out: PathBuf,
@@ -174,7 +216,7 @@ pub struct CtrServoArgs {
 /// `cosserat reproduce`
 #[derive(Debug, Args)]
 pub struct ReproduceArgs {
-    /// The paper: `collocation` (Orekhov & Simaan).
+    /// The paper: `collocation` (Orekhov & Simaan) or `jacobians` (Rucker & Webster).
     pub paper: String,
     /// Output directory [default: target/reproduce/PAPER].
     #[arg(long)]
@@ -213,9 +255,13 @@ pub enum BenchCommand {
 /// `cosserat bench ctr-cold`
 #[derive(Debug, Args)]
 pub struct BenchCtrColdArgs {
-    /// Robot file (TOML); the Jacobian paper's Table I robot when omitted.
-    #[arg(long)]
+    /// Robot file (TOML); the Jacobian paper's Table I robot when omitted (`--robot FILE` is a
+    /// deprecated alias).
+    #[arg(conflicts_with = "robot_flag")]
     pub robot: Option<PathBuf>,
+    /// Deprecated alias of the positional ROBOT.
+    #[arg(long = "robot", id = "robot_flag", hide = true)]
+    pub robot_flag: Option<PathBuf>,
     /// Random configurations per load case.
     #[arg(long, default_value_t = 100)]
     pub configurations: usize,
@@ -285,27 +331,30 @@ pub struct SolverArgs {
     /// Solver.
     #[arg(long, value_enum, default_value_t = Method::Collocation)]
     pub method: Method,
-    /// Collocation: polynomial degree n (n + 1 Chebyshev nodes), n ≥ 2.
-    #[arg(long, default_value_t = 10)]
-    pub nodes: usize,
-    /// Collocation: order of the Magnus expansion (4 or 6).
-    #[arg(long, default_value_t = 6)]
-    pub magnus_order: u32,
+    /// Collocation: polynomial degree n (n + 1 Chebyshev nodes), n ≥ 2 [default: 10].
+    #[arg(long)]
+    pub nodes: Option<usize>,
+    /// Collocation: order of the Magnus expansion (4 or 6) [default: 6].
+    #[arg(long)]
+    pub magnus_order: Option<u32>,
     /// Collocation: which node's curvature equation is left out to make eq. 13 square
-    /// (`nearest-tip` is the paper's choice; `nearest-base` is 10–20× more accurate).
-    #[arg(long, value_enum, default_value_t = OmittedArg::NearestBase)]
-    pub omitted_equation: OmittedArg,
-    /// Shooting: integrator.
-    #[arg(long, value_enum, default_value_t = IntegratorArg::Dp45)]
-    pub integrator: IntegratorArg,
-    /// Shooting with rk4/ab4: step length in metres (the step count is ⌈L / H⌉).
+    /// (`nearest-tip` is the paper's choice; `nearest-base` is 10–20× more accurate)
+    /// [default: nearest-base].
+    #[arg(long, value_enum)]
+    pub omitted_equation: Option<OmittedArg>,
+    /// Shooting: integrator [default: dp45].
+    #[arg(long, value_enum)]
+    pub integrator: Option<IntegratorArg>,
+    /// Shooting with rk4/ab4: maximum step length (m); the rod is split into ⌈L / H⌉ equal
+    /// steps [default: 0.001].
     #[arg(long, conflicts_with = "tolerance")]
     pub step: Option<f64>,
-    /// Shooting with dp45: local error tolerance (relative and absolute).
+    /// Shooting with dp45: the local error tolerance per step (relative and absolute, on the
+    /// rotation, p/L and uL) [default: 1e-8].
     #[arg(long)]
     pub tolerance: Option<f64>,
     /// Newton/Levenberg–Marquardt iterations per attempt (a bound on a control loop's time).
-    #[arg(long, default_value_t = 50)]
+    #[arg(long, default_value_t = cosserat::solver::NewtonOptions::DEFAULT_MAX_ITERATIONS)]
     pub max_iterations: usize,
     /// The elastic-stability test (conjugate points along s): `stable`, `stability_margin`.
     #[arg(long, value_enum, default_value_t = StabilityArg::On)]
@@ -317,6 +366,9 @@ pub struct SolverArgs {
 pub struct SolveArgs {
     /// Scenario file (TOML; see the README).
     pub scenario: PathBuf,
+    /// The tip load, instead of the scenario's.
+    #[command(flatten)]
+    pub load: LoadArgs,
     /// Solver selection and settings.
     #[command(flatten)]
     pub solver: SolverArgs,
@@ -342,7 +394,8 @@ pub struct SolveArgs {
 pub struct BatchArgs {
     /// Scenario file (TOML); each load line replaces its tip load.
     pub scenario: PathBuf,
-    /// Load lines: `{"force": [fx, fy, fz], "moment": [mx, my, mz]}` with optional `"reset": true`.
+    /// Load lines: `{"force": [fx, fy, fz], "moment": [lx, ly, lz]}` (N, N·m, world frame; each
+    /// optional) with optional `"reset": true`.
     #[arg(long)]
     pub loads: PathBuf,
     /// Solver selection and settings.
@@ -364,21 +417,26 @@ pub struct DemoArgs {
 /// `cosserat bench ctr`
 #[derive(Debug, Args)]
 pub struct BenchCtrArgs {
-    /// Robot file (TOML); the Jacobian paper's Table I robot when omitted.
-    #[arg(long)]
+    /// Robot file (TOML); the Jacobian paper's Table I robot when omitted (`--robot FILE` is a
+    /// deprecated alias).
+    #[arg(conflicts_with = "robot_flag")]
     pub robot: Option<PathBuf>,
-    /// Centre of the trajectories α₁…α_n, β₁…β_n [default for 3 tubes: 0,0.5,-0.5,-0.25,-0.15,-0.05].
-    #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
-    pub q0: Option<Vec<f64>>,
-    /// Integrator (the paper's setting by default).
-    #[arg(long, value_enum, default_value_t = CtrIntegratorArg::Ab4)]
-    pub integrator: CtrIntegratorArg,
-    /// Fixed-step integrators: step length (m).
-    #[arg(long, conflicts_with = "tolerance")]
-    pub step: Option<f64>,
-    /// dp45: relative and absolute tolerance.
-    #[arg(long)]
-    pub tolerance: Option<f64>,
+    /// Deprecated alias of the positional ROBOT.
+    #[arg(long = "robot", id = "robot_flag", hide = true)]
+    pub robot_flag: Option<PathBuf>,
+    /// Centre of the trajectories α₁…α_n (rad), β₁…β_n (m) [default for 3 tubes:
+    /// 0,0.5,-0.5,-0.25,-0.15,-0.05]; `--q0` is a deprecated alias.
+    #[arg(
+        long,
+        visible_alias = "q0",
+        value_delimiter = ',',
+        allow_hyphen_values = true
+    )]
+    pub q: Option<Vec<f64>>,
+    /// Integration and Newton settings (the `ctr solve` defaults unless given; the Jacobian
+    /// paper's setting is `--integrator ab4 --step 0.01`).
+    #[command(flatten)]
+    pub integration: CtrIntegrationArgs,
     /// Configurations per trajectory.
     #[arg(long, default_value_t = 2000)]
     pub configurations: usize,
@@ -394,9 +452,12 @@ pub struct BenchCtrArgs {
 /// `cosserat bench rod`
 #[derive(Debug, Args)]
 pub struct BenchRodArgs {
-    /// Scenario file; the paper's rod when omitted.
-    #[arg(long)]
+    /// Scenario file; the paper's rod when omitted (`--scenario FILE` is a deprecated alias).
+    #[arg(conflicts_with = "scenario_flag")]
     pub scenario: Option<PathBuf>,
+    /// Deprecated alias of the positional SCENARIO.
+    #[arg(long = "scenario", id = "scenario_flag", hide = true)]
+    pub scenario_flag: Option<PathBuf>,
     /// Repetitions of the whole set per solver (the median rate is reported).
     #[arg(long, default_value_t = 5)]
     pub repeats: usize,

@@ -7,6 +7,7 @@
 mod args;
 mod commands;
 mod compliance;
+mod lines;
 mod output;
 mod plot;
 mod reproduce;
@@ -43,17 +44,14 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         }
         Command::Rod(RodCommand::Batch(a)) => {
             let mut out = std::io::BufWriter::new(stdout.lock());
-            let summary = commands::batch::run(&a, &mut out)?;
+            let (summary, settings) = commands::batch::run(&a, &mut out)?;
             drop(out);
-            eprintln!("{}", summary.line());
-            if summary.errors() > 0 {
-                eprintln!(
-                    "error: {} of {} lines produced no solution (see their \"error\" objects)",
-                    summary.errors(),
-                    summary.lines
-                );
-                return Ok(ExitCode::FAILURE);
-            }
+            return Ok(finish_batch(
+                "rod batch",
+                "by load continuation",
+                &summary,
+                &settings,
+            ));
         }
         Command::Demo(a) => {
             let text = commands::demo::run(&a)?;
@@ -74,12 +72,9 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         }
         Command::Ctr(CtrCommand::Batch(a)) => {
             let mut out = std::io::BufWriter::new(stdout.lock());
-            let (lines, failures) = commands::ctr::batch(&a, &mut out)?;
+            let (summary, settings) = commands::ctr::batch(&a, &mut out)?;
             drop(out);
-            if failures > 0 {
-                eprintln!("error: {failures} of {lines} lines produced no solution");
-                return Ok(ExitCode::FAILURE);
-            }
+            return Ok(finish_batch("ctr batch", "snapped", &summary, &settings));
         }
         Command::Ctr(CtrCommand::Servo(a)) => {
             let text = commands::ctr::servo(&a)?;
@@ -94,4 +89,22 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         }
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// The summary line of a batch on stderr, and its exit code (non-zero when a line produced no
+/// solution): the same for every robot type.
+fn finish_batch(
+    command: &str,
+    continued: &str,
+    summary: &lines::BatchSummary,
+    settings: &str,
+) -> ExitCode {
+    eprintln!("{}", summary.line(command, continued, settings));
+    match summary.failure_message() {
+        Some(m) => {
+            eprintln!("error: {m}");
+            ExitCode::FAILURE
+        }
+        None => ExitCode::SUCCESS,
+    }
 }

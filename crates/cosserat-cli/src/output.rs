@@ -119,35 +119,74 @@ impl From<&SolveStats> for StatsJson {
     }
 }
 
+/// The settings of a rod command as its flags spell them: passed back as flags, they reproduce
+/// the run.
+#[derive(Clone, Debug, Serialize)]
+pub struct RodSettingsJson {
+    /// Method and its settings (`method`, `nodes`, … or `integrator`, `step` / `tolerance`).
+    #[serde(flatten)]
+    pub solver: Settings,
+    /// `--max-iterations`.
+    pub max_iterations: usize,
+    /// `--stability`: `on` or `off`.
+    pub stability: &'static str,
+    /// `--compliance`, when given.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub compliance: Option<&'static str>,
+}
+
+impl RodSettingsJson {
+    /// The settings of a run with `args` (validated into `solver`).
+    pub fn new(
+        solver: &Settings,
+        args: &crate::args::SolverArgs,
+        compliance: Option<crate::args::ComplianceArg>,
+    ) -> Self {
+        Self {
+            solver: solver.clone(),
+            max_iterations: args.max_iterations,
+            stability: if args.stability.on() { "on" } else { "off" },
+            compliance: compliance.map(|c| c.name()),
+        }
+    }
+}
+
+/// The parts of a line's `solve_seconds` (`null`: not run, or not separable from the solve).
+#[derive(Clone, Copy, Debug, Default, Serialize)]
+pub struct SecondsJson {
+    /// The equilibrium solve.
+    pub solve: f64,
+    /// Jacobian / compliance.
+    pub sensitivities: Option<f64>,
+    /// The stability test, when it ran in a pass of its own.
+    pub stability: Option<f64>,
+}
+
 /// The result of `rod solve`.
 #[derive(Clone, Debug, Serialize)]
 pub struct SolveJson {
     /// Scenario name.
     pub scenario: String,
-    /// Solver settings.
-    pub settings: Settings,
+    /// The settings, as flags.
+    pub settings: RodSettingsJson,
     /// Statistics.
     #[serde(flatten)]
     pub stats: StatsJson,
-    /// Solver time (s), excluding I/O and sampling.
+    /// All the work asked for (s): solve, stability test, compliance; not I/O or sampling.
     pub solve_seconds: f64,
+    /// Its parts.
+    pub seconds: SecondsJson,
     /// Tip position (m).
     pub tip_position: [f64; 3],
     /// Tip rotation, rows.
     pub tip_rotation: [[f64; 3]; 3],
     /// Tip force (N), world frame.
-    pub tip_force: [f64; 3],
+    pub force: [f64; 3],
     /// Tip moment (N·m), world frame.
-    pub tip_moment: [f64; 3],
+    pub moment: [f64; 3],
     /// Tip compliance (6 × 6 rows `[v; ω]`, columns `[f; l]`), with `--compliance`.
     #[serde(skip_serializing_if = "Option::is_none")]
-    pub compliance: Option<[[f64; 6]; 6]>,
-    /// The method that computed it (`dp`, `ivp-fd`, `bvp-fd`).
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub compliance_method: Option<&'static str>,
-    /// Time of the compliance computation (s).
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub compliance_seconds: Option<f64>,
+    pub tip_compliance: Option<[[f64; 6]; 6]>,
     /// The stability test.
     #[serde(flatten)]
     pub stability: StabilityJson,
@@ -211,7 +250,7 @@ pub fn table(report: &SolveJson) -> String {
     let mut out = String::new();
     let st = &report.stats;
     let _ = writeln!(out, "scenario     {}", report.scenario);
-    let _ = writeln!(out, "solver       {}", report.settings);
+    let _ = writeln!(out, "solver       {}", report.settings.solver);
     let _ = writeln!(
         out,
         "result       {} after {} iterations ({}), residual {:.2e}, {:.1} µs",
@@ -257,8 +296,8 @@ pub fn table(report: &SolveJson) -> String {
             let _ = writeln!(out, "stability    not tested (--stability off)");
         }
     }
-    let [fx, fy, fz] = report.tip_force;
-    let [mx, my, mz] = report.tip_moment;
+    let [fx, fy, fz] = report.force;
+    let [mx, my, mz] = report.moment;
     let _ = writeln!(
         out,
         "tip load     f = [{fx:.6}, {fy:.6}, {fz:.6}] N, l = [{mx:.6}, {my:.6}, {mz:.6}] N·m"
@@ -277,7 +316,7 @@ pub fn table(report: &SolveJson) -> String {
             r[0], r[1], r[2]
         );
     }
-    if let (Some(c), Some(method)) = (&report.compliance, report.compliance_method) {
+    if let (Some(c), Some(method)) = (&report.tip_compliance, report.settings.compliance) {
         let _ = writeln!(
             out,
             "compliance   ({method}; rows [v; ω], columns [f; l], SI units)"

@@ -28,8 +28,11 @@ pub enum Settings {
         /// `rk4`, `dp45` or `ab4`.
         integrator: &'static str,
         /// Fixed-step schemes: the number of steps.
-        #[serde(skip_serializing_if = "Option::is_none")]
+        #[serde(skip)]
         steps: Option<usize>,
+        /// Fixed-step schemes: the maximum step (m) that gave `steps` (`--step`), when known.
+        #[serde(skip_serializing_if = "Option::is_none")]
+        step: Option<f64>,
         /// Dormand–Prince: the local error tolerance.
         #[serde(skip_serializing_if = "Option::is_none")]
         tolerance: Option<f64>,
@@ -74,6 +77,7 @@ impl std::fmt::Display for Settings {
                 integrator,
                 steps,
                 tolerance,
+                ..
             } => {
                 write!(f, "shooting {integrator}")?;
                 if let Some(n) = steps {
@@ -92,29 +96,45 @@ impl std::fmt::Display for Settings {
 /// 1e-8 L of the elliptic-integral solution, mean e_p ≈ 3e-7 % on the paper's benchmark set).
 pub const DEFAULT_DP45_TOLERANCE: f64 = ShootingOptions::DEFAULT_TOLERANCE;
 
-/// Fixed-step count used by rk4/ab4 when `--step` is not given.
+/// Fixed-step count of rk4/ab4 on the collocation paper's 0.2 m rod at the default step.
 pub const DEFAULT_FIXED_STEPS: usize = 200;
 
-/// Validates `args` for `rod` and returns the settings they describe.
+/// Validates `args` for `rod` and returns the settings they describe. An option of the other
+/// method is an error, not silently ignored.
 pub fn settings(args: &SolverArgs, rod: &Rod) -> Result<Settings> {
+    let defaults = CollocationOptions::default();
     Ok(match args.method {
         Method::Collocation => {
-            if args.step.is_some() || args.tolerance.is_some() {
-                bail!("--step and --tolerance apply to --method shooting only");
+            if args.integrator.is_some() || args.step.is_some() || args.tolerance.is_some() {
+                bail!("--integrator, --step and --tolerance apply to --method shooting only");
             }
-            if !matches!(args.magnus_order, 4 | 6) {
-                bail!("--magnus-order must be 4 or 6, got {}", args.magnus_order);
+            let magnus_order = args.magnus_order.unwrap_or(match defaults.magnus_order {
+                MagnusOrder::Four => 4,
+                MagnusOrder::Six => 6,
+            });
+            if !matches!(magnus_order, 4 | 6) {
+                bail!("--magnus-order must be 4 or 6, got {magnus_order}");
             }
             Settings::Collocation {
-                nodes: args.nodes,
-                magnus_order: args.magnus_order,
+                nodes: args.nodes.unwrap_or(defaults.nodes),
+                magnus_order,
                 omitted_equation: match args.omitted_equation {
-                    OmittedArg::NearestBase => "nearest-base",
-                    OmittedArg::NearestTip => "nearest-tip",
+                    Some(OmittedArg::NearestTip) => "nearest-tip",
+                    Some(OmittedArg::NearestBase) => "nearest-base",
+                    None => match defaults.omitted_equation {
+                        OmittedEquation::NearestTip => "nearest-tip",
+                        OmittedEquation::NearestBase => "nearest-base",
+                    },
                 },
             }
         }
-        Method::Shooting => match args.integrator {
+        Method::Shooting if args.nodes.is_some() || args.magnus_order.is_some() => {
+            bail!("--nodes and --magnus-order apply to --method collocation only")
+        }
+        Method::Shooting if args.omitted_equation.is_some() => {
+            bail!("--omitted-equation applies to --method collocation only")
+        }
+        Method::Shooting => match args.integrator.unwrap_or(IntegratorArg::Dp45) {
             IntegratorArg::Dp45 => {
                 if let Some(h) = args.step {
                     bail!("--step {h} applies to the fixed-step integrators (rk4, ab4), not dp45");
@@ -126,6 +146,7 @@ pub fn settings(args: &SolverArgs, rod: &Rod) -> Result<Settings> {
                 Settings::Shooting {
                     integrator: "dp45",
                     steps: None,
+                    step: None,
                     tolerance: Some(tolerance),
                 }
             }
@@ -133,18 +154,18 @@ pub fn settings(args: &SolverArgs, rod: &Rod) -> Result<Settings> {
                 if let Some(t) = args.tolerance {
                     bail!("--tolerance {t} applies to dp45 only; use --step with rk4 and ab4");
                 }
-                let steps = match args.step {
-                    None => DEFAULT_FIXED_STEPS,
-                    Some(h) if h.is_finite() && h > 0.0 => {
-                        let n = (rod.length() / h).ceil();
-                        if n > 1e7 {
-                            bail!("--step {h} gives {n} steps over L = {} m", rod.length());
-                        }
-                        n.max(1.0) as usize
-                    }
-                    Some(h) => bail!("--step must be finite and > 0, got {h}"),
-                };
-                let integrator = if args.integrator == IntegratorArg::Rk4 {
+                let h = args.step.unwrap_or(ShootingOptions::DEFAULT_STEP);
+                if !(h.is_finite() && h > 0.0) {
+                    bail!("--step must be finite and > 0, got {h}");
+                }
+                if rod.length() / h > 1e7 {
+                    bail!(
+                        "--step {h} gives more than 1e7 steps over L = {} m",
+                        rod.length()
+                    );
+                }
+                let steps = ShootingOptions::step_count(rod.length(), h);
+                let integrator = if args.integrator == Some(IntegratorArg::Rk4) {
                     "rk4"
                 } else {
                     "ab4"
@@ -152,6 +173,7 @@ pub fn settings(args: &SolverArgs, rod: &Rod) -> Result<Settings> {
                 Settings::Shooting {
                     integrator,
                     steps: Some(steps),
+                    step: Some(h),
                     tolerance: None,
                 }
             }
@@ -223,6 +245,7 @@ pub fn build_with(
             integrator,
             steps,
             tolerance,
+            ..
         } => {
             let integrator = match (integrator, steps, tolerance) {
                 ("rk4", Some(steps), _) => IntegratorKind::Rk4 { steps },

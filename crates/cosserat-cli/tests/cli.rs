@@ -239,7 +239,7 @@ fn non_convergence_is_one_line_and_a_non_zero_exit() {
     assert!(lines[1]["error"]["residual_norm"].as_f64().unwrap() > 0.0);
     assert_eq!(lines[2]["converged"], true);
     let stderr = String::from_utf8_lossy(&out.stderr);
-    assert!(stderr.contains("1 failed to converge"), "{stderr}");
+    assert!(stderr.contains("1 did not converge"), "{stderr}");
 }
 
 #[test]
@@ -390,8 +390,8 @@ fn the_three_compliance_methods_agree_through_the_cli() {
                 "--at",
                 "0.05,0.2",
             ]));
-            assert_eq!(json["compliance_method"], method);
-            let tip = matrix6(&json["compliance"]);
+            assert_eq!(json["settings"]["compliance"], method);
+            let tip = matrix6(&json["tip_compliance"]);
             // The sample at s = L carries the tip's compliance.
             let at_tip = matrix6(&json["samples"][1]["compliance"]);
             assert!(relative_frobenius(&at_tip, &tip) < 1e-9);
@@ -413,8 +413,8 @@ fn the_three_compliance_methods_agree_through_the_cli() {
         "--at",
         "0.05,0.2",
     ]));
-    assert_eq!(ift["compliance_method"], "ift");
-    results.push(matrix6(&ift["compliance"]));
+    assert_eq!(ift["settings"]["compliance"], "ift");
+    results.push(matrix6(&ift["tip_compliance"]));
     let inner = matrix6(&ift["samples"][0]["compliance"]);
     let dp = stdout_json(&run(&[
         "rod",
@@ -467,6 +467,73 @@ fn the_three_compliance_methods_agree_through_the_cli() {
     );
     for line in String::from_utf8_lossy(&out.stdout).lines() {
         let v: Value = serde_json::from_str(line).unwrap();
-        matrix6(&v["compliance"]);
+        matrix6(&v["tip_compliance"]);
     }
+}
+
+/// Every `settings` of `rod solve`, passed back as flags, reproduces the run bit for bit; an
+/// option of the other method is an error, not ignored.
+#[test]
+fn settings_passed_back_as_flags_reproduce_the_run() {
+    let s = scenarios().join("nitinol-rod-50deg.toml");
+    let s = s.to_str().unwrap();
+    for extra in [
+        vec![],
+        vec![
+            "--method",
+            "shooting",
+            "--integrator",
+            "rk4",
+            "--step",
+            "2e-3",
+        ],
+        vec![
+            "--method",
+            "shooting",
+            "--tolerance",
+            "1e-9",
+            "--compliance",
+            "dp",
+        ],
+        vec!["--nodes", "8", "--magnus-order", "4", "--stability", "off"],
+    ] {
+        let mut args = vec!["rod", "solve", s];
+        args.extend(&extra);
+        let first = stdout_json(&run(&args));
+        let flags = common::settings_as_flags(&first["settings"]);
+        let mut again = vec!["rod", "solve", s];
+        again.extend(flags.iter().map(String::as_str));
+        let second = stdout_json(&run(&again));
+        assert_eq!(first["settings"], second["settings"], "{flags:?}");
+        assert_eq!(first["tip_position"], second["tip_position"], "{flags:?}");
+        assert_eq!(first["iterations"], second["iterations"], "{flags:?}");
+    }
+    for (args, words) in [
+        (
+            vec!["--method", "shooting", "--nodes", "8"],
+            vec!["--nodes", "collocation"],
+        ),
+        (
+            vec!["--magnus-order", "4", "--method", "shooting"],
+            vec!["--magnus-order"],
+        ),
+        (
+            vec!["--integrator", "rk4"],
+            vec!["--integrator", "shooting"],
+        ),
+    ] {
+        let mut all = vec!["rod", "solve", s];
+        all.extend(&args);
+        assert_one_line_error(&run(&all), &words);
+    }
+    // The load words: --force / --moment override the scenario's tip load.
+    let json = stdout_json(&run(&[
+        "rod", "solve", s, "--force", "0,1,0", "--moment", "0,0,0.01",
+    ]));
+    assert_eq!(vec3(&json["force"]), [0.0, 1.0, 0.0]);
+    assert_eq!(vec3(&json["moment"]), [0.0, 0.0, 0.01]);
+    assert_one_line_error(
+        &run(&["rod", "solve", s, "--force", "0,1"]),
+        &["force", "3"],
+    );
 }

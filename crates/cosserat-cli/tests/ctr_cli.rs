@@ -35,9 +35,9 @@ fn solve_reports_shape_jacobian_compliance_and_stability() {
         "a small lateral force on the Table I robot is stable"
     );
     assert!((dp["tip_arc_length"].as_f64().unwrap() - 0.35).abs() < 1e-12);
-    let j = matrix(&dp["jacobian"], 6, 6);
-    matrix(&dp["compliance"], 6, 6);
-    matrix(&dp["position_jacobian"], 3, 6);
+    let j = matrix(&dp["tip_jacobian"], 6, 6);
+    matrix(&dp["tip_compliance"], 6, 6);
+    matrix(&dp["tip_position_jacobian"], 3, 6);
     let samples = dp["samples"].as_array().unwrap();
     assert_eq!(samples.len(), 2);
     assert_eq!(samples[0]["tube_angles"].as_array().unwrap().len(), 3);
@@ -54,11 +54,11 @@ fn solve_reports_shape_jacobian_compliance_and_stability() {
         "--jacobian",
         "bvp-fd",
     ]));
-    let e = relative(&matrix(&fd["jacobian"], 6, 6), &j);
+    let e = relative(&matrix(&fd["tip_jacobian"], 6, 6), &j);
     assert!(e < 1e-5, "BVP-FD vs DP Jacobian: {e:.2e}");
     let ec = relative(
-        &matrix(&fd["compliance"], 6, 6),
-        &matrix(&dp["compliance"], 6, 6),
+        &matrix(&fd["tip_compliance"], 6, 6),
+        &matrix(&dp["tip_compliance"], 6, 6),
     );
     assert!(ec < 1e-5, "BVP-FD vs DP compliance: {ec:.2e}");
     // A tip moment: the stability test runs and says the loads are not conservative; with
@@ -77,7 +77,7 @@ fn solve_reports_shape_jacobian_compliance_and_stability() {
     assert_eq!(m["stable"], Value::Bool(true));
     assert_eq!(m["stability_conservative"], Value::Bool(false));
     assert!(m["stability_margin"].as_f64().unwrap() > 0.0);
-    assert!(m.get("jacobian").is_none());
+    assert!(m.get("tip_jacobian").is_none());
     assert_eq!(m["unknowns"].as_array().unwrap().len(), 5);
     let off = json(&run(&[
         "ctr",
@@ -180,7 +180,7 @@ fn batch_warm_starts_and_reports_bad_lines() {
     for i in [0, 1, 3] {
         assert_eq!(lines[i]["converged"], true, "{}", lines[i]);
         assert_eq!(lines[i]["line"], i + 1);
-        matrix(&lines[i]["jacobian"], 6, 6);
+        matrix(&lines[i]["tip_jacobian"], 6, 6);
         assert!(lines[i]["solve_seconds"].as_f64().unwrap() > 0.0);
     }
     assert!(
@@ -244,8 +244,9 @@ fn bench_ctr_prints_rates_beside_accuracy() {
         String::from_utf8_lossy(&out.stderr)
     );
     let text = String::from_utf8_lossy(&out.stdout);
+    // The defaults of `ctr solve` unless told otherwise, printed in the header.
     assert!(
-        text.contains("AB 4") && text.contains("at 0.01 m"),
+        text.contains("dp45 tolerance 1e-10") && text.contains("Newton tolerance 1e-12"),
         "{text}"
     );
     let rows: Vec<Vec<&str>> = text
@@ -313,7 +314,7 @@ fn unknowns_round_trip_through_solve_and_batch() {
     assert_eq!(warm["snapped"], Value::Null);
     assert!(warm["iterations"].as_u64().unwrap() <= 1, "{warm}");
     assert_eq!(warm["tip_position"], cold["tip_position"], "{warm} {cold}");
-    // The same from a batch line; unknowns of the wrong length are a malformed line.
+    // The same from a batch line; unknowns of the wrong length are invalid input.
     let dir = scratch("ctr-unknowns");
     let cases = dir.join("cases.jsonl");
     std::fs::write(
@@ -343,7 +344,7 @@ fn unknowns_round_trip_through_solve_and_batch() {
         "{}",
         lines[0]
     );
-    assert_eq!(lines[1]["error"]["kind"], "malformed", "{}", lines[1]);
+    assert_eq!(lines[1]["error"]["kind"], "invalid_input", "{}", lines[1]);
 }
 
 /// `bench ctr-cold` prints a row per load with finite times and no failures on a small sample;
@@ -406,4 +407,78 @@ fn cold_and_work_precision_benches_print_their_rows() {
         })
         .count();
     assert_eq!(settings, 16, "{text}");
+}
+
+/// `ctr solve`'s `settings`, passed back as flags, reproduce the run; the load words; the
+/// deprecated six-vector alias gives the same result and cannot be mixed with them.
+#[test]
+fn ctr_settings_reproduce_the_run_and_loads_are_force_and_moment() {
+    let r = robot();
+    let q = "0.3,-0.2,0.1,-0.25,-0.15,-0.05";
+    for extra in [
+        vec![],
+        vec![
+            "--integrator",
+            "ab4",
+            "--step",
+            "0.01",
+            "--newton-tolerance",
+            "1e-9",
+        ],
+        vec![
+            "--jacobian",
+            "ivp-fd",
+            "--integrator",
+            "rk4",
+            "--stability",
+            "off",
+        ],
+    ] {
+        let mut args = vec!["ctr", "solve", &r, "--q", q, "--force", "0,0,-0.2"];
+        args.extend(&extra);
+        let first = json(&run(&args));
+        let flags = common::settings_as_flags(&first["settings"]);
+        let mut again = vec!["ctr", "solve", &r, "--q", q, "--force", "0,0,-0.2"];
+        again.extend(flags.iter().map(String::as_str));
+        let second = json(&run(&again));
+        assert_eq!(first["settings"], second["settings"], "{flags:?}");
+        assert_eq!(first["tip_position"], second["tip_position"], "{flags:?}");
+        assert_eq!(first["force"], serde_json::json!([0.0, 0.0, -0.2]));
+        assert_eq!(first["moment"], serde_json::json!([0.0, 0.0, 0.0]));
+    }
+    let alias = json(&run(&[
+        "ctr",
+        "solve",
+        &r,
+        "--q",
+        q,
+        "--wrench",
+        "0,0,-0.2,0,0,0",
+        "--jacobian",
+        "none",
+    ]));
+    let words = json(&run(&[
+        "ctr",
+        "solve",
+        &r,
+        "--q",
+        q,
+        "--force",
+        "0,0,-0.2",
+        "--jacobian",
+        "none",
+    ]));
+    assert_eq!(alias["tip_position"], words["tip_position"]);
+    let mixed = run(&[
+        "ctr",
+        "solve",
+        &r,
+        "--q",
+        q,
+        "--wrench",
+        "0,0,0,0,0,0",
+        "--force",
+        "0,0,1",
+    ]);
+    assert!(!mixed.status.success());
 }

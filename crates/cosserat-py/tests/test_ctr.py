@@ -76,23 +76,24 @@ def test_solve_agrees_with_cli_to_the_last_bit(cli):
         (["--integrator", "rk4", "--jacobian", "ivp-fd"], {"integrator": "rk4"}, "ivp-fd"),
     ]:
         ref = run_json(cli, "ctr", "solve", str(robot), "--q", ",".join(map(str, q)),
-                       "--wrench", "0,0,-0.4,0,0,0", *args)
+                       "--force", "0,0,-0.4", *args)
         s = cosserat.CtrSolver(cosserat.CtrRobot.from_toml(robot), **kwargs)
         r = s.solve(q, PUSH, jacobian=method)
         np.testing.assert_array_equal(r.tip_pose[:3, 3], ref["tip_position"])
         np.testing.assert_array_equal(r.tip_pose[:3, :3], ref["tip_rotation"])
-        np.testing.assert_array_equal(r.jacobian, ref["jacobian"])
-        np.testing.assert_array_equal(r.compliance, ref["compliance"])
-        np.testing.assert_array_equal(r.position_jacobian, ref["position_jacobian"])
+        np.testing.assert_array_equal(r.jacobian, ref["tip_jacobian"])
+        np.testing.assert_array_equal(r.compliance, ref["tip_compliance"])
+        np.testing.assert_array_equal(r.position_jacobian, ref["tip_position_jacobian"])
         assert r.stable == ref["stable"] and r.iterations == ref["iterations"]
 
 
 def test_solve_many_agrees_with_ctr_batch(cli, tmp_path, solver):
-    # Multiples of 1/1024, whose short decimals the CLI's JSON reader (serde_json without
-    # float_roundtrip) reads exactly; arbitrary decimals it can read an ulp off.
-    q = np.round(trajectory(60) * 1024) / 1024
+    # The CLI reads JSON numbers exactly (serde_json with float_roundtrip).
+    q = trajectory(60)
     cases = tmp_path / "cases.jsonl"
-    cases.write_text("".join(json.dumps({"q": row.tolist(), "wrench": PUSH}) + "\n" for row in q))
+    cases.write_text("".join(
+        json.dumps({"q": row.tolist(), "force": PUSH[:3], "moment": PUSH[3:]}) + "\n" for row in q
+    ))
     lines = run_lines(cli, "ctr", "batch", str(SCENARIOS / "ctr-table1.toml"), "--cases", str(cases),
                       "--integrator", "ab4", "--step", "0.01")
     out = solver.solve_many(q, PUSH, threads=1)
@@ -100,8 +101,8 @@ def test_solve_many_agrees_with_ctr_batch(cli, tmp_path, solver):
     for k, line in enumerate(lines):
         assert line["converged"] and out["converged"][k]
         np.testing.assert_array_equal(out["tip_pose"][k, :3, 3], line["tip_position"])
-        np.testing.assert_array_equal(out["jacobian"][k], line["jacobian"])
-        np.testing.assert_array_equal(out["compliance"][k], line["compliance"])
+        np.testing.assert_array_equal(out["jacobian"][k], line["tip_jacobian"])
+        np.testing.assert_array_equal(out["compliance"][k], line["tip_compliance"])
 
 
 def test_tube_parameters_file_and_table1_agree():

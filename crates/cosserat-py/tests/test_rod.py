@@ -65,15 +65,14 @@ def test_compliance_agrees_with_cli(cli, method):
     ref = run_json(cli, "rod", "solve", str(scenario), "--compliance", method)
     sc = cosserat.load_scenario(scenario)
     r = cosserat.RodSolver(sc.rod).solve(sc.force, sc.moment, compliance=method)
-    np.testing.assert_array_equal(r.compliance, ref["compliance"])
+    np.testing.assert_array_equal(r.compliance, ref["tip_compliance"])
 
 
 def test_solve_many_agrees_with_rod_batch(cli, tmp_path):
     rng = np.random.default_rng(7)
-    # Multiples of 1/256: the CLI's JSON reader (serde_json without float_roundtrip) can be an
-    # ulp off on arbitrary decimals; these it reads exactly.
-    forces = np.round(rng.uniform(-2, 2, (40, 3)) * 256) / 256
-    moments = np.round(rng.uniform(-0.3, 0.3, (40, 3)) * 256) / 256
+    # The CLI reads JSON numbers exactly (serde_json with float_roundtrip).
+    forces = rng.uniform(-2, 2, (40, 3))
+    moments = rng.uniform(-0.3, 0.3, (40, 3))
     loads = tmp_path / "loads.jsonl"
     loads.write_text(
         "".join(json.dumps({"force": f.tolist(), "moment": m.tolist()}) + "\n"

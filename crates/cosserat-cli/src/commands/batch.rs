@@ -2,12 +2,13 @@
 //! (the control-loop case), one JSON object out per line in.
 
 use crate::args::BatchArgs;
-use crate::output::{self, StabilityJson, StatsJson};
+use crate::lines::{BatchSummary, ErrorJson, ErrorKind, ErrorLine};
+use crate::output::{self, RodSettingsJson, StabilityJson, StatsJson};
 use crate::scenario::{Scenario, WrenchSpec};
 use crate::{compliance, solvers};
 use anyhow::{Context, Result};
+use cosserat::RodSolver;
 use cosserat::jacobian::{RodModel, RodStability};
-use cosserat::{RodSolver, SolveError};
 use serde::{Deserialize, Serialize};
 use std::io::{BufRead, Write};
 use std::time::Instant;
@@ -31,92 +32,30 @@ struct SolvedLine {
     line: usize,
     #[serde(flatten)]
     stats: StatsJson,
+    /// All the work of the line: solve, stability test and compliance.
     solve_seconds: f64,
+    /// Its parts.
+    seconds: output::SecondsJson,
     tip_position: [f64; 3],
     tip_rotation: [[f64; 3]; 3],
     force: [f64; 3],
     moment: [f64; 3],
     /// Tip compliance (6 × 6 rows), with `--compliance`.
     #[serde(skip_serializing_if = "Option::is_none")]
-    compliance: Option<[[f64; 6]; 6]>,
+    tip_compliance: Option<[[f64; 6]; 6]>,
     #[serde(flatten)]
     stability: StabilityJson,
 }
 
-/// An error object in place of an output line.
-#[derive(Serialize)]
-struct ErrorLine {
-    line: usize,
-    converged: bool,
-    error: ErrorJson,
-}
-
-#[derive(Serialize)]
-struct ErrorJson {
-    kind: &'static str,
-    message: String,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    iterations: Option<usize>,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    residual_norm: Option<f64>,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    solve_seconds: Option<f64>,
-}
-
-/// What a batch did, for the summary and the exit code.
-#[derive(Debug, Default, Clone, PartialEq)]
-pub struct BatchSummary {
-    /// Non-blank input lines.
-    pub lines: usize,
-    /// Lines solved to tolerance.
-    pub converged: usize,
-    /// Lines that could not be parsed or validated.
-    pub malformed: usize,
-    /// Lines whose solve failed (after continuation).
-    pub failed: usize,
-    /// Lines rescued by load continuation.
-    pub continued: usize,
-    /// Converged lines whose equilibrium the stability test found unstable.
-    pub unstable: usize,
-    /// Solver seconds per converged line, in input order.
-    pub solve_seconds: Vec<f64>,
-}
-
-impl BatchSummary {
-    /// Lines that did not produce a solution.
-    pub fn errors(&self) -> usize {
-        self.malformed + self.failed
-    }
-
-    /// One line for stderr.
-    pub fn line(&self) -> String {
-        let mut t = self.solve_seconds.clone();
-        t.sort_by(f64::total_cmp);
-        let median = if t.is_empty() {
-            f64::NAN
-        } else {
-            t[t.len() / 2]
-        };
-        let total: f64 = t.iter().sum();
-        format!(
-            "batch: {} lines, {} converged ({} by load continuation, {} unstable), {} failed to \
-             converge, {} malformed; median solve {:.1} µs, total solver time {:.3} s",
-            self.lines,
-            self.converged,
-            self.continued,
-            self.unstable,
-            self.failed,
-            self.malformed,
-            median * 1e6,
-            total
-        )
-    }
-}
-
-/// Runs the command, writing JSON lines to `out`.
-pub fn run(args: &BatchArgs, out: &mut dyn Write) -> Result<BatchSummary> {
+/// Runs the command, writing JSON lines to `out`; returns the summary and the settings (JSON).
+pub fn run(args: &BatchArgs, out: &mut dyn Write) -> Result<(BatchSummary, String)> {
     let scenario = Scenario::load(&args.scenario)?;
     let (settings, mut solver) = solvers::from_args(&args.solver, &scenario.rod)?;
+    let settings_json = serde_json::to_string(&RodSettingsJson::new(
+        &settings,
+        &args.solver,
+        args.compliance,
+    ))?;
     let model = RodModel::new(scenario.rod.clone());
     let mut engine = match args.compliance {
         Some(method) => Some(compliance::Engine::new(method, &settings, &model, &[])?),
@@ -153,16 +92,19 @@ pub fn run(args: &BatchArgs, out: &mut dyn Write) -> Result<BatchSummary> {
             &mut summary,
         ) {
             Ok(solved) => serde_json::to_string(&solved)?,
-            Err(error) => serde_json::to_string(&ErrorLine {
-                line,
-                converged: false,
-                error,
-            })?,
+            Err(error) => {
+                summary.count(error.kind);
+                serde_json::to_string(&ErrorLine {
+                    line,
+                    converged: false,
+                    error,
+                })?
+            }
         };
         writeln!(out, "{json}")?;
     }
     out.flush()?;
-    Ok(summary)
+    Ok((summary, settings_json))
 }
 
 fn solve_line(
@@ -173,110 +115,93 @@ fn solve_line(
     line: usize,
     summary: &mut BatchSummary,
 ) -> Result<SolvedLine, ErrorJson> {
-    let malformed = |message: String, summary: &mut BatchSummary| {
-        summary.malformed += 1;
-        ErrorJson {
-            kind: "malformed",
-            message,
-            iterations: None,
-            residual_norm: None,
-            solve_seconds: None,
-        }
-    };
-    let load: LoadLine = match serde_json::from_str(text) {
-        Ok(load) => load,
-        Err(e) => return Err(malformed(format!("line {line}: {e}"), summary)),
-    };
+    let load: LoadLine =
+        serde_json::from_str(text).map_err(|e| ErrorJson::input(ErrorKind::Malformed, line, e))?;
     let wrench = WrenchSpec {
         force: load.force,
         moment: load.moment,
     }
     .to_wrench();
-    if let Err(e) = wrench.validate() {
-        return Err(malformed(format!("line {line}: {e}"), summary));
-    }
+    wrench
+        .validate()
+        .map_err(|e| ErrorJson::input(ErrorKind::InvalidInput, line, e))?;
     if load.reset {
         solver.reset();
     }
     let start = Instant::now();
-    let result = solver.solve(&wrench).and_then(|stats| {
-        let test = match stability {
-            Some(t) => Some(t.test(solver, &wrench)?),
-            None => None,
-        };
-        Ok((stats, test))
-    });
-    let mut solve_seconds = start.elapsed().as_secs_f64();
-    match result {
-        Ok((stats, mut test)) => {
-            let compliance = match compliance {
-                Some(engine) => {
-                    let start = Instant::now();
-                    let c = engine.compute(solver, &wrench, &[]);
-                    solve_seconds += start.elapsed().as_secs_f64();
-                    match c {
-                        Ok(result) => {
-                            test = test.or(result.stability);
-                            Some(compliance::rows6(&result.tip))
-                        }
-                        Err(e) => {
-                            summary.failed += 1;
-                            return Err(ErrorJson {
-                                kind: "compliance_failed",
-                                message: format!("line {line}: {e:#}"),
-                                iterations: None,
-                                residual_norm: None,
-                                solve_seconds: Some(solve_seconds),
-                            });
-                        }
-                    }
-                }
-                None => None,
-            };
-            let stability: StabilityJson = test.into();
-            if stability.stable == Some(false) {
-                summary.unstable += 1;
-                if let Some(w) = stability.warning(&format!("line {line}")) {
-                    eprintln!("{w}");
-                }
-            }
-            summary.converged += 1;
-            if stats.continuation_steps > 0 {
-                summary.continued += 1;
-            }
-            summary.solve_seconds.push(solve_seconds);
-            let (tip_position, tip_rotation) = output::tip_parts(&solver.world_from_tip());
-            Ok(SolvedLine {
-                line,
-                stats: (&stats).into(),
-                solve_seconds,
-                tip_position,
-                tip_rotation,
-                force: load.force,
-                moment: load.moment,
-                compliance,
-                stability,
-            })
-        }
+    let stats = match solver.solve(&wrench) {
+        Ok(stats) => stats,
         Err(e) => {
-            summary.failed += 1;
             // The state is the failed iterate; the next line starts from the straight rod.
             solver.reset();
-            let (iterations, residual_norm) = match &e {
-                SolveError::DidNotConverge {
-                    iterations,
-                    residual_norm,
-                    ..
-                } => (Some(*iterations), Some(*residual_norm)),
-                SolveError::Model(_) | SolveError::SingularShootingJacobian { .. } => (None, None),
-            };
-            Err(ErrorJson {
-                kind: "did_not_converge",
-                message: format!("line {line}: {e}"),
-                iterations,
-                residual_norm,
-                solve_seconds: Some(solve_seconds),
-            })
+            return Err(ErrorJson::solve(
+                ErrorKind::DidNotConverge,
+                line,
+                &e.into(),
+                start.elapsed().as_secs_f64(),
+            ));
+        }
+    };
+    let solved = start.elapsed().as_secs_f64();
+    let sensitivity_error = |e: anyhow::Error, start: Instant| {
+        ErrorJson::solve(
+            ErrorKind::SensitivityFailed,
+            line,
+            &e,
+            start.elapsed().as_secs_f64(),
+        )
+    };
+    let mut seconds = output::SecondsJson {
+        solve: solved,
+        ..Default::default()
+    };
+    let mut test = match stability {
+        Some(t) => {
+            let t0 = Instant::now();
+            let st = t
+                .test(solver, &wrench)
+                .map_err(|e| sensitivity_error(e.into(), start))?;
+            seconds.stability = Some(t0.elapsed().as_secs_f64());
+            Some(st)
+        }
+        None => None,
+    };
+    let tip_compliance = match compliance {
+        Some(engine) => {
+            let t0 = Instant::now();
+            let result = engine
+                .compute(solver, &wrench, &[])
+                .map_err(|e| sensitivity_error(e, start))?;
+            seconds.sensitivities = Some(t0.elapsed().as_secs_f64());
+            test = test.or(result.stability);
+            Some(compliance::rows6(&result.tip))
+        }
+        None => None,
+    };
+    let solve_seconds = start.elapsed().as_secs_f64();
+    let stability: StabilityJson = test.into();
+    if stability.stable == Some(false) {
+        summary.unstable += 1;
+        if let Some(w) = stability.warning(&format!("line {line}")) {
+            eprintln!("{w}");
         }
     }
+    summary.converged += 1;
+    if stats.continuation_steps > 0 {
+        summary.continued += 1;
+    }
+    summary.solve_seconds.push(solve_seconds);
+    let (tip_position, tip_rotation) = output::tip_parts(&solver.world_from_tip());
+    Ok(SolvedLine {
+        line,
+        stats: (&stats).into(),
+        solve_seconds,
+        seconds,
+        tip_position,
+        tip_rotation,
+        force: load.force,
+        moment: load.moment,
+        tip_compliance,
+        stability,
+    })
 }

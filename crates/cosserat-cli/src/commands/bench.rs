@@ -7,7 +7,7 @@
 //! propagation — unloaded and under 0.4 N along −z, at two speeds, with the accuracy against
 //! the adaptive reference and the cost per solve beside the rates.
 
-use crate::args::{BenchCtrArgs, BenchRodArgs, CtrSolverArgs, JacobianArg};
+use crate::args::{BenchCtrArgs, BenchRodArgs};
 use crate::robot::RobotScenario;
 use crate::scenario::Scenario;
 use crate::solvers::{self, Settings};
@@ -28,6 +28,7 @@ pub fn reference_settings() -> Settings {
     Settings::Shooting {
         integrator: "dp45",
         steps: None,
+        step: None,
         tolerance: Some(REFERENCE_TOLERANCE),
     }
 }
@@ -53,12 +54,14 @@ fn configurations() -> Vec<Settings> {
     list.push(Settings::Shooting {
         integrator: "dp45",
         steps: None,
+        step: None,
         tolerance: Some(solvers::DEFAULT_DP45_TOLERANCE),
     });
     for integrator in ["rk4", "ab4"] {
         list.push(Settings::Shooting {
             integrator,
             steps: Some(solvers::DEFAULT_FIXED_STEPS),
+            step: None,
             tolerance: None,
         });
     }
@@ -90,7 +93,7 @@ pub fn run(args: &BenchRodArgs, out: &mut dyn Write) -> Result<()> {
     if args.repeats == 0 {
         bail!("--repeats must be at least 1");
     }
-    let scenario = match &args.scenario {
+    let scenario = match args.scenario.as_ref().or(args.scenario_flag.as_ref()) {
         Some(path) => Scenario::load(path)?,
         None => Scenario::parse(NITINOL_ROD, "nitinol-rod")?,
     };
@@ -357,26 +360,17 @@ pub fn ctr(args: &BenchCtrArgs, out: &mut dyn Write) -> Result<()> {
             args.configurations
         );
     }
-    let robot = match &args.robot {
+    let robot = match args.robot.as_ref().or(args.robot_flag.as_ref()) {
         Some(path) => RobotScenario::load(path)?,
         None => RobotScenario::parse(CTR_TABLE1, "ctr-table1")?,
     };
     let n = robot.robot.tube_count();
-    let q0 = match &args.q0 {
+    let q0 = match &args.q {
         Some(q) => q.clone(),
         None if n == 3 => CTR_TRAJECTORY_CENTRE.to_vec(),
-        None => bail!("--q0 is required for a robot of {n} tubes"),
+        None => bail!("--q is required for a robot of {n} tubes"),
     };
-    let (mut options, settings, _) = super::ctr::options(&CtrSolverArgs {
-        jacobian: JacobianArg::Dp,
-        integrator: args.integrator,
-        step: args.step,
-        tolerance: args.tolerance,
-        stability: crate::args::StabilityArg::Off,
-    })?;
-    if settings.step.is_some() {
-        options.newton = CtrOptions::paper(options.integrator).newton;
-    }
+    let (mut options, settings) = super::ctr::integration_options(&args.integration)?;
     options.stability_check = false;
     let mut with_stability = options.clone();
     with_stability.stability_check = true;
@@ -391,13 +385,13 @@ pub fn ctr(args: &BenchCtrArgs, out: &mut dyn Write) -> Result<()> {
     }
     writeln!(
         out,
-        "cosserat bench ctr: {} ({n} tubes), {}{}, Newton tolerance {:e} 1/m, warm-started trajectories of {} configurations",
+        "cosserat bench ctr: {} ({n} tubes), {} ({}), Newton tolerance {:e} 1/m, at most {} \
+         iterations, warm-started trajectories of {} configurations",
         robot.name,
+        settings.integrator_description(),
         options.integrator.name(),
-        settings
-            .step
-            .map_or_else(String::new, |h| format!(" at {h} m")),
         options.newton.residual_tolerance,
+        options.newton.max_iterations,
         args.configurations
     )?;
     writeln!(out, "machine: {}, 1 thread", machine())?;

@@ -21,7 +21,7 @@ pub fn run(args: &BenchCtrColdArgs, out: &mut dyn Write) -> Result<()> {
     if args.configurations == 0 {
         anyhow::bail!("--configurations must be at least 1");
     }
-    let robot = match &args.robot {
+    let robot = match args.robot.as_ref().or(args.robot_flag.as_ref()) {
         Some(path) => RobotScenario::load(path)?,
         None => RobotScenario::parse(super::bench::CTR_TABLE1, "ctr-table1")?,
     };

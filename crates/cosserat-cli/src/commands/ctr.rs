@@ -3,8 +3,10 @@
 //! Jacobian and the stability test.
 
 use crate::args::{
-    CtrBatchArgs, CtrIntegratorArg, CtrSolveArgs, CtrSolverArgs, Format, JacobianArg,
+    CtrBatchArgs, CtrIntegrationArgs, CtrIntegratorArg, CtrSolveArgs, CtrSolverArgs, Format,
+    JacobianArg, LoadArgs,
 };
+use crate::lines::{BatchSummary, ErrorJson, ErrorKind, ErrorLine};
 use crate::output::{StabilityJson, arr, rows, tip_parts};
 use crate::robot::RobotScenario;
 use anyhow::{Context, Result, bail};
@@ -18,11 +20,12 @@ use std::io::{BufRead, Write};
 use std::time::Instant;
 
 /// Default fixed step (m): the Jacobian paper's Table II setting.
-pub const DEFAULT_STEP: f64 = 0.01;
+pub const DEFAULT_STEP: f64 = CtrOptions::DEFAULT_STEP;
 /// Default tolerance of the adaptive integrator.
-pub const DEFAULT_TOLERANCE: f64 = 1e-10;
+pub const DEFAULT_TOLERANCE: f64 = CtrOptions::DEFAULT_TOLERANCE;
 
-/// The validated settings.
+/// The validated settings, as the flags spell them (passed back as flags, they reproduce the
+/// run).
 #[derive(Clone, Debug, Serialize)]
 pub struct CtrSettings {
     /// Integrator name.
@@ -33,6 +36,10 @@ pub struct CtrSettings {
     /// Adaptive tolerance.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub tolerance: Option<f64>,
+    /// Newton iteration limit.
+    pub max_iterations: usize,
+    /// Newton residual tolerance (1/m).
+    pub newton_tolerance: f64,
     /// `dp`, `ivp-fd`, `bvp-fd` or `none`.
     pub jacobian: &'static str,
     /// `on` or `off`.
@@ -55,6 +62,22 @@ impl CtrSettings {
 
 /// Validates the arguments into library options and the settings' description.
 pub fn options(args: &CtrSolverArgs) -> Result<(CtrOptions, CtrSettings, Option<JacobianMethod>)> {
+    let (mut options, mut settings) = integration_options(&args.integration)?;
+    let (method, jacobian) = match args.jacobian {
+        JacobianArg::Dp => (Some(JacobianMethod::DerivativePropagation), "dp"),
+        JacobianArg::IvpFd => (Some(JacobianMethod::IvpFiniteDifferences), "ivp-fd"),
+        JacobianArg::BvpFd => (Some(JacobianMethod::BvpFiniteDifferences), "bvp-fd"),
+        JacobianArg::None => (None, "none"),
+    };
+    options.stability_check = args.stability.on();
+    settings.jacobian = jacobian;
+    settings.stability = if args.stability.on() { "on" } else { "off" };
+    Ok((options, settings, method))
+}
+
+/// The integration and Newton part of [`options`] (J by derivative propagation, stability on:
+/// the library's defaults).
+pub fn integration_options(args: &CtrIntegrationArgs) -> Result<(CtrOptions, CtrSettings)> {
     let positive = |name: &str, v: f64| {
         if v.is_finite() && v > 0.0 {
             Ok(v)
@@ -86,27 +109,36 @@ pub fn options(args: &CtrSolverArgs) -> Result<(CtrOptions, CtrSettings, Option<
             (integrator, name, Some(step), None)
         }
     };
-    let (method, jacobian) = match args.jacobian {
-        JacobianArg::Dp => (Some(JacobianMethod::DerivativePropagation), "dp"),
-        JacobianArg::IvpFd => (Some(JacobianMethod::IvpFiniteDifferences), "ivp-fd"),
-        JacobianArg::BvpFd => (Some(JacobianMethod::BvpFiniteDifferences), "bvp-fd"),
-        JacobianArg::None => (None, "none"),
-    };
+    if args.max_iterations == 0 {
+        bail!("--max-iterations must be at least 1");
+    }
+    let defaults = CtrOptions::default();
+    let newton_tolerance = positive(
+        "--newton-tolerance",
+        args.newton_tolerance
+            .unwrap_or(defaults.newton.residual_tolerance),
+    )?;
     let options = CtrOptions {
         integrator,
-        stability_check: args.stability.on(),
-        ..CtrOptions::default()
+        newton: cosserat::solver::NewtonOptions {
+            max_iterations: args.max_iterations,
+            residual_tolerance: newton_tolerance,
+            ..defaults.newton
+        },
+        ..defaults
     };
+    options.integrator.validate()?;
     Ok((
         options,
         CtrSettings {
             integrator: name,
             step,
             tolerance,
-            jacobian,
-            stability: if args.stability.on() { "on" } else { "off" },
+            max_iterations: args.max_iterations,
+            newton_tolerance,
+            jacobian: "dp",
+            stability: "on",
         },
-        method,
     ))
 }
 
@@ -123,6 +155,25 @@ struct SensitivityJson {
     jacobian: Vec<Vec<f64>>,
     compliance: Vec<Vec<f64>>,
     position_jacobian: Vec<Vec<f64>>,
+}
+
+/// J, C and ∂p/∂q at the tip, as the top-level fields `tip_jacobian`, `tip_compliance`,
+/// `tip_position_jacobian` (`jacobian` is the method in `settings`).
+#[derive(Serialize)]
+struct TipSensitivityJson {
+    tip_jacobian: Vec<Vec<f64>>,
+    tip_compliance: Vec<Vec<f64>>,
+    tip_position_jacobian: Vec<Vec<f64>>,
+}
+
+impl From<SensitivityJson> for TipSensitivityJson {
+    fn from(s: SensitivityJson) -> Self {
+        Self {
+            tip_jacobian: s.jacobian,
+            tip_compliance: s.compliance,
+            tip_position_jacobian: s.position_jacobian,
+        }
+    }
 }
 
 impl From<&PointSensitivity> for SensitivityJson {
@@ -174,6 +225,8 @@ struct CtrSolveJson {
     termination: String,
     iterations: usize,
     residual_norm: f64,
+    /// All the work of the line: solve, J and C, stability test (one derivative-propagation
+    /// pass does all three with `--jacobian dp`, so the parts are not timed apart).
     solve_seconds: f64,
     /// The conjugate-point test (`null` fields with `--stability off`).
     #[serde(flatten)]
@@ -181,8 +234,9 @@ struct CtrSolveJson {
     /// Where det B_u(s) is smallest (m).
     #[serde(skip_serializing_if = "Option::is_none")]
     stability_arc_length: Option<f64>,
-    /// Where the cold solve's quasi-static path jumped to another branch (path parameter:
-    /// rotations in (0, 1], then the wrench in (1, 2]); `null` if it did not.
+    /// Where the solve's quasi-static path jumped to another branch (cold: path parameter,
+    /// rotations in (0, 1], then the load in (1, 2]; warm: fraction of the move from the last
+    /// line); `null` if it did not.
     snapped: Option<f64>,
     /// The base unknowns y_u = (u₁ₓ, u₁ᵧ, u₁z, u₂z … u_nz)(0) (1/m): `--unknowns` or a batch
     /// line's `"unknowns"` starts from them.
@@ -191,24 +245,47 @@ struct CtrSolveJson {
     tip_position: [f64; 3],
     tip_rotation: [[f64; 3]; 3],
     q: Vec<f64>,
-    wrench: [f64; 6],
+    force: [f64; 3],
+    moment: [f64; 3],
     #[serde(flatten, skip_serializing_if = "Option::is_none")]
-    sensitivity: Option<SensitivityJson>,
+    sensitivity: Option<TipSensitivityJson>,
     #[serde(skip_serializing_if = "Vec::is_empty")]
     samples: Vec<CtrSampleJson>,
 }
 
-fn wrench_of(v: &[f64]) -> Result<Wrench> {
-    if v.len() != 6 {
-        bail!(
-            "a wrench has 6 components (fx, fy, fz, lx, ly, lz), got {}",
-            v.len()
+/// A three-vector option or field (`name` for the messages).
+fn vector3(name: &str, v: &[f64]) -> Result<Vector3<f64>> {
+    if v.len() != 3 {
+        bail!("{name} has 3 components, got {}", v.len());
+    }
+    Ok(Vector3::new(v[0], v[1], v[2]))
+}
+
+/// The tip load from `--force`/`--moment` (or the deprecated six-vector `wrench`), each
+/// component defaulting to `default`'s; validated finite.
+pub fn load_of(load: &LoadArgs, wrench: Option<&[f64]>, default: Wrench) -> Result<Wrench> {
+    let mut w = default;
+    if let Some(v) = wrench {
+        if load.force.is_some() || load.moment.is_some() {
+            bail!("give the load as force and moment, or as the six-vector wrench, not both");
+        }
+        if v.len() != 6 {
+            bail!(
+                "a wrench has 6 components (fx, fy, fz, lx, ly, lz), got {}",
+                v.len()
+            );
+        }
+        w = Wrench::new(
+            Vector3::new(v[0], v[1], v[2]),
+            Vector3::new(v[3], v[4], v[5]),
         );
     }
-    let w = Wrench::new(
-        Vector3::new(v[0], v[1], v[2]),
-        Vector3::new(v[3], v[4], v[5]),
-    );
+    if let Some(f) = &load.force {
+        w.force = vector3("force", f)?;
+    }
+    if let Some(l) = &load.moment {
+        w.moment = vector3("moment", l)?;
+    }
     w.validate()?;
     Ok(w)
 }
@@ -256,8 +333,11 @@ fn solve_one(
         tip_position,
         tip_rotation,
         q: q.to_vec(),
-        wrench: w.to_force_first().into(),
-        sensitivity: sensitivities.as_ref().map(|s| (&s.tip).into()),
+        force: arr(&w.force),
+        moment: arr(&w.moment),
+        sensitivity: sensitivities
+            .as_ref()
+            .map(|s| SensitivityJson::from(&s.tip).into()),
         samples,
     })
 }
@@ -277,7 +357,7 @@ pub fn solve(args: &CtrSolveArgs) -> Result<String> {
     let (mut options, settings, method) = options(&args.solver)?;
     let at = args.at.clone().unwrap_or_default();
     options.arc_lengths = at.clone();
-    let wrench = wrench_of(args.wrench.as_deref().unwrap_or(&[0.0; 6]))?;
+    let wrench = load_of(&args.load, args.wrench.as_deref(), Wrench::zero())?;
     let model = CtrModel::new(robot.robot.clone());
     let mut solver = CtrSolver::new(&model, options)?;
     if let Some(u) = &args.unknowns {
@@ -343,12 +423,12 @@ fn table(name: &str, settings: &CtrSettings, r: &CtrSolveJson) -> String {
     );
     if let Some(s) = &r.sensitivity {
         let _ = writeln!(out, "J^s (rows v, ω; columns α₁…α_n, β₁…β_n)");
-        for row in &s.jacobian {
+        for row in &s.tip_jacobian {
             let cells: Vec<String> = row.iter().map(|x| format!("{x:>11.4e}")).collect();
             let _ = writeln!(out, "  {}", cells.join(" "));
         }
         let _ = writeln!(out, "C^s (rows v, ω; columns f, l)");
-        for row in &s.compliance {
+        for row in &s.tip_compliance {
             let cells: Vec<String> = row.iter().map(|x| format!("{x:>11.4e}")).collect();
             let _ = writeln!(out, "  {}", cells.join(" "));
         }
@@ -362,6 +442,11 @@ fn table(name: &str, settings: &CtrSettings, r: &CtrSolveJson) -> String {
 struct CaseLine {
     q: Vec<f64>,
     #[serde(default)]
+    force: Option<Vec<f64>>,
+    #[serde(default)]
+    moment: Option<Vec<f64>>,
+    /// Deprecated: the six-vector `[f; l]`.
+    #[serde(default)]
     wrench: Option<Vec<f64>>,
     #[serde(default)]
     reset: bool,
@@ -370,90 +455,83 @@ struct CaseLine {
     unknowns: Option<Vec<f64>>,
 }
 
-#[derive(Serialize)]
-struct CaseError {
-    line: usize,
-    converged: bool,
-    error: CaseErrorJson,
-}
-
-#[derive(Serialize)]
-struct CaseErrorJson {
-    kind: &'static str,
-    message: String,
-}
-
-/// `ctr batch`: returns `(lines, failures)`.
-pub fn batch(args: &CtrBatchArgs, out: &mut dyn Write) -> Result<(usize, usize)> {
+/// `ctr batch`: writes a line per case; returns the summary and the settings (JSON).
+pub fn batch(args: &CtrBatchArgs, out: &mut dyn Write) -> Result<(BatchSummary, String)> {
     let robot = RobotScenario::load(&args.robot)?;
-    let (options, _, method) = options(&args.solver)?;
+    let (options, settings, method) = options(&args.solver)?;
     let model = CtrModel::new(robot.robot.clone());
     let mut solver = CtrSolver::new(&model, options)?;
     let file = std::fs::File::open(&args.cases)
         .with_context(|| format!("cannot read cases {}", args.cases.display()))?;
-    let (mut lines, mut failures, mut unstable) = (0, 0, 0);
-    let mut times = Vec::new();
+    let mut summary = BatchSummary::default();
     for (index, text) in std::io::BufReader::new(file).lines().enumerate() {
         let line = index + 1;
-        let text = text?;
+        let text = text.with_context(|| format!("cannot read line {line}"))?;
         if text.trim().is_empty() {
             continue;
         }
-        lines += 1;
+        summary.lines += 1;
         let result = serde_json::from_str::<CaseLine>(&text)
-            .map_err(|e| ("malformed", format!("line {line}: {e}")))
+            .map_err(|e| ErrorJson::input(ErrorKind::Malformed, line, e))
             .and_then(|case| {
-                let w = wrench_of(case.wrench.as_deref().unwrap_or(&[0.0; 6]))
-                    .map_err(|e| ("malformed", format!("line {line}: {e:#}")))?;
+                let load = LoadArgs {
+                    force: case.force.clone(),
+                    moment: case.moment.clone(),
+                };
+                let w = load_of(&load, case.wrench.as_deref(), Wrench::zero()).map_err(|e| {
+                    ErrorJson::input(ErrorKind::InvalidInput, line, format!("{e:#}"))
+                })?;
                 robot
                     .robot
                     .validate_configuration(&case.q)
-                    .map_err(|e| ("invalid_configuration", format!("line {line}: {e}")))?;
+                    .map_err(|e| ErrorJson::input(ErrorKind::InvalidInput, line, e))?;
                 if case.reset {
                     solver.reset();
                 }
                 if let Some(u) = &case.unknowns {
-                    solver
-                        .set_unknowns(u)
-                        .map_err(|e| ("malformed", format!("line {line}: unknowns: {e}")))?;
+                    solver.set_unknowns(u).map_err(|e| {
+                        ErrorJson::input(ErrorKind::InvalidInput, line, format!("unknowns: {e}"))
+                    })?;
                 }
+                let start = Instant::now();
                 solve_one(&mut solver, method, &case.q, &w, &[]).map_err(|e| {
                     // The next line starts from the straight robot.
                     solver.reset();
-                    ("failed", format!("line {line}: {e:#}"))
+                    ErrorJson::solve(
+                        ErrorKind::DidNotConverge,
+                        line,
+                        &e,
+                        start.elapsed().as_secs_f64(),
+                    )
                 })
             });
         let json = match result {
             Ok(mut r) => {
                 r.line = Some(line);
-                times.push(r.solve_seconds);
+                summary.converged += 1;
+                summary.solve_seconds.push(r.solve_seconds);
+                if r.snapped.is_some() {
+                    summary.continued += 1;
+                }
                 if r.stability.stable == Some(false) {
-                    unstable += 1;
+                    summary.unstable += 1;
                     warn_if_unstable(&r);
                 }
                 serde_json::to_string(&r)?
             }
-            Err((kind, message)) => {
-                failures += 1;
-                serde_json::to_string(&CaseError {
+            Err(error) => {
+                summary.count(error.kind);
+                serde_json::to_string(&ErrorLine {
                     line,
                     converged: false,
-                    error: CaseErrorJson { kind, message },
+                    error,
                 })?
             }
         };
         writeln!(out, "{json}")?;
     }
     out.flush()?;
-    times.sort_by(f64::total_cmp);
-    let median = times.get(times.len() / 2).copied().unwrap_or(f64::NAN);
-    eprintln!(
-        "ctr batch: {lines} lines, {} solved ({unstable} unstable), {failures} failed; median \
-         solve {:.1} µs",
-        lines - failures,
-        median * 1e6
-    );
-    Ok((lines, failures))
+    Ok((summary, serde_json::to_string(&settings)?))
 }
 
 /// The servo study's tip load: 0.4 N along −z (the Jacobian paper's Fig. 3).
@@ -472,14 +550,18 @@ pub fn servo(args: &crate::args::CtrServoArgs) -> Result<String> {
     }
     let robot = RobotScenario::load(&args.robot)?;
     let n = robot.robot.tube_count();
-    let q0 = match &args.q0 {
+    let q0 = match &args.q {
         Some(q) => q.clone(),
         None if n == 3 => cosserat::ctr::servo::home_configuration().to_vec(),
-        None => bail!("--q0 is required for a robot of {n} tubes"),
+        None => bail!("--q is required for a robot of {n} tubes"),
     };
     robot.robot.validate_configuration(&q0)?;
+    let size = args.size;
+    if !(size.is_finite() && size > 0.0 && size <= 0.2) {
+        bail!("--size must be finite, > 0 and at most 0.2 m, got {size}");
+    }
     let model = CtrModel::new(robot.robot.clone());
-    let options = CtrOptions::paper(Integrator::AdamsBashforth4 { step: DEFAULT_STEP });
+    let (options, settings) = integration_options(&args.integration)?;
     let mut solver = CtrSolver::new(&model, options)?;
     // The V: `size` wide and tall in the world x–z plane, its top-left corner `size/2` to −x of
     // the unloaded tip at q0 (so the robot starts at the middle of the first stroke's top).
@@ -488,10 +570,6 @@ pub fn servo(args: &crate::args::CtrServoArgs) -> Result<String> {
         .world_from_tip
         .translation
         .vector;
-    let size = args.size;
-    if !(size.is_finite() && size > 0.0) {
-        bail!("--size must be finite and > 0, got {size}");
-    }
     let path = VPath::new(
         start - Vector3::x() * (size / 2.0),
         size,
@@ -514,8 +592,10 @@ pub fn servo(args: &crate::args::CtrServoArgs) -> Result<String> {
     )?;
     writeln!(
         text,
-        "robot {}: start q0 = {q0:?}; AB4 at 0.01 m, derivative propagation",
-        robot.name
+        "robot {}: start q = {q0:?}; {}, Newton ≤ {} iterations, J by derivative propagation",
+        robot.name,
+        settings.integrator_description(),
+        settings.max_iterations
     )?;
     let mut csv = String::from(
         "case,step,on_path,commanded_x,commanded_y,commanded_z,achieved_x,achieved_y,achieved_z,error_m,stable",

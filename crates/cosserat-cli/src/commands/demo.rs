@@ -143,6 +143,7 @@ pub fn fig4(path: &Path) -> Result<String> {
     let shooting_settings = Settings::Shooting {
         integrator: "dp45",
         steps: None,
+        step: None,
         tolerance: Some(solvers::DEFAULT_DP45_TOLERANCE),
     };
     let mut collocation = solvers::build(&collocation_settings, rod)?;

@@ -1,7 +1,7 @@
 //! `cosserat rod solve`: one scenario, one solve, the shape at the requested arc lengths.
 
 use crate::args::{Format, SolveArgs};
-use crate::output::{self, SampleJson, SolveJson};
+use crate::output::{self, RodSettingsJson, SampleJson, SecondsJson, SolveJson};
 use crate::scenario::Scenario;
 use crate::{compliance, solvers};
 use anyhow::{Context, Result, bail};
@@ -35,26 +35,33 @@ pub fn run(args: &SolveArgs) -> Result<String> {
     let rod = &scenario.rod;
     let at = arc_lengths(args.samples, args.at.as_deref(), rod.length())?;
     let (settings, mut solver) = solvers::from_args(&args.solver, rod)?;
+    let load = crate::commands::ctr::load_of(&args.load, None, scenario.tip_load)?;
     let start = Instant::now();
-    let stats = solver.solve_from_straight(&scenario.tip_load)?;
+    let stats = solver.solve_from_straight(&load)?;
+    let mut seconds = SecondsJson {
+        solve: start.elapsed().as_secs_f64(),
+        ..SecondsJson::default()
+    };
     let model = RodModel::new(rod.clone());
     // With `--compliance dp` the test runs in the compliance's own pass (below).
     let in_dp_pass = args.compliance == Some(crate::args::ComplianceArg::Dp);
     let mut stability = if args.solver.stability.on() && !in_dp_pass {
-        Some(RodStability::new(&model)?.test(solver.as_ref(), &scenario.tip_load)?)
+        let t0 = Instant::now();
+        let st = RodStability::new(&model)?.test(solver.as_ref(), &load)?;
+        seconds.stability = Some(t0.elapsed().as_secs_f64());
+        Some(st)
     } else {
         None
     };
-    let solve_seconds = start.elapsed().as_secs_f64();
     let mut samples: Vec<SampleJson> = solver.samples(&at)?.iter().map(Into::into).collect();
     let (tip_position, tip_rotation) = output::tip_parts(&solver.world_from_tip());
-    let (mut compliance, mut compliance_seconds) = (None, None);
+    let mut tip_compliance = None;
     if let Some(method) = args.compliance {
         let mut engine = compliance::Engine::new(method, &settings, &model, &at)?;
-        let start = Instant::now();
-        let result = engine.compute(solver.as_ref(), &scenario.tip_load, &at)?;
-        compliance_seconds = Some(start.elapsed().as_secs_f64());
-        compliance = Some(compliance::rows6(&result.tip));
+        let t0 = Instant::now();
+        let result = engine.compute(solver.as_ref(), &load, &at)?;
+        seconds.sensitivities = Some(t0.elapsed().as_secs_f64());
+        tip_compliance = Some(compliance::rows6(&result.tip));
         if args.solver.stability.on() && in_dp_pass {
             stability = result.stability;
         }
@@ -62,18 +69,19 @@ pub fn run(args: &SolveArgs) -> Result<String> {
             sample.compliance = Some(compliance::rows6(c));
         }
     }
+    let solve_seconds =
+        seconds.solve + seconds.stability.unwrap_or(0.0) + seconds.sensitivities.unwrap_or(0.0);
     let report = SolveJson {
         scenario: scenario.name.clone(),
-        settings,
+        settings: RodSettingsJson::new(&settings, &args.solver, args.compliance),
         stats: (&stats).into(),
         solve_seconds,
+        seconds,
         tip_position,
         tip_rotation,
-        tip_force: output::arr(&scenario.tip_load.force),
-        tip_moment: output::arr(&scenario.tip_load.moment),
-        compliance,
-        compliance_method: args.compliance.map(|c| c.name()),
-        compliance_seconds,
+        force: output::arr(&load.force),
+        moment: output::arr(&load.moment),
+        tip_compliance,
         stability: stability.into(),
         samples,
     };

@@ -373,6 +373,7 @@ fn tables3_4(ctx: &Context) -> Result<Outcome> {
     let shooting = Settings::Shooting {
         integrator: "dp45",
         steps: None,
+        step: None,
         tolerance: Some(solvers::DEFAULT_DP45_TOLERANCE),
     };
     let run = measure(ctx, &rod, &shooting)?;
@@ -483,6 +484,7 @@ fn work_precision_families() -> Vec<(String, Vec<Settings>)> {
                 .map(|steps| Settings::Shooting {
                     integrator,
                     steps: Some(steps),
+                    step: None,
                     tolerance: None,
                 })
                 .collect(),
@@ -495,6 +497,7 @@ fn work_precision_families() -> Vec<(String, Vec<Settings>)> {
             .map(|tolerance| Settings::Shooting {
                 integrator: "dp45",
                 steps: None,
+                step: None,
                 tolerance: Some(tolerance),
             })
             .collect(),

@@ -59,3 +59,17 @@ pub fn relative_frobenius(a: &[Vec<f64>], b: &[Vec<f64>]) -> f64 {
     }
     (d / n).sqrt()
 }
+
+/// A JSON output's `settings` object as the flags that produced it (`max_iterations` →
+/// `--max-iterations 50`).
+pub fn settings_as_flags(settings: &Value) -> Vec<String> {
+    let mut flags = Vec::new();
+    for (key, value) in settings.as_object().expect("settings is an object") {
+        flags.push(format!("--{}", key.replace('_', "-")));
+        flags.push(match value {
+            Value::String(s) => s.clone(),
+            other => other.to_string(),
+        });
+    }
+    flags
+}

@@ -37,11 +37,16 @@ pub struct NewtonOptions {
     pub max_step: f64,
 }
 
+impl NewtonOptions {
+    /// The default iteration limit per attempt.
+    pub const DEFAULT_MAX_ITERATIONS: usize = 50;
+}
+
 impl Default for NewtonOptions {
     fn default() -> Self {
         Self {
             residual_tolerance: 1e-10,
-            max_iterations: 50,
+            max_iterations: Self::DEFAULT_MAX_ITERATIONS,
             max_backtracks: 5,
             max_damping_steps: 12,
             max_step: f64::INFINITY,

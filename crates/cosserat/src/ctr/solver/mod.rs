@@ -21,7 +21,9 @@ use nalgebra::{IsometryMatrix3, Matrix3, Vector3};
 /// Options of [`CtrSolver`].
 #[derive(Clone, Debug, PartialEq)]
 pub struct CtrOptions {
-    /// The integrator (default: Dormand–Prince 5 at a fixed 1 mm step).
+    /// The integrator (default: adaptive Dormand–Prince 5(4) at tolerance
+    /// [`CtrOptions::DEFAULT_TOLERANCE`]; fixed-step integrators' usual step is
+    /// [`CtrOptions::DEFAULT_STEP`]).
     pub integrator: Integrator,
     /// Newton options of the shooting solve (default: residual tolerance 1e-12 in 1/m).
     pub newton: NewtonOptions,
@@ -48,9 +50,12 @@ pub struct CtrOptions {
 }
 
 impl Default for CtrOptions {
+    /// Accuracy first: adaptive Dormand–Prince at 1e-10 (tip within ~1e-11 m of a 1e-12
+    /// reference on the Table I robot), Newton to 1e-12 1/m, the stability test on. The CLI's
+    /// `ctr` commands use these unless told otherwise.
     fn default() -> Self {
         Self {
-            integrator: Integrator::Rk45 { step: 1e-3 },
+            integrator: Integrator::adaptive(Self::DEFAULT_TOLERANCE, Self::DEFAULT_TOLERANCE),
             newton: NewtonOptions {
                 residual_tolerance: 1e-12,
                 ..NewtonOptions::default()
@@ -65,6 +70,12 @@ impl Default for CtrOptions {
 }
 
 impl CtrOptions {
+    /// The default tolerance (relative and absolute) of the adaptive integrator.
+    pub const DEFAULT_TOLERANCE: f64 = 1e-10;
+
+    /// The usual step of the fixed-step integrators (m): the Jacobian paper's Table II setting.
+    pub const DEFAULT_STEP: f64 = 0.01;
+
     /// The paper's setting (Table II): `integrator` (give it the 0.01 m step), Newton stopped
     /// at a residual of 1e-9 1/m — its effect on the tip (< 1e-9 m) is far below the
     /// integration error of a 0.01 m step (~1e-5 m, see the `ctr_table2` example).

@@ -82,6 +82,15 @@ impl ShootingOptions {
     /// target is 1e-4 % at 5,000/s — so 1e-8 is the default; pass 1e-12 for a reference.
     pub const DEFAULT_TOLERANCE: f64 = 1e-8;
 
+    /// The usual maximum step of the fixed-step integrators (m): 200 steps on the collocation
+    /// paper's 0.2 m rod.
+    pub const DEFAULT_STEP: f64 = 1e-3;
+
+    /// The fixed-step count over a rod of `length` for the maximum step `step`: `⌈L / H⌉`.
+    pub fn step_count(length: f64, step: f64) -> usize {
+        ((length / step) * (1.0 - 1e-12)).ceil().max(1.0) as usize
+    }
+
     /// Options with the given integrator and default Newton options.
     pub fn with_integrator(integrator: IntegratorKind) -> Self {
         Self {
