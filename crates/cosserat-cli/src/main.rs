@@ -7,6 +7,8 @@
 mod args;
 mod commands;
 mod compliance;
+#[cfg(test)]
+mod fuzz;
 mod lines;
 mod output;
 mod plot;

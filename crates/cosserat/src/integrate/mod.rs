@@ -482,7 +482,7 @@ impl IntegratorWorkspace {
             }
             Integrator::Rk4 { step } => self.fixed_rk(sys, &RK4, step, s0, s1, rotation, x),
             Integrator::AdamsBashforth4 { step } => {
-                let steps = step_count(s1 - s0, step);
+                let steps = step_count(s1 - s0, step)?;
                 let h = (s1 - s0) / steps as f64;
                 self.ab4_restart();
                 for k in 0..steps {
@@ -519,7 +519,7 @@ impl IntegratorWorkspace {
         rotation: &mut Matrix3<f64>,
         x: &mut [f64],
     ) -> Result<(), IntegrationFailure> {
-        let steps = step_count(s1 - s0, step);
+        let steps = step_count(s1 - s0, step)?;
         let h = (s1 - s0) / steps as f64;
         let stages = tab.fixed_step_stages();
         for k in 0..steps {
@@ -617,10 +617,19 @@ impl IntegratorWorkspace {
     }
 }
 
-/// Equal steps no longer than `step` over `length` (at least one).
-pub(crate) fn step_count(length: f64, step: f64) -> usize {
-    ((length / step) * (1.0 - 1e-12)).ceil().max(1.0) as usize
+/// Equal steps no longer than `step` over `length` (at least one), or the step limit failure
+/// beyond [`MAX_FIXED_STEPS`] (a robot kilometres long, or a step of nanometres).
+pub(crate) fn step_count(length: f64, step: f64) -> Result<usize, IntegrationFailure> {
+    let n = ((length / step) * (1.0 - 1e-12)).ceil().max(1.0);
+    if n.is_finite() && n <= MAX_FIXED_STEPS as f64 {
+        Ok(n as usize)
+    } else {
+        Err(IntegrationFailure::StepLimit)
+    }
 }
+
+/// The most steps a fixed-step method takes over one interval.
+pub(crate) const MAX_FIXED_STEPS: usize = 10_000_000;
 
 /// `out = x + h Σ_j w_j k_j` over the non-zero weights (the first term fused with the copy)
 /// and `θ = h Σ_j w_j kθ_j`, for stage rates `k_j` stored one after another in `k_x`; `false`,

@@ -465,11 +465,18 @@ impl<'m> CtrSolver<'m> {
         self.previous.stable && stability.is_some_and(|s| s.conservative && !s.stable)
     }
 
-    /// The warm path ([`path`]) from the last solve to `(q, w)`; returns where it snapped.
+    /// The warm path ([`path`]) from the last solve to `(q, w)`; returns where it snapped. A
+    /// move that turns a tube by more than π relative to the last solve is no trajectory step:
+    /// it follows the cold path instead (whose path parameter `snapped` then is).
     fn snap_from_previous(&mut self, q: &[f64], w: &Wrench) -> Result<Option<f64>, CtrError> {
         self.quasi.history.clear();
         self.tangent.clear();
         self.quasi.have_b = false;
+        let n = self.model.tubes();
+        let turn = (0..n).any(|i| (q[i] - self.previous.q[i]).abs() > std::f64::consts::PI);
+        if turn {
+            return self.cold_path(q, w);
+        }
         let from_q = self.previous.q.clone();
         let from_x = self.previous.x.clone();
         self.warm_path((&from_q, self.previous.w), &from_x, q, w)

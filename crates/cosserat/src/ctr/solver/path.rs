@@ -42,6 +42,9 @@ const FIRST_STEP: f64 = 0.25;
 pub(super) const MIN_STEP: f64 = 1.0 / 256.0;
 /// At most this many path steps (a bound on the cost of a cold solve).
 const MAX_STEPS: usize = 400;
+/// At most this many snap-throughs per path: each landing tries many starts, so this bounds
+/// the cost of a path through a wild region (a real robot's move snaps once or twice).
+const MAX_SNAPS: usize = 8;
 
 /// The path's integrator: fixed-step Dormand–Prince 5 at 1 cm, whatever the solver's own (the
 /// path only has to stay on its branch; its tip is within ~1e-9 m of a tight solve on the
@@ -211,6 +214,7 @@ impl CtrSolver<'_> {
         let mut h = FIRST_STEP;
         let mut snapped = None;
         let mut steps = 0;
+        let mut snaps = 0;
         let mut pred = vec![0.0; m];
         while t < t_end {
             steps += 1;
@@ -269,6 +273,16 @@ impl CtrSolver<'_> {
             }
             // A fold: the branch ends between t and t + MIN_STEP; land on the branch the robot
             // jumps to, just past it.
+            snaps += 1;
+            if snaps > MAX_SNAPS {
+                return Err(CtrError::Solve(crate::SolveError::DidNotConverge {
+                    reason: crate::solver::Termination::Stalled,
+                    iterations: steps,
+                    residual_norm: f64::NAN,
+                    last_iterate: last.x.clone(),
+                    continuation_tried: true,
+                }));
+            }
             let past = (t + MIN_STEP).min(t_end);
             let past = if t < phase_end && past > phase_end {
                 phase_end
