@@ -10,6 +10,8 @@
 //! * [`jacobian`]: the Jacobian paper's general model form, with BVP/IVP finite differences and
 //!   derivative propagation for spatial Jacobians and compliance matrices along the robot.
 //! * [`ctr`]: concentric-tube robots (Rucker–Jones–Webster model, Jacobians, servoing).
+//! * [`tdcr`]: tendon-driven continuum robots (Rucker–Webster model with general routing,
+//!   Cosserat or Kirchhoff backbone; Jacobians, compliance, stability, cold continuation).
 //! * [`metrics`]: the papers' error metrics and the collocation paper's benchmark load set.
 //! * [`reference`](mod@reference): analytic oracles (elliptic integrals, the large-deflection cantilever,
 //!   constant curvature under a pure moment).
@@ -40,6 +42,7 @@ pub mod metrics;
 pub mod reference;
 pub mod rod;
 pub mod solver;
+pub mod tdcr;
 
 pub use error::{ModelError, SolveError};
 pub use load::Wrench;

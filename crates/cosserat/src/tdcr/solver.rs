@@ -1,0 +1,743 @@
+//! The TDCR solver: warm-started shooting solves over [`JacobianSolver`], cold solves by
+//! tension/load continuation from the straight robot, shapes with disks and tendon paths, and
+//! `J`, `C` by any of the three methods with the stability test.
+//!
+//! # Cold solves
+//! From the straight, unloaded robot (`y_u = (e₃, 0)` or `(0, 0)`, solved once for the
+//! distributed load) the tensions and the tip wrench are ramped together, `(λ τ, λ w)`,
+//! `λ: 0 → 1`. The first step tries `λ = 1` at once; a failed step is halved, a converged one
+//! doubles the next (at most to what is left); each step starts from the secant prediction of
+//! the last two converged points. Below a step of [`TdcrOptions::min_continuation_step`] the
+//! solve fails with the last step's residual. A warm solve that fails runs the same
+//! continuation from the last solution to the new target, then from the straight robot.
+
+use super::{RodKind, TdcrError, TdcrModel};
+use crate::jacobian::integrate::{IntegratorWorkspace, LieSystem};
+use crate::jacobian::{
+    FiniteDifference, Integrator, JacobianMethod, JacobianOptions, JacobianResult, JacobianSolver,
+    Point, RobotModel, ShootingJacobian, Stability,
+};
+use crate::solver::newton::NewtonReport;
+use crate::solver::{NewtonOptions, Termination};
+use crate::{ModelError, SolveError, Wrench};
+use nalgebra::{IsometryMatrix3, Matrix3, Rotation3, Translation3, Vector3};
+
+/// Options of [`TdcrSolver`]; [`TdcrOptions::default`] is the one place the defaults live.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TdcrOptions {
+    /// The integrator (default: Dormand–Prince 5 at a fixed 5 mm step; see the `tdcr_bench`
+    /// example for the work–precision of the others).
+    pub integrator: Integrator,
+    /// Newton options of each shooting solve (default: residual tolerance 1e-10 in the scaled
+    /// units of the residual, strains and 1/m; step cap 2 in those units).
+    pub newton: NewtonOptions,
+    /// Source of `B_u` in the Newton step (default: derivative propagation).
+    pub shooting_jacobian: ShootingJacobian,
+    /// Finite-difference settings of the IVP/BVP finite-difference methods (default central).
+    pub finite_difference: FiniteDifference,
+    /// Arc lengths (besides the tip) at which [`TdcrSolver::compute`] also returns `J^s`,
+    /// `C^s` and `∂p/∂q`; each in `[0, L]`.
+    pub arc_lengths: Vec<f64>,
+    /// Whether every solve also runs the stability test (default true): in the
+    /// derivative-propagation pass of a compute by that method, else one extra pass.
+    pub stability_check: bool,
+    /// Smallest continuation step in λ before a cold solve gives up (default 1/4096).
+    pub min_continuation_step: f64,
+}
+
+impl Default for TdcrOptions {
+    fn default() -> Self {
+        Self {
+            integrator: Integrator::Rk45 { step: 5e-3 },
+            newton: NewtonOptions {
+                residual_tolerance: 1e-10,
+                max_iterations: 30,
+                max_step: 2.0,
+                ..NewtonOptions::default()
+            },
+            shooting_jacobian: ShootingJacobian::Propagation,
+            finite_difference: FiniteDifference::central(),
+            arc_lengths: Vec::new(),
+            stability_check: true,
+            min_continuation_step: 1.0 / 4096.0,
+        }
+    }
+}
+
+impl TdcrOptions {
+    /// A tight reference: adaptive Dormand–Prince 5(4) at tolerances 1e-12 and Newton to 1e-12.
+    pub fn reference() -> Self {
+        Self {
+            integrator: Integrator::AdaptiveDormandPrince {
+                relative_tolerance: 1e-12,
+                absolute_tolerance: 1e-12,
+                max_steps: 20_000,
+            },
+            newton: NewtonOptions {
+                residual_tolerance: 1e-12,
+                ..Self::default().newton
+            },
+            ..Self::default()
+        }
+    }
+
+    fn validate(&self) -> Result<(), ModelError> {
+        let h = self.min_continuation_step;
+        if !(h.is_finite() && h > 0.0 && h <= 1.0) {
+            return Err(ModelError::InvalidOption {
+                name: "min_continuation_step",
+                value: h,
+                requirement: "finite and in (0, 1]",
+            });
+        }
+        Ok(())
+    }
+
+    fn jacobian_options(&self) -> JacobianOptions {
+        JacobianOptions {
+            integrator: self.integrator,
+            newton: self.newton,
+            shooting_jacobian: self.shooting_jacobian,
+            finite_difference: self.finite_difference,
+            arc_lengths: self.arc_lengths.clone(),
+        }
+    }
+}
+
+/// A solved equilibrium.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TdcrSolution {
+    /// The unknowns `y_u = y(0)`: `(v(0), u(0))` (Cosserat) or `(n(0) in the body frame, u(0))`
+    /// (Kirchhoff).
+    pub unknowns: Vec<f64>,
+    /// The tip frame `g(L)`, world frame.
+    pub world_from_tip: IsometryMatrix3<f64>,
+    /// The last Newton solve's report.
+    pub report: NewtonReport,
+    /// Newton iterations over every continuation step of this solve.
+    pub iterations: usize,
+    /// Continuation steps taken (0 for a warm solve that converged directly).
+    pub continuation_steps: usize,
+    /// Whether the solve started from the straight robot (cold).
+    pub cold: bool,
+    /// The stability test; `None` when [`TdcrOptions::stability_check`] is off.
+    pub stability: Option<Stability>,
+}
+
+impl TdcrSolution {
+    /// An empty solution for [`TdcrSolver::solve_into`] to fill.
+    pub fn empty() -> Self {
+        Self {
+            unknowns: Vec::new(),
+            world_from_tip: IsometryMatrix3::identity(),
+            report: NewtonReport {
+                termination: Termination::MaxIterations,
+                iterations: 0,
+                residual_norm: f64::NAN,
+                residual_evaluations: 0,
+                jacobian_evaluations: 0,
+            },
+            iterations: 0,
+            continuation_steps: 0,
+            cold: false,
+            stability: None,
+        }
+    }
+
+    /// `Some(true)` when the stability test ran and found no conjugate point.
+    pub fn stable(&self) -> Option<bool> {
+        self.stability.map(|s| s.stable)
+    }
+}
+
+/// A solution with its Jacobians and compliance.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TdcrJacobians {
+    /// The solution.
+    pub solution: TdcrSolution,
+    /// `J^s` (6 × m, columns the tendons), `C^s` (6 × 6), `∂p/∂τ` (3 × m), `∂p/∂w` at the tip
+    /// and at [`TdcrOptions::arc_lengths`], with the cost.
+    pub sensitivities: JacobianResult,
+}
+
+impl TdcrJacobians {
+    /// An empty result for [`TdcrSolver::compute_into`].
+    pub fn empty() -> Self {
+        Self {
+            solution: TdcrSolution::empty(),
+            sensitivities: JacobianResult::empty(),
+        }
+    }
+}
+
+/// The robot at one arc length.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TdcrSample {
+    /// Arc length (m).
+    pub s: f64,
+    /// Backbone frame, world frame.
+    pub world_from_body: IsometryMatrix3<f64>,
+    /// Strain `v` (body frame; `e₃` for the Kirchhoff rod).
+    pub strain: Vector3<f64>,
+    /// Curvature `u` (body frame, 1/m).
+    pub curvature: Vector3<f64>,
+    /// Backbone internal force `n`, body frame (N).
+    pub force_in_body: Vector3<f64>,
+    /// World position of each tendon at s, `p + R r_i(s)`; `None` past its end.
+    pub tendon_points: Vec<Option<Vector3<f64>>>,
+}
+
+/// The shape of a solved robot.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TdcrShape {
+    /// At the requested arc lengths, in their order.
+    pub samples: Vec<TdcrSample>,
+    /// At the robot's disks, in order along s.
+    pub disks: Vec<TdcrSample>,
+    /// Each tendon's length from the base to its end, `∫₀^σ ‖p_i′‖ ds` (m).
+    pub tendon_lengths: Vec<f64>,
+}
+
+/// Solves a [`TdcrModel`] for tensions and world-frame tip wrenches, warm-started from the last
+/// solution.
+///
+/// # Example
+/// ```
+/// use cosserat::jacobian::JacobianMethod;
+/// use cosserat::tdcr::{RodKind, TdcrModel, TdcrOptions, TdcrSolver, TendonRobot};
+/// use cosserat::Wrench;
+///
+/// let model = TdcrModel::new(TendonRobot::benchmark(), RodKind::Cosserat);
+/// let mut solver = TdcrSolver::new(&model, TdcrOptions::default())?;
+/// let r = solver.compute(JacobianMethod::DerivativePropagation, &[0.0, 0.0, 0.0, 3.0, 1.0, 0.0], &Wrench::zero())?;
+/// assert_eq!(r.sensitivities.tip.jacobian.shape(), (6, 6));
+/// assert_eq!(r.solution.stable(), Some(true));
+/// # Ok::<(), cosserat::tdcr::TdcrError>(())
+/// ```
+#[derive(Debug)]
+pub struct TdcrSolver<'m> {
+    model: &'m TdcrModel,
+    options: TdcrOptions,
+    js: JacobianSolver<'m, TdcrModel>,
+    /// The last solved actuation and wrench (the warm state), `None` when cold.
+    last: Option<(Vec<f64>, Wrench)>,
+    q_work: Vec<f64>,
+    prev: Vec<f64>,
+    prev2: Vec<f64>,
+    pass: ShapePass,
+}
+
+impl<'m> TdcrSolver<'m> {
+    /// A solver for `model` with validated `options`, cold (straight robot).
+    pub fn new(model: &'m TdcrModel, options: TdcrOptions) -> Result<Self, TdcrError> {
+        options.validate()?;
+        let mut js = JacobianSolver::new(model, options.jacobian_options())?;
+        js.set_stability_test(options.stability_check);
+        let m = model.robot().tendon_count();
+        let mut s = Self {
+            model,
+            options,
+            js,
+            last: None,
+            q_work: vec![0.0; m],
+            prev: vec![0.0; 6],
+            prev2: vec![0.0; 6],
+            pass: ShapePass::new(m),
+        };
+        s.reset();
+        Ok(s)
+    }
+
+    /// The model.
+    pub fn model(&self) -> &'m TdcrModel {
+        self.model
+    }
+
+    /// The options.
+    pub fn options(&self) -> &TdcrOptions {
+        &self.options
+    }
+
+    /// The current unknowns (the last solution; the next solve starts from them).
+    pub fn unknowns(&self) -> &[f64] {
+        self.js.unknowns()
+    }
+
+    /// Overwrites the current unknowns (a saved solution's, or a guess) and makes the next solve
+    /// warm from them.
+    pub fn set_unknowns(
+        &mut self,
+        unknowns: &[f64],
+        tensions: &[f64],
+        wrench: &Wrench,
+    ) -> Result<(), TdcrError> {
+        self.model.robot().check_tensions(tensions)?;
+        self.js.set_unknowns(unknowns)?;
+        self.last = Some((tensions.to_vec(), *wrench));
+        Ok(())
+    }
+
+    /// Forgets the warm state: the unknowns go back to the straight robot and the next solve is
+    /// cold.
+    pub fn reset(&mut self) {
+        let straight = self.straight();
+        // Six entries: cannot fail.
+        let _ = self.js.set_unknowns(&straight);
+        self.last = None;
+    }
+
+    fn straight(&self) -> [f64; 6] {
+        match self.model.kind() {
+            RodKind::Cosserat => [0.0, 0.0, 1.0, 0.0, 0.0, 0.0],
+            RodKind::Kirchhoff => [0.0; 6],
+        }
+    }
+
+    /// Solves for `tensions` (N, one per tendon, ≥ 0) and tip wrench `w`: warm from the last
+    /// solution, else (or if that fails) by continuation (module docs).
+    pub fn solve(&mut self, tensions: &[f64], w: &Wrench) -> Result<TdcrSolution, TdcrError> {
+        let mut out = TdcrSolution::empty();
+        self.solve_into(tensions, w, &mut out)?;
+        Ok(out)
+    }
+
+    /// A cold solve: [`Self::reset`], then [`Self::solve`].
+    pub fn solve_from_straight(
+        &mut self,
+        tensions: &[f64],
+        w: &Wrench,
+    ) -> Result<TdcrSolution, TdcrError> {
+        self.reset();
+        self.solve(tensions, w)
+    }
+
+    /// [`Self::solve`] into an existing solution: a warm solve that converges directly
+    /// allocates nothing.
+    pub fn solve_into(
+        &mut self,
+        tensions: &[f64],
+        w: &Wrench,
+        out: &mut TdcrSolution,
+    ) -> Result<(), TdcrError> {
+        self.solve_only(tensions, w, out)?;
+        out.stability = if self.options.stability_check {
+            Some(self.js.stability_at_solution(tensions, w)?)
+        } else {
+            None
+        };
+        Ok(())
+    }
+
+    fn solve_only(
+        &mut self,
+        tensions: &[f64],
+        w: &Wrench,
+        out: &mut TdcrSolution,
+    ) -> Result<(), TdcrError> {
+        self.model.robot().check_tensions(tensions)?;
+        w.validate()?;
+        out.iterations = 0;
+        out.continuation_steps = 0;
+        out.cold = self.last.is_none();
+        let newton = self.options.newton;
+        let mut warm_failed = false;
+        if !out.cold {
+            self.prev.copy_from_slice(self.js.unknowns());
+            match self.js.solve_once(tensions, w, &newton) {
+                Ok(r) => {
+                    out.iterations = r.iterations;
+                    return self.finish(tensions, w, r, out);
+                }
+                Err(SolveError::DidNotConverge { iterations, .. }) => {
+                    out.iterations = iterations;
+                    warm_failed = true;
+                    self.js.set_unknowns(&self.prev)?;
+                }
+                Err(e) => return Err(e.into()),
+            }
+        }
+        // Continuation from the last solution, then from the straight robot.
+        if warm_failed {
+            if let Some((q0, w0)) = self.last.take() {
+                if let Ok(r) = self.continuation(&q0, &w0, tensions, w, out) {
+                    return self.finish(tensions, w, r, out);
+                }
+            }
+        }
+        out.cold = true;
+        self.reset();
+        let zero_q = vec![0.0; tensions.len()];
+        // The unloaded robot (only the distributed load): one Newton solve from straight.
+        let r0 = self.js.solve_once(&zero_q, &Wrench::zero(), &newton)?;
+        out.iterations += r0.iterations;
+        let r = self.continuation(&zero_q, &Wrench::zero(), tensions, w, out)?;
+        self.finish(tensions, w, r, out)
+    }
+
+    /// The continuation from a solved `(q0, w0)` (the current unknowns) to `(q1, w1)`.
+    fn continuation(
+        &mut self,
+        q0: &[f64],
+        w0: &Wrench,
+        q1: &[f64],
+        w1: &Wrench,
+        out: &mut TdcrSolution,
+    ) -> Result<NewtonReport, SolveError> {
+        let newton = self.options.newton;
+        let min = self.options.min_continuation_step;
+        let (mut lam, mut step) = (0.0f64, 1.0f64);
+        let mut lam_prev: Option<f64> = None;
+        self.prev.copy_from_slice(self.js.unknowns());
+        loop {
+            let target = (lam + step).min(1.0);
+            // Secant prediction from the last two converged points.
+            let mut guess = [0.0; 6];
+            guess.copy_from_slice(&self.prev);
+            if let Some(lp) = lam_prev {
+                let k = (target - lam) / (lam - lp);
+                for (g, (a, b)) in guess.iter_mut().zip(self.prev.iter().zip(&self.prev2)) {
+                    *g = a + k * (a - b);
+                }
+            }
+            self.js.set_unknowns(&guess)?;
+            for (q, (a, b)) in self.q_work.iter_mut().zip(q0.iter().zip(q1)) {
+                *q = a + target * (b - a);
+            }
+            let wt = Wrench::new(
+                w0.force + (w1.force - w0.force) * target,
+                w0.moment + (w1.moment - w0.moment) * target,
+            );
+            out.continuation_steps += 1;
+            match self.js.solve_once(&self.q_work, &wt, &newton) {
+                Ok(r) => {
+                    out.iterations += r.iterations;
+                    if target >= 1.0 {
+                        return Ok(r);
+                    }
+                    self.prev2.copy_from_slice(&self.prev);
+                    self.prev.copy_from_slice(self.js.unknowns());
+                    lam_prev = Some(lam);
+                    lam = target;
+                    step *= 2.0;
+                }
+                Err(SolveError::DidNotConverge {
+                    reason,
+                    iterations,
+                    residual_norm,
+                    last_iterate,
+                    ..
+                }) => {
+                    out.iterations += iterations;
+                    step *= 0.5;
+                    if step < min {
+                        self.js.set_unknowns(&self.prev)?;
+                        return Err(SolveError::DidNotConverge {
+                            reason,
+                            iterations: out.iterations,
+                            residual_norm,
+                            last_iterate,
+                            continuation_tried: true,
+                        });
+                    }
+                }
+                Err(e) => return Err(e),
+            }
+        }
+    }
+
+    fn finish(
+        &mut self,
+        tensions: &[f64],
+        w: &Wrench,
+        report: NewtonReport,
+        out: &mut TdcrSolution,
+    ) -> Result<(), TdcrError> {
+        match &mut self.last {
+            Some((q, lw)) if q.len() == tensions.len() => {
+                q.copy_from_slice(tensions);
+                *lw = *w;
+            }
+            _ => self.last = Some((tensions.to_vec(), *w)),
+        }
+        out.report = report;
+        out.unknowns.clear();
+        out.unknowns.extend_from_slice(self.js.unknowns());
+        out.world_from_tip = self.pass.run(
+            self.model,
+            &self.options.integrator,
+            self.js.unknowns(),
+            tensions,
+            w,
+            &[],
+            None,
+        )?;
+        Ok(())
+    }
+
+    /// Solves, then `J^s`, `C^s` and the point Jacobians by `method` at the tip and at
+    /// [`TdcrOptions::arc_lengths`], with the stability test.
+    pub fn compute(
+        &mut self,
+        method: JacobianMethod,
+        tensions: &[f64],
+        w: &Wrench,
+    ) -> Result<TdcrJacobians, TdcrError> {
+        let mut out = TdcrJacobians::empty();
+        self.compute_into(method, tensions, w, &mut out)?;
+        Ok(out)
+    }
+
+    /// [`Self::compute`] into an existing result: a warm compute by derivative propagation
+    /// allocates nothing.
+    pub fn compute_into(
+        &mut self,
+        method: JacobianMethod,
+        tensions: &[f64],
+        w: &Wrench,
+        out: &mut TdcrJacobians,
+    ) -> Result<(), TdcrError> {
+        self.solve_only(tensions, w, &mut out.solution)?;
+        self.js
+            .jacobian_at_solution_into(method, tensions, w, &mut out.sensitivities)?;
+        out.solution.world_from_tip = out.sensitivities.tip.world_from_body;
+        out.solution.stability = match (self.options.stability_check, method) {
+            (false, _) => None,
+            (true, JacobianMethod::DerivativePropagation) => out.sensitivities.stability,
+            (true, _) => Some(self.js.stability_at_solution(tensions, w)?),
+        };
+        Ok(())
+    }
+
+    /// The shape of the current solution (call after a solve with the same `tensions`, `w`):
+    /// frames, strains, forces and tendon points at `arc_lengths` and at the disks, and the
+    /// tendon lengths. One plain pass.
+    pub fn shape(
+        &mut self,
+        tensions: &[f64],
+        w: &Wrench,
+        arc_lengths: &[f64],
+    ) -> Result<TdcrShape, TdcrError> {
+        self.model.robot().check_tensions(tensions)?;
+        let l = self.model.robot().length();
+        let mut all: Vec<f64> = arc_lengths.to_vec();
+        for &s in &all {
+            if !(s.is_finite() && s >= 0.0 && s <= l) {
+                return Err(ModelError::ArcLengthOutOfRange { s, length: l }.into());
+            }
+        }
+        let nreq = all.len();
+        all.extend_from_slice(self.model.robot().disks());
+        let mut samples = Vec::new();
+        self.pass.run(
+            self.model,
+            &self.options.integrator,
+            self.js.unknowns(),
+            tensions,
+            w,
+            &all,
+            Some(&mut samples),
+        )?;
+        let disks = samples.split_off(nreq);
+        Ok(TdcrShape {
+            samples,
+            disks,
+            tendon_lengths: self.pass.lengths(self.model),
+        })
+    }
+}
+
+/// The plain pass of the shape output: `x = (p, y, ℓ_1 … ℓ_m)`, `ℓ_i′ = ‖ṗ_i‖` where tendon i is
+/// present.
+#[derive(Clone, Debug)]
+struct ShapePass {
+    ws: IntegratorWorkspace,
+    x: Vec<f64>,
+    breaks: Vec<f64>,
+    order: Vec<usize>,
+    y_minus: [f64; 6],
+}
+
+struct ShapeRhs<'a> {
+    model: &'a TdcrModel,
+    segment: usize,
+    q: &'a [f64],
+    w: &'a Wrench,
+}
+
+fn pose_of(r: &Matrix3<f64>, p: &[f64]) -> IsometryMatrix3<f64> {
+    IsometryMatrix3::from_parts(
+        Translation3::new(p[0], p[1], p[2]),
+        Rotation3::from_matrix_unchecked(*r),
+    )
+}
+
+impl LieSystem for ShapeRhs<'_> {
+    fn rhs(
+        &mut self,
+        s: f64,
+        rotation: &Matrix3<f64>,
+        x: &[f64],
+        omega: &mut Vector3<f64>,
+        dx: &mut [f64],
+    ) {
+        let pose = pose_of(rotation, &x[..3]);
+        let y = &x[3..9];
+        let (v, _) = self.model.strain_and_force(y);
+        let u = Vector3::new(y[3], y[4], y[5]);
+        *omega = u;
+        let dp = rotation * v;
+        dx[..3].copy_from_slice(dp.as_slice());
+        let at = Point {
+            segment: self.segment,
+            s,
+            state: y,
+            world_from_body: &pose,
+            actuators: self.q,
+            wrench: self.w,
+        };
+        self.model.derivative(&at, &mut dx[3..9]);
+        dx[9..].fill(0.0);
+        for &(i, p) in self.model.active(self.segment) {
+            let (_, _, rho) = self.model.tendon_point(i, p, s, &v, &u);
+            dx[9 + i] = rho;
+        }
+    }
+}
+
+impl ShapePass {
+    fn new(tendons: usize) -> Self {
+        Self {
+            ws: IntegratorWorkspace::new(9 + tendons),
+            x: vec![0.0; 9 + tendons],
+            breaks: Vec::new(),
+            order: Vec::new(),
+            y_minus: [0.0; 6],
+        }
+    }
+
+    fn lengths(&self, _model: &TdcrModel) -> Vec<f64> {
+        self.x[9..].to_vec()
+    }
+
+    fn sample(&self, model: &TdcrModel, s: f64, r: &Matrix3<f64>, seg: usize) -> TdcrSample {
+        let g = pose_of(r, &self.x[..3]);
+        let y = &self.x[3..9];
+        let (v, n) = model.strain_and_force(y);
+        let robot = model.robot();
+        let _ = seg;
+        TdcrSample {
+            s,
+            world_from_body: g,
+            strain: v,
+            curvature: Vector3::new(y[3], y[4], y[5]),
+            force_in_body: n,
+            tendon_points: (0..robot.tendon_count())
+                .map(|i| {
+                    robot
+                        .tendon_offset(i, s)
+                        .map(|o| g.translation.vector + r * o.r)
+                })
+                .collect(),
+        }
+    }
+
+    /// One plain pass from `unknowns`; records samples at `samples` when `out` is given.
+    #[allow(clippy::too_many_arguments)]
+    fn run(
+        &mut self,
+        model: &TdcrModel,
+        integrator: &Integrator,
+        unknowns: &[f64],
+        q: &[f64],
+        w: &Wrench,
+        samples: &[f64],
+        mut out: Option<&mut Vec<TdcrSample>>,
+    ) -> Result<IsometryMatrix3<f64>, TdcrError> {
+        model.breakpoints(q, &mut self.breaks)?;
+        let ell = *self.breaks.last().unwrap_or(&0.0);
+        let slack = 1e-12 * ell.max(1.0);
+        self.order.clear();
+        self.order.extend(0..samples.len());
+        self.order
+            .sort_by(|&a, &b| samples[a].total_cmp(&samples[b]));
+        self.ws.reset_adaptive_step();
+        let mut recorded: Vec<Option<TdcrSample>> = Vec::new();
+        if out.is_some() {
+            recorded.resize(samples.len(), None);
+        }
+        let g0 = model.base_pose(unknowns, q, w);
+        let mut rotation = *g0.rotation.matrix();
+        self.x.fill(0.0);
+        self.x[..3].copy_from_slice(g0.translation.vector.as_slice());
+        model.base_state(unknowns, q, w, &mut self.x[3..9]);
+        let segments = self.breaks.len() - 1;
+        let mut next = 0;
+        for seg in 0..segments {
+            let (s0, s1) = (self.breaks[seg], self.breaks[seg + 1]);
+            if seg > 0 {
+                let pose = pose_of(&rotation, &self.x[..3]);
+                self.y_minus.copy_from_slice(&self.x[3..9]);
+                let at = Point {
+                    segment: seg - 1,
+                    s: s0,
+                    state: &self.y_minus,
+                    world_from_body: &pose,
+                    actuators: q,
+                    wrench: w,
+                };
+                model.transition(seg, &at, &mut self.x[3..9]);
+            }
+            let mut s = s0;
+            loop {
+                while next < samples.len() && samples[self.order[next]] <= s + slack {
+                    let idx = self.order[next];
+                    if out.is_some() {
+                        recorded[idx] = Some(self.sample(model, samples[idx], &rotation, seg));
+                    }
+                    next += 1;
+                }
+                let target = if next < samples.len() && samples[self.order[next]] < s1 - slack {
+                    samples[self.order[next]]
+                } else {
+                    s1
+                };
+                if target <= s {
+                    break;
+                }
+                let mut rhs = ShapeRhs {
+                    model,
+                    segment: seg,
+                    q,
+                    w,
+                };
+                self.ws
+                    .advance(integrator, &mut rhs, s, target, &mut rotation, &mut self.x)
+                    .map_err(|_| {
+                        TdcrError::Solve(SolveError::DidNotConverge {
+                            reason: Termination::NonFinite,
+                            iterations: 0,
+                            residual_norm: f64::NAN,
+                            last_iterate: unknowns.to_vec(),
+                            continuation_tried: false,
+                        })
+                    })?;
+                s = target;
+                if s >= s1 {
+                    break;
+                }
+            }
+        }
+        while next < samples.len() {
+            let idx = self.order[next];
+            if out.is_some() {
+                recorded[idx] = Some(self.sample(model, samples[idx], &rotation, segments - 1));
+            }
+            next += 1;
+        }
+        if let Some(o) = out.as_mut() {
+            o.clear();
+            o.extend(recorded.into_iter().flatten());
+        }
+        Ok(pose_of(&rotation, &self.x[..3]))
+    }
+}
