@@ -86,10 +86,8 @@ fn every_partial_matches_central_differences() {
         for trial in 0..4 {
             for seg in 0..breaks.len() - 1 {
                 let s = breaks[seg] + (0.2 + 0.6 * rng.next()) * (breaks[seg + 1] - breaks[seg]);
-                let first = match kind {
-                    RodKind::Cosserat => [rng.sym(2e-3), rng.sym(2e-3), 1.0 + rng.sym(2e-3)],
-                    RodKind::Kirchhoff => [rng.sym(5.0), rng.sym(5.0), rng.sym(20.0)],
-                };
+                // The state is (n, u) for both rod theories (n in N, body frame).
+                let first = [rng.sym(5.0), rng.sym(5.0), rng.sym(20.0)];
                 let state = [
                     first[0],
                     first[1],

@@ -200,10 +200,7 @@ impl TdcrModel {
                     .collect()
             })
             .collect();
-        let c_force = match kind {
-            RodKind::Cosserat => k_se.map(|k| 1.0 / k),
-            RodKind::Kirchhoff => Vector3::repeat(l * l / k_bt.x),
-        };
+        let c_force = Vector3::repeat(l * l / k_bt.x);
         Self {
             kind,
             k_se,
@@ -252,24 +249,19 @@ impl TdcrModel {
         &self.active[segment.min(self.active.len() - 1)]
     }
 
-    /// `(v, n)` (body frame) of state y.
+    /// `(v, n)` (body frame) of state `y = (n, u)`: `v = e₃ + K_se⁻¹ n` (Cosserat) or `e₃`.
     #[inline]
     pub(crate) fn strain_and_force(&self, y: &[f64]) -> (Vector3<f64>, Vector3<f64>) {
-        match self.kind {
-            RodKind::Cosserat => {
-                let v = v3(y);
-                (v, self.k_se.component_mul(&(v - Vector3::z())))
-            }
-            RodKind::Kirchhoff => (Vector3::z(), v3(y)),
-        }
+        let n = v3(y);
+        (Vector3::z() + self.v_y().component_mul(&n), n)
     }
 
-    /// `N_y` (diagonal) and whether `V_y = I` (else 0).
+    /// `V_y = ∂v/∂n` (diagonal): `K_se⁻¹` or 0.
     #[inline]
-    fn n_y(&self) -> (Vector3<f64>, bool) {
+    fn v_y(&self) -> Vector3<f64> {
         match self.kind {
-            RodKind::Cosserat => (self.k_se, true),
-            RodKind::Kirchhoff => (Vector3::repeat(1.0), false),
+            RodKind::Cosserat => self.k_se.map(|k| 1.0 / k),
+            RodKind::Kirchhoff => Vector3::zeros(),
         }
     }
 
@@ -320,12 +312,13 @@ impl TdcrModel {
         let (v, n) = self.strain_and_force(y);
         let u = v3(&y[3..]);
         let m = self.k_bt.component_mul(&(u - self.u_star));
-        let (ny, vy) = self.n_y();
+        let vy = Matrix3::from_diagonal(&self.v_y());
+        let shear = self.kind == RodKind::Cosserat;
         let mut mm = Matrix6::zeros();
         let mut ff = n;
         let mut mo = m;
         for d in 0..3 {
-            mm[(d, d)] = ny[d];
+            mm[(d, d)] = 1.0;
             mm[(3 + d, 3 + d)] = self.k_bt[d];
         }
         for &(i, p) in set {
@@ -335,14 +328,65 @@ impl TdcrModel {
             let ra = rh * a;
             add3(&mut mm, 0, 3, &(-a * rh));
             add3(&mut mm, 3, 3, &(-ra * rh));
-            if vy {
-                add3(&mut mm, 0, 0, &a);
-                add3(&mut mm, 3, 0, &ra);
+            if shear {
+                add3(&mut mm, 0, 0, &(a * vy));
+                add3(&mut mm, 3, 0, &(ra * vy));
             }
             ff += tp.t * tau[i];
             mo += tp.off.r.cross(&tp.t) * tau[i];
         }
         (mm, stack![ff; mo])
+    }
+
+    /// Newton's method on `W(y; set) = target` at s from the state in `y` (left there);
+    /// whether it converged (to a step of 1e-13 relative to `1 + ‖n‖` and `1 + ‖u‖`; Newton's
+    /// quadratic convergence leaves the iterate at rounding level then).
+    fn solve_total(
+        &self,
+        set: &[(usize, usize)],
+        s: f64,
+        target: &Vector6<f64>,
+        tau: &[f64],
+        y: &mut [f64],
+    ) -> bool {
+        for _ in 0..50 {
+            let (mm, w) = self.matrix_and_total(set, s, y, tau);
+            let Some(d) = mm.lu().solve(&(w - target)) else {
+                return false;
+            };
+            for (o, di) in y.iter_mut().zip(d.iter()) {
+                *o -= di;
+            }
+            if !d.iter().all(|x| x.is_finite()) {
+                return false;
+            }
+            let dn = v3(d.as_slice()).norm() / (1.0 + v3(y).norm());
+            let du = v3(&d.as_slice()[3..]).norm() / (1.0 + v3(&y[3..]).norm());
+            if dn.max(du) <= 1e-13 {
+                return true;
+            }
+        }
+        false
+    }
+
+    /// The base state predicted by statics: the total wrench at the base `W(y(0))` equals the
+    /// loads distal to it, `F + f_e L` and `L + (p_tip − p(0)) × F + ∫ (p − p(0)) × f_e ds`
+    /// (the last with the straight robot), in the base frame; `p_tip` is a guess of the tip
+    /// position. Exact when there is no external load (the BVP is then an IVP). `None` if the
+    /// Newton solve fails.
+    pub fn base_guess(&self, tau: &[f64], w: &Wrench, p_tip: &Vector3<f64>) -> Option<[f64; 6]> {
+        let g0 = self.robot.backbone().world_from_base();
+        let l = self.robot.length();
+        let rt = g0.rotation.matrix().transpose();
+        let axis = g0.rotation * Vector3::z();
+        let force = w.force + self.f_dist * l;
+        let moment = w.moment
+            + (p_tip - g0.translation.vector).cross(&w.force)
+            + axis.cross(&self.f_dist) * (0.5 * l * l);
+        let target: Vector6<f64> = stack![rt * force; rt * moment];
+        let mut y = [0.0; 6];
+        self.solve_total(self.active(0), 0.0, &target, tau, &mut y)
+            .then_some(y)
     }
 
     /// `x′` (the state derivative) and `M` at a point.
@@ -417,11 +461,10 @@ impl RobotModel for TdcrModel {
     }
 
     fn body_twist_jacobian(&self, _segment: usize, _state: &[f64], out: &mut DMatrix<f64>) {
+        let vy = self.v_y();
         for i in 0..3 {
             out[(3 + i, 3 + i)] = 1.0;
-            if self.kind == RodKind::Cosserat {
-                out[(i, i)] = 1.0;
-            }
+            out[(i, i)] = vy[i];
         }
     }
 
@@ -454,23 +497,20 @@ impl RobotModel for TdcrModel {
         let (v, n) = self.strain_and_force(y);
         let u = v3(&y[3..]);
         let m = self.k_bt.component_mul(&(u - self.u_star));
-        let (ny, vy) = self.n_y();
+        let vyv = self.v_y();
+        let vy = Matrix3::from_diagonal(&vyv);
+        let shear = self.kind == RodKind::Cosserat;
         let uh = so3::hat(&u);
         let nh = so3::hat(&n);
-        let ny_m = Matrix3::from_diagonal(&ny);
-        let vprime = if vy {
-            x.fixed_rows::<3>(0).into_owned()
-        } else {
-            Vector3::zeros()
-        };
+        let vprime: Vector3<f64> = vyv.component_mul(&x.fixed_rows::<3>(0).into_owned());
         let uprime: Vector3<f64> = x.fixed_rows::<3>(3).into_owned();
         // ∂Φ/∂y at fixed x′.
         let mut dphi = Matrix6::zeros();
-        add3(&mut dphi, 0, 0, &(uh * ny_m));
+        add3(&mut dphi, 0, 0, &uh);
         add3(&mut dphi, 0, 3, &(-nh));
-        add3(&mut dphi, 3, 0, &(so3::hat(&v) * ny_m));
-        if vy {
-            add3(&mut dphi, 3, 0, &(-nh));
+        add3(&mut dphi, 3, 0, &so3::hat(&v));
+        if shear {
+            add3(&mut dphi, 3, 0, &(-nh * vy));
         }
         add3(
             &mut dphi,
@@ -492,8 +532,8 @@ impl RobotModel for TdcrModel {
             let f_u = -d * rh + a * dw_du;
             add3(&mut dphi, 0, 3, &f_u);
             add3(&mut dphi, 3, 3, &(rh * f_u));
-            if vy {
-                let f_v = d + a * uh;
+            if shear {
+                let f_v = (d + a * uh) * vy;
                 add3(&mut dphi, 0, 0, &f_v);
                 add3(&mut dphi, 3, 0, &(rh * f_v));
             }
@@ -528,27 +568,10 @@ impl RobotModel for TdcrModel {
     }
 
     fn transition(&self, k: usize, at: &Point<'_>, out: &mut [f64]) {
-        let tau = at.actuators;
-        let s = at.s;
         let (before, after) = (self.active(k - 1), self.active(k));
-        let (_, target) = self.matrix_and_total(before, s, at.state, tau);
+        let (_, target) = self.matrix_and_total(before, at.s, at.state, at.actuators);
         out.copy_from_slice(at.state);
-        let scale = 1.0 + v3(out).norm() + v3(&out[3..]).norm();
-        let mut converged = false;
-        for _ in 0..50 {
-            let (mm, w) = self.matrix_and_total(after, s, out, tau);
-            let Some(d) = mm.lu().solve(&(w - target)) else {
-                break;
-            };
-            for (o, di) in out.iter_mut().zip(d.iter()) {
-                *o -= di;
-            }
-            if d.amax() <= 1e-15 * scale {
-                converged = true;
-                break;
-            }
-        }
-        if !converged {
+        if !self.solve_total(after, at.s, &target, at.actuators, out) {
             out.fill(f64::NAN);
         }
     }
@@ -644,10 +667,7 @@ impl RobotModel for TdcrModel {
 
     fn unknown_scales(&self, out: &mut [f64]) {
         let l = self.robot.length();
-        let first = match self.kind {
-            RodKind::Cosserat => 1e-3,
-            RodKind::Kirchhoff => self.k_bt.x / (l * l),
-        };
+        let first = self.k_bt.x / (l * l);
         out.copy_from_slice(&[first, first, first, 1.0 / l, 1.0 / l, 1.0 / l]);
     }
 

@@ -65,7 +65,8 @@ impl Default for TdcrOptions {
 }
 
 impl TdcrOptions {
-    /// A tight reference: adaptive Dormand–Prince 5(4) at tolerances 1e-12 and Newton to 1e-12.
+    /// A tight reference: adaptive Dormand–Prince 5(4) at tolerances 1e-12 and Newton to 1e-11
+    /// (the integration error of the residual is ~1e-12).
     pub fn reference() -> Self {
         Self {
             integrator: Integrator::AdaptiveDormandPrince {
@@ -74,7 +75,7 @@ impl TdcrOptions {
                 max_steps: 20_000,
             },
             newton: NewtonOptions {
-                residual_tolerance: 1e-12,
+                residual_tolerance: 1e-11,
                 ..Self::default().newton
             },
             ..Self::default()
@@ -107,8 +108,9 @@ impl TdcrOptions {
 /// A solved equilibrium.
 #[derive(Clone, Debug, PartialEq)]
 pub struct TdcrSolution {
-    /// The unknowns `y_u = y(0)`: `(v(0), u(0))` (Cosserat) or `(n(0) in the body frame, u(0))`
-    /// (Kirchhoff).
+    /// The unknowns as `CONVENTIONS.md` lists them: `(v(0), u(0))` (Cosserat) or
+    /// `(n(0) in the body frame, u(0))` (Kirchhoff). (The model's state is `(n, u)` for both:
+    /// [`TdcrSolver::model_unknowns`].)
     pub unknowns: Vec<f64>,
     /// The tip frame `g(L)`, world frame.
     pub world_from_tip: IsometryMatrix3<f64>,
@@ -219,12 +221,31 @@ pub struct TdcrSolver<'m> {
     model: &'m TdcrModel,
     options: TdcrOptions,
     js: JacobianSolver<'m, TdcrModel>,
-    /// The last solved actuation and wrench (the warm state), `None` when cold.
-    last: Option<(Vec<f64>, Wrench)>,
-    q_work: Vec<f64>,
-    prev: Vec<f64>,
-    prev2: Vec<f64>,
+    /// The last solution (or the straight robot when cold): the next solve's start.
+    anchor: Anchor,
+    /// Natural scales of the actuators and the wrench (the metric of the path secant).
+    scales: (Vec<f64>, [f64; 6]),
+    /// The tip of the last plain pass, when it was at the current unknowns.
+    pass_tip: Option<IsometryMatrix3<f64>>,
     pass: ShapePass,
+}
+
+/// A solved point that predicts the next: actuation, wrench, unknowns, tip and the defect of
+/// the statics guess there.
+#[derive(Clone, Debug)]
+struct Anchor {
+    q: Vec<f64>,
+    w: Wrench,
+    y: [f64; 6],
+    tip: Vector3<f64>,
+    defect: [f64; 6],
+    warm: bool,
+    /// The anchor before (for the secant of the defect along a path), if any.
+    prev_q: Vec<f64>,
+    prev_w: Wrench,
+    prev_defect: [f64; 6],
+    prev_tip: Vector3<f64>,
+    has_prev: bool,
 }
 
 impl<'m> TdcrSolver<'m> {
@@ -238,10 +259,25 @@ impl<'m> TdcrSolver<'m> {
             model,
             options,
             js,
-            last: None,
-            q_work: vec![0.0; m],
-            prev: vec![0.0; 6],
-            prev2: vec![0.0; 6],
+            anchor: Anchor {
+                q: vec![0.0; m],
+                w: Wrench::zero(),
+                y: [0.0; 6],
+                tip: Vector3::zeros(),
+                defect: [0.0; 6],
+                warm: false,
+                prev_q: vec![0.0; m],
+                prev_w: Wrench::zero(),
+                prev_defect: [0.0; 6],
+                prev_tip: Vector3::zeros(),
+                has_prev: false,
+            },
+            scales: {
+                let mut q = vec![1.0; m];
+                model.actuator_scales(&mut q);
+                (q, model.wrench_scales())
+            },
+            pass_tip: None,
             pass: ShapePass::new(m),
         };
         s.reset();
@@ -259,12 +295,21 @@ impl<'m> TdcrSolver<'m> {
     }
 
     /// The current unknowns (the last solution; the next solve starts from them).
-    pub fn unknowns(&self) -> &[f64] {
+    /// The current unknowns in the layout of `CONVENTIONS.md` ([`TdcrSolution::unknowns`]).
+    pub fn unknowns(&self) -> Vec<f64> {
+        let mut out = Vec::with_capacity(6);
+        self.to_conventional(self.js.unknowns(), &mut out);
+        out
+    }
+
+    /// The current state `(n(0), u(0))` of the model (the shooting unknowns internally, `n` in
+    /// the body frame for both rod theories).
+    pub fn model_unknowns(&self) -> &[f64] {
         self.js.unknowns()
     }
 
-    /// Overwrites the current unknowns (a saved solution's, or a guess) and makes the next solve
-    /// warm from them.
+    /// Overwrites the current unknowns (a saved solution's [`TdcrSolution::unknowns`], in that
+    /// layout) for the actuation and wrench they solve, and makes the next solve warm from them.
     pub fn set_unknowns(
         &mut self,
         unknowns: &[f64],
@@ -272,8 +317,27 @@ impl<'m> TdcrSolver<'m> {
         wrench: &Wrench,
     ) -> Result<(), TdcrError> {
         self.model.robot().check_tensions(tensions)?;
-        self.js.set_unknowns(unknowns)?;
-        self.last = Some((tensions.to_vec(), *wrench));
+        wrench.validate()?;
+        if unknowns.len() != 6 || unknowns.iter().any(|x| !x.is_finite()) {
+            return Err(ModelError::InvalidParameter {
+                name: "unknowns",
+                value: unknowns.len() as f64,
+                requirement: "6 finite numbers",
+            }
+            .into());
+        }
+        let mut y = [0.0; 6];
+        y.copy_from_slice(unknowns);
+        if self.model.kind() == RodKind::Cosserat {
+            let (k_se, _) = self.model.stiffness();
+            for d in 0..3 {
+                let e = if d == 2 { 1.0 } else { 0.0 };
+                y[d] = k_se[d] * (unknowns[d] - e);
+            }
+        }
+        self.js.set_unknowns(&y)?;
+        self.pass_tip = None;
+        self.set_anchor(tensions, wrench)?;
         Ok(())
     }
 
@@ -283,13 +347,30 @@ impl<'m> TdcrSolver<'m> {
         let straight = self.straight();
         // Six entries: cannot fail.
         let _ = self.js.set_unknowns(&straight);
-        self.last = None;
+        let g0 = self.model.robot().backbone().world_from_base();
+        let a = &mut self.anchor;
+        a.q.fill(0.0);
+        a.w = Wrench::zero();
+        a.y = straight;
+        a.tip = g0.translation.vector + g0.rotation * Vector3::z() * self.model.robot().length();
+        a.defect = [0.0; 6];
+        a.warm = false;
+        a.has_prev = false;
+        self.pass_tip = None;
     }
 
     fn straight(&self) -> [f64; 6] {
-        match self.model.kind() {
-            RodKind::Cosserat => [0.0, 0.0, 1.0, 0.0, 0.0, 0.0],
-            RodKind::Kirchhoff => [0.0; 6],
+        [0.0; 6]
+    }
+
+    /// The model's state `(n, u)` as the unknowns of `CONVENTIONS.md`: `(v, u)` for the
+    /// Cosserat rod (`v = e₃ + K_se⁻¹ n`), `(n, u)` for the Kirchhoff rod.
+    fn to_conventional(&self, y: &[f64], out: &mut Vec<f64>) {
+        out.clear();
+        out.extend_from_slice(y);
+        if self.model.kind() == RodKind::Cosserat {
+            let (v, _) = self.model.strain_and_force(y);
+            out[..3].copy_from_slice(v.as_slice());
         }
     }
 
@@ -338,69 +419,136 @@ impl<'m> TdcrSolver<'m> {
         w.validate()?;
         out.iterations = 0;
         out.continuation_steps = 0;
-        out.cold = self.last.is_none();
-        let newton = self.options.newton;
-        let mut warm_failed = false;
-        if !out.cold {
-            self.prev.copy_from_slice(self.js.unknowns());
-            match self.js.solve_once(tensions, w, &newton) {
-                Ok(r) => {
-                    out.iterations = r.iterations;
-                    return self.finish(tensions, w, r, out);
-                }
-                Err(SolveError::DidNotConverge { iterations, .. }) => {
-                    out.iterations = iterations;
-                    warm_failed = true;
-                    self.js.set_unknowns(&self.prev)?;
-                }
-                Err(e) => return Err(e.into()),
+        out.cold = !self.anchor.warm;
+        if self.anchor.warm {
+            let guess = self.predict(tensions, w);
+            match self.attempt(&guess, tensions, w, out) {
+                Ok(r) => return self.finish(tensions, w, r, out),
+                Err(TdcrError::Solve(SolveError::DidNotConverge { .. })) => {}
+                Err(e) => return Err(e),
             }
-        }
-        // Continuation from the last solution, then from the straight robot.
-        if warm_failed {
-            if let Some((q0, w0)) = self.last.take() {
-                if let Ok(r) = self.continuation(&q0, &w0, tensions, w, out) {
-                    return self.finish(tensions, w, r, out);
-                }
+            // Continuation from the last solution.
+            if let Ok(r) = self.continuation(tensions, w, out) {
+                return self.finish(tensions, w, r, out);
             }
+            out.cold = true;
         }
-        out.cold = true;
         self.reset();
-        let zero_q = vec![0.0; tensions.len()];
-        // The unloaded robot (only the distributed load): one Newton solve from straight.
-        let r0 = self.js.solve_once(&zero_q, &Wrench::zero(), &newton)?;
-        out.iterations += r0.iterations;
-        let r = self.continuation(&zero_q, &Wrench::zero(), tensions, w, out)?;
+        // Straight robot: the statics guess at the target at once, then continuation.
+        let guess = self.predict(tensions, w);
+        match self.attempt(&guess, tensions, w, out) {
+            Ok(r) => return self.finish(tensions, w, r, out),
+            Err(TdcrError::Solve(SolveError::DidNotConverge { .. })) => {}
+            Err(e) => return Err(e),
+        }
+        // The tensions alone first (exact by statics without a wrench or distributed load),
+        // then the wrench.
+        let zero = Wrench::zero();
+        if *w != zero {
+            let guess = self.predict(tensions, &zero);
+            if self.attempt(&guess, tensions, &zero, out).is_ok() {
+                self.set_anchor(tensions, &zero)?;
+            } else {
+                self.reset();
+            }
+        }
+        let r = self.continuation(tensions, w, out)?;
         self.finish(tensions, w, r, out)
     }
 
-    /// The continuation from a solved `(q0, w0)` (the current unknowns) to `(q1, w1)`.
+    /// The starting guess for `(q, w)` from the anchor: the statics guess
+    /// ([`TdcrModel::base_guess`]) with the anchor's tip, corrected by the anchor's defect
+    /// (what the guess missed there: the distributed load's moment, the tip's motion).
+    fn predict(&self, q: &[f64], w: &Wrench) -> [f64; 6] {
+        let a = &self.anchor;
+        let mut defect = a.defect;
+        let mut tip = a.tip;
+        if a.has_prev {
+            // Along a path the defect changes smoothly: its secant, projected on the step.
+            let (qs, ws) = &self.scales;
+            let (wn, wa, wp) = (
+                w.to_force_first(),
+                a.w.to_force_first(),
+                a.prev_w.to_force_first(),
+            );
+            let (mut dot, mut nn, mut ll) = (0.0, 0.0, 0.0);
+            let mut acc = |new: f64, last: f64| {
+                dot += new * last;
+                nn += new * new;
+                ll += last * last;
+            };
+            for i in 0..q.len() {
+                acc((q[i] - a.q[i]) / qs[i], (a.q[i] - a.prev_q[i]) / qs[i]);
+            }
+            for i in 0..6 {
+                acc((wn[i] - wa[i]) / ws[i], (wa[i] - wp[i]) / ws[i]);
+            }
+            if ll > 0.0 && dot > 0.9 * (nn * ll).sqrt() {
+                let alpha = (dot / ll).min(2.0);
+                for (d, p) in defect.iter_mut().zip(&a.prev_defect) {
+                    *d += alpha * (*d - p);
+                }
+                tip += (a.tip - a.prev_tip) * alpha;
+            }
+        }
+        match self.model.base_guess(q, w, &tip) {
+            Some(g) => std::array::from_fn(|i| g[i] + defect[i]),
+            None => a.y,
+        }
+    }
+
+    /// One plain pass at `guess`: accepted if within the tolerance, else Newton from it.
+    fn attempt(
+        &mut self,
+        guess: &[f64; 6],
+        q: &[f64],
+        w: &Wrench,
+        out: &mut TdcrSolution,
+    ) -> Result<NewtonReport, TdcrError> {
+        let newton = self.options.newton;
+        self.js.set_unknowns(guess)?;
+        let tip = self
+            .pass
+            .run(self.model, &self.options.integrator, guess, q, w, &[], None);
+        if let Ok(tip) = tip {
+            let norm = self.pass.residual.iter().map(|x| x * x).sum::<f64>().sqrt();
+            if norm <= newton.residual_tolerance {
+                self.pass_tip = Some(tip);
+                return Ok(NewtonReport {
+                    termination: Termination::ResidualTolerance,
+                    iterations: 0,
+                    residual_norm: norm,
+                    residual_evaluations: 1,
+                    jacobian_evaluations: 0,
+                });
+            }
+        }
+        self.pass_tip = None;
+        let r = self.js.solve_once(q, w, &newton);
+        match &r {
+            Ok(r) => out.iterations += r.iterations,
+            Err(SolveError::DidNotConverge { iterations, .. }) => out.iterations += iterations,
+            Err(_) => {}
+        }
+        Ok(r?)
+    }
+
+    /// The continuation from the anchor to `(q1, w1)` (module docs); the anchor follows each
+    /// converged step.
     fn continuation(
         &mut self,
-        q0: &[f64],
-        w0: &Wrench,
         q1: &[f64],
         w1: &Wrench,
         out: &mut TdcrSolution,
-    ) -> Result<NewtonReport, SolveError> {
-        let newton = self.options.newton;
+    ) -> Result<NewtonReport, TdcrError> {
         let min = self.options.min_continuation_step;
-        let (mut lam, mut step) = (0.0f64, 1.0f64);
-        let mut lam_prev: Option<f64> = None;
-        self.prev.copy_from_slice(self.js.unknowns());
+        let q0 = self.anchor.q.clone();
+        let w0 = self.anchor.w;
+        let (mut lam, mut step) = (0.0f64, 0.5f64);
+        let mut qt = vec![0.0; q1.len()];
         loop {
             let target = (lam + step).min(1.0);
-            // Secant prediction from the last two converged points.
-            let mut guess = [0.0; 6];
-            guess.copy_from_slice(&self.prev);
-            if let Some(lp) = lam_prev {
-                let k = (target - lam) / (lam - lp);
-                for (g, (a, b)) in guess.iter_mut().zip(self.prev.iter().zip(&self.prev2)) {
-                    *g = a + k * (a - b);
-                }
-            }
-            self.js.set_unknowns(&guess)?;
-            for (q, (a, b)) in self.q_work.iter_mut().zip(q0.iter().zip(q1)) {
+            for (q, (a, b)) in qt.iter_mut().zip(q0.iter().zip(q1)) {
                 *q = a + target * (b - a);
             }
             let wt = Wrench::new(
@@ -408,41 +556,70 @@ impl<'m> TdcrSolver<'m> {
                 w0.moment + (w1.moment - w0.moment) * target,
             );
             out.continuation_steps += 1;
-            match self.js.solve_once(&self.q_work, &wt, &newton) {
+            let guess = self.predict(&qt, &wt);
+            match self.attempt(&guess, &qt, &wt, out) {
                 Ok(r) => {
-                    out.iterations += r.iterations;
                     if target >= 1.0 {
                         return Ok(r);
                     }
-                    self.prev2.copy_from_slice(&self.prev);
-                    self.prev.copy_from_slice(self.js.unknowns());
-                    lam_prev = Some(lam);
+                    self.set_anchor(&qt, &wt)?;
                     lam = target;
-                    step *= 2.0;
+                    step = (2.0 * step).min(1.0 - lam);
                 }
-                Err(SolveError::DidNotConverge {
+                Err(TdcrError::Solve(SolveError::DidNotConverge {
                     reason,
-                    iterations,
                     residual_norm,
                     last_iterate,
                     ..
-                }) => {
-                    out.iterations += iterations;
+                })) => {
                     step *= 0.5;
                     if step < min {
-                        self.js.set_unknowns(&self.prev)?;
-                        return Err(SolveError::DidNotConverge {
+                        let y = self.anchor.y;
+                        self.js.set_unknowns(&y)?;
+                        return Err(TdcrError::Solve(SolveError::DidNotConverge {
                             reason,
                             iterations: out.iterations,
                             residual_norm,
                             last_iterate,
                             continuation_tried: true,
-                        });
+                        }));
                     }
                 }
                 Err(e) => return Err(e),
             }
         }
+    }
+
+    /// Makes the current unknowns (a solution for `(q, w)`) the anchor: its tip by one plain
+    /// pass (unless the last pass was at them) and its defect.
+    fn set_anchor(&mut self, q: &[f64], w: &Wrench) -> Result<IsometryMatrix3<f64>, TdcrError> {
+        let mut y = [0.0; 6];
+        y.copy_from_slice(self.js.unknowns());
+        let tip = match self.pass_tip.take() {
+            Some(t) => t,
+            None => self
+                .pass
+                .run(self.model, &self.options.integrator, &y, q, w, &[], None)?,
+        };
+        let a = &mut self.anchor;
+        if a.warm {
+            std::mem::swap(&mut a.prev_q, &mut a.q);
+            a.prev_w = a.w;
+            a.prev_defect = a.defect;
+            a.prev_tip = a.tip;
+            a.has_prev = true;
+        }
+        a.q.clear();
+        a.q.extend_from_slice(q);
+        a.w = *w;
+        a.y = y;
+        a.tip = tip.translation.vector;
+        a.defect = match self.model.base_guess(q, w, &a.tip) {
+            Some(g) => std::array::from_fn(|i| y[i] - g[i]),
+            None => [0.0; 6],
+        };
+        a.warm = true;
+        Ok(tip)
     }
 
     fn finish(
@@ -452,25 +629,11 @@ impl<'m> TdcrSolver<'m> {
         report: NewtonReport,
         out: &mut TdcrSolution,
     ) -> Result<(), TdcrError> {
-        match &mut self.last {
-            Some((q, lw)) if q.len() == tensions.len() => {
-                q.copy_from_slice(tensions);
-                *lw = *w;
-            }
-            _ => self.last = Some((tensions.to_vec(), *w)),
-        }
+        out.world_from_tip = self.set_anchor(tensions, w)?;
         out.report = report;
-        out.unknowns.clear();
-        out.unknowns.extend_from_slice(self.js.unknowns());
-        out.world_from_tip = self.pass.run(
-            self.model,
-            &self.options.integrator,
-            self.js.unknowns(),
-            tensions,
-            w,
-            &[],
-            None,
-        )?;
+        let mut u = std::mem::take(&mut out.unknowns);
+        self.to_conventional(self.js.unknowns(), &mut u);
+        out.unknowns = u;
         Ok(())
     }
 
@@ -555,6 +718,8 @@ struct ShapePass {
     breaks: Vec<f64>,
     order: Vec<usize>,
     y_minus: [f64; 6],
+    /// The distal residual b of the last pass.
+    residual: [f64; 6],
 }
 
 struct ShapeRhs<'a> {
@@ -612,6 +777,7 @@ impl ShapePass {
             breaks: Vec::new(),
             order: Vec::new(),
             y_minus: [0.0; 6],
+            residual: [0.0; 6],
         }
     }
 
@@ -738,6 +904,17 @@ impl ShapePass {
             o.clear();
             o.extend(recorded.into_iter().flatten());
         }
-        Ok(pose_of(&rotation, &self.x[..3]))
+        let tip = pose_of(&rotation, &self.x[..3]);
+        self.y_minus.copy_from_slice(&self.x[3..9]);
+        let at = Point {
+            segment: segments - 1,
+            s: ell,
+            state: &self.y_minus,
+            world_from_body: &tip,
+            actuators: q,
+            wrench: w,
+        };
+        model.residual(&at, &mut self.residual);
+        Ok(tip)
     }
 }
