@@ -105,7 +105,9 @@ use super::robot::TendonOffset;
 use crate::jacobian::{BasePartials, Partials, Point, RobotModel};
 use crate::{ModelError, Wrench};
 use cosserat_lie::{Twist, so3};
-use nalgebra::{DMatrix, IsometryMatrix3, Matrix3, Matrix6, SMatrix, Vector3, Vector6, stack};
+use nalgebra::{
+    DMatrix, IsometryMatrix3, LU, Matrix3, Matrix6, SMatrix, U6, Vector3, Vector6, stack,
+};
 
 /// Merged breakpoints closer than this (m).
 const MERGE_TOLERANCE: f64 = 1e-12;
@@ -390,26 +392,43 @@ impl TdcrModel {
     }
 
     /// `x′` (the state derivative) and `M` at a point.
-    fn rate(&self, at: &Point<'_>) -> (Vector6<f64>, Matrix6<f64>) {
+    fn rate(&self, at: &Point<'_>) -> (Vector6<f64>, LU<f64, U6, U6>) {
+        // One pass over the tendons assembles M and Φ₀ together.
         let y = at.state;
         let tau = at.actuators;
         let (v, n) = self.strain_and_force(y);
         let u = v3(&y[3..]);
         let m = self.k_bt.component_mul(&(u - self.u_star));
-        let (mm, _) = self.matrix_and_total(self.active(at.segment), at.s, y, tau);
+        let vy = Matrix3::from_diagonal(&self.v_y());
+        let shear = self.kind == RodKind::Cosserat;
+        let mut mm = Matrix6::zeros();
+        for d in 0..3 {
+            mm[(d, d)] = 1.0;
+            mm[(3 + d, 3 + d)] = self.k_bt[d];
+        }
         let rt = at.world_from_body.rotation.matrix().transpose();
         let mut phi_f = u.cross(&n) + rt * self.f_dist;
         let mut phi_m = u.cross(&m) + v.cross(&n);
         for &(i, p) in self.active(at.segment) {
             let tp = self.tendon(i, p, at.s, &v, &u);
+            let a = tp.a_unit * tau[i];
+            let rh = so3::hat(&tp.off.r);
+            let ra = rh * a;
+            add3(&mut mm, 0, 3, &(-a * rh));
+            add3(&mut mm, 3, 3, &(-ra * rh));
+            if shear {
+                add3(&mut mm, 0, 0, &(a * vy));
+                add3(&mut mm, 3, 0, &(ra * vy));
+            }
             let w0 = u.cross(&tp.pd) + u.cross(&tp.off.dr) + tp.off.ddr;
-            let aw = tp.a_unit * w0 * tau[i];
+            let aw = a * w0;
             phi_f += aw;
             phi_m += tp.off.r.cross(&aw);
         }
         let rhs = -stack![phi_f; phi_m];
-        let x = mm.lu().solve(&rhs).unwrap_or(Vector6::repeat(f64::NAN));
-        (x, mm)
+        let lu = mm.lu();
+        let x = lu.solve(&rhs).unwrap_or(Vector6::repeat(f64::NAN));
+        (x, lu)
     }
 }
 
@@ -492,8 +511,7 @@ impl RobotModel for TdcrModel {
     fn derivative_partials(&self, at: &Point<'_>, out: &mut Partials) {
         let y = at.state;
         let tau = at.actuators;
-        let (x, mm) = self.rate(at);
-        let lu = mm.lu();
+        let (x, lu) = self.rate(at);
         let (v, n) = self.strain_and_force(y);
         let u = v3(&y[3..]);
         let m = self.k_bt.component_mul(&(u - self.u_star));
