@@ -531,7 +531,9 @@ fn invalid_input_is_a_typed_error() {
         })
     ));
     assert!(solver.solve(&[f64::NAN], &Wrench::zero()).is_err());
-    let mut bad = TdcrOptions::default();
-    bad.min_continuation_step = 0.0;
+    let bad = TdcrOptions {
+        min_continuation_step: 0.0,
+        ..TdcrOptions::default()
+    };
     assert!(TdcrSolver::new(&model, bad).is_err());
 }

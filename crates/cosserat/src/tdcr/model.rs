@@ -26,13 +26,18 @@
 //! Φ₀ = [ û n + Rᵀ f_e + Σ a_i ;  û m + v̂ n + Σ r̂_i a_i ],   a_i = A_i (u × ṗ_i + u × r_i′ + r_i″)
 //! ```
 //!
-//! for the two rod models ([`RodKind`]):
-//! * **Cosserat** (shear and extension, the default): `y = (v, u)`, `ξ = [v; u]`, `x′ = (v′, u′)`,
-//!   `N_y = ∂n/∂v = K_se`, `V_y = ∂v/∂v = I` — R&W's eq. (17)–(18):
-//!   `[v′; u′] = [[K_se + A, G], [B, K_bt + H]]⁻¹ [d; c]`.
-//! * **Kirchhoff** (`v ≡ e₃`): the force is no longer a function of the strains, so it is a state:
-//!   `y = (n, u)`, `ξ = [e₃; u]`, `x′ = (n′, u′)`, `N_y = I`, `V_y = 0`: `n′ = −û n − Rᵀ f_e −
-//!   Σ A_i w_i` and `(K_bt + H) u′ = −(û m + ê₃ n + Σ r̂_i a_i)`.
+//! with the state `y = (n, u)` (body-frame force and curvature) for both rod models
+//! ([`RodKind`]) and `x′ = (n′, u′)`, `N_y = ∂n/∂n = I`, `V_y = ∂v/∂n`:
+//! * **Cosserat** (shear and extension, the default): `v = e₃ + K_se⁻¹ n`, `ξ = [v; u]`,
+//!   `V_y = K_se⁻¹` — R&W's eqs. (17)–(18), `[v′; u′] = [[K_se + A, G], [B, K_bt + H]]⁻¹ [d; c]`,
+//!   multiplied through by `diag(K_se⁻¹, I)` on the unknowns' side. The force is the state rather
+//!   than the strain `v` because `v = e₃ + O(τ/EA)` would carry the strains (~1e-5 here) with
+//!   five digits fewer than the force; with `v` as the state the shooting residual stalls at
+//!   ~1e-9 instead of ~1e-14. The unknowns are reported as `(v(0), u(0))` at the solver's
+//!   boundary (`CONVENTIONS.md`).
+//! * **Kirchhoff** (`v ≡ e₃`): the force is not a function of the strains, so it must be a
+//!   state: `ξ = [e₃; u]`, `V_y = 0`: `n′ = −û n − Rᵀ f_e − Σ A_i w_i` and
+//!   `(K_bt + H) u′ = −(û m + ê₃ n + Σ r̂_i a_i)`.
 //!
 //! `M` is solved as a fixed-size 6 × 6 LU (no allocation).
 //!
@@ -91,11 +96,17 @@
 //! b = c ∘ ( W(y(L); S_L) − [Rᵀ F; Rᵀ L] )
 //! ```
 //!
-//! with `c = (K_se⁻¹, K_bt⁻¹)` for the Cosserat rod (strain and curvature units, so the Newton
-//! tolerance is one of the unknowns' own units) and `c = (L²/EI, K_bt⁻¹)` for the Kirchhoff
-//! rod. Partials: `∂b/∂y = c ∘ M`, `∂b/∂ω = −c ∘ [Rᵀ F̂; Rᵀ L̂]`, `∂b/∂(F, L) = −c ∘ Rᵀ`,
+//! with `c = (L²/EI, K_bt⁻¹)` (dimensionless force rows, curvature rows in 1/m, so the Newton
+//! tolerance is one of curvature). Partials: `∂b/∂y = c ∘ M`, `∂b/∂ω = −c ∘ [Rᵀ F̂; Rᵀ L̂]`,
+//! `∂b/∂(F, L) = −c ∘ Rᵀ`,
 //! `∂b/∂τ_i = c ∘ [t_i; r̂_i t_i]`. The stability test evaluates the same `b` at a cut s with
 //! the tendons present there.
+//!
+//! # The unloaded robot is an initial value problem
+//! `W` is conserved along s up to the distributed load, so without a tip wrench and a distributed
+//! load `W ≡ 0` and the base state follows from statics: `W(y(0); S₀) = 0`, solved by the same
+//! Newton iteration as a transition ([`TdcrModel::base_guess`]; with loads it is the guess
+//! `W(y(0)) = [Rᵀ(F + f_e L); Rᵀ(L + (p_tip − p₀) × F + ½L² e_z × f_e)]` for a guessed tip).
 //!
 //! The model accepts any finite tension (the equations extend smoothly to τ < 0, which central
 //! differences at τ = 0 need); the solver ([`super::TdcrSolver`]) rejects negative tensions.
@@ -105,9 +116,7 @@ use super::robot::TendonOffset;
 use crate::jacobian::{BasePartials, Partials, Point, RobotModel};
 use crate::{ModelError, Wrench};
 use cosserat_lie::{Twist, so3};
-use nalgebra::{
-    DMatrix, IsometryMatrix3, LU, Matrix3, Matrix6, SMatrix, U6, Vector3, Vector6, stack,
-};
+use nalgebra::{DMatrix, IsometryMatrix3, LU, Matrix3, Matrix6, SMatrix, U6, Vector3, Vector6};
 
 /// Merged breakpoints closer than this (m).
 const MERGE_TOLERANCE: f64 = 1e-12;
@@ -337,7 +346,7 @@ impl TdcrModel {
             ff += tp.t * tau[i];
             mo += tp.off.r.cross(&tp.t) * tau[i];
         }
-        (mm, stack![ff; mo])
+        (mm, six(&ff, &mo))
     }
 
     /// Newton's method on `W(y; set) = target` at s from the state in `y` (left there);
@@ -385,7 +394,7 @@ impl TdcrModel {
         let moment = w.moment
             + (p_tip - g0.translation.vector).cross(&w.force)
             + axis.cross(&self.f_dist) * (0.5 * l * l);
-        let target: Vector6<f64> = stack![rt * force; rt * moment];
+        let target: Vector6<f64> = six(&(rt * force), &(rt * moment));
         let mut y = [0.0; 6];
         self.solve_total(self.active(0), 0.0, &target, tau, &mut y)
             .then_some(y)
@@ -425,11 +434,17 @@ impl TdcrModel {
             phi_f += aw;
             phi_m += tp.off.r.cross(&aw);
         }
-        let rhs = -stack![phi_f; phi_m];
+        let rhs = -six(&phi_f, &phi_m);
         let lu = mm.lu();
         let x = lu.solve(&rhs).unwrap_or(Vector6::repeat(f64::NAN));
         (x, lu)
     }
+}
+
+/// `[a; b]`.
+#[inline]
+fn six(a: &Vector3<f64>, b: &Vector3<f64>) -> Vector6<f64> {
+    Vector6::new(a.x, a.y, a.z, b.x, b.y, b.z)
 }
 
 #[inline]
@@ -556,7 +571,7 @@ impl RobotModel for TdcrModel {
                 add3(&mut dphi, 3, 0, &(rh * f_v));
             }
             let aw = tp.a_unit * w;
-            let dtau: Vector6<f64> = stack![aw; tp.off.r.cross(&aw)];
+            let dtau: Vector6<f64> = six(&(aw), &(tp.off.r.cross(&aw)));
             let col = lu.solve(&dtau).unwrap_or(Vector6::repeat(f64::NAN));
             for r in 0..6 {
                 out.wrt_actuators[(r, i)] = -col[r];
@@ -648,7 +663,7 @@ impl RobotModel for TdcrModel {
     fn residual_partials(&self, at: &Point<'_>, out: &mut Partials) {
         let set = self.active(at.segment);
         let (mm, _) = self.matrix_and_total(set, at.s, at.state, at.actuators);
-        let c = stack![self.c_force; self.c_moment];
+        let c = six(&self.c_force, &self.c_moment);
         for r in 0..6 {
             for col in 0..6 {
                 out.wrt_state[(r, col)] = c[r] * mm[(r, col)];

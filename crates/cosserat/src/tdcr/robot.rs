@@ -386,7 +386,7 @@ fn resolve(
                     return Err(bad("end offset", end_offset, "finite and ≥ 0"));
                 }
                 let len = piece_end - start;
-                if !(len > 0.0) {
+                if len.is_nan() || len <= 0.0 {
                     return Err(bad("routing piece length", len, "> 0"));
                 }
                 (0.0, (end_offset - rho) / len)

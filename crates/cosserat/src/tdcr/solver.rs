@@ -2,14 +2,25 @@
 //! tension/load continuation from the straight robot, shapes with disks and tendon paths, and
 //! `J`, `C` by any of the three methods with the stability test.
 //!
+//! # Starting points
+//! Every solve starts from a prediction, evaluated by one plain pass and accepted if it meets
+//! the tolerance (else Newton from it): the statics guess [`TdcrModel::base_guess`] at the last
+//! solution's tip, plus the *defect* the guess had at the last solution (what statics with a
+//! fixed tip missed: the tip's motion under a load, the distributed load's moment), both moved
+//! along the secant of the last two solutions when the new actuation continues their direction.
+//! Without a tip wrench or distributed load the guess is exact (the BVP is an IVP) and a solve
+//! is one plain pass.
+//!
 //! # Cold solves
-//! From the straight, unloaded robot (`y_u = (e₃, 0)` or `(0, 0)`, solved once for the
-//! distributed load) the tensions and the tip wrench are ramped together, `(λ τ, λ w)`,
-//! `λ: 0 → 1`. The first step tries `λ = 1` at once; a failed step is halved, a converged one
-//! doubles the next (at most to what is left); each step starts from the secant prediction of
-//! the last two converged points. Below a step of [`TdcrOptions::min_continuation_step`] the
-//! solve fails with the last step's residual. A warm solve that fails runs the same
-//! continuation from the last solution to the new target, then from the straight robot.
+//! From the straight robot: the statics guess at the target at once; if Newton fails from it,
+//! the tensions alone (exact by statics), then the wrench ramped `λ w`, `λ: 0 → 1` (with a
+//! distributed load, tensions and wrench together from the straight robot). The first step
+//! tries `λ = ½`; a failed step is halved, a converged one doubles the next (at most to what is
+//! left), each starting from the prediction above. Below a step of
+//! [`TdcrOptions::min_continuation_step`] the solve fails with the last step's residual
+//! ([`crate::SolveError::DidNotConverge`], `continuation_tried: true`). A warm solve that fails
+//! first runs the same continuation from the last solution to the new target, then the cold path.
+//! Every Newton iteration of every step is counted in [`TdcrSolution::iterations`].
 
 use super::{RodKind, TdcrError, TdcrModel};
 use crate::jacobian::integrate::{IntegratorWorkspace, LieSystem};
