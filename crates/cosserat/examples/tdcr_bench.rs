@@ -168,7 +168,7 @@ fn main() {
         ("tensions ≤ 30 N, tip force ≤ 1 N", true),
     ] {
         let (mut times, mut its, mut steps) = (Vec::new(), Vec::new(), Vec::new());
-        for _ in 0..20 {
+        for _ in 0..40 {
             let tau: [f64; 6] = std::array::from_fn(|_| 30.0 * rnd());
             let f = if with_force {
                 Vector3::new(rnd() - 0.5, rnd() - 0.5, rnd() - 0.5).normalize() * rnd()

@@ -11,8 +11,16 @@
 //! Without a tip wrench or distributed load the guess is exact (the BVP is an IVP) and a solve
 //! is one plain pass.
 //!
+//! A warm [`TdcrSolver::compute_into`] by derivative propagation evaluates the prediction with
+//! the derivative-propagation pass itself and accepts it when that pass's residual meets the
+//! tolerance: the unloaded robot's solve + J + C + stability test is then one pass.
+//!
 //! # Cold solves
-//! From the straight robot: the statics guess at the target at once; if Newton fails from it,
+//! From the straight robot: the statics guess at the target, checked by one plain pass (exact
+//! without loads). Otherwise the path below runs on a coarse solver (Dormand–Prince at a fixed
+//! `L/20`, whose tip error on the benchmark robot is well below a micrometre), and Newton on the
+//! configured integrator finishes from its solution. The path: Newton from the statics guess; if
+//! that fails,
 //! the tensions alone (exact by statics), then the wrench ramped `λ w`, `λ: 0 → 1` (with a
 //! distributed load, tensions and wrench together from the straight robot). The first step
 //! tries `λ = ½`; a failed step is halved, a converged one doubles the next (at most to what is
@@ -232,6 +240,8 @@ pub struct TdcrSolver<'m> {
     model: &'m TdcrModel,
     options: TdcrOptions,
     js: JacobianSolver<'m, TdcrModel>,
+    /// The cold path's solver: Dormand–Prince at a fixed L/20 (its solution seeds `js`).
+    coarse: JacobianSolver<'m, TdcrModel>,
     /// The last solution (or the straight robot when cold): the next solve's start.
     anchor: Anchor,
     /// Natural scales of the actuators and the wrench (the metric of the path secant).
@@ -264,12 +274,23 @@ impl<'m> TdcrSolver<'m> {
     pub fn new(model: &'m TdcrModel, options: TdcrOptions) -> Result<Self, TdcrError> {
         options.validate()?;
         let mut js = JacobianSolver::new(model, options.jacobian_options())?;
+        let coarse = JacobianSolver::new(
+            model,
+            JacobianOptions {
+                integrator: Integrator::Rk45 {
+                    step: model.robot().length() / 20.0,
+                },
+                arc_lengths: Vec::new(),
+                ..options.jacobian_options()
+            },
+        )?;
         js.set_stability_test(options.stability_check);
         let m = model.robot().tendon_count();
         let mut s = Self {
             model,
             options,
             js,
+            coarse,
             anchor: Anchor {
                 q: vec![0.0; m],
                 w: Wrench::zero(),
@@ -445,10 +466,35 @@ impl<'m> TdcrSolver<'m> {
             out.cold = true;
         }
         self.reset();
-        // Straight robot: the statics guess at the target at once, then continuation.
+        // The statics guess at the target, checked by one plain pass (exact without loads).
+        let guess = self.predict(tensions, w);
+        if let Some(r) = self.check(&guess, tensions, w)? {
+            return self.finish(tensions, w, r, out);
+        }
+        // The cold path on the coarse solver, then Newton on the fine one from its solution.
+        let fine = self.options.integrator;
+        self.options.integrator = self.coarse.options().integrator;
+        std::mem::swap(&mut self.js, &mut self.coarse);
+        let path = self.cold_path(tensions, w, out);
+        std::mem::swap(&mut self.js, &mut self.coarse);
+        self.options.integrator = fine;
+        path?;
+        let mut y = [0.0; 6];
+        y.copy_from_slice(self.coarse.unknowns());
+        let r = self.attempt(&y, tensions, w, out)?;
+        self.finish(tensions, w, r, out)
+    }
+
+    /// The cold path from the straight robot (module docs), on the current `js`.
+    fn cold_path(
+        &mut self,
+        tensions: &[f64],
+        w: &Wrench,
+        out: &mut TdcrSolution,
+    ) -> Result<NewtonReport, TdcrError> {
         let guess = self.predict(tensions, w);
         match self.attempt(&guess, tensions, w, out) {
-            Ok(r) => return self.finish(tensions, w, r, out),
+            Ok(r) => return Ok(r),
             Err(TdcrError::Solve(SolveError::DidNotConverge { .. })) => {}
             Err(e) => return Err(e),
         }
@@ -463,8 +509,7 @@ impl<'m> TdcrSolver<'m> {
                 self.reset();
             }
         }
-        let r = self.continuation(tensions, w, out)?;
-        self.finish(tensions, w, r, out)
+        self.continuation(tensions, w, out)
     }
 
     /// The starting guess for `(q, w)` from the anchor: the statics guess
@@ -508,7 +553,35 @@ impl<'m> TdcrSolver<'m> {
         }
     }
 
-    /// One plain pass at `guess`: accepted if within the tolerance, else Newton from it.
+    /// One plain pass at `guess` (made the current unknowns): a report if it meets the
+    /// tolerance.
+    fn check(
+        &mut self,
+        guess: &[f64; 6],
+        q: &[f64],
+        w: &Wrench,
+    ) -> Result<Option<NewtonReport>, TdcrError> {
+        self.js.set_unknowns(guess)?;
+        self.pass_tip = None;
+        let tip = self
+            .pass
+            .run(self.model, &self.options.integrator, guess, q, w, &[], None);
+        let Ok(tip) = tip else { return Ok(None) };
+        let norm = self.pass.residual.iter().map(|x| x * x).sum::<f64>().sqrt();
+        if norm <= self.options.newton.residual_tolerance {
+            self.pass_tip = Some(tip);
+            return Ok(Some(NewtonReport {
+                termination: Termination::ResidualTolerance,
+                iterations: 0,
+                residual_norm: norm,
+                residual_evaluations: 1,
+                jacobian_evaluations: 0,
+            }));
+        }
+        Ok(None)
+    }
+
+    /// [`Self::check`], else Newton from `guess`.
     fn attempt(
         &mut self,
         guess: &[f64; 6],
@@ -516,25 +589,11 @@ impl<'m> TdcrSolver<'m> {
         w: &Wrench,
         out: &mut TdcrSolution,
     ) -> Result<NewtonReport, TdcrError> {
-        let newton = self.options.newton;
-        self.js.set_unknowns(guess)?;
-        let tip = self
-            .pass
-            .run(self.model, &self.options.integrator, guess, q, w, &[], None);
-        if let Ok(tip) = tip {
-            let norm = self.pass.residual.iter().map(|x| x * x).sum::<f64>().sqrt();
-            if norm <= newton.residual_tolerance {
-                self.pass_tip = Some(tip);
-                return Ok(NewtonReport {
-                    termination: Termination::ResidualTolerance,
-                    iterations: 0,
-                    residual_norm: norm,
-                    residual_evaluations: 1,
-                    jacobian_evaluations: 0,
-                });
-            }
+        if let Some(r) = self.check(guess, q, w)? {
+            return Ok(r);
         }
         self.pass_tip = None;
+        let newton = self.options.newton;
         let r = self.js.solve_once(q, w, &newton);
         match &r {
             Ok(r) => out.iterations += r.iterations,
@@ -670,6 +729,12 @@ impl<'m> TdcrSolver<'m> {
         w: &Wrench,
         out: &mut TdcrJacobians,
     ) -> Result<(), TdcrError> {
+        if method == JacobianMethod::DerivativePropagation
+            && self.anchor.warm
+            && self.predicted_compute(tensions, w, out)?
+        {
+            return Ok(());
+        }
         self.solve_only(tensions, w, &mut out.solution)?;
         self.js
             .jacobian_at_solution_into(method, tensions, w, &mut out.sensitivities)?;
@@ -680,6 +745,58 @@ impl<'m> TdcrSolver<'m> {
             (true, _) => Some(self.js.stability_at_solution(tensions, w)?),
         };
         Ok(())
+    }
+
+    /// A warm compute by derivative propagation evaluated at the prediction: when the pass's
+    /// own residual meets the tolerance (always, without loads: the IVP case), the solve and
+    /// J + C cost that one pass. Returns whether it was accepted.
+    fn predicted_compute(
+        &mut self,
+        tensions: &[f64],
+        w: &Wrench,
+        out: &mut TdcrJacobians,
+    ) -> Result<bool, TdcrError> {
+        self.model.robot().check_tensions(tensions)?;
+        w.validate()?;
+        let guess = self.predict(tensions, w);
+        self.js.set_unknowns(&guess)?;
+        let dp = JacobianMethod::DerivativePropagation;
+        if self
+            .js
+            .jacobian_at_solution_into(dp, tensions, w, &mut out.sensitivities)
+            .is_err()
+        {
+            return Ok(false);
+        }
+        let norm = self
+            .js
+            .propagated_residual()
+            .iter()
+            .map(|x| x * x)
+            .sum::<f64>()
+            .sqrt();
+        if norm.is_nan() || norm > self.options.newton.residual_tolerance {
+            return Ok(false);
+        }
+        let sol = &mut out.solution;
+        sol.iterations = 0;
+        sol.continuation_steps = 0;
+        sol.cold = false;
+        self.pass_tip = Some(out.sensitivities.tip.world_from_body);
+        let report = NewtonReport {
+            termination: Termination::ResidualTolerance,
+            iterations: 0,
+            residual_norm: norm,
+            residual_evaluations: 1,
+            jacobian_evaluations: 1,
+        };
+        self.finish(tensions, w, report, sol)?;
+        sol.stability = if self.options.stability_check {
+            out.sensitivities.stability
+        } else {
+            None
+        };
+        Ok(true)
     }
 
     /// The shape of the current solution (call after a solve with the same `tensions`, `w`):
