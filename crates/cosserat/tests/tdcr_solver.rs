@@ -266,3 +266,73 @@ fn into_calls_reuse_results_and_report_stability() {
         assert_eq!(out.sensitivities.tip.position_jacobian.shape(), (3, 6));
     }
 }
+
+/// One straight tendon at the tip, pulled in by q: the closed form `ℓ = L (1 − τ/EA − κ d)`
+/// (Cosserat; `τ/EA` absent for Kirchhoff) with `κ = τ d / EI` gives `q = L τ (1/EA + d²/EI)`.
+#[test]
+fn displacement_control_matches_the_closed_form() {
+    let (d, l, q) = (0.01, 0.2, 2e-3);
+    let section = CrossSection::solid(0.7e-3).unwrap();
+    let material = Material::from_poisson(54e9, 0.3).unwrap();
+    let ei = material.youngs_modulus() * section.second_moment_of_area();
+    let ea = material.youngs_modulus() * section.area();
+    let robot = TendonRobot::builder(section, material)
+        .segment(Segment::new(l))
+        .tendon(Tendon::straight(d, 0.5, TendonEnd::SegmentEnd(0)))
+        .build()
+        .unwrap();
+    for (kind, axial) in [(RodKind::Kirchhoff, 0.0), (RodKind::Cosserat, 1.0 / ea)] {
+        let model = TdcrModel::new(robot.clone(), kind);
+        let mut solver = TdcrSolver::new(&model, TdcrOptions::reference()).unwrap();
+        let r = solver.solve_displacements(&[q], &Wrench::zero()).unwrap();
+        let tau = q / (l * (axial + d * d / ei));
+        assert!(
+            (r.tensions[0] - tau).abs() < 1e-7 * tau,
+            "{kind:?}: {} vs {tau}",
+            r.tensions[0]
+        );
+        assert!(!r.slack[0] && r.length_residual < 1e-9);
+        assert!((r.reference_lengths[0] - l).abs() < 1e-15);
+        // Released instead: slack, the bare rod.
+        let r = solver.solve_displacements(&[-q], &Wrench::zero()).unwrap();
+        assert!(r.slack[0] && r.tensions[0] == 0.0);
+        assert!(r.tendon_lengths[0] <= l + q);
+    }
+}
+
+/// The benchmark robot under displacements: a tendon that would have to push goes slack, the
+/// taut ones meet their lengths, slack ones are no longer than their tendons.
+#[test]
+fn displacement_control_with_slack_on_the_benchmark_robot() {
+    let model = TdcrModel::new(TendonRobot::benchmark(), RodKind::Cosserat);
+    let mut solver = TdcrSolver::new(&model, TdcrOptions::default()).unwrap();
+    let q = [1.5e-3, -1e-3, -1e-3, 0.0, 0.8e-3, -2e-3];
+    let w = Wrench::new(Vector3::new(0.0, 0.0, -0.1), Vector3::zeros());
+    let r = solver.solve_displacements(&q, &w).unwrap();
+    for i in 0..6 {
+        let target = r.reference_lengths[i] - q[i];
+        if r.slack[i] {
+            assert_eq!(r.tensions[i], 0.0);
+            assert!(r.tendon_lengths[i] <= target + 1e-9, "tendon {}", i + 1);
+        } else {
+            assert!(r.tensions[i] > 0.0);
+            assert!(
+                (r.tendon_lengths[i] - target).abs() <= 1e-9,
+                "tendon {}",
+                i + 1
+            );
+        }
+    }
+    // Pulled: taut. Tendon 4 runs beside tendon 1 through segment 1 (its path shortens as
+    // tendon 1's does) and is not pulled: slack; 2 and 6 are released: slack. (Tendon 3, released
+    // by 1 mm, is stretched by both bends and takes tension: the complementarity above holds.)
+    assert!(!r.slack[0] && !r.slack[4]);
+    assert!(r.slack[1] && r.slack[3] && r.slack[5]);
+    // The tensions reproduce the displacements: a tension solve gives the same lengths.
+    let check = solver.solve(&r.tensions, &w).unwrap();
+    assert!(
+        (check.world_from_tip.translation.vector - r.solution.world_from_tip.translation.vector)
+            .norm()
+            < 1e-12
+    );
+}

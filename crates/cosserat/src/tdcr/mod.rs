@@ -9,7 +9,8 @@
 //! * [`model`]: [`TdcrModel`], the [`crate::jacobian::RobotModel`] (the equations and every
 //!   partial derivative are written out there);
 //! * [`solver`]: [`TdcrSolver`], warm-started and cold (tension/load continuation) solves,
-//!   shapes, tendon paths and lengths, `J`, `C`, the stability flag.
+//!   shapes, tendon paths and lengths, `J`, `C`, the stability flag; tendon-displacement
+//!   (length) control with slack ([`TdcrSolver::solve_displacements`]).
 //!
 //! Conventions (`CONVENTIONS.md`): tensions `τ_i ≥ 0` (N) in tendon order are the actuators;
 //! `J` is 6 × m with rows `[v; ω]` (world frame, spatial), `C` 6 × 6 with columns
@@ -40,4 +41,4 @@ pub use model::{RodKind, TdcrModel};
 pub use robot::{
     Routing, Segment, Tendon, TendonEnd, TendonOffset, TendonRobot, TendonRobotBuilder,
 };
-pub use solver::{TdcrOptions, TdcrSample, TdcrSolution, TdcrSolver};
+pub use solver::{DisplacementSolution, TdcrOptions, TdcrSample, TdcrSolution, TdcrSolver};
