@@ -84,9 +84,9 @@ fn main() {
         println!("\nBenchmark robot (Cosserat), {label}, {POINTS}-point tension trajectory");
         println!("(tensions 2–18 N), warm-started, median of {repeats} repeats, one thread.\n");
         println!(
-            "| integrator | max tip error (µm) | forward solves/s | Newton it./solve | solves + J + C (DP)/s |"
+            "| integrator | max tip error (µm) | forward solves/s | Newton it./solve | solve + J + C (DP)/s | + stability test/s |"
         );
-        println!("|---|---|---|---|---|");
+        println!("|---|---|---|---|---|---|");
         for (name, integrator) in settings() {
             let options = TdcrOptions {
                 integrator,
@@ -111,38 +111,43 @@ fn main() {
                 rates.push(POINTS as f64 / t0.elapsed().as_secs_f64());
             }
             let forward = median(&mut rates);
-            // With J + C (and the stability test, which runs in the same pass).
-            let mut dp_solver = TdcrSolver::new(
-                &model,
-                TdcrOptions {
-                    stability_check: true,
-                    ..options
-                },
-            )
-            .expect("options");
-            let mut out = TdcrJacobians::empty();
-            let mut rates_dp = Vec::new();
-            for _ in 0..repeats {
-                dp_solver.reset();
-                trajectory(0, &mut tau);
-                dp_solver
-                    .compute_into(JacobianMethod::DerivativePropagation, &tau, &w, &mut out)
-                    .expect("first compute");
-                let t0 = Instant::now();
-                for k in 0..POINTS {
-                    trajectory(k, &mut tau);
+            // With J + C, with and without the stability test (which runs in the same pass).
+            let mut dp_rates = [0.0; 2];
+            for (slot, stability_check) in [(0, false), (1, true)] {
+                let mut dp_solver = TdcrSolver::new(
+                    &model,
+                    TdcrOptions {
+                        stability_check,
+                        ..options.clone()
+                    },
+                )
+                .expect("options");
+                let mut out = TdcrJacobians::empty();
+                let mut rates_dp = Vec::new();
+                for _ in 0..repeats {
+                    dp_solver.reset();
+                    trajectory(0, &mut tau);
                     dp_solver
                         .compute_into(JacobianMethod::DerivativePropagation, &tau, &w, &mut out)
-                        .expect("warm compute");
+                        .expect("first compute");
+                    let t0 = Instant::now();
+                    for k in 0..POINTS {
+                        trajectory(k, &mut tau);
+                        dp_solver
+                            .compute_into(JacobianMethod::DerivativePropagation, &tau, &w, &mut out)
+                            .expect("warm compute");
+                    }
+                    rates_dp.push(POINTS as f64 / t0.elapsed().as_secs_f64());
                 }
-                rates_dp.push(POINTS as f64 / t0.elapsed().as_secs_f64());
+                dp_rates[slot] = median(&mut rates_dp);
             }
             println!(
-                "| {name} | {:.3} | {:.0} | {:.2} | {:.0} |",
+                "| {name} | {:.3} | {:.0} | {:.2} | {:.0} | {:.0} |",
                 err * 1e6,
                 forward,
                 its as f64 / POINTS as f64,
-                median(&mut rates_dp)
+                dp_rates[0],
+                dp_rates[1]
             );
         }
     }
