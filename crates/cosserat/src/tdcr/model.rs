@@ -117,6 +117,7 @@ use crate::jacobian::{BasePartials, Partials, Point, RobotModel};
 use crate::{ModelError, Wrench};
 use cosserat_lie::{Twist, so3};
 use nalgebra::{DMatrix, IsometryMatrix3, LU, Matrix3, Matrix6, SMatrix, U6, Vector3, Vector6};
+use std::cell::RefCell;
 
 /// Merged breakpoints closer than this (m).
 const MERGE_TOLERANCE: f64 = 1e-12;
@@ -145,7 +146,11 @@ struct TendonPoint {
     a_unit: Matrix3<f64>,
 }
 
-/// The tendon-driven robot as a [`RobotModel`] (see the module docs). Immutable; `Sync`.
+/// The tendon-driven robot as a [`RobotModel`] (see the module docs).
+///
+/// It keeps the last point's `x′` and the factors of `M` (interior mutability: the integrators
+/// call `derivative` and then `derivative_partials` at the same point), so it is `Send` but not
+/// `Sync`: give each thread its own clone.
 #[derive(Clone, Debug)]
 pub struct TdcrModel {
     robot: TendonRobot,
@@ -160,6 +165,21 @@ pub struct TdcrModel {
     /// Residual scales of the force and moment rows.
     c_force: Vector3<f64>,
     c_moment: Vector3<f64>,
+    /// The last [`Self::rate`]: its point and result.
+    cache: RefCell<RateCache>,
+}
+
+/// The key and value of the last rate evaluation.
+#[derive(Clone, Debug)]
+struct RateCache {
+    valid: bool,
+    segment: usize,
+    s: f64,
+    state: [f64; 6],
+    rotation: Matrix3<f64>,
+    tau: Vec<f64>,
+    x: Vector6<f64>,
+    lu: LU<f64, U6, U6>,
 }
 
 fn v3(s: &[f64]) -> Vector3<f64> {
@@ -222,6 +242,16 @@ impl TdcrModel {
             active,
             c_force,
             c_moment: k_bt.map(|k| 1.0 / k),
+            cache: RefCell::new(RateCache {
+                valid: false,
+                segment: 0,
+                s: 0.0,
+                state: [0.0; 6],
+                rotation: Matrix3::zeros(),
+                tau: Vec::new(),
+                x: Vector6::zeros(),
+                lu: Matrix6::identity().lu(),
+            }),
             robot,
         }
     }
@@ -401,6 +431,35 @@ impl TdcrModel {
     }
 
     /// `x′` (the state derivative) and `M` at a point.
+    /// [`Self::rate`], reusing the last result at the same point.
+    fn cached_rate(&self, at: &Point<'_>) -> (Vector6<f64>, LU<f64, U6, U6>) {
+        let rotation = at.world_from_body.rotation.matrix();
+        if let Ok(c) = self.cache.try_borrow() {
+            if c.valid
+                && c.segment == at.segment
+                && c.s == at.s
+                && c.state[..] == at.state[..]
+                && c.rotation == *rotation
+                && c.tau[..] == at.actuators[..]
+            {
+                return (c.x, c.lu.clone());
+            }
+        }
+        let (x, lu) = self.rate(at);
+        if let Ok(mut c) = self.cache.try_borrow_mut() {
+            c.valid = true;
+            c.segment = at.segment;
+            c.s = at.s;
+            c.state.copy_from_slice(at.state);
+            c.rotation = *rotation;
+            c.tau.clear();
+            c.tau.extend_from_slice(at.actuators);
+            c.x = x;
+            c.lu = lu.clone();
+        }
+        (x, lu)
+    }
+
     fn rate(&self, at: &Point<'_>) -> (Vector6<f64>, LU<f64, U6, U6>) {
         // One pass over the tendons assembles M and Φ₀ together.
         let y = at.state;
@@ -519,14 +578,14 @@ impl RobotModel for TdcrModel {
     }
 
     fn derivative(&self, at: &Point<'_>, out: &mut [f64]) {
-        let (x, _) = self.rate(at);
+        let (x, _) = self.cached_rate(at);
         out.copy_from_slice(x.as_slice());
     }
 
     fn derivative_partials(&self, at: &Point<'_>, out: &mut Partials) {
         let y = at.state;
         let tau = at.actuators;
-        let (x, lu) = self.rate(at);
+        let (x, lu) = self.cached_rate(at);
         let (v, n) = self.strain_and_force(y);
         let u = v3(&y[3..]);
         let m = self.k_bt.component_mul(&(u - self.u_star));
