@@ -442,7 +442,7 @@ impl TdcrModel {
                 && c.rotation == *rotation
                 && c.tau[..] == at.actuators[..]
             {
-                return (c.x, c.lu.clone());
+                return (c.x, c.lu);
             }
         }
         let (x, lu) = self.rate(at);
@@ -455,7 +455,7 @@ impl TdcrModel {
             c.tau.clear();
             c.tau.extend_from_slice(at.actuators);
             c.x = x;
-            c.lu = lu.clone();
+            c.lu = lu;
         }
         (x, lu)
     }
