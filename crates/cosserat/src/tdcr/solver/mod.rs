@@ -1,0 +1,843 @@
+//! The TDCR solver: warm-started shooting solves over [`JacobianSolver`], cold solves by
+//! tension/load continuation from the straight robot, shapes with disks and tendon paths, and
+//! `J`, `C` by any of the three methods with the stability test.
+//!
+//! # Starting points
+//! Every solve starts from a prediction, evaluated by one plain pass and accepted if it meets
+//! the tolerance (else Newton from it): the statics guess [`TdcrModel::base_guess`] at the last
+//! solution's tip, plus the *defect* the guess had at the last solution (what statics with a
+//! fixed tip missed: the tip's motion under a load, the distributed load's moment), both moved
+//! along the secant of the last two solutions when the new actuation continues their direction.
+//! Without a tip wrench or distributed load the guess is exact (the BVP is an IVP) and a solve
+//! is one plain pass.
+//!
+//! A warm [`TdcrSolver::compute_into`] by derivative propagation evaluates the prediction with
+//! the derivative-propagation pass itself and accepts it when that pass's residual meets the
+//! tolerance: the unloaded robot's solve + J + C + stability test is then one pass.
+//!
+//! # Cold solves
+//! From the straight robot: the statics guess at the target, checked by one plain pass (exact
+//! without loads). Otherwise the path below runs on a coarse solver (Dormand–Prince at a fixed
+//! `L/20`, whose tip error on the benchmark robot is well below a micrometre), and Newton on the
+//! configured integrator finishes from its solution. The path: Newton from the statics guess; if
+//! that fails,
+//! the tensions alone (exact by statics), then the wrench ramped `λ w`, `λ: 0 → 1` (with a
+//! distributed load, tensions and wrench together from the straight robot). The first step
+//! tries `λ = ½`; a failed step is halved, a converged one doubles the next (at most to what is
+//! left), each starting from the prediction above. Below a step of
+//! [`TdcrOptions::min_continuation_step`] the solve fails with the last step's residual
+//! ([`crate::SolveError::DidNotConverge`], `continuation_tried: true`). A warm solve that fails
+//! first runs the same continuation from the last solution to the new target, then the cold path.
+//! Every Newton iteration of every step is counted in [`TdcrSolution::iterations`].
+
+mod displacement;
+mod shape;
+
+pub use displacement::DisplacementSolution;
+use shape::ShapePass;
+
+use super::{RodKind, TdcrError, TdcrModel};
+use crate::jacobian::{
+    FiniteDifference, Integrator, JacobianMethod, JacobianOptions, JacobianResult, JacobianSolver,
+    RobotModel, ShootingJacobian, Stability,
+};
+use crate::solver::newton::NewtonReport;
+use crate::solver::{NewtonOptions, Termination};
+use crate::{ModelError, SolveError, Wrench};
+use nalgebra::{IsometryMatrix3, Vector3};
+
+/// Options of [`TdcrSolver`]; [`TdcrOptions::default`] is the one place the defaults live.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TdcrOptions {
+    /// The integrator (default: Dormand–Prince 5 at a fixed 5 mm step; see the `tdcr_bench`
+    /// example for the work–precision of the others).
+    pub integrator: Integrator,
+    /// Newton options of each shooting solve (default: residual tolerance 1e-10 in the scaled
+    /// units of the residual, strains and 1/m; step cap 2 in those units).
+    pub newton: NewtonOptions,
+    /// Source of `B_u` in the Newton step (default: derivative propagation).
+    pub shooting_jacobian: ShootingJacobian,
+    /// Finite-difference settings of the IVP/BVP finite-difference methods (default central).
+    pub finite_difference: FiniteDifference,
+    /// Arc lengths (besides the tip) at which [`TdcrSolver::compute`] also returns `J^s`,
+    /// `C^s` and `∂p/∂q`; each in `[0, L]`.
+    pub arc_lengths: Vec<f64>,
+    /// Whether every solve also runs the stability test (default true): in the
+    /// derivative-propagation pass of a compute by that method, else one extra pass.
+    pub stability_check: bool,
+    /// Smallest continuation step in λ before a cold solve gives up (default 1/4096).
+    pub min_continuation_step: f64,
+}
+
+impl Default for TdcrOptions {
+    fn default() -> Self {
+        Self {
+            integrator: Integrator::Rk45 { step: 5e-3 },
+            newton: NewtonOptions {
+                residual_tolerance: 1e-10,
+                max_iterations: 30,
+                max_step: 2.0,
+                ..NewtonOptions::default()
+            },
+            shooting_jacobian: ShootingJacobian::Propagation,
+            finite_difference: FiniteDifference::central(),
+            arc_lengths: Vec::new(),
+            stability_check: true,
+            min_continuation_step: 1.0 / 4096.0,
+        }
+    }
+}
+
+impl TdcrOptions {
+    /// A tight reference: adaptive Dormand–Prince 5(4) at tolerances 1e-12 and Newton to 1e-11
+    /// (the integration error of the residual is ~1e-12).
+    pub fn reference() -> Self {
+        Self {
+            integrator: Integrator::AdaptiveDormandPrince {
+                relative_tolerance: 1e-12,
+                absolute_tolerance: 1e-12,
+                max_steps: 20_000,
+            },
+            newton: NewtonOptions {
+                residual_tolerance: 1e-11,
+                ..Self::default().newton
+            },
+            ..Self::default()
+        }
+    }
+
+    fn validate(&self) -> Result<(), ModelError> {
+        let h = self.min_continuation_step;
+        if !(h.is_finite() && h > 0.0 && h <= 1.0) {
+            return Err(ModelError::InvalidOption {
+                name: "min_continuation_step",
+                value: h,
+                requirement: "finite and in (0, 1]",
+            });
+        }
+        Ok(())
+    }
+
+    fn jacobian_options(&self) -> JacobianOptions {
+        JacobianOptions {
+            integrator: self.integrator,
+            newton: self.newton,
+            shooting_jacobian: self.shooting_jacobian,
+            finite_difference: self.finite_difference,
+            arc_lengths: self.arc_lengths.clone(),
+        }
+    }
+}
+
+/// A solved equilibrium.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TdcrSolution {
+    /// The unknowns as `CONVENTIONS.md` lists them: `(v(0), u(0))` (Cosserat) or
+    /// `(n(0) in the body frame, u(0))` (Kirchhoff). (The model's state is `(n, u)` for both:
+    /// [`TdcrSolver::model_unknowns`].)
+    pub unknowns: Vec<f64>,
+    /// The tip frame `g(L)`, world frame.
+    pub world_from_tip: IsometryMatrix3<f64>,
+    /// The last Newton solve's report.
+    pub report: NewtonReport,
+    /// Newton iterations over every continuation step of this solve.
+    pub iterations: usize,
+    /// Continuation steps taken (0 for a warm solve that converged directly).
+    pub continuation_steps: usize,
+    /// Whether the solve started from the straight robot (cold).
+    pub cold: bool,
+    /// The stability test; `None` when [`TdcrOptions::stability_check`] is off.
+    pub stability: Option<Stability>,
+}
+
+impl TdcrSolution {
+    /// An empty solution for [`TdcrSolver::solve_into`] to fill.
+    pub fn empty() -> Self {
+        Self {
+            unknowns: Vec::new(),
+            world_from_tip: IsometryMatrix3::identity(),
+            report: NewtonReport {
+                termination: Termination::MaxIterations,
+                iterations: 0,
+                residual_norm: f64::NAN,
+                residual_evaluations: 0,
+                jacobian_evaluations: 0,
+            },
+            iterations: 0,
+            continuation_steps: 0,
+            cold: false,
+            stability: None,
+        }
+    }
+
+    /// `Some(true)` when the stability test ran and found no conjugate point.
+    pub fn stable(&self) -> Option<bool> {
+        self.stability.map(|s| s.stable)
+    }
+}
+
+/// A solution with its Jacobians and compliance.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TdcrJacobians {
+    /// The solution.
+    pub solution: TdcrSolution,
+    /// `J^s` (6 × m, columns the tendons), `C^s` (6 × 6), `∂p/∂τ` (3 × m), `∂p/∂w` at the tip
+    /// and at [`TdcrOptions::arc_lengths`], with the cost.
+    pub sensitivities: JacobianResult,
+}
+
+impl TdcrJacobians {
+    /// An empty result for [`TdcrSolver::compute_into`].
+    pub fn empty() -> Self {
+        Self {
+            solution: TdcrSolution::empty(),
+            sensitivities: JacobianResult::empty(),
+        }
+    }
+}
+
+/// The robot at one arc length.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TdcrSample {
+    /// Arc length (m).
+    pub s: f64,
+    /// Backbone frame, world frame.
+    pub world_from_body: IsometryMatrix3<f64>,
+    /// Strain `v` (body frame; `e₃` for the Kirchhoff rod).
+    pub strain: Vector3<f64>,
+    /// Curvature `u` (body frame, 1/m).
+    pub curvature: Vector3<f64>,
+    /// Backbone internal force `n`, body frame (N).
+    pub force_in_body: Vector3<f64>,
+    /// World position of each tendon at s, `p + R r_i(s)`; `None` past its end.
+    pub tendon_points: Vec<Option<Vector3<f64>>>,
+}
+
+/// The shape of a solved robot.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TdcrShape {
+    /// At the requested arc lengths, in their order.
+    pub samples: Vec<TdcrSample>,
+    /// At the robot's disks, in order along s.
+    pub disks: Vec<TdcrSample>,
+    /// Each tendon's length from the base to its end, `∫₀^σ ‖p_i′‖ ds` (m).
+    pub tendon_lengths: Vec<f64>,
+}
+
+/// Solves a [`TdcrModel`] for tensions and world-frame tip wrenches, warm-started from the last
+/// solution.
+///
+/// # Example
+/// ```
+/// use cosserat::jacobian::JacobianMethod;
+/// use cosserat::tdcr::{RodKind, TdcrModel, TdcrOptions, TdcrSolver, TendonRobot};
+/// use cosserat::Wrench;
+///
+/// let model = TdcrModel::new(TendonRobot::benchmark(), RodKind::Cosserat);
+/// let mut solver = TdcrSolver::new(&model, TdcrOptions::default())?;
+/// let r = solver.compute(JacobianMethod::DerivativePropagation, &[0.0, 0.0, 0.0, 3.0, 1.0, 0.0], &Wrench::zero())?;
+/// assert_eq!(r.sensitivities.tip.jacobian.shape(), (6, 6));
+/// assert_eq!(r.solution.stable(), Some(true));
+/// # Ok::<(), cosserat::tdcr::TdcrError>(())
+/// ```
+#[derive(Debug)]
+pub struct TdcrSolver<'m> {
+    model: &'m TdcrModel,
+    options: TdcrOptions,
+    js: JacobianSolver<'m, TdcrModel>,
+    /// The cold path's solver: Dormand–Prince at a fixed L/20 (its solution seeds `js`).
+    coarse: JacobianSolver<'m, TdcrModel>,
+    /// The last solution (or the straight robot when cold): the next solve's start.
+    anchor: Anchor,
+    /// Natural scales of the actuators and the wrench (the metric of the path secant).
+    scales: (Vec<f64>, [f64; 6]),
+    /// The tip of the last plain pass, when it was at the current unknowns.
+    pass_tip: Option<IsometryMatrix3<f64>>,
+    pass: ShapePass,
+}
+
+/// A solved point that predicts the next: actuation, wrench, unknowns, tip and the defect of
+/// the statics guess there.
+#[derive(Clone, Debug)]
+struct Anchor {
+    q: Vec<f64>,
+    w: Wrench,
+    y: [f64; 6],
+    tip: Vector3<f64>,
+    defect: [f64; 6],
+    warm: bool,
+    /// The anchor before (for the secant of the defect along a path), if any.
+    prev_q: Vec<f64>,
+    prev_w: Wrench,
+    prev_defect: [f64; 6],
+    prev_tip: Vector3<f64>,
+    has_prev: bool,
+}
+
+impl<'m> TdcrSolver<'m> {
+    /// A solver for `model` with validated `options`, cold (straight robot).
+    pub fn new(model: &'m TdcrModel, options: TdcrOptions) -> Result<Self, TdcrError> {
+        options.validate()?;
+        let mut js = JacobianSolver::new(model, options.jacobian_options())?;
+        let coarse = JacobianSolver::new(
+            model,
+            JacobianOptions {
+                integrator: Integrator::Rk45 {
+                    step: model.robot().length() / 20.0,
+                },
+                arc_lengths: Vec::new(),
+                ..options.jacobian_options()
+            },
+        )?;
+        js.set_stability_test(options.stability_check);
+        let m = model.robot().tendon_count();
+        let mut s = Self {
+            model,
+            options,
+            js,
+            coarse,
+            anchor: Anchor {
+                q: vec![0.0; m],
+                w: Wrench::zero(),
+                y: [0.0; 6],
+                tip: Vector3::zeros(),
+                defect: [0.0; 6],
+                warm: false,
+                prev_q: vec![0.0; m],
+                prev_w: Wrench::zero(),
+                prev_defect: [0.0; 6],
+                prev_tip: Vector3::zeros(),
+                has_prev: false,
+            },
+            scales: {
+                let mut q = vec![1.0; m];
+                model.actuator_scales(&mut q);
+                (q, model.wrench_scales())
+            },
+            pass_tip: None,
+            pass: ShapePass::new(m),
+        };
+        s.reset();
+        Ok(s)
+    }
+
+    /// The model.
+    pub fn model(&self) -> &'m TdcrModel {
+        self.model
+    }
+
+    /// The options.
+    pub fn options(&self) -> &TdcrOptions {
+        &self.options
+    }
+
+    /// The current unknowns (the last solution; the next solve starts from them).
+    /// The current unknowns in the layout of `CONVENTIONS.md` ([`TdcrSolution::unknowns`]).
+    pub fn unknowns(&self) -> Vec<f64> {
+        let mut out = Vec::with_capacity(6);
+        self.to_conventional(self.js.unknowns(), &mut out);
+        out
+    }
+
+    /// The current state `(n(0), u(0))` of the model (the shooting unknowns internally, `n` in
+    /// the body frame for both rod theories).
+    pub fn model_unknowns(&self) -> &[f64] {
+        self.js.unknowns()
+    }
+
+    /// Overwrites the current unknowns (a saved solution's [`TdcrSolution::unknowns`], in that
+    /// layout) for the actuation and wrench they solve, and makes the next solve warm from them.
+    pub fn set_unknowns(
+        &mut self,
+        unknowns: &[f64],
+        tensions: &[f64],
+        wrench: &Wrench,
+    ) -> Result<(), TdcrError> {
+        self.model.robot().check_tensions(tensions)?;
+        wrench.validate()?;
+        if unknowns.len() != 6 || unknowns.iter().any(|x| !x.is_finite()) {
+            return Err(ModelError::InvalidParameter {
+                name: "unknowns",
+                value: unknowns.len() as f64,
+                requirement: "6 finite numbers",
+            }
+            .into());
+        }
+        let mut y = [0.0; 6];
+        y.copy_from_slice(unknowns);
+        if self.model.kind() == RodKind::Cosserat {
+            let (k_se, _) = self.model.stiffness();
+            for d in 0..3 {
+                let e = if d == 2 { 1.0 } else { 0.0 };
+                y[d] = k_se[d] * (unknowns[d] - e);
+            }
+        }
+        self.js.set_unknowns(&y)?;
+        self.pass_tip = None;
+        self.set_anchor(tensions, wrench)?;
+        Ok(())
+    }
+
+    /// Forgets the warm state: the unknowns go back to the straight robot and the next solve is
+    /// cold.
+    pub fn reset(&mut self) {
+        let straight = self.straight();
+        // Six entries: cannot fail.
+        let _ = self.js.set_unknowns(&straight);
+        let g0 = self.model.robot().backbone().world_from_base();
+        let a = &mut self.anchor;
+        a.q.fill(0.0);
+        a.w = Wrench::zero();
+        a.y = straight;
+        a.tip = g0.translation.vector + g0.rotation * Vector3::z() * self.model.robot().length();
+        a.defect = [0.0; 6];
+        a.warm = false;
+        a.has_prev = false;
+        self.pass_tip = None;
+    }
+
+    fn straight(&self) -> [f64; 6] {
+        [0.0; 6]
+    }
+
+    /// The model's state `(n, u)` as the unknowns of `CONVENTIONS.md`: `(v, u)` for the
+    /// Cosserat rod (`v = e₃ + K_se⁻¹ n`), `(n, u)` for the Kirchhoff rod.
+    fn to_conventional(&self, y: &[f64], out: &mut Vec<f64>) {
+        out.clear();
+        out.extend_from_slice(y);
+        if self.model.kind() == RodKind::Cosserat {
+            let (v, _) = self.model.strain_and_force(y);
+            out[..3].copy_from_slice(v.as_slice());
+        }
+    }
+
+    /// Solves for `tensions` (N, one per tendon, ≥ 0) and tip wrench `w`: warm from the last
+    /// solution, else (or if that fails) by continuation (module docs).
+    pub fn solve(&mut self, tensions: &[f64], w: &Wrench) -> Result<TdcrSolution, TdcrError> {
+        let mut out = TdcrSolution::empty();
+        self.solve_into(tensions, w, &mut out)?;
+        Ok(out)
+    }
+
+    /// A cold solve: [`Self::reset`], then [`Self::solve`].
+    pub fn solve_from_straight(
+        &mut self,
+        tensions: &[f64],
+        w: &Wrench,
+    ) -> Result<TdcrSolution, TdcrError> {
+        self.reset();
+        self.solve(tensions, w)
+    }
+
+    /// [`Self::solve`] into an existing solution: a warm solve that converges directly
+    /// allocates nothing.
+    pub fn solve_into(
+        &mut self,
+        tensions: &[f64],
+        w: &Wrench,
+        out: &mut TdcrSolution,
+    ) -> Result<(), TdcrError> {
+        self.solve_only(tensions, w, out)?;
+        out.stability = if self.options.stability_check {
+            Some(self.js.stability_at_solution(tensions, w)?)
+        } else {
+            None
+        };
+        Ok(())
+    }
+
+    fn solve_only(
+        &mut self,
+        tensions: &[f64],
+        w: &Wrench,
+        out: &mut TdcrSolution,
+    ) -> Result<(), TdcrError> {
+        self.model.robot().check_tensions(tensions)?;
+        w.validate()?;
+        out.iterations = 0;
+        out.continuation_steps = 0;
+        out.cold = !self.anchor.warm;
+        if self.anchor.warm {
+            let guess = self.predict(tensions, w);
+            match self.attempt(&guess, tensions, w, out) {
+                Ok(r) => return self.finish(tensions, w, r, out),
+                Err(TdcrError::Solve(SolveError::DidNotConverge { .. })) => {}
+                Err(e) => return Err(e),
+            }
+            // Continuation from the last solution.
+            if let Ok(r) = self.continuation(tensions, w, out) {
+                return self.finish(tensions, w, r, out);
+            }
+            out.cold = true;
+        }
+        self.reset();
+        // The statics guess at the target, checked by one plain pass (exact without loads).
+        let guess = self.predict(tensions, w);
+        if let Some(r) = self.check(&guess, tensions, w)? {
+            return self.finish(tensions, w, r, out);
+        }
+        // The cold path on the coarse solver, then Newton on the fine one from its solution.
+        let fine = self.options.integrator;
+        self.options.integrator = self.coarse.options().integrator;
+        std::mem::swap(&mut self.js, &mut self.coarse);
+        let path = self.cold_path(tensions, w, out);
+        std::mem::swap(&mut self.js, &mut self.coarse);
+        self.options.integrator = fine;
+        path?;
+        let mut y = [0.0; 6];
+        y.copy_from_slice(self.coarse.unknowns());
+        let r = self.attempt(&y, tensions, w, out)?;
+        self.finish(tensions, w, r, out)
+    }
+
+    /// The cold path from the straight robot (module docs), on the current `js`.
+    fn cold_path(
+        &mut self,
+        tensions: &[f64],
+        w: &Wrench,
+        out: &mut TdcrSolution,
+    ) -> Result<NewtonReport, TdcrError> {
+        let guess = self.predict(tensions, w);
+        match self.attempt(&guess, tensions, w, out) {
+            Ok(r) => return Ok(r),
+            Err(TdcrError::Solve(SolveError::DidNotConverge { .. })) => {}
+            Err(e) => return Err(e),
+        }
+        // The tensions alone first (exact by statics without a wrench or distributed load),
+        // then the wrench.
+        let zero = Wrench::zero();
+        if *w != zero {
+            let guess = self.predict(tensions, &zero);
+            if self.attempt(&guess, tensions, &zero, out).is_ok() {
+                self.set_anchor(tensions, &zero)?;
+            } else {
+                self.reset();
+            }
+        }
+        self.continuation(tensions, w, out)
+    }
+
+    /// The starting guess for `(q, w)` from the anchor: the statics guess
+    /// ([`TdcrModel::base_guess`]) with the anchor's tip, corrected by the anchor's defect
+    /// (what the guess missed there: the distributed load's moment, the tip's motion).
+    fn predict(&self, q: &[f64], w: &Wrench) -> [f64; 6] {
+        let a = &self.anchor;
+        let mut defect = a.defect;
+        let mut tip = a.tip;
+        if a.has_prev {
+            // Along a path the defect changes smoothly: its secant, projected on the step.
+            let (qs, ws) = &self.scales;
+            let (wn, wa, wp) = (
+                w.to_force_first(),
+                a.w.to_force_first(),
+                a.prev_w.to_force_first(),
+            );
+            let (mut dot, mut nn, mut ll) = (0.0, 0.0, 0.0);
+            let mut acc = |new: f64, last: f64| {
+                dot += new * last;
+                nn += new * new;
+                ll += last * last;
+            };
+            for i in 0..q.len() {
+                acc((q[i] - a.q[i]) / qs[i], (a.q[i] - a.prev_q[i]) / qs[i]);
+            }
+            for i in 0..6 {
+                acc((wn[i] - wa[i]) / ws[i], (wa[i] - wp[i]) / ws[i]);
+            }
+            if ll > 0.0 && dot > 0.9 * (nn * ll).sqrt() {
+                let alpha = (dot / ll).min(2.0);
+                for (d, p) in defect.iter_mut().zip(&a.prev_defect) {
+                    *d += alpha * (*d - p);
+                }
+                tip += (a.tip - a.prev_tip) * alpha;
+            }
+        }
+        match self.model.base_guess(q, w, &tip) {
+            Some(g) => std::array::from_fn(|i| g[i] + defect[i]),
+            None => a.y,
+        }
+    }
+
+    /// One plain pass at `guess` (made the current unknowns): a report if it meets the
+    /// tolerance.
+    fn check(
+        &mut self,
+        guess: &[f64; 6],
+        q: &[f64],
+        w: &Wrench,
+    ) -> Result<Option<NewtonReport>, TdcrError> {
+        self.js.set_unknowns(guess)?;
+        self.pass_tip = None;
+        let tip = self
+            .pass
+            .run(self.model, &self.options.integrator, guess, q, w, &[], None);
+        let Ok(tip) = tip else { return Ok(None) };
+        let norm = self.pass.residual.iter().map(|x| x * x).sum::<f64>().sqrt();
+        if norm <= self.options.newton.residual_tolerance {
+            self.pass_tip = Some(tip);
+            return Ok(Some(NewtonReport {
+                termination: Termination::ResidualTolerance,
+                iterations: 0,
+                residual_norm: norm,
+                residual_evaluations: 1,
+                jacobian_evaluations: 0,
+            }));
+        }
+        Ok(None)
+    }
+
+    /// [`Self::check`], else Newton from `guess`.
+    fn attempt(
+        &mut self,
+        guess: &[f64; 6],
+        q: &[f64],
+        w: &Wrench,
+        out: &mut TdcrSolution,
+    ) -> Result<NewtonReport, TdcrError> {
+        if let Some(r) = self.check(guess, q, w)? {
+            return Ok(r);
+        }
+        self.pass_tip = None;
+        let newton = self.options.newton;
+        let r = self.js.solve_once(q, w, &newton);
+        match &r {
+            Ok(r) => out.iterations += r.iterations,
+            Err(SolveError::DidNotConverge { iterations, .. }) => out.iterations += iterations,
+            Err(_) => {}
+        }
+        Ok(r?)
+    }
+
+    /// The continuation from the anchor to `(q1, w1)` (module docs); the anchor follows each
+    /// converged step.
+    fn continuation(
+        &mut self,
+        q1: &[f64],
+        w1: &Wrench,
+        out: &mut TdcrSolution,
+    ) -> Result<NewtonReport, TdcrError> {
+        let min = self.options.min_continuation_step;
+        let q0 = self.anchor.q.clone();
+        let w0 = self.anchor.w;
+        let (mut lam, mut step) = (0.0f64, 0.5f64);
+        let mut qt = vec![0.0; q1.len()];
+        loop {
+            let target = (lam + step).min(1.0);
+            for (q, (a, b)) in qt.iter_mut().zip(q0.iter().zip(q1)) {
+                *q = a + target * (b - a);
+            }
+            let wt = Wrench::new(
+                w0.force + (w1.force - w0.force) * target,
+                w0.moment + (w1.moment - w0.moment) * target,
+            );
+            out.continuation_steps += 1;
+            let guess = self.predict(&qt, &wt);
+            match self.attempt(&guess, &qt, &wt, out) {
+                Ok(r) => {
+                    if target >= 1.0 {
+                        return Ok(r);
+                    }
+                    self.set_anchor(&qt, &wt)?;
+                    lam = target;
+                    step = (2.0 * step).min(1.0 - lam);
+                }
+                Err(TdcrError::Solve(SolveError::DidNotConverge {
+                    reason,
+                    residual_norm,
+                    last_iterate,
+                    ..
+                })) => {
+                    step *= 0.5;
+                    if step < min {
+                        let y = self.anchor.y;
+                        self.js.set_unknowns(&y)?;
+                        return Err(TdcrError::Solve(SolveError::DidNotConverge {
+                            reason,
+                            iterations: out.iterations,
+                            residual_norm,
+                            last_iterate,
+                            continuation_tried: true,
+                        }));
+                    }
+                }
+                Err(e) => return Err(e),
+            }
+        }
+    }
+
+    /// Makes the current unknowns (a solution for `(q, w)`) the anchor: its tip by one plain
+    /// pass (unless the last pass was at them) and its defect.
+    fn set_anchor(&mut self, q: &[f64], w: &Wrench) -> Result<IsometryMatrix3<f64>, TdcrError> {
+        let mut y = [0.0; 6];
+        y.copy_from_slice(self.js.unknowns());
+        let tip = match self.pass_tip.take() {
+            Some(t) => t,
+            None => self
+                .pass
+                .run(self.model, &self.options.integrator, &y, q, w, &[], None)?,
+        };
+        let a = &mut self.anchor;
+        if a.warm {
+            std::mem::swap(&mut a.prev_q, &mut a.q);
+            a.prev_w = a.w;
+            a.prev_defect = a.defect;
+            a.prev_tip = a.tip;
+            a.has_prev = true;
+        }
+        a.q.clear();
+        a.q.extend_from_slice(q);
+        a.w = *w;
+        a.y = y;
+        a.tip = tip.translation.vector;
+        a.defect = match self.model.base_guess(q, w, &a.tip) {
+            Some(g) => std::array::from_fn(|i| y[i] - g[i]),
+            None => [0.0; 6],
+        };
+        a.warm = true;
+        Ok(tip)
+    }
+
+    fn finish(
+        &mut self,
+        tensions: &[f64],
+        w: &Wrench,
+        report: NewtonReport,
+        out: &mut TdcrSolution,
+    ) -> Result<(), TdcrError> {
+        out.world_from_tip = self.set_anchor(tensions, w)?;
+        out.report = report;
+        let mut u = std::mem::take(&mut out.unknowns);
+        self.to_conventional(self.js.unknowns(), &mut u);
+        out.unknowns = u;
+        Ok(())
+    }
+
+    /// Solves, then `J^s`, `C^s` and the point Jacobians by `method` at the tip and at
+    /// [`TdcrOptions::arc_lengths`], with the stability test.
+    pub fn compute(
+        &mut self,
+        method: JacobianMethod,
+        tensions: &[f64],
+        w: &Wrench,
+    ) -> Result<TdcrJacobians, TdcrError> {
+        let mut out = TdcrJacobians::empty();
+        self.compute_into(method, tensions, w, &mut out)?;
+        Ok(out)
+    }
+
+    /// [`Self::compute`] into an existing result: a warm compute by derivative propagation
+    /// allocates nothing.
+    pub fn compute_into(
+        &mut self,
+        method: JacobianMethod,
+        tensions: &[f64],
+        w: &Wrench,
+        out: &mut TdcrJacobians,
+    ) -> Result<(), TdcrError> {
+        if method == JacobianMethod::DerivativePropagation
+            && self.anchor.warm
+            && self.predicted_compute(tensions, w, out)?
+        {
+            return Ok(());
+        }
+        self.solve_only(tensions, w, &mut out.solution)?;
+        self.js
+            .jacobian_at_solution_into(method, tensions, w, &mut out.sensitivities)?;
+        out.solution.world_from_tip = out.sensitivities.tip.world_from_body;
+        out.solution.stability = match (self.options.stability_check, method) {
+            (false, _) => None,
+            (true, JacobianMethod::DerivativePropagation) => out.sensitivities.stability,
+            (true, _) => Some(self.js.stability_at_solution(tensions, w)?),
+        };
+        Ok(())
+    }
+
+    /// A warm compute by derivative propagation evaluated at the prediction: when the pass's
+    /// own residual meets the tolerance (always, without loads: the IVP case), the solve and
+    /// J + C cost that one pass. Returns whether it was accepted.
+    fn predicted_compute(
+        &mut self,
+        tensions: &[f64],
+        w: &Wrench,
+        out: &mut TdcrJacobians,
+    ) -> Result<bool, TdcrError> {
+        self.model.robot().check_tensions(tensions)?;
+        w.validate()?;
+        let guess = self.predict(tensions, w);
+        self.js.set_unknowns(&guess)?;
+        let dp = JacobianMethod::DerivativePropagation;
+        if self
+            .js
+            .jacobian_at_solution_into(dp, tensions, w, &mut out.sensitivities)
+            .is_err()
+        {
+            return Ok(false);
+        }
+        let norm = self
+            .js
+            .propagated_residual()
+            .iter()
+            .map(|x| x * x)
+            .sum::<f64>()
+            .sqrt();
+        if norm.is_nan() || norm > self.options.newton.residual_tolerance {
+            return Ok(false);
+        }
+        let sol = &mut out.solution;
+        sol.iterations = 0;
+        sol.continuation_steps = 0;
+        sol.cold = false;
+        self.pass_tip = Some(out.sensitivities.tip.world_from_body);
+        let report = NewtonReport {
+            termination: Termination::ResidualTolerance,
+            iterations: 0,
+            residual_norm: norm,
+            residual_evaluations: 1,
+            jacobian_evaluations: 1,
+        };
+        self.finish(tensions, w, report, sol)?;
+        sol.stability = if self.options.stability_check {
+            out.sensitivities.stability
+        } else {
+            None
+        };
+        Ok(true)
+    }
+
+    /// The shape of the current solution (call after a solve with the same `tensions`, `w`):
+    /// frames, strains, forces and tendon points at `arc_lengths` and at the disks, and the
+    /// tendon lengths. One plain pass.
+    pub fn shape(
+        &mut self,
+        tensions: &[f64],
+        w: &Wrench,
+        arc_lengths: &[f64],
+    ) -> Result<TdcrShape, TdcrError> {
+        self.model.robot().check_tensions(tensions)?;
+        let l = self.model.robot().length();
+        let mut all: Vec<f64> = arc_lengths.to_vec();
+        for &s in &all {
+            if !(s.is_finite() && s >= 0.0 && s <= l) {
+                return Err(ModelError::ArcLengthOutOfRange { s, length: l }.into());
+            }
+        }
+        let nreq = all.len();
+        all.extend_from_slice(self.model.robot().disks());
+        let mut samples = Vec::new();
+        self.pass.run(
+            self.model,
+            &self.options.integrator,
+            self.js.unknowns(),
+            tensions,
+            w,
+            &all,
+            Some(&mut samples),
+        )?;
+        let disks = samples.split_off(nreq);
+        Ok(TdcrShape {
+            samples,
+            disks,
+            tendon_lengths: self.pass.lengths().to_vec(),
+        })
+    }
+}
