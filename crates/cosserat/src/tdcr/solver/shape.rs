@@ -2,7 +2,7 @@
 //! tendon lengths.
 
 use super::TdcrSample;
-use crate::jacobian::integrate::{IntegratorWorkspace, LieSystem};
+use crate::integrate::{IntegratorWorkspace, LieSystem};
 use crate::jacobian::{Integrator, Point, RobotModel};
 use crate::tdcr::{TdcrError, TdcrModel};
 use crate::{SolveError, Termination, Wrench};
