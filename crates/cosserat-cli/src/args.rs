@@ -27,6 +27,9 @@ pub enum Command {
     /// Concentric-tube robots: solve configurations, batches, resolved-rate servoing.
     #[command(subcommand)]
     Ctr(CtrCommand),
+    /// Tendon-driven robots: solve tensions or tendon displacements, batches, figures.
+    #[command(subcommand)]
+    Tdcr(TdcrCommand),
     /// Regenerate a paper's tables and figures (`collocation`, `jacobians`).
     Reproduce(ReproduceArgs),
 }
@@ -461,4 +464,119 @@ pub struct BenchRodArgs {
     /// Repetitions of the whole set per solver (the median rate is reported).
     #[arg(long, default_value_t = 5)]
     pub repeats: usize,
+}
+
+/// `cosserat tdcr …`
+#[derive(Debug, Subcommand)]
+pub enum TdcrCommand {
+    /// Solve one actuation (tensions or tendon displacements) under a tip load: shape, disks,
+    /// tendons, tip pose, J (columns the tendons), C and the stability test.
+    Solve(TdcrSolveArgs),
+    /// Solve a sequence of actuations (JSON lines), each warm-started from the previous one.
+    Batch(TdcrBatchArgs),
+    /// Draw the backbone, the disks and the tendons (SVG, three projections).
+    Figure(TdcrFigureArgs),
+}
+
+/// The TDCR solver (shooting on the general model form).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum TdcrMethodArg {
+    /// Shooting on the base state, Newton with B_u by derivative propagation.
+    Shooting,
+}
+
+/// Solver settings of the TDCR commands (defaults: `TdcrOptions::default()`).
+#[derive(Clone, Debug, Args)]
+pub struct TdcrSolverArgs {
+    /// Solver.
+    #[arg(long, value_enum, default_value_t = TdcrMethodArg::Shooting)]
+    pub method: TdcrMethodArg,
+    /// Jacobian (columns the tendons) and compliance method.
+    #[arg(long, value_enum, default_value_t = JacobianArg::Dp)]
+    pub jacobian: JacobianArg,
+    /// Integrator [default: rk45].
+    #[arg(long, value_enum)]
+    pub integrator: Option<CtrIntegratorArg>,
+    /// Fixed-step integrators: maximum step length (m); each interval between segment ends,
+    /// tendon ends and routing kinks is split into equal steps no longer than this
+    /// [default: 0.005].
+    #[arg(long, conflicts_with = "tolerance")]
+    pub step: Option<f64>,
+    /// dp45: the local error tolerance per step (relative and absolute) [default: 1e-10].
+    #[arg(long)]
+    pub tolerance: Option<f64>,
+    /// Newton iterations per solve [default: 30].
+    #[arg(long)]
+    pub max_iterations: Option<usize>,
+    /// Newton's residual tolerance (strains and 1/m) [default: 1e-10].
+    #[arg(long)]
+    pub newton_tolerance: Option<f64>,
+    /// The elastic-stability test (conjugate points along s): `stable`, `stability_margin`.
+    #[arg(long, value_enum, default_value_t = StabilityArg::On)]
+    pub stability: StabilityArg,
+}
+
+/// The actuation: tensions or tendon displacements, one value per tendon.
+#[derive(Clone, Debug, Args)]
+#[group(required = true, multiple = false)]
+pub struct ActuationArgs {
+    /// Tendon tensions τ₁,…,τ_m (N, ≥ 0).
+    #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
+    pub tensions: Option<Vec<f64>>,
+    /// Tendon displacements (m, pulled in at the base; negative releases), with slack: a
+    /// tendon that would have to push goes slack (τ = 0).
+    #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
+    pub displacements: Option<Vec<f64>>,
+}
+
+/// `cosserat tdcr solve`
+#[derive(Debug, Args)]
+pub struct TdcrSolveArgs {
+    /// Robot file (TOML; `[[segment]]` and `[[tendon]]` tables, see the README).
+    pub robot: PathBuf,
+    /// The actuation.
+    #[command(flatten)]
+    pub actuation: ActuationArgs,
+    /// The tip load.
+    #[command(flatten)]
+    pub load: LoadArgs,
+    /// Solver settings.
+    #[command(flatten)]
+    pub solver: TdcrSolverArgs,
+    /// Also report the robot (and J, C) at these arc lengths (m, comma-separated).
+    #[arg(long, value_delimiter = ',', num_args = 1..)]
+    pub at: Option<Vec<f64>>,
+    /// Output format.
+    #[arg(long, value_enum, default_value_t = Format::Json)]
+    pub format: Format,
+}
+
+/// `cosserat tdcr batch`
+#[derive(Debug, Args)]
+pub struct TdcrBatchArgs {
+    /// Robot file (TOML).
+    pub robot: PathBuf,
+    /// Case lines: `{"tensions": [...]}` or `{"displacements": [...]}`, optional `"force"`,
+    /// `"moment"` (world frame) and `"reset": true` (the next solve is cold).
+    #[arg(long)]
+    pub cases: PathBuf,
+    /// Solver settings.
+    #[command(flatten)]
+    pub solver: TdcrSolverArgs,
+}
+
+/// `cosserat tdcr figure`
+#[derive(Debug, Args)]
+pub struct TdcrFigureArgs {
+    /// Robot file (TOML).
+    pub robot: PathBuf,
+    /// The actuation.
+    #[command(flatten)]
+    pub actuation: ActuationArgs,
+    /// The tip load.
+    #[command(flatten)]
+    pub load: LoadArgs,
+    /// Output directory for `tdcr-<robot>.svg` (created if missing).
+    #[arg(long, default_value = ".")]
+    pub out: PathBuf,
 }

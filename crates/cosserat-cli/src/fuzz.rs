@@ -2,9 +2,9 @@
 //! and argument lists, run through the same code as the binary, must end in a result or an
 //! error — never a panic, never a hang (each case runs under a time bound).
 //!
-//! Cases per suite (12,600 mutated inputs in all): scenario files 3,000, robot files 1,600,
-//! rod batch lines 4,000 (40 batches of 100), CTR batch lines 1,200 (40 batches of 30),
-//! argument lists 2,800 (the counts are fixed: `PROPTEST_CASES` does not change them).
+//! Cases per suite (13,600 mutated inputs in all): scenario files 3,000, CTR robot files 1,600,
+//! TDCR robot files 1,000, rod batch lines 4,000 (40 batches of 100), CTR batch lines 1,200
+//! (40 batches of 30), argument lists 2,800 (the counts are fixed: `PROPTEST_CASES` does not change them).
 
 use crate::args::{Cli, Command, CtrCommand, RodCommand};
 use crate::commands;
@@ -19,6 +19,7 @@ use std::time::Duration;
 
 const SCENARIO: &str = commands::bench::NITINOL_ROD;
 const ROBOT: &str = commands::bench::CTR_TABLE1;
+const TDCR: &str = include_str!("../../../scenarios/tdcr-two-segment.toml");
 const ROD_LINE: &str = r#"{"force": [0.0, 1.5, 0.2], "moment": [0.0, 0.0, 0.01], "reset": false}"#;
 const CTR_LINE: &str = r#"{"q": [0.3, -0.2, 0.1, -0.25, -0.15, -0.05], "force": [0.0, 0.0, -0.2], "moment": [0.0, 0.0, 0.0]}"#;
 
@@ -269,6 +270,28 @@ fn mutated_robot_files_give_a_result_or_an_error() {
         .unwrap();
 }
 
+#[test]
+fn mutated_tdcr_files_give_a_result_or_an_error() {
+    runner(1_000)
+        .run(&prop::collection::vec(edit(), 1..5), |edits| {
+            let text = apply(TDCR, &edits, true);
+            let what = format!("tdcr robot\n{text}");
+            bounded(what, move || {
+                if let Ok(r) = crate::robot::TdcrScenario::parse(&text, "fuzz") {
+                    let model = cosserat::tdcr::TdcrModel::new(r.robot.clone(), r.kind);
+                    if let Ok(mut solver) =
+                        cosserat::tdcr::TdcrSolver::new(&model, Default::default())
+                    {
+                        let m = r.robot.tendon_count();
+                        let tensions: Vec<f64> = (0..m).map(|i| (i % 3) as f64).collect();
+                        let _ = solver.solve(&tensions, &cosserat::Wrench::zero());
+                    }
+                }
+            })
+        })
+        .unwrap();
+}
+
 /// `count` mutated lines of `line`, one per output line expected.
 fn mutated_lines(line: &str, count: usize) -> impl Strategy<Value = Vec<String>> {
     let line = line.to_string();
@@ -393,6 +416,8 @@ const FLAGS: &[&str] = &[
     "--wrench",
     "--q",
     "--unknowns",
+    "--tensions",
+    "--displacements",
 ];
 const VALUES: &[&str] = &[
     "collocation",
@@ -474,6 +499,13 @@ fn random_argument_lists_give_a_result_or_an_error() {
             format!("{root}/ctr-table1.toml"),
         ],
         vec![
+            "tdcr".into(),
+            "solve".into(),
+            format!("{root}/tdcr-two-segment.toml"),
+            "--tensions".into(),
+            "0,0,0,3,1,0".into(),
+        ],
+        vec![
             "ctr".into(),
             "solve".into(),
             format!("{root}/ctr-table1.toml"),
@@ -497,6 +529,9 @@ fn random_argument_lists_give_a_result_or_an_error() {
                 let _ = match cli.command {
                     Command::Rod(RodCommand::Solve(a)) => commands::solve::run(&a).map(|_| ()),
                     Command::Ctr(CtrCommand::Solve(a)) => commands::ctr::solve(&a).map(|_| ()),
+                    Command::Tdcr(crate::args::TdcrCommand::Solve(a)) => {
+                        commands::tdcr::solve(&a).map(|_| ())
+                    }
                     _ => Ok(()),
                 };
             })

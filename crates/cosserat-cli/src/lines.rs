@@ -51,14 +51,17 @@ impl ErrorJson {
 
     /// A failed solve (or sensitivity computation) with the statistics the error carries.
     pub fn solve(kind: ErrorKind, line: usize, error: &anyhow::Error, solve_seconds: f64) -> Self {
-        let (iterations, residual_norm) = match error.downcast_ref::<SolveError>().or_else(|| {
-            error
-                .downcast_ref::<cosserat::ctr::CtrError>()
-                .and_then(|e| match e {
-                    cosserat::ctr::CtrError::Solve(s) => Some(s),
-                    _ => None,
-                })
-        }) {
+        let solve_error = error
+            .downcast_ref::<SolveError>()
+            .or_else(|| match error.downcast_ref::<cosserat::ctr::CtrError>() {
+                Some(cosserat::ctr::CtrError::Solve(s)) => Some(s),
+                _ => None,
+            })
+            .or_else(|| match error.downcast_ref::<cosserat::tdcr::TdcrError>() {
+                Some(cosserat::tdcr::TdcrError::Solve(s)) => Some(s),
+                _ => None,
+            });
+        let (iterations, residual_norm) = match solve_error {
             Some(SolveError::DidNotConverge {
                 iterations,
                 residual_norm,

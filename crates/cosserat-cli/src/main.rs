@@ -20,7 +20,7 @@ use cosserat_files as scenario;
 mod solvers;
 mod sweep;
 
-use args::{BenchCommand, Cli, Command, CtrCommand, RodCommand};
+use args::{BenchCommand, Cli, Command, CtrCommand, RodCommand, TdcrCommand};
 use clap::Parser;
 use std::io::Write;
 use std::process::ExitCode;
@@ -77,6 +77,25 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
             let (summary, settings) = commands::ctr::batch(&a, &mut out)?;
             drop(out);
             return Ok(finish_batch("ctr batch", "snapped", &summary, &settings));
+        }
+        Command::Tdcr(TdcrCommand::Solve(a)) => {
+            let text = commands::tdcr::solve(&a)?;
+            stdout.lock().write_all(text.as_bytes())?;
+        }
+        Command::Tdcr(TdcrCommand::Batch(a)) => {
+            let mut out = std::io::BufWriter::new(stdout.lock());
+            let (summary, settings) = commands::tdcr::batch(&a, &mut out)?;
+            drop(out);
+            return Ok(finish_batch(
+                "tdcr batch",
+                "by continuation",
+                &summary,
+                &settings,
+            ));
+        }
+        Command::Tdcr(TdcrCommand::Figure(a)) => {
+            let text = commands::tdcr::figure(&a)?;
+            stdout.lock().write_all(text.as_bytes())?;
         }
         Command::Ctr(CtrCommand::Servo(a)) => {
             let text = commands::ctr::servo(&a)?;

@@ -24,11 +24,13 @@
 
 mod robot;
 mod scenario;
+mod tdcr;
 
 pub use robot::RobotScenario;
 pub use scenario::{
     BaseSpec, GravitySpec, MaterialSpec, RodSpec, Scenario, ScenarioFile, SectionSpec, WrenchSpec,
 };
+pub use tdcr::TdcrScenario;
 
 use cosserat::ModelError;
 use cosserat::ctr::CtrError;
@@ -80,6 +82,9 @@ pub enum FileError {
     /// A tube value out of range.
     #[error(transparent)]
     Ctr(#[from] CtrError),
+    /// A tendon-driven robot's value out of range.
+    #[error(transparent)]
+    Tdcr(#[from] cosserat::tdcr::TdcrError),
 }
 
 impl FileError {

@@ -6,3 +6,4 @@ pub mod bench_cold;
 pub mod ctr;
 pub mod demo;
 pub mod solve;
+pub mod tdcr;

@@ -1,4 +1,5 @@
 //! Helpers shared by the end-to-end tests of the `cosserat` binary.
+#![allow(dead_code)] // each test binary uses some of these helpers
 
 use serde_json::Value;
 use std::path::PathBuf;

@@ -1,0 +1,644 @@
+//! `cosserat tdcr solve | batch | figure`: tendon-driven robots under tensions or tendon
+//! displacements and a tip load — shape, disks, tendon paths and lengths, tip pose, the
+//! actuation Jacobian (columns the tendons), compliance and the stability test, with the CTR's
+//! vocabulary, output and error conventions.
+
+use crate::args::{
+    ActuationArgs, CtrIntegratorArg, Format, JacobianArg, LoadArgs, TdcrBatchArgs, TdcrFigureArgs,
+    TdcrSolveArgs, TdcrSolverArgs,
+};
+use crate::commands::ctr::load_of;
+use crate::lines::{BatchSummary, ErrorJson, ErrorKind, ErrorLine};
+use crate::output::{StabilityJson, arr, rows, tip_parts};
+use crate::robot::TdcrScenario;
+use anyhow::{Context, Result, bail};
+use cosserat::Wrench;
+use cosserat::jacobian::{Integrator, JacobianMethod, PointSensitivity};
+use cosserat::solver::NewtonOptions;
+use cosserat::tdcr::{TdcrModel, TdcrOptions, TdcrSample, TdcrSolver};
+use nalgebra::DMatrix;
+use serde::{Deserialize, Serialize};
+use std::fmt::Write as _;
+use std::io::{BufRead, Write};
+use std::time::Instant;
+
+/// The validated settings, as the flags spell them.
+#[derive(Clone, Debug, Serialize)]
+pub struct TdcrSettings {
+    /// `shooting`.
+    pub method: &'static str,
+    /// Integrator name.
+    pub integrator: &'static str,
+    /// Fixed step (m).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub step: Option<f64>,
+    /// Adaptive tolerance.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub tolerance: Option<f64>,
+    /// Newton iteration limit.
+    pub max_iterations: usize,
+    /// Newton residual tolerance.
+    pub newton_tolerance: f64,
+    /// `dp`, `ivp-fd`, `bvp-fd` or `none`.
+    pub jacobian: &'static str,
+    /// `on` or `off`.
+    pub stability: &'static str,
+}
+
+/// Validates the arguments into library options (defaults: [`TdcrOptions::default`]).
+pub fn options(
+    args: &TdcrSolverArgs,
+) -> Result<(TdcrOptions, TdcrSettings, Option<JacobianMethod>)> {
+    let defaults = TdcrOptions::default();
+    let positive = |name: &str, v: f64| {
+        if v.is_finite() && v > 0.0 {
+            Ok(v)
+        } else {
+            bail!("{name} must be finite and > 0, got {v}")
+        }
+    };
+    let default_step = match defaults.integrator {
+        Integrator::Rk45 { step }
+        | Integrator::Rk23 { step }
+        | Integrator::Rk4 { step }
+        | Integrator::AdamsBashforth4 { step } => step,
+        Integrator::AdaptiveDormandPrince { .. } => 5e-3,
+    };
+    let (integrator, name, step, tolerance) = match args
+        .integrator
+        .unwrap_or(CtrIntegratorArg::Rk45)
+    {
+        CtrIntegratorArg::Dp45 => {
+            if let Some(h) = args.step {
+                bail!("--step {h} applies to the fixed-step integrators, not dp45");
+            }
+            let t = positive("--tolerance", args.tolerance.unwrap_or(1e-10))?;
+            (Integrator::adaptive(t, t), "dp45", None, Some(t))
+        }
+        fixed => {
+            if let Some(t) = args.tolerance {
+                bail!(
+                    "--tolerance {t} applies to dp45 only; use --step with fixed-step integrators"
+                );
+            }
+            let step = positive("--step", args.step.unwrap_or(default_step))?;
+            let (integrator, name) = match fixed {
+                CtrIntegratorArg::Rk45 => (Integrator::Rk45 { step }, "rk45"),
+                CtrIntegratorArg::Rk23 => (Integrator::Rk23 { step }, "rk23"),
+                CtrIntegratorArg::Ab4 => (Integrator::AdamsBashforth4 { step }, "ab4"),
+                _ => (Integrator::Rk4 { step }, "rk4"),
+            };
+            (integrator, name, Some(step), None)
+        }
+    };
+    integrator.validate()?;
+    let max_iterations = args
+        .max_iterations
+        .unwrap_or(defaults.newton.max_iterations);
+    if max_iterations == 0 {
+        bail!("--max-iterations must be at least 1");
+    }
+    let newton_tolerance = positive(
+        "--newton-tolerance",
+        args.newton_tolerance
+            .unwrap_or(defaults.newton.residual_tolerance),
+    )?;
+    let (method, jacobian) = match args.jacobian {
+        JacobianArg::Dp => (Some(JacobianMethod::DerivativePropagation), "dp"),
+        JacobianArg::IvpFd => (Some(JacobianMethod::IvpFiniteDifferences), "ivp-fd"),
+        JacobianArg::BvpFd => (Some(JacobianMethod::BvpFiniteDifferences), "bvp-fd"),
+        JacobianArg::None => (None, "none"),
+    };
+    let options = TdcrOptions {
+        integrator,
+        newton: NewtonOptions {
+            max_iterations,
+            residual_tolerance: newton_tolerance,
+            ..defaults.newton
+        },
+        stability_check: args.stability.on(),
+        ..defaults
+    };
+    Ok((
+        options,
+        TdcrSettings {
+            method: "shooting",
+            integrator: name,
+            step,
+            tolerance,
+            max_iterations,
+            newton_tolerance,
+            jacobian,
+            stability: if args.stability.on() { "on" } else { "off" },
+        },
+        method,
+    ))
+}
+
+/// Tensions or displacements.
+#[derive(Clone, Debug)]
+enum Actuation {
+    Tensions(Vec<f64>),
+    Displacements(Vec<f64>),
+}
+
+impl Actuation {
+    fn of(args: &ActuationArgs) -> Result<Self> {
+        match (&args.tensions, &args.displacements) {
+            (Some(t), None) => Ok(Self::Tensions(t.clone())),
+            (None, Some(d)) => Ok(Self::Displacements(d.clone())),
+            _ => bail!("give --tensions or --displacements"),
+        }
+    }
+}
+
+/// Rows of a dynamic matrix.
+fn drows(m: &DMatrix<f64>) -> Vec<Vec<f64>> {
+    (0..m.nrows())
+        .map(|i| (0..m.ncols()).map(|j| m[(i, j)]).collect())
+        .collect()
+}
+
+fn rows6(c: &nalgebra::Matrix6<f64>) -> Vec<Vec<f64>> {
+    (0..6)
+        .map(|i| (0..6).map(|j| c[(i, j)]).collect())
+        .collect()
+}
+
+/// J, C and ∂p/∂τ at one point.
+#[derive(Serialize)]
+struct SensitivityJson {
+    jacobian: Vec<Vec<f64>>,
+    compliance: Vec<Vec<f64>>,
+    position_jacobian: Vec<Vec<f64>>,
+}
+
+impl From<&PointSensitivity> for SensitivityJson {
+    fn from(p: &PointSensitivity) -> Self {
+        Self {
+            jacobian: drows(&p.jacobian),
+            compliance: rows6(&p.compliance),
+            position_jacobian: drows(&p.position_jacobian),
+        }
+    }
+}
+
+/// The robot at one arc length.
+#[derive(Serialize)]
+struct SampleJson {
+    s: f64,
+    position: [f64; 3],
+    rotation: [[f64; 3]; 3],
+    curvature: [f64; 3],
+    strain: [f64; 3],
+    /// Backbone internal force, world frame (N).
+    internal_force: [f64; 3],
+    /// Each tendon's world position (`null` past its end).
+    tendon_points: Vec<Option<[f64; 3]>>,
+    #[serde(flatten, skip_serializing_if = "Option::is_none")]
+    sensitivity: Option<SensitivityJson>,
+}
+
+impl From<&TdcrSample> for SampleJson {
+    fn from(x: &TdcrSample) -> Self {
+        Self {
+            s: x.s,
+            position: arr(&x.world_from_body.translation.vector),
+            rotation: rows(x.world_from_body.rotation.matrix()),
+            curvature: arr(&x.curvature),
+            strain: arr(&x.strain),
+            internal_force: arr(&(x.world_from_body.rotation.matrix() * x.force_in_body)),
+            tendon_points: x
+                .tendon_points
+                .iter()
+                .map(|p| p.as_ref().map(arr))
+                .collect(),
+            sensitivity: None,
+        }
+    }
+}
+
+/// Displacement control's extra outputs.
+#[derive(Serialize)]
+struct DisplacementJson {
+    displacements: Vec<f64>,
+    /// Which tendons went slack (τ = 0).
+    slack: Vec<bool>,
+    /// The straight, unloaded robot's tendon lengths (m).
+    reference_lengths: Vec<f64>,
+    /// The largest length error of a taut tendon (m).
+    length_residual: f64,
+}
+
+/// The result of one actuation.
+#[derive(Serialize)]
+struct TdcrSolveJson {
+    #[serde(skip_serializing_if = "Option::is_none")]
+    line: Option<usize>,
+    converged: bool,
+    termination: String,
+    iterations: usize,
+    residual_norm: f64,
+    /// Continuation steps of a cold solve (0: direct).
+    continuation_steps: usize,
+    /// All the work of the line: displacement iteration, solve, J and C, stability test.
+    solve_seconds: f64,
+    #[serde(flatten)]
+    stability: StabilityJson,
+    /// The base unknowns: (v(0), u(0)) for the Cosserat rod, (n(0) body frame, u(0)) for the
+    /// Kirchhoff rod.
+    unknowns: Vec<f64>,
+    tensions: Vec<f64>,
+    #[serde(flatten, skip_serializing_if = "Option::is_none")]
+    displacement: Option<DisplacementJson>,
+    tip_position: [f64; 3],
+    tip_rotation: [[f64; 3]; 3],
+    force: [f64; 3],
+    moment: [f64; 3],
+    #[serde(skip_serializing_if = "Option::is_none")]
+    tip_jacobian: Option<Vec<Vec<f64>>>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    tip_compliance: Option<Vec<Vec<f64>>>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    tip_position_jacobian: Option<Vec<Vec<f64>>>,
+    /// Each tendon's length from the base to its end (m), with `tdcr solve`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    tendon_lengths: Option<Vec<f64>>,
+    /// The disks' positions (m), with `tdcr solve`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    disks: Option<Vec<[f64; 3]>>,
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    samples: Vec<SampleJson>,
+}
+
+/// Solves one actuation; with `shape`, also the disks, tendon lengths and samples at `at`.
+fn solve_one(
+    solver: &mut TdcrSolver<'_>,
+    method: Option<JacobianMethod>,
+    actuation: &Actuation,
+    w: &Wrench,
+    shape: Option<&[f64]>,
+) -> Result<TdcrSolveJson> {
+    let start = Instant::now();
+    let (tensions, displacement) = match actuation {
+        Actuation::Tensions(t) => (t.clone(), None),
+        Actuation::Displacements(d) => {
+            let r = solver.solve_displacements(d, w)?;
+            let extra = DisplacementJson {
+                displacements: d.clone(),
+                slack: r.slack.clone(),
+                reference_lengths: r.reference_lengths.clone(),
+                length_residual: r.length_residual,
+            };
+            (r.tensions, Some(extra))
+        }
+    };
+    let (solution, sensitivities) = match method {
+        Some(m) => {
+            let r = solver.compute(m, &tensions, w)?;
+            (r.solution, Some(r.sensitivities))
+        }
+        None => (solver.solve(&tensions, w)?, None),
+    };
+    let solve_seconds = start.elapsed().as_secs_f64();
+    let (mut samples, mut tendon_lengths, mut disks) = (Vec::new(), None, None);
+    if let Some(at) = shape {
+        let sh = solver.shape(&tensions, w, at)?;
+        samples = sh.samples.iter().map(SampleJson::from).collect();
+        tendon_lengths = Some(sh.tendon_lengths.clone());
+        disks = Some(
+            sh.disks
+                .iter()
+                .map(|d| arr(&d.world_from_body.translation.vector))
+                .collect(),
+        );
+        if let Some(sens) = &sensitivities {
+            for (sample, point) in samples.iter_mut().zip(&sens.samples) {
+                sample.sensitivity = Some(point.into());
+            }
+        }
+    }
+    let (tip_position, tip_rotation) = tip_parts(&solution.world_from_tip);
+    let tip = sensitivities
+        .as_ref()
+        .map(|s| SensitivityJson::from(&s.tip));
+    Ok(TdcrSolveJson {
+        line: None,
+        converged: solution.report.termination.converged(),
+        termination: solution.report.termination.to_string(),
+        iterations: solution.iterations,
+        residual_norm: solution.report.residual_norm,
+        continuation_steps: solution.continuation_steps,
+        solve_seconds,
+        stability: solution.stability.into(),
+        unknowns: solution.unknowns.clone(),
+        tensions,
+        displacement,
+        tip_position,
+        tip_rotation,
+        force: arr(&w.force),
+        moment: arr(&w.moment),
+        tip_jacobian: tip.as_ref().map(|t| t.jacobian.clone()),
+        tip_compliance: tip.as_ref().map(|t| t.compliance.clone()),
+        tip_position_jacobian: tip.map(|t| t.position_jacobian),
+        tendon_lengths,
+        disks,
+        samples,
+    })
+}
+
+fn warn_if_unstable(r: &TdcrSolveJson) {
+    if let Some(w) = r.stability.warning(&format!("tensions {:?}", r.tensions)) {
+        eprintln!("{w}");
+    }
+}
+
+/// `tdcr solve`; returns the text to print.
+pub fn solve(args: &TdcrSolveArgs) -> Result<String> {
+    let file = TdcrScenario::load(&args.robot)?;
+    let (mut options, settings, method) = options(&args.solver)?;
+    let at = args.at.clone().unwrap_or_default();
+    options.arc_lengths = at.clone();
+    let w = load_of(&args.load, None, Wrench::zero())?;
+    let actuation = Actuation::of(&args.actuation)?;
+    let model = TdcrModel::new(file.robot.clone(), file.kind);
+    let mut solver = TdcrSolver::new(&model, options)?;
+    let report = solve_one(&mut solver, method, &actuation, &w, Some(&at))?;
+    warn_if_unstable(&report);
+    Ok(match args.format {
+        Format::Json => {
+            let mut v = serde_json::to_value(&report)?;
+            v["robot"] = file.name.clone().into();
+            v["settings"] = serde_json::to_value(&settings)?;
+            serde_json::to_string_pretty(&v)? + "\n"
+        }
+        Format::Table => table(&file.name, &settings, &report),
+    })
+}
+
+fn table(name: &str, settings: &TdcrSettings, r: &TdcrSolveJson) -> String {
+    let mut out = String::new();
+    let _ = writeln!(out, "robot        {name}");
+    let _ = writeln!(
+        out,
+        "settings     {} {}{}, jacobian {}",
+        settings.method,
+        settings.integrator,
+        settings
+            .step
+            .map(|h| format!(" step {h} m"))
+            .or(settings.tolerance.map(|t| format!(" tolerance {t:e}")))
+            .unwrap_or_default(),
+        settings.jacobian
+    );
+    let _ = writeln!(out, "tensions     {:?} N", r.tensions);
+    if let Some(d) = &r.displacement {
+        let _ = writeln!(
+            out,
+            "displacement {:?} m, slack {:?}, length residual {:.2e} m",
+            d.displacements, d.slack, d.length_residual
+        );
+    }
+    let _ = writeln!(
+        out,
+        "result       {} after {} iterations, residual {:.2e}, {:.1} µs, stable: {}",
+        if r.converged {
+            "converged"
+        } else {
+            "NOT converged"
+        },
+        r.iterations,
+        r.residual_norm,
+        r.solve_seconds * 1e6,
+        match r.stability.stable {
+            Some(true) => "yes",
+            Some(false) => "NO",
+            None => "not tested (--stability off)",
+        }
+    );
+    let [x, y, z] = r.tip_position;
+    let _ = writeln!(out, "tip          p = [{x:.9}, {y:.9}, {z:.9}] m");
+    if let Some(l) = &r.tendon_lengths {
+        let cells: Vec<String> = l.iter().map(|v| format!("{v:.6}")).collect();
+        let _ = writeln!(out, "tendons      lengths [{}] m", cells.join(", "));
+    }
+    if let Some(j) = &r.tip_jacobian {
+        let _ = writeln!(out, "J^s (rows v, ω; columns τ₁…τ_m, per N)");
+        for row in j {
+            let cells: Vec<String> = row.iter().map(|x| format!("{x:>11.4e}")).collect();
+            let _ = writeln!(out, "  {}", cells.join(" "));
+        }
+    }
+    out
+}
+
+/// One case line of `tdcr batch`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct CaseLine {
+    #[serde(default)]
+    tensions: Option<Vec<f64>>,
+    #[serde(default)]
+    displacements: Option<Vec<f64>>,
+    #[serde(default)]
+    force: Option<Vec<f64>>,
+    #[serde(default)]
+    moment: Option<Vec<f64>>,
+    #[serde(default)]
+    reset: bool,
+}
+
+/// `tdcr batch`: writes a line per case; returns the summary and the settings (JSON).
+pub fn batch(args: &TdcrBatchArgs, out: &mut dyn Write) -> Result<(BatchSummary, String)> {
+    let file = TdcrScenario::load(&args.robot)?;
+    let (options, settings, method) = options(&args.solver)?;
+    let model = TdcrModel::new(file.robot.clone(), file.kind);
+    let mut solver = TdcrSolver::new(&model, options)?;
+    let cases = std::fs::File::open(&args.cases)
+        .with_context(|| format!("cannot read cases {}", args.cases.display()))?;
+    let mut summary = BatchSummary::default();
+    for (index, text) in std::io::BufReader::new(cases).lines().enumerate() {
+        let line = index + 1;
+        let text = text.with_context(|| format!("cannot read line {line}"))?;
+        if text.trim().is_empty() {
+            continue;
+        }
+        summary.lines += 1;
+        let result = serde_json::from_str::<CaseLine>(&text)
+            .map_err(|e| ErrorJson::input(ErrorKind::Malformed, line, e))
+            .and_then(|case| {
+                let load = LoadArgs {
+                    force: case.force.clone(),
+                    moment: case.moment.clone(),
+                };
+                let w = load_of(&load, None, Wrench::zero()).map_err(|e| {
+                    ErrorJson::input(ErrorKind::InvalidInput, line, format!("{e:#}"))
+                })?;
+                let actuation = match (&case.tensions, &case.displacements) {
+                    (Some(t), None) => {
+                        file.robot
+                            .check_tensions(t)
+                            .map_err(|e| ErrorJson::input(ErrorKind::InvalidInput, line, e))?;
+                        Actuation::Tensions(t.clone())
+                    }
+                    (None, Some(d)) => {
+                        if d.len() != file.robot.tendon_count() || d.iter().any(|x| !x.is_finite())
+                        {
+                            return Err(ErrorJson::input(
+                                ErrorKind::InvalidInput,
+                                line,
+                                format!(
+                                    "displacements must be {} finite values (m), got {d:?}",
+                                    file.robot.tendon_count()
+                                ),
+                            ));
+                        }
+                        Actuation::Displacements(d.clone())
+                    }
+                    _ => {
+                        return Err(ErrorJson::input(
+                            ErrorKind::Malformed,
+                            line,
+                            "a line has exactly one of \"tensions\" and \"displacements\"",
+                        ));
+                    }
+                };
+                if case.reset {
+                    solver.reset();
+                }
+                let start = Instant::now();
+                solve_one(&mut solver, method, &actuation, &w, None).map_err(|e| {
+                    solver.reset();
+                    ErrorJson::solve(
+                        ErrorKind::DidNotConverge,
+                        line,
+                        &e,
+                        start.elapsed().as_secs_f64(),
+                    )
+                })
+            });
+        let json = match result {
+            Ok(mut r) => {
+                r.line = Some(line);
+                summary.converged += 1;
+                summary.solve_seconds.push(r.solve_seconds);
+                if r.continuation_steps > 0 {
+                    summary.continued += 1;
+                }
+                if r.stability.stable == Some(false) {
+                    summary.unstable += 1;
+                    warn_if_unstable(&r);
+                }
+                serde_json::to_string(&r)?
+            }
+            Err(error) => {
+                summary.count(error.kind);
+                serde_json::to_string(&ErrorLine {
+                    line,
+                    converged: false,
+                    error,
+                })?
+            }
+        };
+        writeln!(out, "{json}")?;
+    }
+    out.flush()?;
+    Ok((summary, serde_json::to_string(&settings)?))
+}
+
+/// `tdcr figure`: the backbone, disks and tendons in the x–z, y–z and x–y projections.
+pub fn figure(args: &TdcrFigureArgs) -> Result<String> {
+    use crate::plot::{self, Figure, Panel, Series, Style};
+    let file = TdcrScenario::load(&args.robot)?;
+    let w = load_of(&args.load, None, Wrench::zero())?;
+    let actuation = Actuation::of(&args.actuation)?;
+    let model = TdcrModel::new(file.robot.clone(), file.kind);
+    let options = TdcrOptions {
+        stability_check: false,
+        ..TdcrOptions::default()
+    };
+    let mut solver = TdcrSolver::new(&model, options)?;
+    let tensions = match &actuation {
+        Actuation::Tensions(t) => {
+            solver.solve(t, &w)?;
+            t.clone()
+        }
+        Actuation::Displacements(d) => solver.solve_displacements(d, &w)?.tensions,
+    };
+    let length = file.robot.length();
+    let at: Vec<f64> = (0..=200).map(|k| length * k as f64 / 200.0).collect();
+    let shape = solver.shape(&tensions, &w, &at)?;
+    let mut panels: Vec<Panel> = [
+        ("x", "z", 0usize, 2usize),
+        ("y", "z", 1, 2),
+        ("x", "y", 0, 1),
+    ]
+    .iter()
+    .map(|&(a, b, _, _)| Panel {
+        title: format!("{}: {a}–{b}", file.name),
+        x_label: format!("{a} (mm)"),
+        y_label: format!("{b} (mm)"),
+        equal_aspect: true,
+        ..Panel::default()
+    })
+    .collect();
+    for (panel, (a, b)) in panels.iter_mut().zip([(0usize, 2usize), (1, 2), (0, 1)]) {
+        panel.series.push(Series {
+            label: "backbone".into(),
+            points: shape
+                .samples
+                .iter()
+                .map(|x| {
+                    let p = x.world_from_body.translation.vector;
+                    (p[a] * 1e3, p[b] * 1e3)
+                })
+                .collect(),
+            style: Style::Line,
+            color: 8,
+        });
+        for i in 0..file.robot.tendon_count() {
+            let points: Vec<(f64, f64)> = shape
+                .samples
+                .iter()
+                .filter_map(|x| x.tendon_points[i].map(|p| (p[a] * 1e3, p[b] * 1e3)))
+                .collect();
+            panel.series.push(Series {
+                label: format!("tendon {} ({:.2} N)", i + 1, tensions[i]),
+                points,
+                style: Style::Dashed,
+                color: i % 8,
+            });
+        }
+        panel.series.push(Series {
+            label: "disks".into(),
+            points: shape
+                .disks
+                .iter()
+                .map(|x| {
+                    let p = x.world_from_body.translation.vector;
+                    (p[a] * 1e3, p[b] * 1e3)
+                })
+                .collect(),
+            style: Style::Markers,
+            color: 8,
+        });
+    }
+    std::fs::create_dir_all(&args.out)
+        .with_context(|| format!("cannot create {}", args.out.display()))?;
+    let path = args.out.join(format!("tdcr-{}.svg", file.name));
+    plot::write_svg(
+        &Figure {
+            panels,
+            panel_size: (520, 520),
+        },
+        &path,
+    )?;
+    Ok(format!(
+        "tensions {tensions:?} N; tip at {:?} m\nfigure: {}\n",
+        shape
+            .samples
+            .last()
+            .map(|x| arr(&x.world_from_body.translation.vector)),
+        path.display()
+    ))
+}

@@ -1,0 +1,162 @@
+//! End-to-end tests of `cosserat tdcr`: the benchmark robot file, solve (tensions and
+//! displacements), batch with the shared error model, the figure.
+
+mod common;
+
+use common::{matrix, run, scratch, stdout_json as json};
+use serde_json::Value;
+use std::path::Path;
+
+fn robot() -> String {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../scenarios/tdcr-two-segment.toml")
+        .to_string_lossy()
+        .into_owned()
+}
+
+#[test]
+fn solve_reports_shape_tendons_jacobian_and_reproduces_from_its_settings() {
+    let r = robot();
+    let out = json(&run(&[
+        "tdcr",
+        "solve",
+        &r,
+        "--tensions",
+        "0,0,0,3,1,0",
+        "--force",
+        "0.2,0,0",
+        "--at",
+        "0.1,0.4",
+    ]));
+    assert_eq!(out["converged"], true);
+    assert_eq!(out["robot"], "tdcr-two-segment");
+    let j = matrix(&out["tip_jacobian"], 6, 6);
+    matrix(&out["tip_compliance"], 6, 6);
+    matrix(&out["tip_position_jacobian"], 3, 6);
+    assert!(j.iter().flatten().any(|v| v.abs() > 1e-3));
+    assert_eq!(out["disks"].as_array().unwrap().len(), 20);
+    assert_eq!(out["tendon_lengths"].as_array().unwrap().len(), 6);
+    let samples = out["samples"].as_array().unwrap();
+    assert_eq!(samples.len(), 2);
+    // At the tip (s = 0.4) the sample is the tip; tendons 1–3 end at 0.2 m.
+    for k in 0..3 {
+        let (a, b) = (
+            samples[1]["position"][k].as_f64().unwrap(),
+            out["tip_position"][k].as_f64().unwrap(),
+        );
+        assert!((a - b).abs() < 1e-12, "{a} {b}");
+    }
+    assert!(samples[1]["tendon_points"][0].is_null());
+    assert!(!samples[1]["tendon_points"][3].is_null());
+    assert_eq!(out["force"], serde_json::json!([0.2, 0.0, 0.0]));
+    // The settings, passed back as flags, reproduce the run.
+    let flags = common::settings_as_flags(&out["settings"]);
+    let mut again = vec![
+        "tdcr",
+        "solve",
+        &r,
+        "--tensions",
+        "0,0,0,3,1,0",
+        "--force",
+        "0.2,0,0",
+        "--at",
+        "0.1,0.4",
+    ];
+    again.extend(flags.iter().map(String::as_str));
+    let second = json(&run(&again));
+    assert_eq!(out["tip_position"], second["tip_position"], "{flags:?}");
+    assert_eq!(out["settings"], second["settings"]);
+}
+
+#[test]
+fn displacements_pull_and_slacken_tendons() {
+    let out = json(&run(&[
+        "tdcr",
+        "solve",
+        &robot(),
+        "--displacements",
+        "1e-3,-1e-3,-1e-3,0,-1e-3,-1e-3",
+        "--jacobian",
+        "none",
+    ]));
+    let tensions: Vec<f64> = out["tensions"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_f64().unwrap())
+        .collect();
+    let slack: Vec<bool> = out["slack"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_bool().unwrap())
+        .collect();
+    assert!(tensions[0] > 0.0 && !slack[0], "{out}");
+    for i in 0..6 {
+        assert_eq!(slack[i], tensions[i] == 0.0, "tendon {}: {out}", i + 1);
+    }
+    assert!(out["length_residual"].as_f64().unwrap() < 1e-9);
+}
+
+#[test]
+fn batch_uses_the_shared_error_model() {
+    let dir = scratch("tdcr-batch");
+    let cases = dir.join("cases.jsonl");
+    std::fs::write(
+        &cases,
+        "{\"tensions\": [0, 0, 0, 1, 0, 0]}\n\
+         {\"tensions\": [0, 0, 0, 2, 0, 0], \"force\": [0, 0.1, 0]}\n\
+         {\"tensions\": [0, 0, 0, -1, 0, 0]}\n\
+         {\"tensions\": [0, 0]}\n\
+         {\"tension\": [0, 0, 0, 0, 0, 0]}\n\
+         {\"displacements\": [0, 0, 0, 1e-3, 0, 0], \"reset\": true}\n",
+    )
+    .unwrap();
+    let out = run(&[
+        "tdcr",
+        "batch",
+        &robot(),
+        "--cases",
+        cases.to_str().unwrap(),
+        "--jacobian",
+        "none",
+    ]);
+    assert!(!out.status.success());
+    let lines: Vec<Value> = String::from_utf8_lossy(&out.stdout)
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(lines.len(), 6);
+    assert_eq!(lines[0]["converged"], true);
+    assert_eq!(lines[1]["converged"], true);
+    assert_eq!(lines[2]["error"]["kind"], "invalid_input");
+    assert_eq!(lines[3]["error"]["kind"], "invalid_input");
+    assert_eq!(lines[4]["error"]["kind"], "malformed");
+    assert_eq!(lines[5]["converged"], true, "{}", lines[5]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        stderr.contains("tdcr batch: 6 lines, 3 converged") && stderr.contains("2 invalid input"),
+        "{stderr}"
+    );
+}
+
+#[test]
+fn figure_draws_backbone_disks_and_tendons() {
+    let dir = scratch("tdcr-figure");
+    let out = run(&[
+        "tdcr",
+        "figure",
+        &robot(),
+        "--tensions",
+        "2,0,0,0,1,0",
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let svg = std::fs::read_to_string(dir.join("tdcr-tdcr-two-segment.svg")).unwrap();
+    assert!(svg.contains("backbone") && svg.contains("tendon 6") && svg.contains("disks"));
+}
