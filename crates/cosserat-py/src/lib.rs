@@ -2,7 +2,7 @@
 //! `python/cosserat`).
 //!
 //! A thin layer: numpy arrays in and out (`convert`), the core's models, solvers and errors as
-//! Python classes and exceptions (`rod`, `ctr`), and batches in chunks on a rayon pool made per
+//! Python classes and exceptions (`rod`, `ctr`, `tdcr`), and batches in chunks on a rayon pool made per
 //! call, with the GIL released while they run. No physics lives here: every number comes from
 //! the `cosserat` crate, and the TOML files are parsed by `cosserat-files`.
 //!
@@ -14,6 +14,7 @@
 mod convert;
 mod ctr;
 mod rod;
+mod tdcr;
 
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyTuple};
@@ -40,9 +41,13 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<ctr::PyCtrRobot>()?;
     m.add_class::<ctr::PyCtrSolver>()?;
     m.add_class::<ctr::PyCtrResult>()?;
+    m.add_class::<tdcr::PyTdcrRobot>()?;
+    m.add_class::<tdcr::PyTdcrSolver>()?;
+    m.add_class::<tdcr::PyTdcrResult>()?;
     m.add_function(wrap_pyfunction!(rod::load_scenario, m)?)?;
     m.add_function(wrap_pyfunction!(rod::parse_scenario, m)?)?;
     m.add_function(wrap_pyfunction!(rod::_rod_from_state, m)?)?;
+    m.add_function(wrap_pyfunction!(tdcr::_tdcr_robot_from_toml, m)?)?;
     m.add_function(wrap_pyfunction!(_construct, m)?)?;
     m.add("SolveError", py.get_type::<convert::SolveError>())?;
     m.add(

@@ -411,3 +411,149 @@ class CtrSolver:
         threads: Optional[int] = None,
     ) -> CtrBatch:
         """Solves ``q`` (B, 2n) under ``wrench`` (B, 6) or (6,); failures are data."""
+
+@final
+class TdcrRobot:
+    """A tendon-driven robot (segments, disks, tendons with their routing), validated and
+    immutable; the TOML robot format of ``cosserat tdcr``."""
+
+    @staticmethod
+    def benchmark() -> TdcrRobot:
+        """The benchmark robot of Rao et al. 2021 (``scenarios/tdcr-two-segment.toml``)."""
+    @staticmethod
+    def from_toml(path: Path) -> TdcrRobot:
+        """Reads a robot file."""
+    @staticmethod
+    def parse_toml(text: str, name: str = "tdcr") -> TdcrRobot:
+        """Parses robot TOML text."""
+    @property
+    def name(self) -> str:
+        """The robot's name."""
+    @property
+    def tendon_count(self) -> int:
+        """Number of tendons m."""
+    @property
+    def length(self) -> float:
+        """Backbone length (m)."""
+    @property
+    def model(self) -> Literal["cosserat", "kirchhoff"]:
+        """The backbone's rod theory."""
+
+class TdcrSamples(TypedDict):
+    """The robot at the requested arc lengths (K of them)."""
+
+    s: F64
+    pose: F64
+    curvature: F64
+    strain: F64
+    tendon_points: F64
+
+@final
+class TdcrResult:
+    """The result of one TDCR solve."""
+
+    @property
+    def tip_pose(self) -> F64:
+        """``world_from_tip``, 4 x 4."""
+    @property
+    def tensions(self) -> F64:
+        """Tensions (m,), N: the given ones or those displacement control found."""
+    @property
+    def slack(self) -> Optional[npt.NDArray[np.bool_]]:
+        """Displacement control: which tendons went slack; None for tensions."""
+    @property
+    def jacobian(self) -> Optional[F64]:
+        """``J^s`` (6, m), rows ``[v; ω]``, columns the tendons (per N)."""
+    @property
+    def compliance(self) -> Optional[F64]:
+        """``C^s`` (6, 6), rows ``[v; ω]``, columns ``[f; l]``."""
+    @property
+    def position_jacobian(self) -> Optional[F64]:
+        """``∂p/∂τ`` (3, m)."""
+    @property
+    def converged(self) -> bool:
+        """Whether the residual tolerance was met."""
+    @property
+    def termination(self) -> str:
+        """Why the iteration stopped."""
+    @property
+    def iterations(self) -> int:
+        """Newton iterations over every continuation step."""
+    @property
+    def residual_norm(self) -> float:
+        """The residual norm reached."""
+    @property
+    def stable(self) -> Optional[bool]:
+        """The stability test (False: unstable); None with ``stability_check=False``."""
+    @property
+    def stability_margin(self) -> Optional[float]:
+        """min over s of det B_u(s) / det B_u(0), negative past a conjugate point."""
+    @property
+    def unknowns(self) -> F64:
+        """The base unknowns (6,): (v(0), u(0)) Cosserat, (n(0), u(0)) Kirchhoff."""
+    @property
+    def tendon_lengths(self) -> F64:
+        """Each tendon's length from the base to its end (m,), m."""
+    @property
+    def disks(self) -> F64:
+        """The disks' positions (D, 3), world frame, m."""
+    @property
+    def samples(self) -> Optional[TdcrSamples]:
+        """The robot at ``at`` (None without ``at``)."""
+
+class TdcrBatch(TypedDict, total=False):
+    """``TdcrSolver.solve_many``'s arrays (B rows)."""
+
+    tip_pose: F64
+    jacobian: F64
+    compliance: F64
+    converged: npt.NDArray[np.bool_]
+    stable: F64
+    stability_margin: F64
+    unknowns: F64
+    residual: F64
+    iterations: npt.NDArray[np.int64]
+    reason: list[str]
+
+@final
+class TdcrSolver:
+    """A TDCR solver: options and the last solution (the next solve's start)."""
+
+    def __new__(
+        cls,
+        robot: TdcrRobot,
+        *,
+        integrator: Literal["dp45", "rk45", "rk23", "ab4", "rk4"] = "rk45",
+        step: Optional[float] = None,
+        tolerance: Optional[float] = None,
+        residual_tolerance: float = 1e-10,
+        max_iterations: int = 30,
+        stability_check: bool = True,
+    ) -> Self: ...
+    @property
+    def robot(self) -> TdcrRobot:
+        """The robot."""
+    def reset(self) -> None:
+        """The next solve is cold (from the straight robot)."""
+    def solve(
+        self,
+        tensions: Optional[ArrayLike] = None,
+        *,
+        displacements: Optional[ArrayLike] = None,
+        force: Optional[ArrayLike] = None,
+        moment: Optional[ArrayLike] = None,
+        jacobian: Optional[JacobianName] = "dp",
+        at: Optional[ArrayLike] = None,
+    ) -> TdcrResult:
+        """Solves ``tensions`` (m,) or tendon ``displacements`` (m,) under the tip ``force`` and
+        ``moment``; raises ConvergenceError if it fails."""
+    def solve_many(
+        self,
+        tensions: ArrayLike,
+        force: Optional[ArrayLike] = None,
+        moment: Optional[ArrayLike] = None,
+        *,
+        jacobian: Optional[JacobianName] = "dp",
+        threads: Optional[int] = None,
+    ) -> TdcrBatch:
+        """Solves tensions (B, m) each warm-started from the previous row; failures are data."""
