@@ -10,7 +10,9 @@
 //!   partial derivative are written out there);
 //! * [`solver`]: [`TdcrSolver`], warm-started and cold (tension/load continuation) solves,
 //!   shapes, tendon paths and lengths, `J`, `C`, the stability flag; tendon-displacement
-//!   (length) control with slack ([`TdcrSolver::solve_displacements`]).
+//!   (length) control with slack ([`TdcrSolver::solve_displacements`]);
+//! * [`collocation`]: [`TdcrCollocationSolver`], Chebyshev collocation + Magnus for the
+//!   Kirchhoff robot, with its residual's gradient in closed form.
 //!
 //! Conventions (`CONVENTIONS.md`): tensions `τ_i ≥ 0` (N) in tendon order are the actuators;
 //! `J` is 6 × m with rows `[v; ω]` (world frame, spatial), `C` 6 × 6 with columns
@@ -31,11 +33,15 @@
 //! # Ok::<(), cosserat::tdcr::TdcrError>(())
 //! ```
 
+pub mod collocation;
 mod error;
 pub mod model;
 pub mod robot;
 pub mod solver;
 
+pub use collocation::{
+    TdcrCollocationError, TdcrCollocationOptions, TdcrCollocationSolution, TdcrCollocationSolver,
+};
 pub use error::TdcrError;
 pub use model::{RodKind, TdcrModel};
 pub use robot::{
