@@ -23,7 +23,12 @@ fn general_robot() -> TendonRobot {
     .segment(Segment::new(0.15).with_disks(5))
     .segment(Segment::new(0.15).with_disks(5))
     .tendon(Tendon::helical(0.008, 0.3, 6.0, TendonEnd::SegmentEnd(1)))
-    .tendon(Tendon::converging(0.01, 0.004, 2.0, TendonEnd::SegmentEnd(0)))
+    .tendon(Tendon::converging(
+        0.01,
+        0.004,
+        2.0,
+        TendonEnd::SegmentEnd(0),
+    ))
     .tendon(
         Tendon::straight(0.009, -1.9, TendonEnd::SegmentEnd(1))
             .then(0.1, Routing::Helical { twist_rate: -4.0 }),
@@ -55,14 +60,19 @@ fn closed_form_gradient_matches_central_differences() {
                 ..Default::default()
             };
             let mut solver = TdcrCollocationSolver::new(&model, options).unwrap();
-            let w = Wrench::new(Vector3::new(0.3, -0.2, 0.1), Vector3::new(0.01, 0.02, -0.01));
+            let w = Wrench::new(
+                Vector3::new(0.3, -0.2, 0.1),
+                Vector3::new(0.01, 0.02, -0.01),
+            );
             let n = solver.dim();
             let x: Vec<f64> = (0..n)
                 .map(|i| 3.0 * ((i as f64) * 0.7).sin() + 0.5 * (i % 3) as f64)
                 .collect();
             let mut r = vec![0.0; n];
             let mut jac = vec![0.0; n * n];
-            solver.residual(&tau, &w, &x, &mut r, Some(&mut jac)).unwrap();
+            solver
+                .residual(&tau, &w, &x, &mut r, Some(&mut jac))
+                .unwrap();
             let (mut rp, mut rm) = (vec![0.0; n], vec![0.0; n]);
             let h = 1e-6;
             let mut worst = 0.0f64;
@@ -119,7 +129,10 @@ fn agrees_with_shooting_on_the_benchmark_robot() {
         let e = tip_error(&s.world_from_tip, &c.world_from_tip);
         assert!(e < 1e-9, "{tau:?}: tip error {e:e} m");
         for (a, b) in c.base_state.iter().zip(&s.unknowns) {
-            assert!((a - b).abs() < 1e-7 * (1.0 + b.abs()), "{tau:?}: base state");
+            assert!(
+                (a - b).abs() < 1e-7 * (1.0 + b.abs()),
+                "{tau:?}: base state"
+            );
         }
     }
     // With a tip force the curvature is no longer piecewise constant: errors fall with n.
@@ -142,7 +155,10 @@ fn agrees_with_shooting_on_the_benchmark_robot() {
             "tip errors do not fall with the node count: {errors:?}"
         );
     }
-    assert!(errors[0] > 1e-6, "n = 3 should be visibly inexact: {errors:?}");
+    assert!(
+        errors[0] > 1e-6,
+        "n = 3 should be visibly inexact: {errors:?}"
+    );
     assert!(errors[5] < 1e-9, "n = 14: {errors:?}");
     // Frames inside the robot agree too (at the disks and between them).
     let options = TdcrCollocationOptions {
@@ -152,7 +168,9 @@ fn agrees_with_shooting_on_the_benchmark_robot() {
     let mut coll = TdcrCollocationSolver::new(&model, options).unwrap();
     coll.solve(&tau, &w).unwrap();
     let shape = shooting.shape(&tau, &w, &[0.05, 0.2, 0.31]).unwrap();
-    let (frames, disks) = coll.frames(&[0.05, 0.2, 0.31]).unwrap();
+    let frames = coll.frames(&[0.05, 0.2, 0.31]).unwrap();
+    let disks = frames.disks;
+    let frames = frames.at;
     for (f, sample) in frames.iter().zip(&shape.samples) {
         let e = tip_error(f, &sample.world_from_body);
         assert!(e < 1e-9, "frame at {} m: {e:e}", sample.s);
@@ -225,13 +243,22 @@ fn one_straight_tendon_gives_the_closed_form_arc() {
     let mut coll = TdcrCollocationSolver::new(&model, TdcrCollocationOptions::default()).unwrap();
     for tau4 in [1.0, 7.0, 15.0] {
         // Tendon 4: segment 2's tendon at 90° (body +y, d = 10 mm), running the whole robot.
-        let c = coll.solve(&[0.0, 0.0, 0.0, tau4, 0.0, 0.0], &Wrench::zero()).unwrap();
+        let c = coll
+            .solve(&[0.0, 0.0, 0.0, tau4, 0.0, 0.0], &Wrench::zero())
+            .unwrap();
         let kappa = tau4 * 0.01 / ei;
         let l = 0.4;
         let p = c.world_from_tip.translation.vector;
-        let expected = Vector3::new(0.0, (1.0 - (kappa * l).cos()) / kappa, (kappa * l).sin() / kappa);
+        let expected = Vector3::new(
+            0.0,
+            (1.0 - (kappa * l).cos()) / kappa,
+            (kappa * l).sin() / kappa,
+        );
         let e = (p - expected).norm();
-        assert!(e < 1e-12, "τ = {tau4} N: tip {p:?} vs arc {expected:?} ({e:e} m)");
+        assert!(
+            e < 1e-12,
+            "τ = {tau4} N: tip {p:?} vs arc {expected:?} ({e:e} m)"
+        );
         let u = coll.curvature_at(0.3).unwrap();
         assert!((u - Vector3::new(-kappa, 0.0, 0.0)).norm() < 1e-9 * kappa);
     }
@@ -313,7 +340,10 @@ fn rejects_invalid_input_with_typed_errors() {
     }
     let mut s = TdcrCollocationSolver::new(&model, TdcrCollocationOptions::default()).unwrap();
     assert!(s.solve(&[1.0; 5], &Wrench::zero()).is_err());
-    assert!(s.solve(&[-1.0, 0.0, 0.0, 0.0, 0.0, 0.0], &Wrench::zero()).is_err());
+    assert!(
+        s.solve(&[-1.0, 0.0, 0.0, 0.0, 0.0, 0.0], &Wrench::zero())
+            .is_err()
+    );
     assert!(s.solve(&[f64::NAN; 6], &Wrench::zero()).is_err());
     let bad = Wrench::new(Vector3::new(f64::INFINITY, 0.0, 0.0), Vector3::zeros());
     assert!(matches!(

@@ -40,7 +40,8 @@ pub mod robot;
 pub mod solver;
 
 pub use collocation::{
-    TdcrCollocationError, TdcrCollocationOptions, TdcrCollocationSolution, TdcrCollocationSolver,
+    TdcrCollocationError, TdcrCollocationFrames, TdcrCollocationOptions, TdcrCollocationSolution,
+    TdcrCollocationSolver,
 };
 pub use error::TdcrError;
 pub use model::{RodKind, TdcrModel};

@@ -278,6 +278,15 @@ impl TdcrCollocationSolution {
     }
 }
 
+/// World-frame backbone frames of [`TdcrCollocationSolver::frames`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct TdcrCollocationFrames {
+    /// At the requested arc lengths, in their order.
+    pub at: Vec<IsometryMatrix3<f64>>,
+    /// At the disks, base to tip.
+    pub disks: Vec<IsometryMatrix3<f64>>,
+}
+
 /// Chebyshev collocation + Magnus solver of a Kirchhoff [`TdcrModel`] (module docs).
 #[derive(Clone, Debug)]
 pub struct TdcrCollocationSolver<'m> {
@@ -432,7 +441,11 @@ impl<'m> TdcrCollocationSolver<'m> {
         for (what, got, expected) in [
             ("unknowns", x.len(), n),
             ("residual", residual.len(), n),
-            ("jacobian", jacobian.as_ref().map_or(n * n, |j| j.len()), n * n),
+            (
+                "jacobian",
+                jacobian.as_ref().map_or(n * n, |j| j.len()),
+                n * n,
+            ),
         ] {
             if got != expected {
                 return Err(TdcrCollocationError::Length {
@@ -672,26 +685,20 @@ impl<'m> TdcrCollocationSolver<'m> {
         Ok(self.model.robot().backbone().world_from_base() * local)
     }
 
-    /// Frames at each arc length of `s`, then at each disk ([`super::TendonRobot::disks`]).
+    /// Frames at each arc length of `s` and at each disk ([`super::TendonRobot::disks`]).
     ///
     /// # Errors
     /// As [`Self::frame_at`].
-    pub fn frames(
-        &self,
-        s: &[f64],
-    ) -> Result<(Vec<IsometryMatrix3<f64>>, Vec<IsometryMatrix3<f64>>), TdcrCollocationError> {
-        let at = s
-            .iter()
-            .map(|&si| self.frame_at(si))
-            .collect::<Result<Vec<_>, _>>()?;
-        let disks = self
-            .model
-            .robot()
-            .disks()
-            .iter()
-            .map(|&si| self.frame_at(si))
-            .collect::<Result<Vec<_>, _>>()?;
-        Ok((at, disks))
+    pub fn frames(&self, s: &[f64]) -> Result<TdcrCollocationFrames, TdcrCollocationError> {
+        let frames = |list: &[f64]| {
+            list.iter()
+                .map(|&si| self.frame_at(si))
+                .collect::<Result<Vec<_>, _>>()
+        };
+        Ok(TdcrCollocationFrames {
+            at: frames(s)?,
+            disks: frames(self.model.robot().disks())?,
+        })
     }
 
     /// The body-frame curvature `u(s)` of the current unknowns (1/m; the distal interval's

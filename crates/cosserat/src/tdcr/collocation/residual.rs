@@ -110,11 +110,7 @@ impl Tables {
                 grid.lagrange_basis(0.0, &mut start_basis);
                 grid.lagrange_basis(h, &mut end_basis);
                 let set = model.active(k);
-                let node_tendons = grid
-                    .nodes()
-                    .iter()
-                    .flat_map(|&c| at(set, a0 + c))
-                    .collect();
+                let node_tendons = grid.nodes().iter().flat_map(|&c| at(set, a0 + c)).collect();
                 Interval {
                     start: a0,
                     step_len,
@@ -232,7 +228,10 @@ fn moment_equation(
     du: &Vector3<f64>,
     force_in_body: &Vector3<f64>,
     partials: bool,
-) -> (Vector3<f64>, Option<(Matrix3<f64>, Matrix3<f64>, Matrix3<f64>)>) {
+) -> (
+    Vector3<f64>,
+    Option<(Matrix3<f64>, Matrix3<f64>, Matrix3<f64>)>,
+) {
     let kmat = Matrix3::from_diagonal(&t.k_bt);
     let mb = t.k_bt.component_mul(&(u - t.u_star));
     let mut n = *force_in_body;
@@ -332,8 +331,7 @@ pub(super) fn evaluate(
                     du += node_u(x, g0 + l) * d[j * m + l];
                 }
                 let fb = rot.tr_mul(force);
-                let (e, p) =
-                    moment_equation(t, iv.at_node(j), tau, &u, &du, &fb, jac.is_some());
+                let (e, p) = moment_equation(t, iv.at_node(j), tau, &u, &du, &fb, jac.is_some());
                 let e = e * t.c_eq;
                 r[row..row + 3].copy_from_slice(e.as_slice());
                 if let (Some(jm), Some((e_u, e_du, e_th))) = (jac.as_deref_mut(), p) {
