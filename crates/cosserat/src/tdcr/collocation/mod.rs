@@ -115,7 +115,8 @@ pub const MAX_NODES: usize = 40;
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct TdcrCollocationOptions {
     /// Polynomial degree n of the curvature on each interval (n + 1 nodes per interval),
-    /// `MIN_NODES ≤ n ≤ MAX_NODES`; default 6.
+    /// `MIN_NODES ≤ n ≤ MAX_NODES`; default 10 (on the benchmark robot under a 0.2 N tip force
+    /// ~4e-9 m mean tip error; see `docs/which-solver.md`).
     pub nodes: usize,
     /// Magnus order of each step; default [`MagnusOrder::Six`].
     pub magnus_order: MagnusOrder,
@@ -128,7 +129,7 @@ pub struct TdcrCollocationOptions {
 impl Default for TdcrCollocationOptions {
     fn default() -> Self {
         Self {
-            nodes: 6,
+            nodes: 10,
             magnus_order: MagnusOrder::Six,
             newton: NewtonOptions {
                 residual_tolerance: 1e-10,
