@@ -50,7 +50,7 @@
 //! # Frames
 //! `T′ = T X`, `X = (u, e₃)`, by the product of 4th- or 6th-order Magnus exponentials over the
 //! n + 2 steps `b_k → c_{k0} → … → c_{kn} → b_{k+1}` of each interval
-//! ([`MagnusScheme::rotation_with_derivative`] for R in the residual, [`MagnusScheme::psi`] and
+//! ([`crate::solver::collocation::MagnusScheme::rotation_with_derivative`] for R in the residual, [`crate::solver::collocation::MagnusScheme::psi`] and
 //! the SE(3) exponential for the poses after a solve). The solve runs in the base frame; the
 //! world-frame tip wrench is rotated into it once.
 //!
