@@ -366,6 +366,42 @@ fn wrench_of(w: &[f64]) -> Wrench {
     )
 }
 
+/// The tip loads of `rows` rows (None: one row) as six-vectors `[f; l]`, from `force` and
+/// `moment` (each (3,) or (rows, 3)) or the six-vector `wrench` ((6,) or (rows, 6)), not both.
+fn loads(
+    wrench: Option<&Bound<'_, PyAny>>,
+    force: Option<&Bound<'_, PyAny>>,
+    moment: Option<&Bound<'_, PyAny>>,
+    rows: Option<usize>,
+) -> PyResult<Vec<f64>> {
+    let n = rows.unwrap_or(1);
+    if let Some(w) = wrench {
+        if force.is_some() || moment.is_some() {
+            return Err(PyValueError::new_err(
+                "give the tip load as force and moment, or as the six-vector wrench, not both",
+            ));
+        }
+        return match rows {
+            Some(r) => Array::rows(w, "wrench", 6, Some(r)),
+            None => Array::vector(w, "wrench", 6),
+        };
+    }
+    let part = |o: Option<&Bound<'_, PyAny>>, name: &str| -> PyResult<Vec<f64>> {
+        match (o, rows) {
+            (None, _) => Ok(vec![0.0; 3 * n]),
+            (Some(o), Some(r)) => Array::rows(o, name, 3, Some(r)),
+            (Some(o), None) => Array::vector(o, name, 3),
+        }
+    };
+    let (f, l) = (part(force, "force")?, part(moment, "moment")?);
+    let mut out = Vec::with_capacity(6 * n);
+    for i in 0..n {
+        out.extend_from_slice(&f[3 * i..3 * i + 3]);
+        out.extend_from_slice(&l[3 * i..3 * i + 3]);
+    }
+    Ok(out)
+}
+
 /// A solver of a concentric-tube robot: shooting with warm starts, the spatial Jacobian `J^s`
 /// and compliance `C^s` by derivative propagation or finite differences, and the stability
 /// test. Holds its options and the last solution (the next solve's initial guess).
@@ -473,19 +509,23 @@ impl PyCtrSolver {
         self.unknowns = None;
     }
 
-    /// Solves configuration `q` (2n,) under the world-frame tip `wrench` `[f; l]` (6,),
-    /// warm-started from the last solution, with `J^s`, `C^s` and `∂p/∂q` by `jacobian`
-    /// ('dp', 'ivp-fd', 'bvp-fd' or None) and the shape at the arc lengths `at`. Raises
-    /// `ConvergenceError` if the solve fails, `ValueError` for invalid input.
+    /// Solves configuration `q` (2n,) under the world-frame tip `force` (3,) and `moment` (3,)
+    /// (or the six-vector `wrench` `[f; l]`), warm-started from the last solution, with `J^s`,
+    /// `C^s` and `∂p/∂q` by `jacobian` ('dp', 'ivp-fd', 'bvp-fd' or None) and the shape at the
+    /// arc lengths `at`. Raises `ConvergenceError` if the solve fails, `ValueError` for invalid
+    /// input.
     #[pyo3(
-        signature = (q, wrench=None, *, jacobian=Some("dp"), at=None),
-        text_signature = "(self, q, wrench=None, *, jacobian='dp', at=None)"
+        signature = (q, wrench=None, *, force=None, moment=None, jacobian=Some("dp"), at=None),
+        text_signature = "(self, q, wrench=None, *, force=None, moment=None, jacobian='dp', at=None)"
     )]
+    #[allow(clippy::too_many_arguments)]
     fn solve(
         &mut self,
         py: Python<'_>,
         q: &Bound<'_, PyAny>,
         wrench: Option<&Bound<'_, PyAny>>,
+        force: Option<&Bound<'_, PyAny>>,
+        moment: Option<&Bound<'_, PyAny>>,
         jacobian: Option<&str>,
         at: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<PyCtrResult> {
@@ -495,10 +535,7 @@ impl PyCtrSolver {
             .robot
             .validate_configuration(&q)
             .map_err(|e| PyValueError::new_err(e.to_string()))?;
-        let w = match wrench {
-            Some(w) => wrench_of(&Array::vector(w, "wrench", 6)?),
-            None => Wrench::zero(),
-        };
+        let w = wrench_of(&loads(wrench, force, moment, None)?);
         let method = jacobian_method(jacobian)?;
         let at = match at {
             Some(a) => {
@@ -645,14 +682,18 @@ impl PyCtrSolver {
     /// data: NaN in its arrays, `converged` False and its `reason`, and the next row starts
     /// from the straight robot. Returns a dict of numpy arrays, batch axis first.
     #[pyo3(
-        signature = (q, wrench=None, *, jacobian=Some("dp"), warm=true, threads=None),
-        text_signature = "(self, q, wrench=None, *, jacobian='dp', warm=True, threads=None)"
+        signature = (q, wrench=None, *, force=None, moment=None, jacobian=Some("dp"), warm=true,
+            threads=None),
+        text_signature = "(self, q, wrench=None, *, force=None, moment=None, jacobian='dp', warm=True, threads=None)"
     )]
+    #[allow(clippy::too_many_arguments)]
     fn solve_many(
         &self,
         py: Python<'_>,
         q: &Bound<'_, PyAny>,
         wrench: Option<&Bound<'_, PyAny>>,
+        force: Option<&Bound<'_, PyAny>>,
+        moment: Option<&Bound<'_, PyAny>>,
         jacobian: Option<&str>,
         warm: bool,
         threads: Option<usize>,
@@ -662,10 +703,7 @@ impl PyCtrSolver {
         let q = Array::rows(q, "q", width, None)?;
         let rows = q.len() / width;
         self.robot.validate_rows(&q)?;
-        let w = match wrench {
-            Some(w) => Array::rows(w, "wrench", 6, Some(rows))?,
-            None => vec![0.0; 6 * rows],
-        };
+        let w = loads(wrench, force, moment, Some(rows))?;
         let method = jacobian_method(jacobian)?;
         let threads = thread_count(threads)?;
         let robot = &self.robot.robot;

@@ -241,3 +241,17 @@ def test_cold_solves_follow_the_path_and_report_snaps_and_margins():
     # Warm from its unknowns: no snap, the same equilibrium.
     again = fresh.solve(q, PUSH)
     assert again.snapped is None and again.iterations == 0
+
+
+def test_force_and_moment_are_the_wrench(solver):
+    solver.reset()
+    a = solver.solve(Q0, PUSH, jacobian=None)
+    solver.reset()
+    b = solver.solve(Q0, force=PUSH[:3], moment=PUSH[3:], jacobian=None)
+    np.testing.assert_array_equal(a.tip_pose, b.tip_pose)
+    q = trajectory(4)
+    m1 = solver.solve_many(q, PUSH, jacobian=None, threads=1)
+    m2 = solver.solve_many(q, force=PUSH[:3], jacobian=None, threads=1)
+    np.testing.assert_array_equal(m1["tip_pose"], m2["tip_pose"])
+    with pytest.raises(ValueError, match="not both"):
+        solver.solve(Q0, PUSH, force=[0, 0, 1])

@@ -396,21 +396,26 @@ class CtrSolver:
         q: ArrayLike,
         wrench: Optional[ArrayLike] = None,
         *,
+        force: Optional[ArrayLike] = None,
+        moment: Optional[ArrayLike] = None,
         jacobian: Optional[JacobianName] = "dp",
         at: Optional[ArrayLike] = None,
     ) -> CtrResult:
-        """Solves ``q`` (2n,) under the tip ``wrench`` ``[f; l]`` (6,); raises
-        ConvergenceError if it fails."""
+        """Solves ``q`` (2n,) under the tip ``force`` and ``moment`` (3,) (or the six-vector
+        ``wrench`` ``[f; l]``); raises ConvergenceError if it fails."""
     def solve_many(
         self,
         q: ArrayLike,
         wrench: Optional[ArrayLike] = None,
         *,
+        force: Optional[ArrayLike] = None,
+        moment: Optional[ArrayLike] = None,
         jacobian: Optional[JacobianName] = "dp",
         warm: bool = True,
         threads: Optional[int] = None,
     ) -> CtrBatch:
-        """Solves ``q`` (B, 2n) under ``wrench`` (B, 6) or (6,); failures are data."""
+        """Solves ``q`` (B, 2n) under ``force``/``moment`` (B, 3) or (3,) (or ``wrench`` (B, 6)
+        or (6,)); failures are data."""
 
 @final
 class TdcrRobot:
