@@ -478,11 +478,15 @@ pub enum TdcrCommand {
     Figure(TdcrFigureArgs),
 }
 
-/// The TDCR solver (shooting on the general model form).
+/// The TDCR solver.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
 pub enum TdcrMethodArg {
     /// Shooting on the base state, Newton with B_u by derivative propagation.
     Shooting,
+    /// Chebyshev collocation on the curvature with Magnus frames (Kirchhoff backbone, no
+    /// distributed load, tensions only); J, C and the stability test then come from the model
+    /// form's pass seeded with its solution.
+    Collocation,
 }
 
 /// Solver settings of the TDCR commands (defaults: `TdcrOptions::default()`).
@@ -491,10 +495,17 @@ pub struct TdcrSolverArgs {
     /// Solver.
     #[arg(long, value_enum, default_value_t = TdcrMethodArg::Shooting)]
     pub method: TdcrMethodArg,
+    /// Collocation: polynomial degree n per interval (n + 1 nodes), 2 ≤ n ≤ 40 [default: 10].
+    #[arg(long)]
+    pub nodes: Option<usize>,
+    /// Collocation: order of the Magnus expansion (4 or 6) [default: 6].
+    #[arg(long)]
+    pub magnus_order: Option<u32>,
     /// Jacobian (columns the tendons) and compliance method.
     #[arg(long, value_enum, default_value_t = JacobianArg::Dp)]
     pub jacobian: JacobianArg,
-    /// Integrator [default: rk45].
+    /// Integrator (of the shooting solve; with collocation, of the J/C and stability pass)
+    /// [default: rk45].
     #[arg(long, value_enum)]
     pub integrator: Option<CtrIntegratorArg>,
     /// Fixed-step integrators: maximum step length (m); each interval between segment ends,

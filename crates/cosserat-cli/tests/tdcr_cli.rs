@@ -160,3 +160,71 @@ fn figure_draws_backbone_disks_and_tendons() {
     let svg = std::fs::read_to_string(dir.join("tdcr-tdcr-two-segment.svg")).unwrap();
     assert!(svg.contains("backbone") && svg.contains("tendon 6") && svg.contains("disks"));
 }
+
+/// `--method collocation` (Kirchhoff backbones) agrees with shooting; J and C come from the
+/// model form seeded with its solution; a Cosserat file or a collocation option with shooting
+/// is a one-line error.
+#[test]
+fn collocation_agrees_with_shooting_on_a_kirchhoff_robot() {
+    let dir = scratch("tdcr-kirchhoff");
+    let file = dir.join("k.toml");
+    let text = std::fs::read_to_string(robot()).unwrap();
+    std::fs::write(
+        &file,
+        text.replace("model = \"cosserat\"", "model = \"kirchhoff\""),
+    )
+    .unwrap();
+    let f = file.to_str().unwrap();
+    let base = [
+        "tdcr",
+        "solve",
+        f,
+        "--tensions",
+        "0,0,0,3,1,0",
+        "--force",
+        "0.2,0,0",
+    ];
+    let shoot = json(&run(&base));
+    let mut args = base.to_vec();
+    args.extend(["--method", "collocation", "--nodes", "12"]);
+    let coll = json(&run(&args));
+    assert_eq!(coll["settings"]["method"], "collocation");
+    assert_eq!(coll["settings"]["nodes"], 12);
+    for k in 0..3 {
+        let (a, b) = (
+            shoot["tip_position"][k].as_f64().unwrap(),
+            coll["tip_position"][k].as_f64().unwrap(),
+        );
+        assert!((a - b).abs() < 1e-7, "{a} {b}");
+    }
+    let (js, jc) = (
+        matrix(&shoot["tip_jacobian"], 6, 6),
+        matrix(&coll["tip_jacobian"], 6, 6),
+    );
+    assert!(common::relative_frobenius(&js, &jc) < 1e-6);
+    let flags = common::settings_as_flags(&coll["settings"]);
+    let mut again = base.to_vec();
+    again.extend(flags.iter().map(String::as_str));
+    assert_eq!(json(&run(&again))["tip_position"], coll["tip_position"]);
+    let bad = run(&[
+        "tdcr",
+        "solve",
+        &robot(),
+        "--tensions",
+        "0,0,0,1,0,0",
+        "--method",
+        "collocation",
+    ]);
+    assert!(!bad.status.success());
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("Kirchhoff"));
+    let bad = run(&[
+        "tdcr",
+        "solve",
+        &robot(),
+        "--tensions",
+        "0,0,0,1,0,0",
+        "--nodes",
+        "8",
+    ]);
+    assert!(!bad.status.success());
+}

@@ -5,7 +5,7 @@
 
 use crate::args::{
     ActuationArgs, CtrIntegratorArg, Format, JacobianArg, LoadArgs, TdcrBatchArgs, TdcrFigureArgs,
-    TdcrSolveArgs, TdcrSolverArgs,
+    TdcrMethodArg, TdcrSolveArgs, TdcrSolverArgs,
 };
 use crate::commands::ctr::load_of;
 use crate::lines::{BatchSummary, ErrorJson, ErrorKind, ErrorLine};
@@ -15,7 +15,11 @@ use anyhow::{Context, Result, bail};
 use cosserat::Wrench;
 use cosserat::jacobian::{Integrator, JacobianMethod, PointSensitivity};
 use cosserat::solver::NewtonOptions;
-use cosserat::tdcr::{TdcrModel, TdcrOptions, TdcrSample, TdcrSolver};
+use cosserat::solver::collocation::MagnusOrder;
+use cosserat::tdcr::{
+    RodKind, TdcrCollocationOptions, TdcrCollocationSolver, TdcrModel, TdcrOptions, TdcrSample,
+    TdcrSolver,
+};
 use nalgebra::DMatrix;
 use serde::{Deserialize, Serialize};
 use std::fmt::Write as _;
@@ -25,8 +29,14 @@ use std::time::Instant;
 /// The validated settings, as the flags spell them.
 #[derive(Clone, Debug, Serialize)]
 pub struct TdcrSettings {
-    /// `shooting`.
+    /// `shooting` or `collocation`.
     pub method: &'static str,
+    /// Collocation: polynomial degree per interval.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub nodes: Option<usize>,
+    /// Collocation: Magnus order.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub magnus_order: Option<u32>,
     /// Integrator name.
     pub integrator: &'static str,
     /// Fixed step (m).
@@ -43,6 +53,38 @@ pub struct TdcrSettings {
     pub jacobian: &'static str,
     /// `on` or `off`.
     pub stability: &'static str,
+}
+
+/// The collocation solver's options (`None` for shooting), validated.
+pub fn collocation_options(
+    args: &TdcrSolverArgs,
+    settings: &TdcrSettings,
+) -> Result<Option<TdcrCollocationOptions>> {
+    Ok(match args.method {
+        TdcrMethodArg::Shooting => {
+            if args.nodes.is_some() || args.magnus_order.is_some() {
+                bail!("--nodes and --magnus-order apply to --method collocation only");
+            }
+            None
+        }
+        TdcrMethodArg::Collocation => {
+            let defaults = TdcrCollocationOptions::default();
+            Some(TdcrCollocationOptions {
+                nodes: settings.nodes.unwrap_or(defaults.nodes),
+                magnus_order: match settings.magnus_order {
+                    Some(4) => MagnusOrder::Four,
+                    Some(6) | None => MagnusOrder::Six,
+                    Some(o) => bail!("--magnus-order must be 4 or 6, got {o}"),
+                },
+                newton: NewtonOptions {
+                    max_iterations: settings.max_iterations,
+                    residual_tolerance: settings.newton_tolerance,
+                    ..defaults.newton
+                },
+                ..defaults
+            })
+        }
+    })
 }
 
 /// Validates the arguments into library options (defaults: [`TdcrOptions::default`]).
@@ -122,7 +164,21 @@ pub fn options(
     Ok((
         options,
         TdcrSettings {
-            method: "shooting",
+            method: match args.method {
+                TdcrMethodArg::Shooting => "shooting",
+                TdcrMethodArg::Collocation => "collocation",
+            },
+            nodes: match args.method {
+                TdcrMethodArg::Collocation => Some(
+                    args.nodes
+                        .unwrap_or(TdcrCollocationOptions::default().nodes),
+                ),
+                TdcrMethodArg::Shooting => args.nodes,
+            },
+            magnus_order: match args.method {
+                TdcrMethodArg::Collocation => Some(args.magnus_order.unwrap_or(6)),
+                TdcrMethodArg::Shooting => args.magnus_order,
+            },
             integrator: name,
             step,
             tolerance,
@@ -272,14 +328,38 @@ struct TdcrSolveJson {
 }
 
 /// Solves one actuation; with `shape`, also the disks, tendon lengths and samples at `at`.
+/// With `collocation`, that solver solves; J, C, the stability test and the shape then come
+/// from `solver` (the model form) seeded with its base state.
 fn solve_one(
     solver: &mut TdcrSolver<'_>,
+    collocation: Option<&mut TdcrCollocationSolver<'_>>,
     method: Option<JacobianMethod>,
     actuation: &Actuation,
     w: &Wrench,
     shape: Option<&[f64]>,
 ) -> Result<TdcrSolveJson> {
     let start = Instant::now();
+    if let Some(coll) = collocation {
+        let Actuation::Tensions(tensions) = actuation else {
+            bail!("displacement control needs --method shooting");
+        };
+        let c = coll
+            .solve(tensions, w)
+            .map_err(|e| anyhow::anyhow!("collocation: {e}"))?;
+        solver.set_unknowns(&c.base_state, tensions, w)?;
+        let mut r = solve_tensions(solver, method, tensions, w, shape, start)?;
+        let (tip_position, tip_rotation) = tip_parts(&c.world_from_tip);
+        r.converged = c.report.termination.converged();
+        r.termination = c.report.termination.to_string();
+        r.iterations = c.iterations;
+        r.residual_norm = c.report.residual_norm;
+        r.continuation_steps = c.continuation_steps;
+        r.tip_position = tip_position;
+        r.tip_rotation = tip_rotation;
+        r.unknowns = c.base_state.to_vec();
+        r.solve_seconds = start.elapsed().as_secs_f64();
+        return Ok(r);
+    }
     let (tensions, displacement) = match actuation {
         Actuation::Tensions(t) => (t.clone(), None),
         Actuation::Displacements(d) => {
@@ -293,6 +373,21 @@ fn solve_one(
             (r.tensions, Some(extra))
         }
     };
+    let mut r = solve_tensions(solver, method, &tensions, w, shape, start)?;
+    r.displacement = displacement;
+    Ok(r)
+}
+
+/// The shooting solve of `tensions` (J, C by `method`), with the shape when asked for.
+fn solve_tensions(
+    solver: &mut TdcrSolver<'_>,
+    method: Option<JacobianMethod>,
+    tensions: &[f64],
+    w: &Wrench,
+    shape: Option<&[f64]>,
+    start: Instant,
+) -> Result<TdcrSolveJson> {
+    let tensions = tensions.to_vec();
     let (solution, sensitivities) = match method {
         Some(m) => {
             let r = solver.compute(m, &tensions, w)?;
@@ -333,7 +428,7 @@ fn solve_one(
         stability: solution.stability.into(),
         unknowns: solution.unknowns.clone(),
         tensions,
-        displacement,
+        displacement: None,
         tip_position,
         tip_rotation,
         force: arr(&w.force),
@@ -353,6 +448,29 @@ fn warn_if_unstable(r: &TdcrSolveJson) {
     }
 }
 
+/// The collocation solver of `--method collocation` (which needs a Kirchhoff backbone).
+fn collocation_solver<'m>(
+    args: &TdcrSolverArgs,
+    settings: &TdcrSettings,
+    model: &'m TdcrModel,
+    file: &TdcrScenario,
+) -> Result<Option<TdcrCollocationSolver<'m>>> {
+    match collocation_options(args, settings)? {
+        None => Ok(None),
+        Some(o) => {
+            if file.kind != RodKind::Kirchhoff {
+                bail!(
+                    "--method collocation needs a Kirchhoff backbone ([backbone] model = \"kirchhoff\" in {})",
+                    file.name
+                );
+            }
+            Ok(Some(
+                TdcrCollocationSolver::new(model, o).map_err(|e| anyhow::anyhow!("{e}"))?,
+            ))
+        }
+    }
+}
+
 /// `tdcr solve`; returns the text to print.
 pub fn solve(args: &TdcrSolveArgs) -> Result<String> {
     let file = TdcrScenario::load(&args.robot)?;
@@ -363,7 +481,15 @@ pub fn solve(args: &TdcrSolveArgs) -> Result<String> {
     let actuation = Actuation::of(&args.actuation)?;
     let model = TdcrModel::new(file.robot.clone(), file.kind);
     let mut solver = TdcrSolver::new(&model, options)?;
-    let report = solve_one(&mut solver, method, &actuation, &w, Some(&at))?;
+    let mut coll = collocation_solver(&args.solver, &settings, &model, &file)?;
+    let report = solve_one(
+        &mut solver,
+        coll.as_mut(),
+        method,
+        &actuation,
+        &w,
+        Some(&at),
+    )?;
     warn_if_unstable(&report);
     Ok(match args.format {
         Format::Json => {
@@ -379,10 +505,16 @@ pub fn solve(args: &TdcrSolveArgs) -> Result<String> {
 fn table(name: &str, settings: &TdcrSettings, r: &TdcrSolveJson) -> String {
     let mut out = String::new();
     let _ = writeln!(out, "robot        {name}");
+    let method = match (settings.nodes, settings.magnus_order) {
+        (Some(n), Some(o)) if settings.method == "collocation" => {
+            format!("collocation n = {n}, Magnus order {o}; J/C pass")
+        }
+        _ => settings.method.to_string(),
+    };
     let _ = writeln!(
         out,
         "settings     {} {}{}, jacobian {}",
-        settings.method,
+        method,
         settings.integrator,
         settings
             .step
@@ -454,6 +586,7 @@ pub fn batch(args: &TdcrBatchArgs, out: &mut dyn Write) -> Result<(BatchSummary,
     let (options, settings, method) = options(&args.solver)?;
     let model = TdcrModel::new(file.robot.clone(), file.kind);
     let mut solver = TdcrSolver::new(&model, options)?;
+    let mut coll = collocation_solver(&args.solver, &settings, &model, &file)?;
     let cases = std::fs::File::open(&args.cases)
         .with_context(|| format!("cannot read cases {}", args.cases.display()))?;
     let mut summary = BatchSummary::default();
@@ -505,10 +638,16 @@ pub fn batch(args: &TdcrBatchArgs, out: &mut dyn Write) -> Result<(BatchSummary,
                 };
                 if case.reset {
                     solver.reset();
+                    if let Some(c) = coll.as_mut() {
+                        c.reset();
+                    }
                 }
                 let start = Instant::now();
-                solve_one(&mut solver, method, &actuation, &w, None).map_err(|e| {
+                solve_one(&mut solver, coll.as_mut(), method, &actuation, &w, None).map_err(|e| {
                     solver.reset();
+                    if let Some(c) = coll.as_mut() {
+                        c.reset();
+                    }
                     ErrorJson::solve(
                         ErrorKind::DidNotConverge,
                         line,
