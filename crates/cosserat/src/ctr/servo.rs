@@ -26,6 +26,7 @@
 use super::{CtrError, CtrRobot, CtrSolver};
 use crate::Wrench;
 use crate::jacobian::JacobianMethod;
+use crate::solver::dense;
 use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 
 /// A letter "V" in space: from `top_left` down to `bottom`, then up to `top_right`.
@@ -162,6 +163,23 @@ pub struct ServoResult {
     pub all_stable: bool,
 }
 
+/// `A⁻¹ e` for the 3 × 3 damped normal matrix by the crate's dense LU
+/// ([`crate::solver::dense`]); `None` when A is singular to working precision.
+fn solve3(a: &Matrix3<f64>, e: &Vector3<f64>) -> Option<Vector3<f64>> {
+    let mut lu = [0.0; 9];
+    for r in 0..3 {
+        for c in 0..3 {
+            lu[3 * r + c] = a[(r, c)];
+        }
+    }
+    let mut piv = [0; 3];
+    dense::lu_factor(&mut lu, &mut piv, 3).ok()?;
+    let mut x = [e.x, e.y, e.z];
+    dense::lu_solve(&lu, &piv, 3, &mut x);
+    let x = Vector3::from(x);
+    x.iter().all(|v| v.is_finite()).then_some(x)
+}
+
 fn within_limits(robot: &CtrRobot, q: &[f64], margin: f64) -> bool {
     if robot.validate_configuration(q).is_err() {
         return false;
@@ -219,7 +237,7 @@ pub fn servo_v(
                 }
                 let a: Matrix3<f64> = (&jd * jd.transpose()).fixed_view::<3, 3>(0, 0).into_owned()
                     + Matrix3::identity() * lambda2;
-                let Some(x) = a.lu().solve(&e) else { break };
+                let Some(x) = solve3(&a, &e) else { break };
                 let dq: DVector<f64> =
                     (jd.transpose() * DVector::from_column_slice(x.as_slice())).component_mul(&d);
                 let trial: Vec<f64> = q.iter().zip(dq.iter()).map(|(a, b)| a + b).collect();

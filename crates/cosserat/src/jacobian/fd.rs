@@ -3,6 +3,7 @@
 
 use super::PointSensitivity;
 use crate::SolveError;
+use crate::solver::dense;
 use cosserat_lie::so3;
 use nalgebra::{DMatrix, IsometryMatrix3, Matrix3x6, Matrix6, Vector3, Vector6};
 
@@ -21,85 +22,54 @@ pub(crate) fn twist_difference(
     Vector6::new(v.x, v.y, v.z, w.x, w.y, w.z)
 }
 
-/// `X = B_u⁻¹ [B_q B_w]` for `B = [B_q B_w B_u]` (m × (n_q + 6 + m)), by an in-place LU with
-/// partial pivoting in the caller's buffers (`lu`: m × m, `x`: m × (n_q + 6); reshaped only if
-/// their shapes differ).
+/// `X = B_u⁻¹ [B_q B_w]` for `B = [B_q B_w B_u]` (m × (n_q + 6 + m)), by the crate's dense LU
+/// ([`crate::solver::dense`], relative pivot test) in the caller's buffers (`lu`: m × m
+/// row-major, `piv`: m, `x`: m × (n_q + 6); resized only if their sizes differ).
+///
+/// # Errors
+/// [`SolveError::SingularShootingJacobian`] with the rejected pivot and `max |B_u|` when `B_u`
+/// is singular to working precision, or when the solution is not finite (then the pivot is the
+/// smallest of U's diagonal).
 pub(crate) fn boundary_solve_into(
     b: &DMatrix<f64>,
     nq: usize,
     m: usize,
-    lu: &mut DMatrix<f64>,
+    lu: &mut Vec<f64>,
     piv: &mut Vec<usize>,
     x: &mut DMatrix<f64>,
 ) -> Result<(), SolveError> {
-    if lu.shape() != (m, m) {
-        *lu = DMatrix::zeros(m, m);
-    }
+    lu.resize(m * m, 0.0);
+    piv.resize(m, 0);
     if x.shape() != (m, nq + 6) {
         *x = DMatrix::zeros(m, nq + 6);
     }
-    piv.clear();
-    piv.extend(0..m);
-    for c in 0..m {
-        for r in 0..m {
-            lu[(r, c)] = b[(r, nq + 6 + c)];
+    for r in 0..m {
+        for c in 0..m {
+            lu[r * m + c] = b[(r, nq + 6 + c)];
         }
     }
+    dense::lu_factor(lu, piv, m).map_err(|e| SolveError::SingularShootingJacobian {
+        pivot: e.pivot,
+        largest_entry: e.scale,
+    })?;
     for c in 0..nq + 6 {
+        // Column c of the column-major x.
+        let col = &mut x.as_mut_slice()[c * m..(c + 1) * m];
         for r in 0..m {
-            x[(r, c)] = b[(r, c)];
+            col[r] = b[(r, c)];
         }
-    }
-    let scale = lu.amax();
-    let tiny = scale * f64::EPSILON * m as f64;
-    for k in 0..m {
-        let mut p = k;
-        for i in k + 1..m {
-            if lu[(i, k)].abs() > lu[(p, k)].abs() {
-                p = i;
-            }
-        }
-        let pivot = lu[(p, k)];
-        if !(pivot.abs() > tiny && pivot.is_finite()) {
-            return Err(SolveError::SingularShootingJacobian {
-                pivot,
-                largest_entry: scale,
-            });
-        }
-        if p != k {
-            lu.swap_rows(p, k);
-            x.swap_rows(p, k);
-            piv.swap(p, k);
-        }
-        for i in k + 1..m {
-            let l = lu[(i, k)] / pivot;
-            lu[(i, k)] = l;
-            for j in k + 1..m {
-                lu[(i, j)] -= l * lu[(k, j)];
-            }
-            for j in 0..nq + 6 {
-                x[(i, j)] -= l * x[(k, j)];
-            }
-        }
-    }
-    for j in 0..nq + 6 {
-        for i in (0..m).rev() {
-            let mut v = x[(i, j)];
-            for c in i + 1..m {
-                v -= lu[(i, c)] * x[(c, j)];
-            }
-            x[(i, j)] = v / lu[(i, i)];
-        }
+        dense::lu_solve(lu, piv, m, col);
     }
     if x.iter().all(|v| v.is_finite()) {
         Ok(())
     } else {
         let smallest = (0..m)
-            .map(|i| lu[(i, i)].abs())
+            .map(|i| lu[i * m + i].abs())
             .fold(f64::INFINITY, f64::min);
         Err(SolveError::SingularShootingJacobian {
             pivot: smallest,
-            largest_entry: scale,
+            largest_entry: (0..m * m)
+                .fold(0.0, |a: f64, k| a.max(b[(k / m, nq + 6 + k % m)].abs())),
         })
     }
 }
@@ -165,7 +135,7 @@ pub(crate) fn boundary_solve(
     nq: usize,
     m: usize,
 ) -> Result<DMatrix<f64>, SolveError> {
-    let (mut lu, mut piv, mut x) = (DMatrix::zeros(m, m), Vec::new(), DMatrix::zeros(m, nq + 6));
+    let (mut lu, mut piv, mut x) = (Vec::new(), Vec::new(), DMatrix::zeros(m, nq + 6));
     boundary_solve_into(b, nq, m, &mut lu, &mut piv, &mut x)?;
     Ok(x)
 }

@@ -75,7 +75,7 @@ pub struct JacobianSolver<'m, M: RobotModel + ?Sized> {
     u_work: Vec<f64>,
     bvp_solves: usize,
     newton_iterations: usize,
-    lu: DMatrix<f64>,
+    lu: Vec<f64>,
     piv: Vec<usize>,
     x_bc: DMatrix<f64>,
 }
@@ -193,8 +193,8 @@ impl<'m, M: RobotModel + ?Sized> JacobianSolver<'m, M> {
             u_work: vec![0.0; m],
             bvp_solves: 0,
             newton_iterations: 0,
-            lu: DMatrix::zeros(m, m),
-            piv: Vec::with_capacity(m),
+            lu: vec![0.0; m * m],
+            piv: vec![0; m],
             x_bc: DMatrix::zeros(m, nq + 6),
         })
     }

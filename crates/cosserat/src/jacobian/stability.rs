@@ -204,10 +204,7 @@ fn determinant(a: &mut [f64], piv: &mut [usize], m: usize) -> f64 {
     if crate::solver::dense::lu_factor(a, piv, m).is_err() {
         return 0.0;
     }
-    (0..m).fold(1.0, |det, k| {
-        let d = det * a[k * m + k];
-        if piv[k] == k { d } else { -d }
-    })
+    crate::solver::dense::lu_determinant(a, piv, m)
 }
 
 /// The real eigenvalue nearest zero of the row-major m × m matrix `a` (an eigenvalue counts as

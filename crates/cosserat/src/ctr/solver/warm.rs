@@ -6,6 +6,7 @@
 use super::{CtrError, CtrSolver};
 use crate::ctr::CtrModel;
 use crate::jacobian::{JacobianMethod, RobotModel};
+use crate::solver::dense;
 use crate::solver::newton::NewtonReport;
 use crate::{SolveError, Wrench};
 use nalgebra::{DMatrix, IsometryMatrix3};
@@ -289,51 +290,16 @@ pub(super) fn norm(v: &[f64]) -> f64 {
     v.iter().map(|x| x * x).sum::<f64>().sqrt()
 }
 
-/// Solves `A x = b` (row-major m × m, copied into `lu`) by Gaussian elimination with partial
-/// pivoting; false when singular.
+/// Solves `A x = b` in place in `b` (A row-major m × m, copied into `lu`) by the crate's dense
+/// LU ([`crate::solver::dense`]); false when A is singular to working precision (its relative
+/// pivot test) or the solution is not finite.
 pub(super) fn lu_solve(a: &[f64], lu: &mut [f64], piv: &mut [usize], b: &mut [f64]) -> bool {
     let m = b.len();
     lu.copy_from_slice(a);
-    for (i, p) in piv.iter_mut().enumerate() {
-        *p = i;
+    if dense::lu_factor(lu, piv, m).is_err() {
+        return false;
     }
-    for k in 0..m {
-        let (mut best, mut arg) = (0.0, k);
-        for i in k..m {
-            let v = lu[i * m + k].abs();
-            if v > best {
-                best = v;
-                arg = i;
-            }
-        }
-        if best == 0.0 || !best.is_finite() {
-            return false;
-        }
-        if arg != k {
-            for j in 0..m {
-                lu.swap(k * m + j, arg * m + j);
-            }
-            b.swap(k, arg);
-            piv.swap(k, arg);
-        }
-        let d = lu[k * m + k];
-        for i in k + 1..m {
-            let f = lu[i * m + k] / d;
-            if f != 0.0 {
-                for j in k..m {
-                    lu[i * m + j] -= f * lu[k * m + j];
-                }
-                b[i] -= f * b[k];
-            }
-        }
-    }
-    for k in (0..m).rev() {
-        let mut acc = b[k];
-        for j in k + 1..m {
-            acc -= lu[k * m + j] * b[j];
-        }
-        b[k] = acc / lu[k * m + k];
-    }
+    dense::lu_solve(lu, piv, m, b);
     b.iter().all(|v| v.is_finite())
 }
 

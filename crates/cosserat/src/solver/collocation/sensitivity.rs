@@ -71,10 +71,17 @@ pub enum ComplianceError {
         limit: f64,
     },
     /// `∂r/∂x` is singular (a bifurcation or a limit point of the equilibrium path).
-    #[error("the collocation Jacobian ∂r/∂x is singular (zero pivot at {pivot})")]
+    #[error(
+        "the collocation Jacobian ∂r/∂x is singular to working precision: pivot {pivot:.3e} of \
+         column {column} against largest entry {largest_entry:.3e} (threshold n ε × largest entry)"
+    )]
     SingularJacobian {
-        /// Index of the first zero pivot of the LU factorisation.
-        pivot: usize,
+        /// The column (0-based) of the rejected pivot of the LU factorisation.
+        column: usize,
+        /// The rejected pivot.
+        pivot: f64,
+        /// The largest entry of `∂r/∂x`, the scale of the relative pivot test.
+        largest_entry: f64,
     },
     /// An arc length outside the rod.
     #[error(transparent)]
@@ -234,8 +241,11 @@ impl CollocationSolver {
                 limit,
             });
         }
-        lu_factor(&mut ws.lu, &mut ws.piv, nn)
-            .map_err(|pivot| ComplianceError::SingularJacobian { pivot })?;
+        lu_factor(&mut ws.lu, &mut ws.piv, nn).map_err(|e| ComplianceError::SingularJacobian {
+            column: e.column,
+            pivot: e.pivot,
+            largest_entry: e.scale,
+        })?;
         // Right-hand sides −∂r/∂w.
         ws.dx.fill(0.0);
         let k_inv = Matrix3::from_diagonal(&self.rod.stiffness().map(|v| 1.0 / v));
