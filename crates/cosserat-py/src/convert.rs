@@ -233,11 +233,15 @@ pub fn solve_error(py: Python<'_>, e: &CoreSolveError) -> PyErr {
                 Err(e) => e,
             }
         }
-        CoreSolveError::SingularShootingJacobian { .. } => {
+        CoreSolveError::SingularShootingJacobian { .. } | CoreSolveError::IntegrationFailed { .. } => {
             let err = SolveError::new_err(e.to_string());
             let v = err.value(py);
             let set = || -> PyResult<()> {
-                v.setattr("termination", "singular shooting Jacobian")?;
+                let termination = match e {
+                    CoreSolveError::IntegrationFailed { .. } => "integration failed",
+                    _ => "singular shooting Jacobian",
+                };
+                v.setattr("termination", termination)?;
                 v.setattr("iterations", py.None())?;
                 v.setattr("residual_norm", py.None())?;
                 v.setattr("last_iterate", py.None())?;

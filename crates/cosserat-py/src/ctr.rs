@@ -276,7 +276,9 @@ impl PyCtrRobot {
         self.robot
             .validate_configuration(&q)
             .map_err(|e| PyValueError::new_err(e.to_string()))?;
-        Ok(self.robot.tip_arc_length(&q))
+        self.robot
+            .tip_arc_length(&q)
+            .map_err(|e| PyValueError::new_err(e.to_string()))
     }
 
     fn __reduce__<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyTuple>> {
@@ -503,7 +505,11 @@ impl PyCtrSolver {
         let at = match at {
             Some(a) => {
                 let a = Array::extract(a, "at")?;
-                let l = self.robot.robot.tip_arc_length(&q);
+                let l = self
+                    .robot
+                    .robot
+                    .tip_arc_length(&q)
+                    .map_err(|e| PyValueError::new_err(e.to_string()))?;
                 if a.shape.len() != 1 {
                     return Err(PyValueError::new_err(
                         "at must be a 1-D array of arc lengths",
@@ -829,7 +835,7 @@ fn solve_ctr_chunk(
                     _ => (0, f64::NAN),
                 };
                 out.pose.extend_from_slice(&[f64::NAN; 16]);
-                out.tip_s.push(robot.tip_arc_length(qi));
+                out.tip_s.push(robot.tip_arc_length(qi).unwrap_or(f64::NAN));
                 out.converged.push(false);
                 out.stable.push(f64::NAN);
                 out.margin.push(f64::NAN);

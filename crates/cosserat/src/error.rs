@@ -1,5 +1,6 @@
 //! Typed errors of the core: every variant carries the numbers that explain it.
 
+use crate::integrate::{IntegrationFailure, IntegrationFailureReason};
 use crate::solver::Termination;
 
 /// An invalid model or query: which parameter, which value, what was required.
@@ -77,7 +78,43 @@ pub enum SolveError {
         /// The largest entry of `B_u` (the scale the pivot is compared with).
         largest_entry: f64,
     },
+    /// The initial-value problem could not be integrated from the accepted unknowns: at the
+    /// start of a solve, or in the final pass from a solution (a trial point of the Newton line
+    /// search that fails to integrate is a rejected step instead, not this error).
+    #[error(
+        "the initial-value problem could not be integrated: at s = {s:.6e} m {reason} \
+         (unknowns {unknowns:.4?})"
+    )]
+    IntegrationFailed {
+        /// Arc length (m) at which the integration failed.
+        s: f64,
+        /// Why it failed.
+        reason: IntegrationFailureReason,
+        /// The unknowns the pass started from (solver-specific layout, see the solver's docs).
+        unknowns: Vec<f64>,
+    },
     /// The load or model handed to the solver is invalid.
     #[error(transparent)]
     Model(#[from] ModelError),
+}
+
+impl SolveError {
+    /// The error of a pass from `unknowns` that failed as `failure` says.
+    pub(crate) fn integration(failure: IntegrationFailure, unknowns: &[f64]) -> Self {
+        Self::IntegrationFailed {
+            s: failure.s,
+            reason: failure.reason,
+            unknowns: unknowns.to_vec(),
+        }
+    }
+
+    /// Whether a continuation may retry after this error: the solve did not converge, or its
+    /// start point could not be integrated (a smaller load step may avoid both). Model errors
+    /// and a singular shooting Jacobian are final.
+    pub(crate) fn retryable(&self) -> bool {
+        matches!(
+            self,
+            Self::DidNotConverge { .. } | Self::IntegrationFailed { .. }
+        )
+    }
 }

@@ -268,7 +268,9 @@ fn solve_line(
                     residual_norm,
                     ..
                 } => (Some(*iterations), Some(*residual_norm)),
-                SolveError::Model(_) | SolveError::SingularShootingJacobian { .. } => (None, None),
+                SolveError::Model(_)
+                | SolveError::SingularShootingJacobian { .. }
+                | SolveError::IntegrationFailed { .. } => (None, None),
             };
             Err(ErrorJson {
                 kind: "did_not_converge",

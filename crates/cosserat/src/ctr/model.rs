@@ -167,9 +167,10 @@ impl CtrModel {
         self.ei.len()
     }
 
-    /// Index of `θ_i` in y (tube index `j ≥ 1`, 0-based).
-    pub fn theta_index(&self, j: usize) -> usize {
-        j - 1
+    /// Index of `θ_j = ψ_j − ψ₁` in y (tube index j, 0-based); `None` for tube 0 (θ₁ ≡ 0 is
+    /// not a state) and for `j ≥` [`Self::tubes`].
+    pub fn theta_index(&self, j: usize) -> Option<usize> {
+        (1..self.tubes()).contains(&j).then(|| j - 1)
     }
 
     /// Index of `u₁ₓ` in y (`u₁ᵧ` follows).
@@ -177,7 +178,8 @@ impl CtrModel {
         self.tubes() - 1
     }
 
-    /// Index of `u_jz` in y (tube index j, 0-based).
+    /// Index of `u_jz` in y (tube index j, 0-based, `j <` [`Self::tubes`]; a larger j gives an
+    /// index past the state, which indexing y with would panic).
     pub fn torsion_index(&self, j: usize) -> usize {
         self.tubes() + 1 + j
     }

@@ -229,14 +229,43 @@ impl CtrRobot {
     }
 
     /// The arc length of tube 1's tip, `ℓ = β₁ + L₁` (where the tip wrench acts).
-    pub fn tip_arc_length(&self, q: &[f64]) -> f64 {
-        q[self.tubes.len()] + self.tubes[0].length()
+    ///
+    /// # Errors
+    /// [`CtrError::ConfigurationLength`] unless `q` has 2n entries (the other validity rules
+    /// are [`Self::validate_configuration`]'s; a non-finite β₁ gives a non-finite ℓ).
+    pub fn tip_arc_length(&self, q: &[f64]) -> Result<f64, CtrError> {
+        self.check_length(q)?;
+        Ok(q[self.tubes.len()] + self.tubes[0].length())
     }
 
-    /// The range of each β_i with all others fixed that keeps `q` valid: `(lower, upper)`.
-    /// Used by the servo loop to stay inside the joint limits.
-    pub fn insertion_bounds(&self, q: &[f64], i: usize) -> (f64, f64) {
+    fn check_length(&self, q: &[f64]) -> Result<(), CtrError> {
         let n = self.tubes.len();
+        if q.len() == 2 * n {
+            Ok(())
+        } else {
+            Err(CtrError::ConfigurationLength {
+                expected: 2 * n,
+                got: q.len(),
+            })
+        }
+    }
+
+    /// The range of β_i (tube index i, 0-based) with all others fixed that keeps `q` valid:
+    /// `(lower, upper)`. Used by the servo loop to stay inside the joint limits.
+    ///
+    /// # Errors
+    /// [`CtrError::ConfigurationLength`] unless `q` has 2n entries;
+    /// [`CtrError::Model`] for `i ≥ n`.
+    pub fn insertion_bounds(&self, q: &[f64], i: usize) -> Result<(f64, f64), CtrError> {
+        self.check_length(q)?;
+        let n = self.tubes.len();
+        if i >= n {
+            return Err(CtrError::Model(crate::ModelError::InvalidParameter {
+                name: "tube index",
+                value: i as f64,
+                requirement: "smaller than the number of tubes",
+            }));
+        }
         let beta = &q[n..];
         let t = &self.tubes;
         let mut lo = -t[i].straight_length;
@@ -251,6 +280,6 @@ impl CtrRobot {
             // β_{i−1} + L_{i−1} ≥ β_i + L_i
             hi = hi.min(beta[i - 1] + t[i - 1].length() - t[i].length());
         }
-        (lo, hi)
+        Ok((lo, hi))
     }
 }

@@ -24,9 +24,9 @@
 //! it is halved. The loop never leaves the valid, stable set.
 
 use super::{CtrError, CtrRobot, CtrSolver};
-use crate::Wrench;
 use crate::jacobian::JacobianMethod;
 use crate::solver::dense;
+use crate::{ModelError, Wrench};
 use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 
 /// A letter "V" in space: from `top_left` down to `bottom`, then up to `top_right`.
@@ -122,6 +122,100 @@ impl Default for ServoOptions {
     }
 }
 
+/// Most waypoints [`servo_v`] accepts (path length / [`ServoOptions::step_length`], rounded
+/// up per stroke): each costs up to [`ServoOptions::max_iterations`] solves with derivative
+/// propagation, so a V of 1,000 m at 1 mm steps (10⁶ waypoints) is an error, not a run of
+/// hours. The Table I study's V has ≈ 60.
+pub const MAX_WAYPOINTS: usize = 100_000;
+
+/// Most resolved-rate steps per waypoint [`ServoOptions::validate`] accepts.
+pub const MAX_ITERATIONS_PER_WAYPOINT: usize = 1_000;
+
+/// Most backbone points per step [`ServoOptions::validate`] accepts.
+pub const MAX_SHAPE_POINTS: usize = 100_000;
+
+impl ServoOptions {
+    /// Checks every option: `step_length`, `tolerance` and `insertion_scale` finite and > 0;
+    /// `damping` and `joint_margin` finite and ≥ 0; `1 ≤ max_iterations ≤`
+    /// [`MAX_ITERATIONS_PER_WAYPOINT`]; `2 ≤ shape_points ≤` [`MAX_SHAPE_POINTS`].
+    ///
+    /// # Errors
+    /// [`ModelError::InvalidOption`] naming the first invalid option and its value.
+    ///
+    /// # Example
+    /// ```
+    /// use cosserat::ctr::servo::ServoOptions;
+    /// assert!(ServoOptions::default().validate().is_ok());
+    /// let zero_step = ServoOptions { step_length: 0.0, ..ServoOptions::default() };
+    /// assert!(zero_step.validate().is_err());
+    /// ```
+    pub fn validate(&self) -> Result<(), ModelError> {
+        let bad = |name: &'static str, value: f64, requirement: &'static str| {
+            Err(ModelError::InvalidOption {
+                name,
+                value,
+                requirement,
+            })
+        };
+        let positive = |v: f64| v.is_finite() && v > 0.0;
+        let non_negative = |v: f64| v.is_finite() && v >= 0.0;
+        if !positive(self.step_length) {
+            return bad("step_length", self.step_length, "finite and > 0 (m)");
+        }
+        if !non_negative(self.damping) {
+            return bad("damping", self.damping, "finite and ≥ 0 (m)");
+        }
+        if !positive(self.tolerance) {
+            return bad("tolerance", self.tolerance, "finite and > 0 (m)");
+        }
+        if !(1..=MAX_ITERATIONS_PER_WAYPOINT).contains(&self.max_iterations) {
+            return bad(
+                "max_iterations",
+                self.max_iterations as f64,
+                "between 1 and 1000 (MAX_ITERATIONS_PER_WAYPOINT)",
+            );
+        }
+        if !non_negative(self.joint_margin) {
+            return bad("joint_margin", self.joint_margin, "finite and ≥ 0 (m)");
+        }
+        if !positive(self.insertion_scale) {
+            return bad(
+                "insertion_scale",
+                self.insertion_scale,
+                "finite and > 0 (m)",
+            );
+        }
+        if !(2..=MAX_SHAPE_POINTS).contains(&self.shape_points) {
+            return bad(
+                "shape_points",
+                self.shape_points as f64,
+                "between 2 and 100000 (MAX_SHAPE_POINTS)",
+            );
+        }
+        Ok(())
+    }
+}
+
+/// The number of waypoints of `path` from `start` at `step` (as [`VPath::waypoints`] lays
+/// them), without building them; ∞ for a non-finite path.
+fn waypoint_count(path: &VPath, start: &Vector3<f64>, step: f64) -> f64 {
+    let stroke = |a: &Vector3<f64>, b: &Vector3<f64>| ((b - a).norm() / step).ceil().max(1.0);
+    let corners = path.corners();
+    if !corners
+        .iter()
+        .chain([start])
+        .all(|c| c.iter().all(|v| v.is_finite()))
+    {
+        return f64::INFINITY;
+    }
+    let approach = if (start - path.top_left).norm() > 1e-12 {
+        stroke(start, &path.top_left)
+    } else {
+        0.0
+    };
+    approach + 1.0 + stroke(&path.top_left, &path.bottom) + stroke(&path.bottom, &path.top_right)
+}
+
 /// One waypoint of the servo run.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ServoStep {
@@ -186,7 +280,10 @@ fn within_limits(robot: &CtrRobot, q: &[f64], margin: f64) -> bool {
     }
     let n = robot.tube_count();
     (0..n).all(|i| {
-        let (lo, hi) = robot.insertion_bounds(q, i);
+        // q is valid (checked above), so the bounds exist.
+        let Ok((lo, hi)) = robot.insertion_bounds(q, i) else {
+            return false;
+        };
         q[n + i] >= lo + margin - 1e-15 && q[n + i] <= hi - margin + 1e-15
             || (hi - lo) < 2.0 * margin
     })
@@ -194,6 +291,11 @@ fn within_limits(robot: &CtrRobot, q: &[f64], margin: f64) -> bool {
 
 /// Resolved-rate servoing of `solver`'s robot from configuration `q0` under the constant tip
 /// wrench `wrench` along `path` (approaching its first corner first). `q0` must be valid.
+///
+/// # Errors
+/// [`CtrError::Model`] for invalid `options` ([`ServoOptions::validate`]) or a path of more
+/// than [`MAX_WAYPOINTS`] waypoints (or a non-finite one); the configuration's and the solver's
+/// errors otherwise.
 pub fn servo_v(
     solver: &mut CtrSolver<'_>,
     q0: &[f64],
@@ -205,10 +307,19 @@ pub fn servo_v(
     let robot = model.robot();
     let n = robot.tube_count();
     let nq = 2 * n;
+    options.validate()?;
     robot.validate_configuration(q0)?;
     let mut q = q0.to_vec();
     let mut r = solver.compute(JacobianMethod::DerivativePropagation, &q, wrench)?;
     let start = r.solution.world_from_tip.translation.vector;
+    let count = waypoint_count(path, &start, options.step_length);
+    if !(count <= MAX_WAYPOINTS as f64) {
+        return Err(CtrError::Model(ModelError::InvalidOption {
+            name: "waypoints (path length / step_length)",
+            value: count,
+            requirement: "at most 100000 (MAX_WAYPOINTS): a shorter path or a longer step",
+        }));
+    }
     let mut steps = Vec::new();
     let mut all_stable = r.solution.stable() != Some(false);
     let lambda2 = options.damping * options.damping;
@@ -243,7 +354,7 @@ pub fn servo_v(
                 let trial: Vec<f64> = q.iter().zip(dq.iter()).map(|(a, b)| a + b).collect();
                 let mut newly = false;
                 for i in 0..n {
-                    let (lo, hi) = robot.insertion_bounds(&trial, i);
+                    let (lo, hi) = robot.insertion_bounds(&trial, i)?;
                     let b = trial[n + i];
                     if !frozen[n + i]
                         && (b < lo + options.joint_margin || b > hi - options.joint_margin)
@@ -283,8 +394,8 @@ pub fn servo_v(
             p = r.solution.world_from_tip.translation.vector;
         }
         all_stable &= r.solution.stable() != Some(false);
-        let ell = robot.tip_arc_length(&q);
-        let m = options.shape_points.max(2);
+        let ell = robot.tip_arc_length(&q)?;
+        let m = options.shape_points;
         let arc_lengths: Vec<f64> = (0..m).map(|k| ell * k as f64 / (m - 1) as f64).collect();
         let shape = solver.shape(&q, wrench, &arc_lengths)?;
         steps.push(ServoStep {

@@ -224,13 +224,63 @@ pub(crate) trait LieSystem {
     }
 }
 
-/// Why an integration failed.
+/// Why an integration failed ([`IntegrationFailure::reason`]).
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub(crate) enum IntegrationFailure {
-    /// The state or the error estimate became NaN or infinite.
+pub enum IntegrationFailureReason {
+    /// The state (or an adaptive step's error estimate) became NaN or infinite.
     NonFinite,
-    /// The adaptive step limit was reached, or the step fell below the rounding level.
-    StepLimit,
+    /// The adaptive integrator took its step limit without reaching the interval's end.
+    StepLimit {
+        /// The limit (steps per interval, accepted and rejected).
+        max_steps: usize,
+    },
+    /// The adaptive step fell below its floor `1e-14 · max(interval, |s₁|)` (m): the error
+    /// control cannot be met at the rounding level, e.g. near a singularity of the ODE.
+    StepUnderflow {
+        /// The step the controller proposed (m).
+        step: f64,
+        /// The floor it fell below (m).
+        min_step: f64,
+    },
+}
+
+impl std::fmt::Display for IntegrationFailureReason {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match *self {
+            Self::NonFinite => f.write_str("the state became non-finite"),
+            Self::StepLimit { max_steps } => {
+                write!(
+                    f,
+                    "the adaptive step limit of {max_steps} steps was reached"
+                )
+            }
+            Self::StepUnderflow { step, min_step } => write!(
+                f,
+                "the adaptive step {step:.3e} m fell below its floor {min_step:.3e} m"
+            ),
+        }
+    }
+}
+
+/// An integration that failed: where (`s`, the last arc length the integrator reached or, for
+/// a non-finite state, the end of the step that produced it) and why.
+#[derive(Clone, Copy, Debug, PartialEq, thiserror::Error)]
+#[error("integration failed at s = {s:.6e} m: {reason}")]
+pub struct IntegrationFailure {
+    /// Arc length (m) at which the integration failed.
+    pub s: f64,
+    /// Why it failed.
+    pub reason: IntegrationFailureReason,
+}
+
+impl IntegrationFailure {
+    /// A non-finite state at `s`.
+    pub(crate) fn non_finite(s: f64) -> Self {
+        Self {
+            s,
+            reason: IntegrationFailureReason::NonFinite,
+        }
+    }
 }
 
 const MAX_STAGES: usize = 7;
@@ -488,9 +538,11 @@ impl IntegratorWorkspace {
                 for k in 0..steps {
                     let s = s0 + k as f64 * h;
                     self.ab4_step(sys, s, h, rotation, x);
-                    sys.accepted(if k + 1 == steps { s1 } else { s + h }, rotation, x);
+                    let s_new = if k + 1 == steps { s1 } else { s + h };
+                    finite(s_new, rotation, x)?;
+                    sys.accepted(s_new, rotation, x);
                 }
-                finite(rotation, x)
+                Ok(())
             }
             Integrator::AdaptiveDormandPrince {
                 relative_tolerance,
@@ -528,9 +580,11 @@ impl IntegratorWorkspace {
             *rotation = r_new;
             x.copy_from_slice(&self.x_new);
             self.steps += 1;
-            sys.accepted(if k + 1 == steps { s1 } else { s + h }, rotation, x);
+            let s_new = if k + 1 == steps { s1 } else { s + h };
+            finite(s_new, rotation, x)?;
+            sys.accepted(s_new, rotation, x);
         }
-        finite(rotation, x)
+        Ok(())
     }
 
     #[allow(clippy::too_many_arguments)]
@@ -559,8 +613,20 @@ impl IntegratorWorkspace {
         let mut first_ready = false;
         let mut rejected_last = false;
         while s < s1 {
-            if taken >= max_steps || h < h_min {
-                return Err(IntegrationFailure::StepLimit);
+            if taken >= max_steps {
+                return Err(IntegrationFailure {
+                    s,
+                    reason: IntegrationFailureReason::StepLimit { max_steps },
+                });
+            }
+            if h < h_min {
+                return Err(IntegrationFailure {
+                    s,
+                    reason: IntegrationFailureReason::StepUnderflow {
+                        step: h,
+                        min_step: h_min,
+                    },
+                });
             }
             let remaining = s1 - s;
             // Stretch a step that would leave a sliver (< 1 % of h) before the end.
@@ -582,7 +648,8 @@ impl IntegratorWorkspace {
                 x_err: &self.x_err,
             });
             if !e.is_finite() {
-                return Err(IntegrationFailure::NonFinite);
+                // The trial step from s produced it; s is the last point reached.
+                return Err(IntegrationFailure::non_finite(s));
             }
             taken += 1;
             if e <= 1.0 {
@@ -613,7 +680,7 @@ impl IntegratorWorkspace {
             }
         }
         self.last_adaptive_step = h;
-        finite(rotation, x)
+        finite(s1, rotation, x)
     }
 }
 
@@ -657,11 +724,18 @@ fn weighted_sum(
     (theta, any)
 }
 
-fn finite(rotation: &Matrix3<f64>, x: &[f64]) -> Result<(), IntegrationFailure> {
-    if rotation.iter().chain(x.iter()).all(|v| v.is_finite()) {
+/// `Ok` if the rotation and the state are finite at `s`. Branch-free over the state
+/// (`v · 0` is NaN exactly for a non-finite v), so the per-step check vectorises.
+#[inline]
+pub(crate) fn finite(s: f64, rotation: &Matrix3<f64>, x: &[f64]) -> Result<(), IntegrationFailure> {
+    let probe = rotation
+        .iter()
+        .chain(x.iter())
+        .fold(0.0, |acc, v| acc + v * 0.0);
+    if probe == 0.0 {
         Ok(())
     } else {
-        Err(IntegrationFailure::NonFinite)
+        Err(IntegrationFailure::non_finite(s))
     }
 }
 

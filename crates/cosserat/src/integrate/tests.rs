@@ -127,10 +127,16 @@ fn the_adaptive_step_limit_and_non_finite_states_are_failures() {
         absolute_tolerance: 1e-12,
         max_steps: 3,
     };
+    // Three steps reach part of the way: the failure says where it stopped and the limit.
+    let e = ws
+        .advance(&tight, &mut Helix, 0.0, 1.0, &mut r, &mut x)
+        .unwrap_err();
     assert_eq!(
-        ws.advance(&tight, &mut Helix, 0.0, 1.0, &mut r, &mut x),
-        Err(IntegrationFailure::StepLimit)
+        e.reason,
+        IntegrationFailureReason::StepLimit { max_steps: 3 }
     );
+    assert!(e.s > 0.0 && e.s < 1.0, "{e}");
+    assert!(e.to_string().contains("limit of 3 steps"), "{e}");
     struct Blows;
     impl LieSystem for Blows {
         fn rhs(
@@ -147,19 +153,63 @@ fn the_adaptive_step_limit_and_non_finite_states_are_failures() {
             dx[3] = 1.0;
         }
     }
-    for method in [
-        Integrator::adaptive(1e-8, 1e-8),
-        Integrator::Rk4 { step: 0.5 },
+    // Where: the adaptive pass stops at its last accepted point (below 0.3, where the rate
+    // turns NaN); RK4 with h = 0.5 at the end of the step whose last stage saw it.
+    for (method, lo, hi) in [
+        (Integrator::adaptive(1e-8, 1e-8), 0.0, 0.3),
+        (Integrator::Rk4 { step: 0.5 }, 0.5, 0.5),
+        (Integrator::AdamsBashforth4 { step: 0.1 }, 0.3, 0.6),
     ] {
         let mut r = Matrix3::identity();
         let mut x = vec![0.0; 4];
+        let e = ws
+            .advance(&method, &mut Blows, 0.0, 1.0, &mut r, &mut x)
+            .unwrap_err();
         assert_eq!(
-            ws.advance(&method, &mut Blows, 0.0, 1.0, &mut r, &mut x),
-            Err(IntegrationFailure::NonFinite),
+            e.reason,
+            IntegrationFailureReason::NonFinite,
             "{}",
             method.name()
         );
+        assert!(e.s >= lo && e.s <= hi, "{}: {e}", method.name());
     }
+    // A rate that blows up at s = 0.5 (x′ = 1/(0.5 − s), x stays finite): the adaptive step
+    // shrinks to its floor just before 0.5.
+    struct Pole;
+    impl LieSystem for Pole {
+        fn rhs(
+            &mut self,
+            s: f64,
+            _: &Matrix3<f64>,
+            _: &[f64],
+            w: &mut Vector3<f64>,
+            dx: &mut [f64],
+        ) {
+            *w = Vector3::zeros();
+            dx.fill(0.0);
+            dx[0] = 1.0 / (0.5 - s);
+        }
+    }
+    let mut r = Matrix3::identity();
+    let mut x = vec![0.0; 4];
+    let e = ws
+        .advance(
+            &Integrator::adaptive(1e-10, 1e-10),
+            &mut Pole,
+            0.0,
+            1.0,
+            &mut r,
+            &mut x,
+        )
+        .unwrap_err();
+    match e.reason {
+        IntegrationFailureReason::StepUnderflow { step, min_step } => {
+            assert!(step < min_step && min_step == 1e-14, "{e}")
+        }
+        other => panic!("expected a step underflow, got {other:?} ({e})"),
+    }
+    assert!((e.s - 0.5).abs() < 1e-6, "{e}");
+    assert!(e.to_string().contains("fell below its floor"), "{e}");
 }
 
 #[test]

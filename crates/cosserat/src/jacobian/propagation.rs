@@ -749,7 +749,9 @@ impl<'m, M: RobotModel + ?Sized> Propagator<'m, M> {
         if out.residual.iter().all(|v| v.is_finite()) {
             Ok(())
         } else {
-            Err(ShotFailure::Integration(IntegrationFailure::NonFinite))
+            Err(ShotFailure::Integration(IntegrationFailure::non_finite(
+                s_last,
+            )))
         }
     }
 

@@ -6,6 +6,7 @@ use super::{
     DifferenceScheme, JacobianMethod, JacobianOptions, JacobianResult, JacobianStats,
     PointSensitivity, RobotModel, ShootingJacobian,
 };
+use crate::solver::continuation::{self, StepCost};
 use crate::solver::newton::{self, NewtonReport, NewtonWorkspace, NonlinearSystem};
 use crate::solver::{CONTINUATION_SCHEDULE, NewtonOptions, Termination};
 use crate::{ModelError, SolveError, Wrench};
@@ -150,16 +151,42 @@ impl<M: RobotModel + ?Sized> NonlinearSystem for Shooting<'_, '_, M> {
     }
 }
 
+/// The wrench path of [`JacobianSolver::solve`]: `w(t) = t w` at fixed actuators, every ramp
+/// from the unknowns the solve started from.
+struct WrenchPath<'s, 'm, M: RobotModel + ?Sized> {
+    solver: &'s mut JacobianSolver<'m, M>,
+    q: &'s [f64],
+    w: &'s Wrench,
+    /// The report of the last step that converged.
+    last: Option<NewtonReport>,
+}
+
+impl<M: RobotModel + ?Sized> continuation::Path for WrenchPath<'_, '_, M> {
+    fn restart(&mut self, _ramp: usize) {
+        let js = &mut *self.solver;
+        js.unknowns.copy_from_slice(&js.start);
+    }
+
+    fn step(&mut self, k: usize, steps: usize) -> Result<StepCost, SolveError> {
+        let w = if k == steps {
+            *self.w
+        } else {
+            self.w.scaled(k as f64 / steps as f64)
+        };
+        let r = self.solver.newton(self.q, &w)?;
+        self.last = Some(r);
+        Ok(StepCost {
+            iterations: r.iterations,
+            residual_evaluations: r.residual_evaluations,
+            jacobian_evaluations: r.jacobian_evaluations,
+        })
+    }
+}
+
 fn shot_error(e: ShotFailure, last: &[f64]) -> SolveError {
     match e {
         ShotFailure::Model(e) => SolveError::Model(e),
-        ShotFailure::Integration(_) => SolveError::DidNotConverge {
-            reason: Termination::NonFinite,
-            iterations: 0,
-            residual_norm: f64::NAN,
-            last_iterate: last.to_vec(),
-            continuation_tried: false,
-        },
+        ShotFailure::Integration(e) => SolveError::integration(e, last),
     }
 }
 
@@ -267,8 +294,14 @@ impl<'m, M: RobotModel + ?Sized> JacobianSolver<'m, M> {
             &mut self.newton_ws,
         );
         self.newton_iterations += report.iterations;
-        if let Some(ShotFailure::Model(e)) = sys.failure {
-            return Err(SolveError::Model(e));
+        match sys.failure {
+            Some(ShotFailure::Model(e)) => return Err(SolveError::Model(e)),
+            // Newton stops with a non-finite residual only at its start point (a trial that
+            // fails to integrate is a rejected step): the start could not be integrated.
+            Some(ShotFailure::Integration(e)) if report.termination == Termination::NonFinite => {
+                return Err(SolveError::integration(e, &self.unknowns));
+            }
+            _ => {}
         }
         if report.termination.converged() {
             // The last evaluation is the accepted iterate unless a rejected trial came after it
@@ -302,64 +335,34 @@ impl<'m, M: RobotModel + ?Sized> JacobianSolver<'m, M> {
     }
 
     /// Solves the BVP for actuators `q` and tip wrench `w`, warm-started from the current
-    /// unknowns; if that fails, retries from the same start with the wrench ramped in
-    /// [`CONTINUATION_SCHEDULE`] equal steps.
+    /// unknowns; if that fails (no convergence, or a start that cannot be integrated), retries
+    /// from the same start with the wrench ramped in [`CONTINUATION_SCHEDULE`] equal steps (the
+    /// crate's one continuation driver, `solver/continuation.rs`; not for a zero wrench, which
+    /// a ramp cannot change).
+    ///
+    /// The report's termination and residual norm are the last step's; its iterations and
+    /// evaluations count every step of every ramp tried (so does a
+    /// [`SolveError::DidNotConverge`]'s `iterations`).
     pub fn solve(&mut self, q: &[f64], w: &Wrench) -> Result<NewtonReport, SolveError> {
         self.check_inputs(q, w)?;
         self.start.copy_from_slice(&self.unknowns);
-        match self.newton(q, w) {
-            Ok(r) => return Ok(r),
-            // Ramping a zero wrench changes nothing: report the failure at once.
-            Err(e @ SolveError::DidNotConverge { .. })
-                if w.force == nalgebra::Vector3::zeros()
-                    && w.moment == nalgebra::Vector3::zeros() =>
-            {
-                return Err(e);
-            }
-            Err(SolveError::DidNotConverge { .. }) => (),
-            Err(e) => return Err(e),
-        }
-        let mut last_err = None;
-        for steps in CONTINUATION_SCHEDULE {
-            self.unknowns.copy_from_slice(&self.start);
-            let mut ok = None;
-            for k in 1..=steps {
-                match self.newton(q, &w.scaled(k as f64 / steps as f64)) {
-                    Ok(r) => ok = Some(r),
-                    Err(e) => {
-                        last_err = Some(e);
-                        ok = None;
-                        break;
-                    }
-                }
-            }
-            if let Some(r) = ok {
-                return Ok(r);
-            }
-        }
-        Err(match last_err {
-            Some(SolveError::DidNotConverge {
-                reason,
-                iterations,
-                residual_norm,
-                last_iterate,
-                ..
-            }) => SolveError::DidNotConverge {
-                reason,
-                iterations,
-                residual_norm,
-                last_iterate,
-                continuation_tried: true,
-            },
-            Some(e) => e,
-            None => SolveError::DidNotConverge {
-                reason: Termination::Stalled,
-                iterations: 0,
-                residual_norm: f64::NAN,
-                last_iterate: self.unknowns.clone(),
-                continuation_tried: true,
-            },
-        })
+        let zero = w.force == nalgebra::Vector3::zeros() && w.moment == nalgebra::Vector3::zeros();
+        let retries: &[usize] = if zero { &[] } else { &CONTINUATION_SCHEDULE };
+        let mut path = WrenchPath {
+            solver: self,
+            q,
+            w,
+            last: None,
+        };
+        let schedule = std::iter::once(1).chain(retries.iter().copied());
+        let c = continuation::follow(&mut path, schedule).map_err(|(e, _)| e)?;
+        let mut report = path
+            .last
+            .expect("a ramp that arrived solved at least one step");
+        report.iterations = c.cost.iterations;
+        report.residual_evaluations = c.cost.residual_evaluations;
+        report.jacobian_evaluations = c.cost.jacobian_evaluations;
+        Ok(report)
     }
 
     /// [`Self::solve`] then [`Self::jacobian_at_solution`].

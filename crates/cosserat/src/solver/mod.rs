@@ -6,10 +6,12 @@
 //! retries by load continuation from the straight rod.
 
 pub mod collocation;
+pub(crate) mod continuation;
 pub(crate) mod dense;
 pub mod newton;
 pub mod shooting;
 
+pub use continuation::CONTINUATION_SCHEDULE;
 pub use newton::{NewtonOptions, NewtonWorkspace, NonlinearSystem};
 
 use crate::{ModelError, Rod, SolveError, Wrench};
@@ -82,17 +84,6 @@ pub struct SolveStats {
     pub magnus_bound: Option<MagnusBoundWarning>,
 }
 
-impl SolveStats {
-    fn accumulate(&mut self, other: &SolveStats) {
-        self.iterations += other.iterations;
-        self.residual_evaluations += other.residual_evaluations;
-        self.jacobian_evaluations += other.jacobian_evaluations;
-        self.termination = other.termination;
-        self.residual_norm = other.residual_norm;
-        self.magnus_bound = other.magnus_bound;
-    }
-}
-
 /// The state of the solved rod at one arc length.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct RodSample {
@@ -107,10 +98,6 @@ pub struct RodSample {
     /// World-frame internal force `n(s)` (N).
     pub internal_force: Vector3<f64>,
 }
-
-/// Load-step counts tried, in order, by the continuation fallback of [`RodSolver::solve`] (each
-/// at least the [`load_step_count`] of the full load).
-pub const CONTINUATION_SCHEDULE: [usize; 3] = [4, 16, 64];
 
 /// Largest dimensionless load change [`RodSolver::solve`] takes in one step.
 ///
@@ -214,48 +201,36 @@ pub trait RodSolver {
     /// the previous one, so the solution stays on the equilibrium branch of the current state
     /// (see [`MAX_LOAD_STEP`]). If that fails, retries from the straight rod by load continuation
     /// in [`CONTINUATION_SCHEDULE`] equal steps and records the step count in
-    /// [`SolveStats::continuation_steps`]. If that fails as well, returns
-    /// [`SolveError::DidNotConverge`] with the last iterate and `continuation_tried: true`.
+    /// [`SolveStats::continuation_steps`] (the crate's one continuation driver,
+    /// `solver/continuation.rs`; the statistics count every iteration of every step tried).
+    /// If that fails as well, returns the last step's error: [`SolveError::DidNotConverge`]
+    /// with the last iterate, the total iterations and `continuation_tried: true`, or
+    /// [`SolveError::IntegrationFailed`] if that step's start could not be integrated.
     fn solve(&mut self, tip_wrench: &Wrench) -> Result<SolveStats, SolveError> {
         tip_wrench.validate()?;
         let from = self.tip_wrench();
         let steps = load_step_count(self.rod(), &from, tip_wrench);
-        let mut total = SolveStats {
-            termination: Termination::MaxIterations,
-            iterations: 0,
-            residual_norm: f64::INFINITY,
-            residual_evaluations: 0,
-            jacobian_evaluations: 0,
-            load_steps: steps,
-            continuation_steps: 0,
-            magnus_bound: None,
+        let minimum = load_step_count(self.rod(), &Wrench::zero(), tip_wrench);
+        let schedule = std::iter::once(steps).chain(CONTINUATION_SCHEDULE.map(|n| n.max(minimum)));
+        let mut path = LoadPath {
+            solver: self,
+            from,
+            to: *tip_wrench,
+            last: None,
         };
-        let mut last = Vec::new();
-        match ramp(self, &from, tip_wrench, steps, &mut total, &mut last) {
-            Ok(()) => return Ok(total),
-            Err(Some(e)) => return Err(e),
-            Err(None) => {}
-        }
-        let straight = Wrench::zero();
-        let minimum = load_step_count(self.rod(), &straight, tip_wrench);
-        for scheduled in CONTINUATION_SCHEDULE {
-            let steps = scheduled.max(minimum);
-            self.reset();
-            match ramp(self, &straight, tip_wrench, steps, &mut total, &mut last) {
-                Ok(()) => {
-                    total.continuation_steps = steps;
-                    return Ok(total);
-                }
-                Err(Some(e)) => return Err(e),
-                Err(None) => {}
-            }
-        }
-        Err(SolveError::DidNotConverge {
-            reason: total.termination,
-            iterations: total.iterations,
-            residual_norm: total.residual_norm,
-            last_iterate: last,
-            continuation_tried: true,
+        let c = continuation::follow(&mut path, schedule).map_err(|(e, _)| e)?;
+        let last = path
+            .last
+            .expect("a ramp that arrived solved at least one step");
+        Ok(SolveStats {
+            termination: last.termination,
+            iterations: c.cost.iterations,
+            residual_norm: last.residual_norm,
+            residual_evaluations: c.cost.residual_evaluations,
+            jacobian_evaluations: c.cost.jacobian_evaluations,
+            load_steps: steps,
+            continuation_steps: if c.ramps > 1 { c.arrived_in } else { 0 },
+            magnus_bound: last.magnus_bound,
         })
     }
 
@@ -271,40 +246,34 @@ pub trait RodSolver {
     }
 }
 
-/// Solves the loads `from + (to − from) k / steps`, k = 1…steps, each from the previous solution,
-/// adding the cost to `total`. `Err(None)`: a step did not converge (its last iterate is in
-/// `last`); `Err(Some(e))`: another error, to be returned as is.
-fn ramp<S: RodSolver + ?Sized>(
-    solver: &mut S,
-    from: &Wrench,
-    to: &Wrench,
-    steps: usize,
-    total: &mut SolveStats,
-    last: &mut Vec<f64>,
-) -> Result<(), Option<SolveError>> {
-    for k in 1..=steps {
-        let load = if k == steps {
-            *to
-        } else {
-            interpolate(from, to, k, steps)
-        };
-        match solver.solve_from_current(&load) {
-            Ok(stats) => total.accumulate(&stats),
-            Err(SolveError::DidNotConverge {
-                reason,
-                iterations,
-                residual_norm,
-                last_iterate,
-                ..
-            }) => {
-                total.iterations += iterations;
-                total.termination = reason;
-                total.residual_norm = residual_norm;
-                *last = last_iterate;
-                return Err(None);
-            }
-            Err(e) => return Err(Some(e)),
-        }
+/// The load path of [`RodSolver::solve`]: `w(t) = from + t (to − from)` from the current state;
+/// a retry restarts from the straight rod (`from = 0`).
+struct LoadPath<'a, S: RodSolver + ?Sized> {
+    solver: &'a mut S,
+    from: Wrench,
+    to: Wrench,
+    /// The statistics of the last step that converged.
+    last: Option<SolveStats>,
+}
+
+impl<S: RodSolver + ?Sized> continuation::Path for LoadPath<'_, S> {
+    fn restart(&mut self, _ramp: usize) {
+        self.solver.reset();
+        self.from = Wrench::zero();
     }
-    Ok(())
+
+    fn step(&mut self, k: usize, steps: usize) -> Result<continuation::StepCost, SolveError> {
+        let load = if k == steps {
+            self.to
+        } else {
+            interpolate(&self.from, &self.to, k, steps)
+        };
+        let stats = self.solver.solve_from_current(&load)?;
+        self.last = Some(stats);
+        Ok(continuation::StepCost {
+            iterations: stats.iterations,
+            residual_evaluations: stats.residual_evaluations,
+            jacobian_evaluations: stats.jacobian_evaluations,
+        })
+    }
 }

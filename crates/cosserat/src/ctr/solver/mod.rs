@@ -199,14 +199,18 @@ pub struct CtrSample {
 /// the tip, `position_compliance` columns `f_x, f_y, f_z`) is symmetric at an equilibrium of a
 /// conservative load (it is the inverse of a reduced Hessian of the potential energy); a negative
 /// eigenvalue of its symmetric part proves the equilibrium unstable. Returns `None` when the tip
-/// moment is not zero (the test does not apply), `Some(false)` when the smallest eigenvalue is
-/// below `−1e-9 × ‖A‖`, else `Some(true)` (no instability detected).
+/// moment is not zero (the test does not apply) or when `A` has a NaN or infinite entry (no
+/// verdict: a failed compliance is not evidence of instability), `Some(false)` when the
+/// smallest eigenvalue is below `−1e-9 × ‖A‖`, else `Some(true)` (no instability detected).
 /// It cannot see torsional snapping.
 pub fn compliance_test(tip: &PointSensitivity, wrench: &Wrench) -> Option<bool> {
     if wrench.moment != Vector3::zeros() {
         return None;
     }
     let a: Matrix3<f64> = tip.position_compliance.fixed_columns::<3>(0).into_owned();
+    if !a.iter().all(|v| v.is_finite()) {
+        return None;
+    }
     let sym = (a + a.transpose()) * 0.5;
     let eig = sym.symmetric_eigenvalues();
     let scale = eig.amax();
@@ -420,7 +424,7 @@ impl<'m> CtrSolver<'m> {
         };
         out.unknowns.clear();
         out.unknowns.extend_from_slice(self.js.unknowns());
-        out.tip_arc_length = self.model.robot().tip_arc_length(q);
+        out.tip_arc_length = self.model.robot().tip_arc_length(q)?;
         out.report = report;
         self.previous.record(q, w, self.js.unknowns(), stability);
         Ok(())
@@ -554,7 +558,7 @@ impl<'m> CtrSolver<'m> {
         s.snapped = snapped;
         s.unknowns.clear();
         s.unknowns.extend_from_slice(self.js.unknowns());
-        s.tip_arc_length = self.model.robot().tip_arc_length(q);
+        s.tip_arc_length = self.model.robot().tip_arc_length(q)?;
         s.world_from_tip = out.sensitivities.tip.world_from_body;
         s.report = report;
         self.previous.record(q, w, self.js.unknowns(), stability);

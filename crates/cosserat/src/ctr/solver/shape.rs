@@ -203,15 +203,7 @@ impl ShapePass {
                 };
                 self.ws
                     .advance(integrator, &mut rhs, s, target, &mut rotation, &mut self.x)
-                    .map_err(|_| {
-                        CtrError::Solve(SolveError::DidNotConverge {
-                            reason: crate::solver::Termination::NonFinite,
-                            iterations: 0,
-                            residual_norm: f64::NAN,
-                            last_iterate: unknowns.to_vec(),
-                            continuation_tried: false,
-                        })
-                    })?;
+                    .map_err(|e| CtrError::Solve(SolveError::integration(e, unknowns)))?;
                 s = target;
                 if s >= s1 {
                     break;

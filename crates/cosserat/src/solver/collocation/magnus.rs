@@ -159,8 +159,30 @@ impl MagnusScheme {
         self.nodes.len()
     }
 
+    /// The documented panic of the slice-taking methods, with the numbers.
+    #[inline]
+    fn check_points(&self, method: &str, len: usize) {
+        assert!(
+            len >= self.points(),
+            "MagnusScheme::{method}: {len} entries for {} quadrature points",
+            self.points()
+        );
+    }
+
     /// `Y_i = Σ_k V⁻¹_{ik} X_k` (eq. 21) for twists.
+    ///
+    /// # Panics
+    /// If `x` or `y` holds fewer than [`Self::points`] entries (a caller's programming error: the
+    /// collocation solver passes exactly ν; no file, CLI or solver input reaches this with
+    /// fewer).
     pub fn change_of_basis(&self, x: &[Twist], y: &mut [Twist]) {
+        assert!(
+            x.len() >= self.points() && y.len() >= self.points(),
+            "MagnusScheme::change_of_basis: {} / {} twists for {} points",
+            x.len(),
+            y.len(),
+            self.points()
+        );
         let nu = self.points();
         for i in 0..nu {
             let mut acc = Twist::default();
@@ -172,7 +194,13 @@ impl MagnusScheme {
     }
 
     /// `Ψ(Y₁, …, Y_ν)` on se(3) (eq. 22 or 23).
+    ///
+    /// # Panics
+    /// If `y` holds fewer than [`Self::points`] entries (a caller's programming error: the
+    /// collocation solver passes exactly ν; no file, CLI or solver input reaches this with
+    /// fewer).
     pub fn psi(&self, y: &[Twist]) -> Twist {
+        self.check_points("psi", y.len());
         let mut psi = Twist::default();
         for term in self.terms {
             let (last, rest) = term.word.split_last().expect("non-empty word");
@@ -191,11 +219,17 @@ impl MagnusScheme {
     /// For a word `f = a_{w₀} × (a_{w₁} × (… × a_{w_k}))` with inner products
     /// `r_p = a_{w_p} × r_{p+1}`, `r_k = a_{w_k}`, and prefixes `P_p = â_{w₀} ⋯ â_{w_{p−1}}`:
     /// `∂f/∂a_{w_p} = −P_p r̂_{p+1}` for `p < k`, and `P_k` for the last letter.
+    ///
+    /// # Panics
+    /// If `a` or `d` holds fewer than [`Self::points`] entries (a caller's programming error: the
+    /// collocation solver passes exactly ν; no file, CLI or solver input reaches this with
+    /// fewer).
     pub fn rotation_with_derivative(
         &self,
         a: &[Vector3<f64>],
         d: &mut [Matrix3<f64>],
     ) -> Vector3<f64> {
+        self.check_points("rotation_with_derivative", a.len().min(d.len()));
         let nu = self.points();
         for di in d.iter_mut().take(nu) {
             *di = Matrix3::zeros();
@@ -224,7 +258,13 @@ impl MagnusScheme {
     /// (angular and linear parts), by the product rule on each right-nested word: with
     /// `r_k = Y_{w_k}`, `r_p = [Y_{w_p}, r_{p+1}]`, `δr_k = δY_{w_k}` and
     /// `δr_p = [δY_{w_p}, r_{p+1}] + [Y_{w_p}, δr_{p+1}]`, `δΨ = Σ coefficient · δr_0`.
+    ///
+    /// # Panics
+    /// If `y` or `dy` holds fewer than [`Self::points`] entries (a caller's programming error: the
+    /// collocation solver passes exactly ν; no file, CLI or solver input reaches this with
+    /// fewer).
     pub fn psi_derivative(&self, y: &[Twist], dy: &[Twist]) -> Twist {
+        self.check_points("psi_derivative", y.len().min(dy.len()));
         let mut out = Twist::default();
         let mut r = [Twist::default(); MAX_WORD];
         for term in self.terms {
@@ -246,12 +286,18 @@ impl MagnusScheme {
     /// `Ψ(Y)` and its directional derivatives along each of the directions `dy[c]` (written
     /// into `out[c]`), sharing the brackets of Ψ between the directions: the same values as
     /// [`MagnusScheme::psi`] and [`MagnusScheme::psi_derivative`].
+    ///
+    /// # Panics
+    /// If `y` holds fewer than [`Self::points`] entries (a caller's programming error: the
+    /// collocation solver passes exactly ν; no file, CLI or solver input reaches this with
+    /// fewer). Directions beyond `out.len()` are ignored.
     pub fn psi_with_derivatives(
         &self,
         y: &[Twist],
         dy: &[[Twist; MAX_POINTS]],
         out: &mut [Twist],
     ) -> Twist {
+        self.check_points("psi_with_derivatives", y.len());
         let mut psi = Twist::default();
         for o in out.iter_mut() {
             *o = Twist::default();

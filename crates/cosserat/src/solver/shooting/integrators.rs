@@ -136,6 +136,7 @@ pub(crate) fn integrate(
                         x.copy_from_slice(ws.new_state());
                     }
                     cur.s = s_next;
+                    finite(&cur, dim)?;
                     k += 1;
                 }
                 if t - cur.s > slack {
@@ -179,9 +180,5 @@ pub(crate) fn integrate(
 }
 
 fn finite(st: &State, dim: usize) -> Result<(), IntegrationFailure> {
-    if st.r.iter().chain(&st.y[..dim]).all(|x| x.is_finite()) {
-        Ok(())
-    } else {
-        Err(IntegrationFailure::NonFinite)
-    }
+    crate::integrate::finite(st.s, &st.r, &st.y[..dim])
 }

@@ -52,7 +52,7 @@ mod tests;
 
 pub use integrators::IntegratorKind;
 
-use crate::integrate::IntegratorWorkspace;
+use crate::integrate::{IntegrationFailure, IntegratorWorkspace};
 use integrators::{State, integrate};
 use variational::{RodEquations, U, VECTOR_DIM, vec3};
 
@@ -182,6 +182,8 @@ struct BoundaryResidual<'a> {
     moment_bound: f64,
     /// The unknowns and base-frame tip pose of the last successful evaluation.
     last: Option<([f64; 3], Matrix3<f64>, Vector3<f64>)>,
+    /// The unknowns and the failure of the last evaluation that failed to integrate.
+    failure: Option<([f64; 3], IntegrationFailure)>,
 }
 
 impl NonlinearSystem for BoundaryResidual<'_> {
@@ -196,7 +198,11 @@ impl NonlinearSystem for BoundaryResidual<'_> {
             .stiffness
             .component_mul(&(u0 - self.eq.precurvature));
         let tip = if m0.norm() <= self.moment_bound {
-            tip_state(self.ws, &self.eq, self.integrator, &u0, jacobian.is_some())
+            let tip = tip_state(self.ws, &self.eq, self.integrator, &u0, jacobian.is_some());
+            if let Err(e) = tip {
+                self.failure = Some(([x[0], x[1], x[2]], e));
+            }
+            tip.ok()
         } else {
             None
         };
@@ -223,14 +229,14 @@ impl NonlinearSystem for BoundaryResidual<'_> {
     }
 }
 
-/// Integrates from the base to the tip; `None` if the integration failed.
+/// Integrates from the base to the tip.
 fn tip_state(
     ws: &mut IntegratorWorkspace,
     eq: &RodEquations,
     integrator: &IntegratorKind,
     u0: &Vector3<f64>,
     variations: bool,
-) -> Option<State> {
+) -> Result<State, IntegrationFailure> {
     let init = State {
         s: 0.0,
         r: Matrix3::identity(),
@@ -245,9 +251,9 @@ fn tip_state(
         &[eq.length],
         variations,
         |_, st| tip = Some(*st),
-    )
-    .ok()?;
-    tip
+    )?;
+    // `integrate` visits its one target (the tip) whenever it returns Ok.
+    Ok(tip.unwrap_or(init))
 }
 
 impl ShootingSolver {
@@ -303,13 +309,7 @@ impl ShootingSolver {
             u0,
             true,
         )
-        .ok_or(SolveError::DidNotConverge {
-            reason: super::Termination::NonFinite,
-            iterations: 0,
-            residual_norm: f64::NAN,
-            last_iterate: u0.as_slice().to_vec(),
-            continuation_tried: false,
-        })?;
+        .map_err(|e| SolveError::integration(e, u0.as_slice()))?;
         Ok(eq.residual(&tip.r, &tip.y))
     }
 
@@ -324,7 +324,8 @@ impl ShootingSolver {
             &self.options.integrator,
             &Vector3::from(self.unknowns),
             true,
-        )?;
+        )
+        .ok()?;
         let rb = self.rod.world_from_base().rotation.matrix();
         Some(TipSensitivities {
             rotation_in_body: variational::block(&tip.y, variational::THETA_SENS),
@@ -344,8 +345,8 @@ impl ShootingSolver {
             &u0,
             false,
         ) {
-            Some(tip) => (tip.r, vec3(&tip.y, 0)),
-            None => (
+            Ok(tip) => (tip.r, vec3(&tip.y, 0)),
+            Err(_) => (
                 Matrix3::from_element(f64::NAN),
                 Vector3::from_element(f64::NAN),
             ),
@@ -398,9 +399,18 @@ impl RodSolver for ShootingSolver {
             ws: &mut self.integration,
             moment_bound: (2.0 * eq.base_moment_bound()).max(1.5 * start),
             last: None,
+            failure: None,
         };
         let report = newton::solve(&mut system, &mut x, &self.options.newton, &mut self.newton);
         let last = system.last;
+        // Newton stops with a non-finite residual only at its start point (a failed trial is
+        // a rejected step): the start could not be integrated.
+        let start_failure = match system.failure {
+            Some((fx, e)) if fx == x && report.termination == super::Termination::NonFinite => {
+                Some(e)
+            }
+            _ => None,
+        };
         self.unknowns = x;
         self.wrench = *tip_wrench;
         match last {
@@ -418,6 +428,8 @@ impl RodSolver for ShootingSolver {
                 continuation_steps: 0,
                 magnus_bound: None,
             })
+        } else if let Some(e) = start_failure {
+            Err(SolveError::integration(e, &x))
         } else {
             Err(SolveError::DidNotConverge {
                 reason: report.termination,
