@@ -87,6 +87,16 @@ impl Tube {
         if !(t.shear_modulus.is_finite() && t.shear_modulus > 0.0) {
             return bad("shear_modulus", t.shear_modulus, "finite and > 0");
         }
+        // Valid diameters and moduli can still multiply to 0 or ∞ (d⁴ underflows for
+        // d ~ 1e-80 m), which no solver can use.
+        for (field, k) in [
+            ("bending stiffness E I (N m²)", t.bending_stiffness()),
+            ("torsional stiffness G J (N m²)", t.torsional_stiffness()),
+        ] {
+            if !(k.is_finite() && k > 0.0) {
+                return bad(field, k, "finite and > 0");
+            }
+        }
         Ok(())
     }
 }

@@ -130,7 +130,13 @@ impl Integrator {
         }
     }
 
-    /// Checks the options: steps finite and > 0, tolerances finite and > 0, step limit ≥ 1.
+    /// The smallest fixed step [`Self::validate`] accepts (m): 1 µm, a million steps per metre
+    /// of robot in every pass. A finer step is not a resolution anyone needs but a run of hours
+    /// (a step of 1e-300 would even overflow the step count).
+    pub const MIN_FIXED_STEP: f64 = 1e-6;
+
+    /// Checks the options: fixed steps finite and ≥ [`Self::MIN_FIXED_STEP`], tolerances finite
+    /// and > 0, step limit ≥ 1.
     pub fn validate(&self) -> Result<(), ModelError> {
         let bad = |name, value, requirement| {
             Err(ModelError::InvalidOption {
@@ -144,8 +150,12 @@ impl Integrator {
             | Integrator::Rk23 { step }
             | Integrator::Rk4 { step }
             | Integrator::AdamsBashforth4 { step } => {
-                if !(step.is_finite() && step > 0.0) {
-                    return bad("integrator step", step, "finite and > 0");
+                if !(step.is_finite() && step >= Self::MIN_FIXED_STEP) {
+                    return bad(
+                        "integrator step",
+                        step,
+                        "finite and ≥ 1e-6 m (MIN_FIXED_STEP: a finer step means ≥ 10⁶ steps per metre and pass)",
+                    );
                 }
             }
             Integrator::AdaptiveDormandPrince {

@@ -116,6 +116,7 @@ impl RodBuilder {
             finite_vector("gravity", &g)?;
             distributed_force += g * (density * self.section.area());
         }
+        finite_vector("distributed force (with gravity)", &distributed_force)?;
         let i = self.section.second_moment_of_area();
         let j = self.section.polar_moment_of_area();
         let stiffness = Vector3::new(
@@ -123,6 +124,10 @@ impl RodBuilder {
             self.material.youngs_modulus() * i,
             self.material.shear_modulus() * j,
         );
+        // Valid radii and moduli can still multiply to 0 or ∞ (a radius of 1e-300 m: r⁴
+        // underflows), which no solver can use.
+        positive("bending stiffness E I (N m²)", stiffness.x)?;
+        positive("torsional stiffness G J (N m²)", stiffness.z)?;
         Ok(Rod {
             length: self.length,
             section: self.section,

@@ -90,16 +90,20 @@ impl ShootingOptions {
         }
     }
 
-    /// Checks every option: step counts ≥ 1, tolerance finite in `[1e-15, 1)`, Newton residual
-    /// tolerance finite and > 0.
+    /// The largest fixed step count [`Self::validate`] accepts: a million steps per pass (a pass
+    /// of ~0.1 s; a solve takes tens of passes, a continuation hundreds).
+    pub const MAX_STEPS: usize = 1_000_000;
+
+    /// Checks every option: step counts in `[1, MAX_STEPS]`, tolerance finite in `[1e-15, 1)`,
+    /// Newton residual tolerance finite and > 0.
     pub fn validate(&self) -> Result<(), ModelError> {
         match self.integrator {
             IntegratorKind::Rk4 { steps } | IntegratorKind::AdamsBashforth4 { steps } => {
-                if steps == 0 {
+                if !(1..=Self::MAX_STEPS).contains(&steps) {
                     return Err(ModelError::InvalidOption {
                         name: "integrator steps",
-                        value: 0.0,
-                        requirement: "at least 1 step",
+                        value: steps as f64,
+                        requirement: "between 1 and 1000000 (ShootingOptions::MAX_STEPS)",
                     });
                 }
             }
