@@ -313,7 +313,7 @@ pub fn servo_v(
     let mut r = solver.compute(JacobianMethod::DerivativePropagation, &q, wrench)?;
     let start = r.solution.world_from_tip.translation.vector;
     let count = waypoint_count(path, &start, options.step_length);
-    if !(count <= MAX_WAYPOINTS as f64) {
+    if !count.is_finite() || count > MAX_WAYPOINTS as f64 {
         return Err(CtrError::Model(ModelError::InvalidOption {
             name: "waypoints (path length / step_length)",
             value: count,

@@ -49,7 +49,7 @@
 mod check;
 mod fd;
 pub mod model;
-mod propagation;
+pub(crate) mod propagation;
 pub mod rod;
 mod solve;
 pub mod stability;

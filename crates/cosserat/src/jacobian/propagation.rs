@@ -33,7 +33,7 @@
 
 use super::model::{BasePartials, Partials, Point, RobotModel};
 use super::stability::{Stability, StabilityTrack};
-use crate::integrate::{IntegrationFailure, Integrator, IntegratorWorkspace, LieSystem};
+use crate::integrate::{IntegrationFailure, Integrator, IntegratorWorkspace, LieSystem, StepError};
 use crate::{ModelError, Wrench};
 use cosserat_lie::Twist;
 use nalgebra::{DMatrix, IsometryMatrix3, Matrix3, Rotation3, Translation3, Vector3, Vector6};
@@ -264,8 +264,29 @@ impl From<ModelError> for ShotFailure {
     }
 }
 
+/// Extra Euclidean states a caller integrates along a pass, and a record of every sample: one
+/// segment loop (samples, transitions, the adaptive-step reset, the guards of
+/// [`Propagator::breakpoints`]) serves every pass, also the CTR's shape output, which adds tube
+/// 1's angle ψ₁ and records curvature, angles and torsions ([`Propagator::shoot_visiting`]).
+///
+/// The extra states ride at the end of the pass's state vector. They are excluded from the
+/// adaptive error norm, so a visited pass takes exactly the steps of the plain pass from the
+/// same inputs: its tip pose and residual are the plain pass's, bit for bit. Transitions
+/// leave them unchanged (continuous across breakpoints).
+pub(crate) trait PassVisitor<M: RobotModel + ?Sized> {
+    /// Number of extra states.
+    fn extra_dim(&self) -> usize;
+    /// Their values at the base `s₀`, written into `extra`.
+    fn base(&mut self, unknowns: &[f64], q: &[f64], w: &Wrench, extra: &mut [f64]);
+    /// Their derivatives at the point `at` (the model's state and pose there), into `dx`.
+    fn rhs(&mut self, at: &Point<'_>, extra: &[f64], dx: &mut [f64]);
+    /// Sample `index` of the pass's request, at its arc length `s`, in `segment` (which starts
+    /// at `breaks[segment]`), with the model's state and pose in `at`.
+    fn sample(&mut self, index: usize, s: f64, breaks: &[f64], at: &Point<'_>, extra: &[f64]);
+}
+
 /// The right-hand side of the (augmented) IVP in one segment.
-struct Rhs<'a, M: RobotModel + ?Sized> {
+struct Rhs<'a, 'v, M: RobotModel + ?Sized> {
     model: &'a M,
     segment: usize,
     actuators: &'a [f64],
@@ -277,6 +298,8 @@ struct Rhs<'a, M: RobotModel + ?Sized> {
     a: &'a mut Vec<f64>,
     /// The stability test's partials of b and its track, when the pass runs it.
     track: Option<(&'a mut Partials, &'a mut StabilityTrack)>,
+    /// The extra states' visitor (after `layout.dim()` in the state), when the pass has one.
+    visitor: Option<&'a mut (dyn PassVisitor<M> + 'v)>,
 }
 
 fn pose_of(r: &Matrix3<f64>, p: Vector3<f64>) -> IsometryMatrix3<f64> {
@@ -288,7 +311,7 @@ fn adjoint_twist(g: &IsometryMatrix3<f64>, xi: &Twist) -> Vector6<f64> {
     cosserat_lie::se3::adjoint_act(g, xi).to_linear_first()
 }
 
-impl<M: RobotModel + ?Sized> LieSystem for Rhs<'_, M> {
+impl<M: RobotModel + ?Sized> LieSystem for Rhs<'_, '_, M> {
     fn accepted(&mut self, s: f64, r: &Matrix3<f64>, x: &[f64]) {
         if let Some((bp, track)) = self.track.as_mut() {
             let n = self.layout.n;
@@ -303,6 +326,19 @@ impl<M: RobotModel + ?Sized> LieSystem for Rhs<'_, M> {
             };
             observe_cut(self.model, self.layout, &at, x, bp, track);
         }
+    }
+
+    /// The default norm over the model's state and sensitivities only: a visitor's extra
+    /// states do not change the steps.
+    fn error_norm(&self, e: &StepError<'_>) -> f64 {
+        let d = self.layout.dim().min(e.x_err.len());
+        StepError {
+            x0: &e.x0[..d],
+            x1: &e.x1[..d],
+            x_err: &e.x_err[..d],
+            ..*e
+        }
+        .rms()
     }
 
     fn rhs(
@@ -330,6 +366,10 @@ impl<M: RobotModel + ?Sized> LieSystem for Rhs<'_, M> {
         let dp = r * xi.linear;
         dx[..3].copy_from_slice(dp.as_slice());
         self.model.derivative(&at, &mut dx[3..3 + n]);
+        if let Some(v) = self.visitor.as_deref_mut() {
+            let d = self.layout.dim();
+            v.rhs(&at, &x[d..], &mut dx[d..]);
+        }
         let cols = self.layout.count();
         if cols == 0 {
             return;
@@ -522,6 +562,21 @@ impl<'m, M: RobotModel + ?Sized> Propagator<'m, M> {
         samples: &[f64],
         out: &mut Shot,
     ) -> Result<(), ShotFailure> {
+        self.shoot_visiting(unknowns, q, w, columns, samples, out, None)
+    }
+
+    /// [`Self::shoot`] that also integrates `visitor`'s extra states and hands it every sample.
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn shoot_visiting(
+        &mut self,
+        unknowns: &[f64],
+        q: &[f64],
+        w: &Wrench,
+        columns: Columns,
+        samples: &[f64],
+        out: &mut Shot,
+        mut visitor: Option<&mut dyn PassVisitor<M>>,
+    ) -> Result<(), ShotFailure> {
         let (n, m, nq) = (self.n, self.m, self.nq);
         let layout = Layout::new(n, nq, m, columns, self.model.wrench_enters_ivp());
         let cols = layout.count();
@@ -542,7 +597,8 @@ impl<'m, M: RobotModel + ?Sized> Propagator<'m, M> {
         self.order
             .sort_by(|&a, &b| samples[a].total_cmp(&samples[b]));
         out.shape(n, m, layout.output_count(), samples.len());
-        let dim = layout.dim();
+        let base_dim = layout.dim();
+        let dim = base_dim + visitor.as_ref().map_or(0, |v| v.extra_dim());
         self.x.clear();
         self.x.resize(dim, 0.0);
         self.ws.resize(dim);
@@ -556,6 +612,9 @@ impl<'m, M: RobotModel + ?Sized> Propagator<'m, M> {
         let mut rotation = *g0.rotation.matrix();
         self.x[..3].copy_from_slice(g0.translation.vector.as_slice());
         self.model.base_state(unknowns, q, w, &mut self.x[3..3 + n]);
+        if let Some(v) = visitor.as_deref_mut() {
+            v.base(unknowns, q, w, &mut self.x[base_dim..]);
+        }
         if cols > 0 {
             self.base.clear();
             self.model.base_partials(unknowns, q, w, &mut self.base);
@@ -639,6 +698,16 @@ impl<'m, M: RobotModel + ?Sized> Propagator<'m, M> {
                 while next_sample < samples.len() && samples[self.order[next_sample]] <= s + slack {
                     let idx = self.order[next_sample];
                     self.record(idx, &rotation, layout, out);
+                    self.visit(
+                        idx,
+                        samples[idx],
+                        seg,
+                        &rotation,
+                        q,
+                        w,
+                        base_dim,
+                        &mut visitor,
+                    );
                     next_sample += 1;
                 }
                 let target = if next_sample < samples.len()
@@ -665,6 +734,7 @@ impl<'m, M: RobotModel + ?Sized> Propagator<'m, M> {
                     } else {
                         None
                     },
+                    visitor: visitor.as_deref_mut(),
                 };
                 self.ws
                     .advance(
@@ -685,6 +755,17 @@ impl<'m, M: RobotModel + ?Sized> Propagator<'m, M> {
         while next_sample < samples.len() {
             let idx = self.order[next_sample];
             self.record(idx, &rotation, layout, out);
+            let last = segments - 1;
+            self.visit(
+                idx,
+                samples[idx],
+                last,
+                &rotation,
+                q,
+                w,
+                base_dim,
+                &mut visitor,
+            );
             next_sample += 1;
         }
 
@@ -752,6 +833,34 @@ impl<'m, M: RobotModel + ?Sized> Propagator<'m, M> {
             Err(ShotFailure::Integration(IntegrationFailure::non_finite(
                 s_last,
             )))
+        }
+    }
+
+    /// Hands sample `idx` (arc length `s`, in `segment`) to the visitor, if any.
+    #[allow(clippy::too_many_arguments)]
+    fn visit(
+        &self,
+        idx: usize,
+        s: f64,
+        segment: usize,
+        rotation: &Matrix3<f64>,
+        q: &[f64],
+        w: &Wrench,
+        base_dim: usize,
+        visitor: &mut Option<&mut dyn PassVisitor<M>>,
+    ) {
+        if let Some(v) = visitor.as_deref_mut() {
+            let n = self.n;
+            let pose = pose_of(rotation, Vector3::new(self.x[0], self.x[1], self.x[2]));
+            let at = Point {
+                segment,
+                s,
+                state: &self.x[3..3 + n],
+                world_from_body: &pose,
+                actuators: q,
+                wrench: w,
+            };
+            v.sample(idx, s, &self.breaks, &at, &self.x[base_dim..]);
         }
     }
 

@@ -76,7 +76,7 @@ pub(crate) fn lu_factor(a: &mut [f64], piv: &mut [usize], n: usize) -> Result<()
             }
         }
         piv[k] = p;
-        if !(best > tiny) || !best.is_finite() {
+        if best <= tiny || !best.is_finite() {
             return Err(SingularMatrix {
                 column: k,
                 pivot: a[p * n + k],

@@ -243,7 +243,7 @@ pub struct CtrSolver<'m> {
     js: JacobianSolver<'m, CtrModel>,
     /// The cold path's solver ([`path`]).
     path_js: JacobianSolver<'m, CtrModel>,
-    pass: ShapePass,
+    pass: ShapePass<'m>,
     scratch: Vec<CtrSample>,
     quasi: Quasi,
     tangent: Tangent,
@@ -295,7 +295,7 @@ impl<'m> CtrSolver<'m> {
         )?;
         Ok(Self {
             model,
-            pass: ShapePass::new(model),
+            pass: ShapePass::new(model, options.integrator)?,
             options,
             js,
             path_js,
@@ -622,15 +622,7 @@ impl<'m> CtrSolver<'m> {
         self.model.robot().validate_configuration(q)?;
         let mut out = std::mem::take(&mut self.scratch);
         let u = self.js.unknowns().to_vec();
-        let r = self.pass.run(
-            self.model,
-            &self.options.integrator,
-            &u,
-            q,
-            w,
-            &[],
-            &mut out,
-        );
+        let r = self.pass.run(&u, q, w, &[], &mut out);
         self.scratch = out;
         r
     }
@@ -647,15 +639,7 @@ impl<'m> CtrSolver<'m> {
         self.model.robot().validate_configuration(q)?;
         let mut out = Vec::with_capacity(arc_lengths.len());
         let u = self.js.unknowns().to_vec();
-        self.pass.run(
-            self.model,
-            &self.options.integrator,
-            &u,
-            q,
-            w,
-            arc_lengths,
-            &mut out,
-        )?;
+        self.pass.run(&u, q, w, arc_lengths, &mut out)?;
         Ok(out)
     }
 }

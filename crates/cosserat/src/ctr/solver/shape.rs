@@ -1,221 +1,190 @@
-//! The plain IVP pass of the CTR solver's shape output and quasi-Newton residuals.
+//! The CTR solver's plain passes — the shape output and the quasi-Newton residuals — as a mode of
+//! the one propagator ([`crate::jacobian::propagation`]): the same segment loop, transitions,
+//! guards and adaptive-step handling as every other pass, with a [`PassVisitor`] that adds tube
+//! 1's angle ψ₁ (`ψ₁′ = u₁z`, `ψ₁(0) = α₁ − β₁ u₁z(0)`) and records a [`CtrSample`] at every
+//! requested arc length. ψ₁ is left out of the adaptive error norm, so a shape pass takes the
+//! steps of the residual pass from the same unknowns: same tip, same residual.
 
 use crate::ctr::{CtrError, CtrModel, CtrSample};
-use crate::integrate::{IntegratorWorkspace, LieSystem};
-use crate::jacobian::{Integrator, Point, RobotModel};
+use crate::jacobian::propagation::{Columns, PassVisitor, Propagator, Shot, ShotFailure};
+use crate::jacobian::{Integrator, Point};
 use crate::{ModelError, SolveError, Wrench};
-use nalgebra::{IsometryMatrix3, Matrix3, Rotation3, Translation3, Vector3};
+use nalgebra::{IsometryMatrix3, Vector3};
 
-/// The plain IVP pass of the shape output: `x = (p, y, ψ₁)`, `ψ₁′ = u₁z`.
+/// The plain passes of the CTR solver, over one propagator and its buffers.
 #[derive(Clone, Debug)]
-pub(super) struct ShapePass {
-    pub(super) ws: IntegratorWorkspace,
-    pub(super) x: Vec<f64>,
-    pub(super) breaks: Vec<f64>,
-    pub(super) order: Vec<usize>,
-    pub(super) y_minus: Vec<f64>,
+pub(super) struct ShapePass<'m> {
+    prop: Propagator<'m, CtrModel>,
+    shot: Shot,
+    /// The samples of the last shape pass, in request order (reused).
+    recorded: Vec<Option<CtrSample>>,
 }
 
-pub(super) struct ShapeRhs<'a> {
-    pub(super) model: &'a CtrModel,
-    pub(super) segment: usize,
-    pub(super) q: &'a [f64],
-    pub(super) w: &'a Wrench,
-    pub(super) n: usize,
+/// Integrates ψ₁ and records the samples of a shape pass.
+struct Recorder<'a> {
+    model: &'a CtrModel,
+    out: &'a mut [Option<CtrSample>],
 }
 
-impl LieSystem for ShapeRhs<'_> {
-    fn rhs(
-        &mut self,
-        s: f64,
-        rotation: &Matrix3<f64>,
-        x: &[f64],
-        omega: &mut Vector3<f64>,
-        dx: &mut [f64],
-    ) {
-        let n = self.n;
-        let pose = pose_of(rotation, &x[..3]);
-        let y = &x[3..3 + n];
-        let b = self.model.bending_index();
-        *omega = Vector3::new(y[b], y[b + 1], y[b + 2]);
-        let dp = rotation.column(2);
-        dx[..3].copy_from_slice(dp.as_slice());
-        let at = Point {
-            segment: self.segment,
-            s,
-            state: y,
-            world_from_body: &pose,
-            actuators: self.q,
-            wrench: self.w,
-        };
-        self.model.derivative(&at, &mut dx[3..3 + n]);
-        dx[3 + n] = y[b + 2];
-    }
-}
-
-pub(super) fn pose_of(r: &Matrix3<f64>, p: &[f64]) -> IsometryMatrix3<f64> {
-    IsometryMatrix3::from_parts(
-        Translation3::new(p[0], p[1], p[2]),
-        Rotation3::from_matrix_unchecked(*r),
-    )
-}
-
-impl ShapePass {
-    pub(super) fn new(model: &CtrModel) -> Self {
-        let n = model.state_dim();
-        Self {
-            ws: IntegratorWorkspace::new(4 + n),
-            x: vec![0.0; 4 + n],
-            breaks: Vec::new(),
-            order: Vec::new(),
-            y_minus: vec![0.0; n],
-        }
+impl PassVisitor<CtrModel> for Recorder<'_> {
+    fn extra_dim(&self) -> usize {
+        1
     }
 
-    pub(super) fn sample(
-        &self,
-        model: &CtrModel,
-        s: f64,
-        r: &Matrix3<f64>,
-        q: &[f64],
-        seg: usize,
-    ) -> CtrSample {
+    fn base(&mut self, unknowns: &[f64], q: &[f64], _w: &Wrench, extra: &mut [f64]) {
+        // ψ₁(0) = α₁ − β₁ u₁z(0) (CONVENTIONS.md), u₁z(0) the third unknown.
+        extra[0] = q[0] - q[self.model.tubes()] * unknowns[2];
+    }
+
+    fn rhs(&mut self, at: &Point<'_>, _extra: &[f64], dx: &mut [f64]) {
+        dx[0] = at.state[self.model.bending_index() + 2];
+    }
+
+    fn sample(&mut self, index: usize, s: f64, breaks: &[f64], at: &Point<'_>, extra: &[f64]) {
+        let model = self.model;
         let t = model.tubes();
-        let n = model.state_dim();
-        let y = &self.x[3..3 + n];
+        let y = at.state;
         let b = model.bending_index();
-        let psi1 = self.x[3 + n];
+        let psi1 = extra[0];
         let robot = model.robot();
-        CtrSample {
+        let segment_start = breaks[at.segment];
+        self.out[index] = Some(CtrSample {
             s,
-            world_from_body: pose_of(r, &self.x[..3]),
+            world_from_body: *at.world_from_body,
             curvature: Vector3::new(y[b], y[b + 1], y[b + 2]),
             angles: (0..t)
-                .map(|j| if j == 0 { psi1 } else { psi1 + y[j - 1] })
+                .map(|j| match model.theta_index(j) {
+                    Some(k) => psi1 + y[k],
+                    None => psi1,
+                })
                 .collect(),
             torsions: (0..t).map(|j| y[model.torsion_index(j)]).collect(),
             present: (0..t)
                 .map(|j| {
-                    let end = q[t + j] + robot.tubes()[j].length();
-                    end > self.breaks[seg] + 1e-12
+                    let end = at.actuators[t + j] + robot.tubes()[j].length();
+                    end > segment_start + 1e-12
                 })
                 .collect(),
-        }
+        });
+    }
+}
+
+fn pass_error(e: ShotFailure, unknowns: &[f64]) -> CtrError {
+    match e {
+        ShotFailure::Model(e) => CtrError::Model(e),
+        ShotFailure::Integration(e) => CtrError::Solve(SolveError::integration(e, unknowns)),
+    }
+}
+
+impl<'m> ShapePass<'m> {
+    pub(super) fn new(model: &'m CtrModel, integrator: Integrator) -> Result<Self, ModelError> {
+        Ok(Self {
+            prop: Propagator::new(model, integrator)?,
+            shot: Shot::new(),
+            recorded: Vec::new(),
+        })
     }
 
     /// A plain pass without samples: the distal residual into `residual`, the tip pose back.
     pub(super) fn shoot(
         &mut self,
-        model: &CtrModel,
-        integrator: &Integrator,
         unknowns: &[f64],
         q: &[f64],
         w: &Wrench,
         residual: &mut [f64],
     ) -> Result<IsometryMatrix3<f64>, CtrError> {
-        let mut none = Vec::new();
-        let tip = self.run(model, integrator, unknowns, q, w, &[], &mut none)?;
-        let n = model.state_dim();
-        let at = Point {
-            segment: self.breaks.len() - 2,
-            s: *self.breaks.last().unwrap_or(&0.0),
-            state: &self.x[3..3 + n],
-            world_from_body: &tip,
-            actuators: q,
-            wrench: w,
-        };
-        model.residual(&at, residual);
-        Ok(tip)
+        self.prop
+            .shoot(unknowns, q, w, Columns::None, &[], &mut self.shot)
+            .map_err(|e| pass_error(e, unknowns))?;
+        residual.copy_from_slice(&self.shot.residual);
+        Ok(self.shot.tip)
     }
 
-    #[allow(clippy::too_many_arguments)]
+    /// A plain pass recording a [`CtrSample`] at each of `samples` (any order) into `out`
+    /// (in request order); the tip pose back.
     pub(super) fn run(
         &mut self,
-        model: &CtrModel,
-        integrator: &Integrator,
         unknowns: &[f64],
         q: &[f64],
         w: &Wrench,
         samples: &[f64],
         out: &mut Vec<CtrSample>,
     ) -> Result<IsometryMatrix3<f64>, CtrError> {
-        let n = model.state_dim();
-        model.breakpoints(q, &mut self.breaks)?;
-        let ell = *self.breaks.last().unwrap_or(&0.0);
-        let slack = 1e-12 * ell.max(1.0);
-        for &s in samples {
-            if !(s.is_finite() && s >= -slack && s <= ell + slack) {
-                return Err(ModelError::ArcLengthOutOfRange { s, length: ell }.into());
-            }
-        }
-        self.order.clear();
-        self.order.extend(0..samples.len());
-        self.order
-            .sort_by(|&a, &b| samples[a].total_cmp(&samples[b]));
         out.clear();
-        // The pass depends on its inputs only (as the propagator's).
-        self.ws.reset_adaptive_step();
-        let mut recorded: Vec<Option<CtrSample>> = vec![None; samples.len()];
-        let g0 = model.base_pose(unknowns, q, w);
-        let mut rotation = *g0.rotation.matrix();
-        self.x.fill(0.0);
-        model.base_state(unknowns, q, w, &mut self.x[3..3 + n]);
-        let t = model.tubes();
-        self.x[3 + n] = q[0] - q[t] * unknowns[2];
-        let segments = self.breaks.len() - 1;
-        let mut next = 0;
-        for seg in 0..segments {
-            let (s0, s1) = (self.breaks[seg], self.breaks[seg + 1]);
-            if seg > 0 {
-                let pose = pose_of(&rotation, &self.x[..3]);
-                self.y_minus.copy_from_slice(&self.x[3..3 + n]);
-                let at = Point {
-                    segment: seg - 1,
-                    s: s0,
-                    state: &self.y_minus,
-                    world_from_body: &pose,
-                    actuators: q,
-                    wrench: w,
-                };
-                model.transition(seg, &at, &mut self.x[3..3 + n]);
+        self.recorded.clear();
+        self.recorded.resize(samples.len(), None);
+        let model = self.prop.model;
+        let mut recorder = Recorder {
+            model,
+            out: &mut self.recorded,
+        };
+        self.prop
+            .shoot_visiting(
+                unknowns,
+                q,
+                w,
+                Columns::None,
+                samples,
+                &mut self.shot,
+                Some(&mut recorder),
+            )
+            .map_err(|e| pass_error(e, unknowns))?;
+        out.extend(self.recorded.drain(..).flatten());
+        Ok(self.shot.tip)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::ctr::CtrRobot;
+    use nalgebra::Vector3;
+
+    /// The shape pass is the residual pass plus ψ₁: with the adaptive integrator (whose steps
+    /// would shift if ψ₁ entered the error norm, as it did in the CTR's own segment loop) the
+    /// tip, the residual and the poses at the samples agree with the propagator's plain pass
+    /// bit for bit, in any sample order; angles start at ψ_i(0) = α_i − β_i u_iz(0).
+    #[test]
+    fn the_shape_pass_takes_the_plain_pass_steps_exactly() {
+        let model = CtrModel::new(CtrRobot::table1());
+        let q = [0.3, 1.0, -0.5, -0.25, -0.15, -0.05];
+        let w = Wrench::new(Vector3::new(0.05, 0.0, -0.1), Vector3::zeros());
+        let u = [2.0, -1.0, 0.7, -0.3, 0.4];
+        for integrator in [
+            Integrator::adaptive(1e-8, 1e-8),
+            Integrator::Rk45 { step: 1e-2 },
+        ] {
+            let mut pass = ShapePass::new(&model, integrator).unwrap();
+            let mut prop = Propagator::new(&model, integrator).unwrap();
+            let ell = q[3] + model.robot().tubes()[0].length();
+            let samples = [ell, 0.5 * ell, 0.0, 0.123];
+            let mut shot = Shot::new();
+            prop.shoot(&u, &q, &w, Columns::None, &samples, &mut shot)
+                .unwrap();
+            let mut out = Vec::new();
+            let tip = pass.run(&u, &q, &w, &samples, &mut out).unwrap();
+            assert_eq!(tip, shot.tip, "{}", integrator.name());
+            assert_eq!(out.len(), samples.len());
+            for (k, sample) in out.iter().enumerate() {
+                assert_eq!(sample.s, samples[k]);
+                assert_eq!(sample.world_from_body, shot.sample_poses[k], "sample {k}");
             }
-            let mut s = s0;
-            loop {
-                while next < samples.len() && samples[self.order[next]] <= s + slack {
-                    let idx = self.order[next];
-                    recorded[idx] = Some(self.sample(model, samples[idx], &rotation, q, seg));
-                    next += 1;
-                }
-                let target = if next < samples.len() && samples[self.order[next]] < s1 - slack {
-                    samples[self.order[next]]
-                } else {
-                    s1
-                };
-                if target <= s {
-                    break;
-                }
-                let mut rhs = ShapeRhs {
-                    model,
-                    segment: seg,
-                    q,
-                    w,
-                    n,
-                };
-                self.ws
-                    .advance(integrator, &mut rhs, s, target, &mut rotation, &mut self.x)
-                    .map_err(|e| CtrError::Solve(SolveError::integration(e, unknowns)))?;
-                s = target;
-                if s >= s1 {
-                    break;
-                }
-            }
+            // Without samples (the quasi-Newton residual pass): the plain pass without samples.
+            let mut plain = Shot::new();
+            prop.shoot(&u, &q, &w, Columns::None, &[], &mut plain)
+                .unwrap();
+            let mut residual = [0.0; 5];
+            assert_eq!(pass.shoot(&u, &q, &w, &mut residual).unwrap(), plain.tip);
+            assert_eq!(residual.as_slice(), plain.residual.as_slice());
+            assert_eq!(pass.run(&u, &q, &w, &[], &mut out).unwrap(), plain.tip);
+            let mut out = Vec::new();
+            pass.run(&u, &q, &w, &samples, &mut out).unwrap();
+            let at_base = &out[2];
+            assert_eq!(at_base.angles[0], q[0] - q[3] * u[2]);
+            assert!((at_base.angles[1] - (q[1] - q[4] * u[3])).abs() < 1e-12);
+            assert!(at_base.present.iter().all(|&p| p));
+            // Only tube 1 reaches its tip.
+            assert_eq!(out[0].present, vec![true, false, false]);
         }
-        while next < samples.len() {
-            let idx = self.order[next];
-            recorded[idx] = Some(self.sample(model, samples[idx], &rotation, q, segments - 1));
-            next += 1;
-        }
-        out.extend(recorded.into_iter().flatten());
-        Ok(pose_of(&rotation, &self.x[..3]))
     }
 }

@@ -465,10 +465,7 @@ impl CtrSolver<'_> {
         } else {
             (&qn.x, &mut qn.r)
         };
-        match self
-            .pass
-            .shoot(self.model, &self.options.integrator, x, q, w, r)
-        {
+        match self.pass.shoot(x, q, w, r) {
             Ok(tip) if r.iter().all(|v| v.is_finite()) => Ok(Some(tip)),
             Ok(_) | Err(CtrError::Solve(_)) => Ok(None),
             Err(e) => Err(e),
