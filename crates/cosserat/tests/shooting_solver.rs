@@ -216,3 +216,52 @@ fn reset_set_unknowns_and_sampling_are_consistent() {
         );
     }
 }
+
+/// A start that cannot be integrated is `SolveError::IntegrationFailed` with where and why: at
+/// u(0) = 1e200 1/m the moment's rate overflows in the first step, so the fixed-step pass stops
+/// at the first grid point s = L/100 with a non-finite state; the adaptive pass stops at its
+/// start (its first trial step's error estimate is not finite, or its step underflows).
+#[test]
+fn a_start_that_cannot_be_integrated_says_where_and_why() {
+    use cosserat::integrate::IntegrationFailureReason;
+    for kind in all_integrators() {
+        let mut s = ShootingSolver::new(&rod(), ShootingOptions::with_integrator(kind)).unwrap();
+        let u0 = Vector3::new(1e200, 0.0, 0.0);
+        match s.residual_and_jacobian(&Wrench::zero(), &u0) {
+            Err(SolveError::IntegrationFailed {
+                s: at,
+                reason,
+                unknowns,
+            }) => {
+                assert_eq!(unknowns, vec![1e200, 0.0, 0.0]);
+                match kind {
+                    IntegratorKind::DormandPrince45 { .. } => {
+                        assert!(at == 0.0, "{kind:?}: s = {at}");
+                        assert!(
+                            matches!(
+                                reason,
+                                IntegrationFailureReason::NonFinite
+                                    | IntegrationFailureReason::StepUnderflow { .. }
+                            ),
+                            "{reason:?}"
+                        );
+                    }
+                    _ => {
+                        assert_eq!(reason, IntegrationFailureReason::NonFinite, "{kind:?}");
+                        assert_relative_eq!(at, L / 100.0, max_relative = 1e-12);
+                    }
+                }
+                let e = SolveError::IntegrationFailed {
+                    s: at,
+                    reason,
+                    unknowns: vec![1e200, 0.0, 0.0],
+                };
+                assert!(
+                    e.to_string().contains("could not be integrated: at s = "),
+                    "{e}"
+                );
+            }
+            other => panic!("{kind:?}: expected an integration failure, got {other:?}"),
+        }
+    }
+}

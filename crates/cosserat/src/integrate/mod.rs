@@ -734,15 +734,27 @@ fn weighted_sum(
     (theta, any)
 }
 
-/// `Ok` if the rotation and the state are finite at `s`. Branch-free over the state
-/// (`v · 0` is NaN exactly for a non-finite v), so the per-step check vectorises.
+/// `Ok` if the rotation and the state are finite at `s`. Branch-free and in four independent
+/// lanes (`v − v` is NaN exactly for a non-finite v, 0 otherwise), so the check after every
+/// step vectorises and costs a few cycles per ten states.
 #[inline]
 pub(crate) fn finite(s: f64, rotation: &Matrix3<f64>, x: &[f64]) -> Result<(), IntegrationFailure> {
-    let probe = rotation
-        .iter()
-        .chain(x.iter())
-        .fold(0.0, |acc, v| acc + v * 0.0);
-    if probe == 0.0 {
+    let mut lanes = [0.0f64; 4];
+    let mut add = |v: &[f64]| {
+        let chunks = v.chunks_exact(4);
+        let tail = chunks.remainder();
+        for c in chunks {
+            for k in 0..4 {
+                lanes[k] += c[k] - c[k];
+            }
+        }
+        for (k, t) in tail.iter().enumerate() {
+            lanes[k] += t - t;
+        }
+    };
+    add(rotation.as_slice());
+    add(x);
+    if lanes.iter().sum::<f64>() == 0.0 {
         Ok(())
     } else {
         Err(IntegrationFailure::non_finite(s))
