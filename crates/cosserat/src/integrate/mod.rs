@@ -549,10 +549,10 @@ impl IntegratorWorkspace {
                     let s = s0 + k as f64 * h;
                     self.ab4_step(sys, s, h, rotation, x);
                     let s_new = if k + 1 == steps { s1 } else { s + h };
-                    finite(s_new, rotation, x)?;
+                    finite_frame(s_new, rotation, x)?;
                     sys.accepted(s_new, rotation, x);
                 }
-                Ok(())
+                finite(s1, rotation, x)
             }
             Integrator::AdaptiveDormandPrince {
                 relative_tolerance,
@@ -591,10 +591,10 @@ impl IntegratorWorkspace {
             x.copy_from_slice(&self.x_new);
             self.steps += 1;
             let s_new = if k + 1 == steps { s1 } else { s + h };
-            finite(s_new, rotation, x)?;
+            finite_frame(s_new, rotation, x)?;
             sys.accepted(s_new, rotation, x);
         }
-        Ok(())
+        finite(s1, rotation, x)
     }
 
     #[allow(clippy::too_many_arguments)]
@@ -734,10 +734,24 @@ fn weighted_sum(
     (theta, any)
 }
 
-/// `Ok` if the rotation and the state are finite at `s`. Branch-free and in four independent
-/// lanes (`v − v` is NaN exactly for a non-finite v, 0 otherwise), so the check after every
-/// step vectorises and costs a few cycles per ten states.
+/// `Ok` if the frame — the rotation and the first three states (the position, in every system
+/// here) — is finite at `s`: the check after every fixed step, which locates a failure at the
+/// step that produced it. The whole state is checked at the end of each interval ([`finite`]);
+/// a non-finite model state reaches the frame within a step, since the frame's rates are
+/// the model's curvature.
 #[inline]
+pub(crate) fn finite_frame(
+    s: f64,
+    rotation: &Matrix3<f64>,
+    x: &[f64],
+) -> Result<(), IntegrationFailure> {
+    finite(s, rotation, &x[..x.len().min(3)])
+}
+
+/// `Ok` if the rotation and the state are finite at `s`. Branch-free and in four independent
+/// lanes (`v − v` is NaN exactly for a non-finite v, 0 otherwise), so it vectorises.
+#[inline]
+#[allow(clippy::eq_op)] // `v − v` is the probe: 0 for finite v, NaN otherwise.
 pub(crate) fn finite(s: f64, rotation: &Matrix3<f64>, x: &[f64]) -> Result<(), IntegrationFailure> {
     let mut lanes = [0.0f64; 4];
     let mut add = |v: &[f64]| {

@@ -50,19 +50,36 @@ impl SingularMatrix {
 /// diagonal, U on and above it) and records the row swaps in `piv` (`piv[k]`: the row swapped
 /// with row k at step k). Rejects a matrix singular to working precision by the relative test of
 /// the module docs, or one with a non-finite entry; `a` is then partly eliminated.
+#[allow(clippy::eq_op)] // `v − v` is the finiteness probe: 0 for finite v, NaN otherwise.
 pub(crate) fn lu_factor(a: &mut [f64], piv: &mut [usize], n: usize) -> Result<(), SingularMatrix> {
     debug_assert_eq!(a.len(), n * n);
     debug_assert!(piv.len() >= n);
-    let mut scale = 0.0f64;
-    for &v in a.iter() {
-        if !v.is_finite() {
-            return Err(SingularMatrix {
-                column: 0,
-                pivot: f64::NAN,
-                scale: v.abs(),
-            });
+    // max |A_ij| and a finiteness probe (v − v is NaN exactly for a non-finite v) in one
+    // branch-free pass of four lanes.
+    let (mut lanes, mut probe) = ([0.0f64; 4], [0.0f64; 4]);
+    let chunks = a.chunks_exact(4);
+    let tail = chunks.remainder();
+    for c in chunks {
+        for k in 0..4 {
+            lanes[k] = lanes[k].max(c[k].abs());
+            probe[k] += c[k] - c[k];
         }
-        scale = scale.max(v.abs());
+    }
+    for (k, &v) in tail.iter().enumerate() {
+        lanes[k] = lanes[k].max(v.abs());
+        probe[k] += v - v;
+    }
+    let scale = lanes.iter().fold(0.0f64, |m, &v| m.max(v));
+    if probe.iter().sum::<f64>() != 0.0 {
+        let bad = a
+            .iter()
+            .find(|v| !v.is_finite())
+            .map_or(f64::NAN, |v| v.abs());
+        return Err(SingularMatrix {
+            column: 0,
+            pivot: f64::NAN,
+            scale: bad,
+        });
     }
     let tiny = n as f64 * f64::EPSILON * scale;
     for k in 0..n {

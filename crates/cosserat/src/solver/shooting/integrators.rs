@@ -136,7 +136,7 @@ pub(crate) fn integrate(
                         x.copy_from_slice(ws.new_state());
                     }
                     cur.s = s_next;
-                    finite(&cur, dim)?;
+                    crate::integrate::finite_frame(cur.s, &cur.r, &cur.y[..dim])?;
                     k += 1;
                 }
                 if t - cur.s > slack {
