@@ -233,7 +233,8 @@ pub fn solve_error(py: Python<'_>, e: &CoreSolveError) -> PyErr {
                 Err(e) => e,
             }
         }
-        CoreSolveError::SingularShootingJacobian { .. } | CoreSolveError::IntegrationFailed { .. } => {
+        CoreSolveError::SingularShootingJacobian { .. }
+        | CoreSolveError::IntegrationFailed { .. } => {
             let err = SolveError::new_err(e.to_string());
             let v = err.value(py);
             let set = || -> PyResult<()> {

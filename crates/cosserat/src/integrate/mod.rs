@@ -739,13 +739,23 @@ fn weighted_sum(
 /// step that produced it. The whole state is checked at the end of each interval ([`finite`]);
 /// a non-finite model state reaches the frame within a step, since the frame's rates are
 /// the model's curvature.
-#[inline]
+#[inline(always)]
+#[allow(clippy::eq_op)] // `v − v` is the probe: 0 for finite v, NaN otherwise.
 pub(crate) fn finite_frame(
     s: f64,
     rotation: &Matrix3<f64>,
     x: &[f64],
 ) -> Result<(), IntegrationFailure> {
-    finite(s, rotation, &x[..x.len().min(3)])
+    let probe = rotation
+        .as_slice()
+        .iter()
+        .chain(&x[..x.len().min(3)])
+        .fold(0.0, |acc, v| acc + (v - v));
+    if probe == 0.0 {
+        Ok(())
+    } else {
+        Err(IntegrationFailure::non_finite(s))
+    }
 }
 
 /// `Ok` if the rotation and the state are finite at `s`. Branch-free and in four independent
