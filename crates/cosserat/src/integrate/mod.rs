@@ -272,8 +272,10 @@ impl std::fmt::Display for IntegrationFailureReason {
     }
 }
 
-/// An integration that failed: where (`s`, the last arc length the integrator reached or, for
-/// a non-finite state, the end of the step that produced it) and why.
+/// An integration that failed: where and why. `s` is the last arc length the adaptive
+/// integrator accepted; for a fixed-step pass, the end of the step whose frame (rotation or
+/// position) became non-finite, or the end of the interval at which another state was found
+/// non-finite (the whole state is checked once per interval).
 #[derive(Clone, Copy, Debug, PartialEq, thiserror::Error)]
 #[error("integration failed at s = {s:.6e} m: {reason}")]
 pub struct IntegrationFailure {
