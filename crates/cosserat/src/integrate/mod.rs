@@ -130,7 +130,13 @@ impl Integrator {
         }
     }
 
-    /// Checks the options: steps finite and > 0, tolerances finite and > 0, step limit ≥ 1.
+    /// The smallest fixed step [`Self::validate`] accepts (m): 1 µm, a million steps per metre
+    /// of robot in every pass. A finer step is not a resolution anyone needs but a run of hours
+    /// (a step of 1e-300 would even overflow the step count).
+    pub const MIN_FIXED_STEP: f64 = 1e-6;
+
+    /// Checks the options: fixed steps finite and ≥ [`Self::MIN_FIXED_STEP`], tolerances finite
+    /// and > 0, step limit ≥ 1.
     pub fn validate(&self) -> Result<(), ModelError> {
         let bad = |name, value, requirement| {
             Err(ModelError::InvalidOption {
@@ -144,8 +150,12 @@ impl Integrator {
             | Integrator::Rk23 { step }
             | Integrator::Rk4 { step }
             | Integrator::AdamsBashforth4 { step } => {
-                if !(step.is_finite() && step > 0.0) {
-                    return bad("integrator step", step, "finite and > 0");
+                if !(step.is_finite() && step >= Self::MIN_FIXED_STEP) {
+                    return bad(
+                        "integrator step",
+                        step,
+                        "finite and ≥ 1e-6 m (MIN_FIXED_STEP: a finer step means ≥ 10⁶ steps per metre and pass)",
+                    );
                 }
             }
             Integrator::AdaptiveDormandPrince {
@@ -224,13 +234,76 @@ pub(crate) trait LieSystem {
     }
 }
 
-/// Why an integration failed.
+/// Why an integration failed ([`IntegrationFailure::reason`]).
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub(crate) enum IntegrationFailure {
-    /// The state or the error estimate became NaN or infinite.
+pub enum IntegrationFailureReason {
+    /// The state (or an adaptive step's error estimate) became NaN or infinite.
     NonFinite,
-    /// The adaptive step limit was reached, or the step fell below the rounding level.
-    StepLimit,
+    /// The adaptive integrator took its step limit without reaching the interval's end.
+    StepLimit {
+        /// The limit (steps per interval, accepted and rejected).
+        max_steps: usize,
+    },
+    /// A fixed step would need more than [`MAX_FIXED_STEPS`] steps over one interval (a robot
+    /// kilometres long).
+    TooManyFixedSteps {
+        /// The steps the interval would need.
+        steps: f64,
+    },
+    /// The adaptive step fell below its floor `1e-14 · max(interval, |s₁|)` (m): the error
+    /// control cannot be met at the rounding level, e.g. near a singularity of the ODE.
+    StepUnderflow {
+        /// The step the controller proposed (m).
+        step: f64,
+        /// The floor it fell below (m).
+        min_step: f64,
+    },
+}
+
+impl std::fmt::Display for IntegrationFailureReason {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match *self {
+            Self::NonFinite => f.write_str("the state became non-finite"),
+            Self::TooManyFixedSteps { steps } => write!(
+                f,
+                "the fixed step needs {steps:.3e} steps over the interval, more than \
+                 {MAX_FIXED_STEPS}"
+            ),
+            Self::StepLimit { max_steps } => {
+                write!(
+                    f,
+                    "the adaptive step limit of {max_steps} steps was reached"
+                )
+            }
+            Self::StepUnderflow { step, min_step } => write!(
+                f,
+                "the adaptive step {step:.3e} m fell below its floor {min_step:.3e} m"
+            ),
+        }
+    }
+}
+
+/// An integration that failed: where and why. `s` is the last arc length the adaptive
+/// integrator accepted; for a fixed-step pass, the end of the step whose frame (rotation or
+/// position) became non-finite, or the end of the interval at which another state was found
+/// non-finite (the whole state is checked once per interval).
+#[derive(Clone, Copy, Debug, PartialEq, thiserror::Error)]
+#[error("integration failed at s = {s:.6e} m: {reason}")]
+pub struct IntegrationFailure {
+    /// Arc length (m) at which the integration failed.
+    pub s: f64,
+    /// Why it failed.
+    pub reason: IntegrationFailureReason,
+}
+
+impl IntegrationFailure {
+    /// A non-finite state at `s`.
+    pub(crate) fn non_finite(s: f64) -> Self {
+        Self {
+            s,
+            reason: IntegrationFailureReason::NonFinite,
+        }
+    }
 }
 
 const MAX_STAGES: usize = 7;
@@ -482,15 +555,17 @@ impl IntegratorWorkspace {
             }
             Integrator::Rk4 { step } => self.fixed_rk(sys, &RK4, step, s0, s1, rotation, x),
             Integrator::AdamsBashforth4 { step } => {
-                let steps = step_count(s1 - s0, step)?;
+                let steps = step_count(s0, s1 - s0, step)?;
                 let h = (s1 - s0) / steps as f64;
                 self.ab4_restart();
                 for k in 0..steps {
                     let s = s0 + k as f64 * h;
                     self.ab4_step(sys, s, h, rotation, x);
-                    sys.accepted(if k + 1 == steps { s1 } else { s + h }, rotation, x);
+                    let s_new = if k + 1 == steps { s1 } else { s + h };
+                    finite_frame(s_new, rotation, x)?;
+                    sys.accepted(s_new, rotation, x);
                 }
-                finite(rotation, x)
+                finite(s1, rotation, x)
             }
             Integrator::AdaptiveDormandPrince {
                 relative_tolerance,
@@ -519,7 +594,7 @@ impl IntegratorWorkspace {
         rotation: &mut Matrix3<f64>,
         x: &mut [f64],
     ) -> Result<(), IntegrationFailure> {
-        let steps = step_count(s1 - s0, step)?;
+        let steps = step_count(s0, s1 - s0, step)?;
         let h = (s1 - s0) / steps as f64;
         let stages = tab.fixed_step_stages();
         for k in 0..steps {
@@ -528,9 +603,11 @@ impl IntegratorWorkspace {
             *rotation = r_new;
             x.copy_from_slice(&self.x_new);
             self.steps += 1;
-            sys.accepted(if k + 1 == steps { s1 } else { s + h }, rotation, x);
+            let s_new = if k + 1 == steps { s1 } else { s + h };
+            finite_frame(s_new, rotation, x)?;
+            sys.accepted(s_new, rotation, x);
         }
-        finite(rotation, x)
+        finite(s1, rotation, x)
     }
 
     #[allow(clippy::too_many_arguments)]
@@ -559,8 +636,20 @@ impl IntegratorWorkspace {
         let mut first_ready = false;
         let mut rejected_last = false;
         while s < s1 {
-            if taken >= max_steps || h < h_min {
-                return Err(IntegrationFailure::StepLimit);
+            if taken >= max_steps {
+                return Err(IntegrationFailure {
+                    s,
+                    reason: IntegrationFailureReason::StepLimit { max_steps },
+                });
+            }
+            if h < h_min {
+                return Err(IntegrationFailure {
+                    s,
+                    reason: IntegrationFailureReason::StepUnderflow {
+                        step: h,
+                        min_step: h_min,
+                    },
+                });
             }
             let remaining = s1 - s;
             // Stretch a step that would leave a sliver (< 1 % of h) before the end.
@@ -582,7 +671,8 @@ impl IntegratorWorkspace {
                 x_err: &self.x_err,
             });
             if !e.is_finite() {
-                return Err(IntegrationFailure::NonFinite);
+                // The trial step from s produced it; s is the last point reached.
+                return Err(IntegrationFailure::non_finite(s));
             }
             taken += 1;
             if e <= 1.0 {
@@ -613,18 +703,21 @@ impl IntegratorWorkspace {
             }
         }
         self.last_adaptive_step = h;
-        finite(rotation, x)
+        finite(s1, rotation, x)
     }
 }
 
 /// Equal steps no longer than `step` over `length` (at least one), or the step limit failure
 /// beyond [`MAX_FIXED_STEPS`] (a robot kilometres long, or a step of nanometres).
-pub(crate) fn step_count(length: f64, step: f64) -> Result<usize, IntegrationFailure> {
+pub(crate) fn step_count(s0: f64, length: f64, step: f64) -> Result<usize, IntegrationFailure> {
     let n = ((length / step) * (1.0 - 1e-12)).ceil().max(1.0);
     if n.is_finite() && n <= MAX_FIXED_STEPS as f64 {
         Ok(n as usize)
     } else {
-        Err(IntegrationFailure::StepLimit)
+        Err(IntegrationFailure {
+            s: s0,
+            reason: IntegrationFailureReason::TooManyFixedSteps { steps: n },
+        })
     }
 }
 
@@ -666,11 +759,54 @@ fn weighted_sum(
     (theta, any)
 }
 
-fn finite(rotation: &Matrix3<f64>, x: &[f64]) -> Result<(), IntegrationFailure> {
-    if rotation.iter().chain(x.iter()).all(|v| v.is_finite()) {
+/// `Ok` if the frame — the rotation and the first three states (the position, in every system
+/// here) — is finite at `s`: the check after every fixed step, which locates a failure at the
+/// step that produced it. The whole state is checked at the end of each interval ([`finite`]);
+/// a non-finite model state reaches the frame within a step, since the frame's rates are
+/// the model's curvature.
+#[inline(always)]
+#[allow(clippy::eq_op)] // `v − v` is the probe: 0 for finite v, NaN otherwise.
+pub(crate) fn finite_frame(
+    s: f64,
+    rotation: &Matrix3<f64>,
+    x: &[f64],
+) -> Result<(), IntegrationFailure> {
+    let probe = rotation
+        .as_slice()
+        .iter()
+        .chain(&x[..x.len().min(3)])
+        .fold(0.0, |acc, v| acc + (v - v));
+    if probe == 0.0 {
         Ok(())
     } else {
-        Err(IntegrationFailure::NonFinite)
+        Err(IntegrationFailure::non_finite(s))
+    }
+}
+
+/// `Ok` if the rotation and the state are finite at `s`. Branch-free and in four independent
+/// lanes (`v − v` is NaN exactly for a non-finite v, 0 otherwise), so it vectorises.
+#[inline]
+#[allow(clippy::eq_op)] // `v − v` is the probe: 0 for finite v, NaN otherwise.
+pub(crate) fn finite(s: f64, rotation: &Matrix3<f64>, x: &[f64]) -> Result<(), IntegrationFailure> {
+    let mut lanes = [0.0f64; 4];
+    let mut add = |v: &[f64]| {
+        let chunks = v.chunks_exact(4);
+        let tail = chunks.remainder();
+        for c in chunks {
+            for k in 0..4 {
+                lanes[k] += c[k] - c[k];
+            }
+        }
+        for (k, t) in tail.iter().enumerate() {
+            lanes[k] += t - t;
+        }
+    };
+    add(rotation.as_slice());
+    add(x);
+    if lanes.iter().sum::<f64>() == 0.0 {
+        Ok(())
+    } else {
+        Err(IntegrationFailure::non_finite(s))
     }
 }
 

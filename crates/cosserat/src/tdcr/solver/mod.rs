@@ -461,7 +461,7 @@ impl<'m> TdcrSolver<'m> {
             let guess = self.predict(tensions, w);
             match self.attempt(&guess, tensions, w, out) {
                 Ok(r) => return self.finish(tensions, w, r, out),
-                Err(TdcrError::Solve(SolveError::DidNotConverge { .. })) => {}
+                Err(TdcrError::Solve(e)) if e.retryable() => {}
                 Err(e) => return Err(e),
             }
             // Continuation from the last solution.
@@ -500,7 +500,7 @@ impl<'m> TdcrSolver<'m> {
         let guess = self.predict(tensions, w);
         match self.attempt(&guess, tensions, w, out) {
             Ok(r) => return Ok(r),
-            Err(TdcrError::Solve(SolveError::DidNotConverge { .. })) => {}
+            Err(TdcrError::Solve(e)) if e.retryable() => {}
             Err(e) => return Err(e),
         }
         // The tensions alone first (exact by statics without a wrench or distributed load),
@@ -641,12 +641,20 @@ impl<'m> TdcrSolver<'m> {
                     lam = target;
                     step = (2.0 * step).min(1.0 - lam);
                 }
-                Err(TdcrError::Solve(SolveError::DidNotConverge {
-                    reason,
-                    residual_norm,
-                    last_iterate,
-                    ..
-                })) => {
+                Err(TdcrError::Solve(e)) if e.retryable() => {
+                    let (reason, residual_norm, last_iterate) = match e {
+                        SolveError::DidNotConverge {
+                            reason,
+                            residual_norm,
+                            last_iterate,
+                            ..
+                        } => (reason, residual_norm, last_iterate),
+                        // A step whose start cannot be integrated: a non-finite residual.
+                        SolveError::IntegrationFailed { unknowns, .. } => {
+                            (Termination::NonFinite, f64::NAN, unknowns)
+                        }
+                        _ => (Termination::NonFinite, f64::NAN, Vec::new()),
+                    };
                     step *= 0.5;
                     if step < min {
                         let y = self.anchor.y;
