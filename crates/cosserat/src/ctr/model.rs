@@ -549,6 +549,14 @@ impl RobotModel for CtrModel {
         }
     }
 
+    fn state_scales(&self, out: &mut [f64]) {
+        // y = (θ₂ … θ_n, u₁ₓ, u₁ᵧ, u₁z … u_nz): angles on 1 rad, curvatures and torsions on the
+        // inverse length of tube 1.
+        let t = self.tubes();
+        out[..t - 1].fill(1.0);
+        out[t - 1..].fill(1.0 / self.robot.tubes()[0].length());
+    }
+
     fn unknown_scales(&self, out: &mut [f64]) {
         let kmax = self
             .robot

@@ -208,6 +208,31 @@ impl StepError<'_> {
         }
         (sum / (self.x_err.len() + 3) as f64).sqrt()
     }
+
+    /// The norm every solver's adaptive integration uses (the one meaning of `--tolerance`):
+    /// the max over the rotation increment θ (scale 1 rad) and the first `scales.len()`
+    /// components of x, each error divided by `atol · scale + rtol · max(|x₀|, |x₁|)`; the
+    /// components after them (sensitivities, a visitor's extra states) do not choose the
+    /// steps. NaN if any error is not finite.
+    pub(crate) fn scaled_max(&self, scales: &[f64]) -> f64 {
+        let mut norm = 0.0f64;
+        for i in 0..3 {
+            let v = self.theta_err[i].abs() / (self.atol + self.rtol * self.theta[i].abs());
+            if v.is_nan() {
+                return f64::NAN;
+            }
+            norm = norm.max(v);
+        }
+        for (i, &scale) in scales.iter().enumerate() {
+            let w = self.atol * scale + self.rtol * self.x0[i].abs().max(self.x1[i].abs());
+            let v = self.x_err[i].abs() / w;
+            if v.is_nan() {
+                return f64::NAN;
+            }
+            norm = norm.max(v);
+        }
+        norm
+    }
 }
 
 /// An ODE on SO(3) × ℝᴺ: `R′ = R ω̂`, `x′ = F`.

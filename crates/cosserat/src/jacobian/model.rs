@@ -226,6 +226,13 @@ pub trait RobotModel {
         [true; 6]
     }
 
+    /// Natural scales of the states y (default 1): the adaptive integrator's absolute error
+    /// scale of each (`--tolerance` bounds a step's error by `tol · (scale + |y|)`); give
+    /// curvatures `1/length` and forces a natural force of the model.
+    fn state_scales(&self, out: &mut [f64]) {
+        out.fill(1.0);
+    }
+
     /// Natural scales of the unknowns y_u, used to size finite-difference steps (default 1).
     fn unknown_scales(&self, out: &mut [f64]) {
         out.fill(1.0);

@@ -300,6 +300,9 @@ struct Rhs<'a, 'v, M: RobotModel + ?Sized> {
     track: Option<(&'a mut Partials, &'a mut StabilityTrack)>,
     /// The extra states' visitor (after `layout.dim()` in the state), when the pass has one.
     visitor: Option<&'a mut (dyn PassVisitor<M> + 'v)>,
+    /// The error norm's absolute scales of the position (the robot's length) and the states
+    /// ([`RobotModel::state_scales`]).
+    norm_scales: &'a [f64],
 }
 
 fn pose_of(r: &Matrix3<f64>, p: Vector3<f64>) -> IsometryMatrix3<f64> {
@@ -328,17 +331,30 @@ impl<M: RobotModel + ?Sized> LieSystem for Rhs<'_, '_, M> {
         }
     }
 
-    /// The default norm over the model's state and sensitivities only: a visitor's extra
-    /// states do not change the steps.
+    /// The one norm of `--tolerance` ([`StepError::scaled_max`]) over the rotation, the
+    /// position and the model's states; in a pass with sensitivities, also their RMS (scale
+    /// `atol + rtol |value|`), so that J, C and the stability test are as accurate as the
+    /// shape (a straight column's state needs few steps, its buckling sensitivities many). A
+    /// visitor's extra states do not choose the steps.
     fn error_norm(&self, e: &StepError<'_>) -> f64 {
-        let d = self.layout.dim().min(e.x_err.len());
-        StepError {
-            x0: &e.x0[..d],
-            x1: &e.x1[..d],
-            x_err: &e.x_err[..d],
+        let state = e.scaled_max(self.norm_scales);
+        let (k, d) = (self.norm_scales.len(), self.layout.dim().min(e.x_err.len()));
+        if d <= k {
+            return state;
+        }
+        let sensitivities = StepError {
+            theta_err: &nalgebra::Vector3::zeros(),
+            x0: &e.x0[k..d],
+            x1: &e.x1[k..d],
+            x_err: &e.x_err[k..d],
             ..*e
         }
-        .rms()
+        .rms();
+        if state.is_nan() || sensitivities.is_nan() {
+            f64::NAN
+        } else {
+            state.max(sensitivities)
+        }
     }
 
     fn rhs(
@@ -494,6 +510,9 @@ pub(crate) struct Propagator<'m, M: RobotModel + ?Sized> {
     /// Whether passes with the unknowns' sensitivities also run the stability test.
     pub(crate) track_stability: bool,
     track: StabilityTrack,
+    /// The error norm's scales: the robot's length for p (set per pass), the model's state
+    /// scales for y.
+    norm_scales: Vec<f64>,
 }
 
 impl<'m, M: RobotModel + ?Sized> Propagator<'m, M> {
@@ -527,6 +546,11 @@ impl<'m, M: RobotModel + ?Sized> Propagator<'m, M> {
             augmented_passes: 0,
             track_stability: false,
             track: StabilityTrack::default(),
+            norm_scales: {
+                let mut v = vec![1.0; 3 + n];
+                model.state_scales(&mut v[3..]);
+                v
+            },
         })
     }
 
@@ -586,6 +610,7 @@ impl<'m, M: RobotModel + ?Sized> Propagator<'m, M> {
         }
         self.breakpoints(q)?;
         let (s_first, s_last) = (self.breaks[0], *self.breaks.last().unwrap_or(&0.0));
+        self.norm_scales[..3].fill(s_last - s_first);
         let slack = 1e-12 * (s_last - s_first).abs().max(1.0);
         for &s in samples {
             if !(s.is_finite() && s >= s_first - slack && s <= s_last + slack) {
@@ -735,6 +760,7 @@ impl<'m, M: RobotModel + ?Sized> Propagator<'m, M> {
                         None
                     },
                     visitor: visitor.as_deref_mut(),
+                    norm_scales: &self.norm_scales,
                 };
                 self.ws
                     .advance(

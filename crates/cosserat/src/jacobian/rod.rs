@@ -173,6 +173,11 @@ impl RobotModel for RodModel {
         set_block(&mut out.wrt_wrench, 0, 3, &(-k_inv * rt));
     }
 
+    fn state_scales(&self, out: &mut [f64]) {
+        // Curvatures on the rod's inverse length, as the shooting solver's norm.
+        out.fill(1.0 / self.rod.length());
+    }
+
     fn unknown_scales(&self, out: &mut [f64]) {
         out.fill(1.0 / self.rod.length());
     }

@@ -757,6 +757,11 @@ impl RobotModel for TdcrModel {
         }
     }
 
+    fn state_scales(&self, out: &mut [f64]) {
+        // The state is the unknowns' (n, u): a natural force EI/L² and 1/L.
+        self.unknown_scales(out);
+    }
+
     fn unknown_scales(&self, out: &mut [f64]) {
         let l = self.robot.length();
         let first = self.k_bt.x / (l * l);

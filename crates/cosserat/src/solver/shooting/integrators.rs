@@ -14,7 +14,7 @@
 //!   are integrated on the same accepted steps but are *not* part of the norm (so the Newton
 //!   Jacobian's step sequence is the residual's).
 
-use super::variational::{P, RodEquations, STATE_DIM, U, VECTOR_DIM, Vector};
+use super::variational::{RodEquations, STATE_DIM, U, VECTOR_DIM, Vector};
 use crate::integrate::{
     IntegrationFailure, Integrator, IntegratorWorkspace, LieSystem, RK4, StepError,
 };
@@ -73,23 +73,9 @@ impl LieSystem for Rhs<'_> {
     }
 
     fn error_norm(&self, e: &StepError<'_>) -> f64 {
-        let (l, tol) = (self.0.length, e.rtol);
-        let mut norm = 0.0f64;
-        for i in 0..3 {
-            let p = e.x0[P + i].abs().max(e.x1[P + i].abs()) / l;
-            let u = e.x0[U + i].abs().max(e.x1[U + i].abs()) * l;
-            for v in [
-                e.theta_err[i].abs() / (tol * (1.0 + e.theta[i].abs())),
-                e.x_err[P + i].abs() / l / (tol * (1.0 + p)),
-                e.x_err[U + i].abs() * l / (tol * (1.0 + u)),
-            ] {
-                if v.is_nan() {
-                    return f64::NAN;
-                }
-                norm = norm.max(v);
-            }
-        }
-        norm
+        // Positions on the rod's length, curvatures on its inverse: tol (L + |p|), tol (1/L + |u|).
+        let (l, il) = (self.0.length, 1.0 / self.0.length);
+        e.scaled_max(&[l, l, l, il, il, il])
     }
 }
 
