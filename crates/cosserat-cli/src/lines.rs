@@ -154,3 +154,15 @@ impl BatchSummary {
         })
     }
 }
+
+/// A solved line as JSON with the batch's `settings` (every output carries them).
+pub fn with_settings<T: Serialize>(
+    line: &T,
+    settings: &serde_json::Value,
+) -> serde_json::Result<String> {
+    let mut v = serde_json::to_value(line)?;
+    if let Some(map) = v.as_object_mut() {
+        map.insert("settings".into(), settings.clone());
+    }
+    serde_json::to_string(&v)
+}

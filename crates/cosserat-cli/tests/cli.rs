@@ -537,3 +537,38 @@ fn settings_passed_back_as_flags_reproduce_the_run() {
         &["force", "3"],
     );
 }
+
+/// Every solved batch line carries the batch's settings; passed back as flags to `rod solve`
+/// with the line's load they give the same tip.
+#[test]
+fn batch_lines_carry_their_settings() {
+    let dir = scratch("batch-settings");
+    let loads = dir.join("loads.jsonl");
+    std::fs::write(&loads, "{\"force\": [0, 1.5, 0.2], \"reset\": true}\n").unwrap();
+    let base = scenarios().join("nitinol-rod.toml");
+    let out = run(&[
+        "rod",
+        "batch",
+        base.to_str().unwrap(),
+        "--loads",
+        loads.to_str().unwrap(),
+        "--method",
+        "shooting",
+        "--integrator",
+        "rk4",
+    ]);
+    let line: Value =
+        serde_json::from_str(String::from_utf8_lossy(&out.stdout).lines().next().unwrap()).unwrap();
+    assert_eq!(line["settings"]["integrator"], "rk4");
+    let flags = common::settings_as_flags(&line["settings"]);
+    let mut args = vec![
+        "rod",
+        "solve",
+        base.to_str().unwrap(),
+        "--force",
+        "0,1.5,0.2",
+    ];
+    args.extend(flags.iter().map(String::as_str));
+    let solved = stdout_json(&run(&args));
+    assert_eq!(solved["tip_position"], line["tip_position"], "{flags:?}");
+}

@@ -51,11 +51,12 @@ struct SolvedLine {
 pub fn run(args: &BatchArgs, out: &mut dyn Write) -> Result<(BatchSummary, String)> {
     let scenario = Scenario::load(&args.scenario)?;
     let (settings, mut solver) = solvers::from_args(&args.solver, &scenario.rod)?;
-    let settings_json = serde_json::to_string(&RodSettingsJson::new(
+    let settings_value = serde_json::to_value(RodSettingsJson::new(
         &settings,
         &args.solver,
         args.compliance,
     ))?;
+    let settings_json = settings_value.to_string();
     let model = RodModel::new(scenario.rod.clone());
     let mut engine = match args.compliance {
         Some(method) => Some(compliance::Engine::new(method, &settings, &model, &[])?),
@@ -91,7 +92,7 @@ pub fn run(args: &BatchArgs, out: &mut dyn Write) -> Result<(BatchSummary, Strin
             line,
             &mut summary,
         ) {
-            Ok(solved) => serde_json::to_string(&solved)?,
+            Ok(solved) => crate::lines::with_settings(&solved, &settings_value)?,
             Err(error) => {
                 summary.count(error.kind);
                 serde_json::to_string(&ErrorLine {

@@ -459,6 +459,7 @@ struct CaseLine {
 pub fn batch(args: &CtrBatchArgs, out: &mut dyn Write) -> Result<(BatchSummary, String)> {
     let robot = RobotScenario::load(&args.robot)?;
     let (options, settings, method) = options(&args.solver)?;
+    let settings_value = serde_json::to_value(&settings)?;
     let model = CtrModel::new(robot.robot.clone());
     let mut solver = CtrSolver::new(&model, options)?;
     let file = std::fs::File::open(&args.cases)
@@ -517,7 +518,7 @@ pub fn batch(args: &CtrBatchArgs, out: &mut dyn Write) -> Result<(BatchSummary, 
                     summary.unstable += 1;
                     warn_if_unstable(&r);
                 }
-                serde_json::to_string(&r)?
+                crate::lines::with_settings(&r, &settings_value)?
             }
             Err(error) => {
                 summary.count(error.kind);
@@ -531,7 +532,7 @@ pub fn batch(args: &CtrBatchArgs, out: &mut dyn Write) -> Result<(BatchSummary, 
         writeln!(out, "{json}")?;
     }
     out.flush()?;
-    Ok((summary, serde_json::to_string(&settings)?))
+    Ok((summary, settings_value.to_string()))
 }
 
 /// The servo study's tip load: 0.4 N along −z (the Jacobian paper's Fig. 3).

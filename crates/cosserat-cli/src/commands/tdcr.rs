@@ -584,6 +584,7 @@ struct CaseLine {
 pub fn batch(args: &TdcrBatchArgs, out: &mut dyn Write) -> Result<(BatchSummary, String)> {
     let file = TdcrScenario::load(&args.robot)?;
     let (options, settings, method) = options(&args.solver)?;
+    let settings_value = serde_json::to_value(&settings)?;
     let model = TdcrModel::new(file.robot.clone(), file.kind);
     let mut solver = TdcrSolver::new(&model, options)?;
     let mut coll = collocation_solver(&args.solver, &settings, &model, &file)?;
@@ -668,7 +669,7 @@ pub fn batch(args: &TdcrBatchArgs, out: &mut dyn Write) -> Result<(BatchSummary,
                     summary.unstable += 1;
                     warn_if_unstable(&r);
                 }
-                serde_json::to_string(&r)?
+                crate::lines::with_settings(&r, &settings_value)?
             }
             Err(error) => {
                 summary.count(error.kind);
@@ -682,7 +683,7 @@ pub fn batch(args: &TdcrBatchArgs, out: &mut dyn Write) -> Result<(BatchSummary,
         writeln!(out, "{json}")?;
     }
     out.flush()?;
-    Ok((summary, serde_json::to_string(&settings)?))
+    Ok((summary, settings_value.to_string()))
 }
 
 /// `tdcr figure`: the backbone, disks and tendons in the x–z, y–z and x–y projections.
