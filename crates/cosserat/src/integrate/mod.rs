@@ -269,7 +269,7 @@ pub enum IntegrationFailureReason {
         /// The limit (steps per interval, accepted and rejected).
         max_steps: usize,
     },
-    /// A fixed step would need more than [`MAX_FIXED_STEPS`] steps over one interval (a robot
+    /// A fixed step would need more than 10⁷ steps over one interval (a robot
     /// kilometres long).
     TooManyFixedSteps {
         /// The steps the interval would need.
