@@ -79,7 +79,7 @@ def joint_trajectory(count: int, dt: float, phase: float, centre=Q0) -> np.ndarr
 def rust_ctr_rates(cli: str, count: int, repeats: int) -> dict:
     """+J+C+stab/s of ``cosserat bench ctr`` per (all-joint trajectory, load)."""
     run = subprocess.run(
-        [cli, "bench", "ctr", "--integrator", "ab4", "--step", "0.01",
+        [cli, "bench", "ctr", "--integrator", "ab4", "--step", "0.01", "--newton-tolerance", "1e-9",
          "--configurations", str(count), "--repeats", str(repeats)],
         capture_output=True, text=True,
     )
