@@ -317,18 +317,73 @@ struct Settings {
     stability_check: bool,
 }
 
+/// The integrator a validated `(integrator, step, tolerance)` names ([`integrator_settings`]).
+pub fn integrator_of(name: &str, step: Option<f64>, tolerance: Option<f64>) -> Integrator {
+    match (name, step, tolerance) {
+        ("rk45", Some(step), _) => Integrator::Rk45 { step },
+        ("rk23", Some(step), _) => Integrator::Rk23 { step },
+        ("rk4", Some(step), _) => Integrator::Rk4 { step },
+        ("ab4", Some(step), _) => Integrator::AdamsBashforth4 { step },
+        (_, _, t) => {
+            let t = t.unwrap_or(DEFAULT_TOLERANCE);
+            Integrator::adaptive(t, t)
+        }
+    }
+}
+
+/// Validates the `integrator`, `step`, `tolerance` and `residual_tolerance` keywords of a
+/// solver: the name, and the step of a fixed-step integrator or the tolerance of dp45 (the
+/// other one given is an error; the missing one takes the robot type's default).
+pub fn integrator_settings(
+    integrator: &str,
+    step: Option<f64>,
+    tolerance: Option<f64>,
+    residual_tolerance: f64,
+    (default_step, default_tolerance): (f64, f64),
+) -> PyResult<(&'static str, Option<f64>, Option<f64>)> {
+    let err = |m: String| Err(PyValueError::new_err(m));
+    let integrator = match integrator {
+        "dp45" => "dp45",
+        "rk45" => "rk45",
+        "rk23" => "rk23",
+        "ab4" => "ab4",
+        "rk4" => "rk4",
+        other => {
+            return err(format!(
+                "integrator must be 'dp45', 'rk45', 'rk23', 'ab4' or 'rk4', got {other:?}"
+            ));
+        }
+    };
+    let (step, tolerance) = if integrator == "dp45" {
+        if let Some(h) = step {
+            return err(format!(
+                "step={h} applies to the fixed-step integrators, not dp45"
+            ));
+        }
+        (None, Some(tolerance.unwrap_or(default_tolerance)))
+    } else {
+        if let Some(t) = tolerance {
+            return err(format!("tolerance={t} applies to dp45 only; use step"));
+        }
+        (Some(step.unwrap_or(default_step)), None)
+    };
+    for (name, v) in [
+        ("step", step),
+        ("tolerance", tolerance),
+        ("residual_tolerance", Some(residual_tolerance)),
+    ] {
+        if let Some(v) = v {
+            if !(v.is_finite() && v > 0.0) {
+                return err(format!("{name} must be finite and > 0, got {v}"));
+            }
+        }
+    }
+    Ok((integrator, step, tolerance))
+}
+
 impl Settings {
     fn options(&self) -> CtrOptions {
-        let integrator = match (self.integrator, self.step, self.tolerance) {
-            ("rk45", Some(step), _) => Integrator::Rk45 { step },
-            ("rk23", Some(step), _) => Integrator::Rk23 { step },
-            ("rk4", Some(step), _) => Integrator::Rk4 { step },
-            ("ab4", Some(step), _) => Integrator::AdamsBashforth4 { step },
-            (_, _, t) => {
-                let t = t.unwrap_or(DEFAULT_TOLERANCE);
-                Integrator::adaptive(t, t)
-            }
-        };
+        let integrator = integrator_of(self.integrator, self.step, self.tolerance);
         CtrOptions {
             integrator,
             newton: NewtonOptions {
@@ -347,7 +402,8 @@ const DEFAULT_STEP: f64 = 0.01;
 /// Default tolerance of the adaptive integrator (the CLI's).
 const DEFAULT_TOLERANCE: f64 = 1e-10;
 
-fn jacobian_method(name: Option<&str>) -> PyResult<Option<JacobianMethod>> {
+/// The `jacobian` keyword as the library's method.
+pub fn jacobian_method(name: Option<&str>) -> PyResult<Option<JacobianMethod>> {
     Ok(match name {
         None => None,
         Some("dp") => Some(JacobianMethod::DerivativePropagation),
@@ -430,43 +486,14 @@ impl PyCtrSolver {
         max_iterations: usize,
         stability_check: bool,
     ) -> PyResult<Self> {
+        let (integrator, step, tolerance) = integrator_settings(
+            integrator,
+            step,
+            tolerance,
+            residual_tolerance,
+            (DEFAULT_STEP, DEFAULT_TOLERANCE),
+        )?;
         let err = |m: String| Err(PyValueError::new_err(m));
-        let integrator = match integrator {
-            "dp45" => "dp45",
-            "rk45" => "rk45",
-            "rk23" => "rk23",
-            "ab4" => "ab4",
-            "rk4" => "rk4",
-            other => {
-                return err(format!(
-                    "integrator must be 'dp45', 'rk45', 'rk23', 'ab4' or 'rk4', got {other:?}"
-                ));
-            }
-        };
-        let (step, tolerance) = if integrator == "dp45" {
-            if let Some(h) = step {
-                return err(format!(
-                    "step={h} applies to the fixed-step integrators, not dp45"
-                ));
-            }
-            (None, Some(tolerance.unwrap_or(DEFAULT_TOLERANCE)))
-        } else {
-            if let Some(t) = tolerance {
-                return err(format!("tolerance={t} applies to dp45 only; use step"));
-            }
-            (Some(step.unwrap_or(DEFAULT_STEP)), None)
-        };
-        for (name, v) in [
-            ("step", step),
-            ("tolerance", tolerance),
-            ("residual_tolerance", Some(residual_tolerance)),
-        ] {
-            if let Some(v) = v {
-                if !(v.is_finite() && v > 0.0) {
-                    return err(format!("{name} must be finite and > 0, got {v}"));
-                }
-            }
-        }
         if max_iterations == 0 {
             return err("max_iterations must be at least 1, got 0".into());
         }

@@ -6,9 +6,9 @@ use crate::convert::{
     Array, bools_to_numpy, chain, file_error, ints_to_numpy, model_error, push_pose, push_rows,
     py_bool, run_chunks, solve_error, thread_count, to_numpy,
 };
-use crate::ctr::construct;
+use crate::ctr::{construct, integrator_of, integrator_settings, jacobian_method};
 use cosserat::Wrench;
-use cosserat::jacobian::{Integrator, JacobianMethod, Stability};
+use cosserat::jacobian::Stability;
 use cosserat::solver::NewtonOptions;
 use cosserat::tdcr::{
     RodKind, TdcrError, TdcrModel, TdcrOptions, TdcrSolution, TdcrSolver, TendonRobot,
@@ -159,16 +159,7 @@ struct Settings {
 
 impl Settings {
     fn options(&self) -> TdcrOptions {
-        let integrator = match (self.integrator, self.step, self.tolerance) {
-            ("rk45", Some(step), _) => Integrator::Rk45 { step },
-            ("rk23", Some(step), _) => Integrator::Rk23 { step },
-            ("rk4", Some(step), _) => Integrator::Rk4 { step },
-            ("ab4", Some(step), _) => Integrator::AdamsBashforth4 { step },
-            (_, _, t) => {
-                let t = t.unwrap_or(1e-10);
-                Integrator::adaptive(t, t)
-            }
-        };
+        let integrator = integrator_of(self.integrator, self.step, self.tolerance);
         let defaults = TdcrOptions::default();
         TdcrOptions {
             integrator,
@@ -181,20 +172,6 @@ impl Settings {
             ..defaults
         }
     }
-}
-
-fn jacobian_method(name: Option<&str>) -> PyResult<Option<JacobianMethod>> {
-    Ok(match name {
-        None => None,
-        Some("dp") => Some(JacobianMethod::DerivativePropagation),
-        Some("ivp-fd") => Some(JacobianMethod::IvpFiniteDifferences),
-        Some("bvp-fd") => Some(JacobianMethod::BvpFiniteDifferences),
-        Some(other) => {
-            return Err(PyValueError::new_err(format!(
-                "jacobian must be 'dp', 'ivp-fd', 'bvp-fd' or None, got {other:?}"
-            )));
-        }
-    })
 }
 
 /// The load from optional `force` (3,) and `moment` (3,).
@@ -234,43 +211,14 @@ impl PyTdcrSolver {
         max_iterations: usize,
         stability_check: bool,
     ) -> PyResult<Self> {
+        let (integrator, step, tolerance) = integrator_settings(
+            integrator,
+            step,
+            tolerance,
+            residual_tolerance,
+            (5e-3, 1e-10),
+        )?;
         let err = |m: String| Err(PyValueError::new_err(m));
-        let integrator = match integrator {
-            "dp45" => "dp45",
-            "rk45" => "rk45",
-            "rk23" => "rk23",
-            "ab4" => "ab4",
-            "rk4" => "rk4",
-            other => {
-                return err(format!(
-                    "integrator must be 'dp45', 'rk45', 'rk23', 'ab4' or 'rk4', got {other:?}"
-                ));
-            }
-        };
-        let (step, tolerance) = if integrator == "dp45" {
-            if let Some(h) = step {
-                return err(format!(
-                    "step={h} applies to the fixed-step integrators, not dp45"
-                ));
-            }
-            (None, Some(tolerance.unwrap_or(1e-10)))
-        } else {
-            if let Some(t) = tolerance {
-                return err(format!("tolerance={t} applies to dp45 only; use step"));
-            }
-            (Some(step.unwrap_or(5e-3)), None)
-        };
-        for (name, v) in [
-            ("step", step),
-            ("tolerance", tolerance),
-            ("residual_tolerance", Some(residual_tolerance)),
-        ] {
-            if let Some(v) = v {
-                if !(v.is_finite() && v > 0.0) {
-                    return err(format!("{name} must be finite and > 0, got {v}"));
-                }
-            }
-        }
         if max_iterations == 0 {
             return err("max_iterations must be at least 1, got 0".into());
         }

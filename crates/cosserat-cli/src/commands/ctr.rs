@@ -63,43 +63,57 @@ impl CtrSettings {
 /// Validates the arguments into library options and the settings' description.
 pub fn options(args: &CtrSolverArgs) -> Result<(CtrOptions, CtrSettings, Option<JacobianMethod>)> {
     let (mut options, mut settings) = integration_options(&args.integration)?;
-    let (method, jacobian) = match args.jacobian {
-        JacobianArg::Dp => (Some(JacobianMethod::DerivativePropagation), "dp"),
-        JacobianArg::IvpFd => (Some(JacobianMethod::IvpFiniteDifferences), "ivp-fd"),
-        JacobianArg::BvpFd => (Some(JacobianMethod::BvpFiniteDifferences), "bvp-fd"),
-        JacobianArg::None => (None, "none"),
-    };
+    let (method, jacobian) = jacobian_method(args.jacobian);
     options.stability_check = args.stability.on();
     settings.jacobian = jacobian;
     settings.stability = if args.stability.on() { "on" } else { "off" };
     Ok((options, settings, method))
 }
 
-/// The integration and Newton part of [`options`] (J by derivative propagation, stability on:
-/// the library's defaults).
-pub fn integration_options(args: &CtrIntegrationArgs) -> Result<(CtrOptions, CtrSettings)> {
-    let positive = |name: &str, v: f64| {
-        if v.is_finite() && v > 0.0 {
-            Ok(v)
-        } else {
-            bail!("{name} must be finite and > 0, got {v}")
-        }
-    };
-    let (integrator, name, step, tolerance) = match args.integrator {
+/// `--jacobian` as the library's method (`None` for `none`) and its name.
+pub fn jacobian_method(arg: JacobianArg) -> (Option<JacobianMethod>, &'static str) {
+    match arg {
+        JacobianArg::Dp => (Some(JacobianMethod::DerivativePropagation), "dp"),
+        JacobianArg::IvpFd => (Some(JacobianMethod::IvpFiniteDifferences), "ivp-fd"),
+        JacobianArg::BvpFd => (Some(JacobianMethod::BvpFiniteDifferences), "bvp-fd"),
+        JacobianArg::None => (None, "none"),
+    }
+}
+
+/// A value that must be finite and > 0, named `name` in the error.
+pub fn positive(name: &str, v: f64) -> Result<f64> {
+    if v.is_finite() && v > 0.0 {
+        Ok(v)
+    } else {
+        bail!("{name} must be finite and > 0, got {v}")
+    }
+}
+
+/// `--integrator`, `--step`, `--tolerance` as an integrator, its name, step and tolerance
+/// (the unused one `None`), with the robot type's defaults; a step with dp45 or a tolerance
+/// with a fixed-step integrator is an error.
+pub fn integrator_of(
+    arg: CtrIntegratorArg,
+    step: Option<f64>,
+    tolerance: Option<f64>,
+    default_step: f64,
+    default_tolerance: f64,
+) -> Result<(Integrator, &'static str, Option<f64>, Option<f64>)> {
+    Ok(match arg {
         CtrIntegratorArg::Dp45 => {
-            if let Some(h) = args.step {
+            if let Some(h) = step {
                 bail!("--step {h} applies to the fixed-step integrators, not dp45");
             }
-            let t = positive("--tolerance", args.tolerance.unwrap_or(DEFAULT_TOLERANCE))?;
+            let t = positive("--tolerance", tolerance.unwrap_or(default_tolerance))?;
             (Integrator::adaptive(t, t), "dp45", None, Some(t))
         }
         fixed => {
-            if let Some(t) = args.tolerance {
+            if let Some(t) = tolerance {
                 bail!(
                     "--tolerance {t} applies to dp45 only; use --step with fixed-step integrators"
                 );
             }
-            let step = positive("--step", args.step.unwrap_or(DEFAULT_STEP))?;
+            let step = positive("--step", step.unwrap_or(default_step))?;
             let (integrator, name) = match fixed {
                 CtrIntegratorArg::Rk45 => (Integrator::Rk45 { step }, "rk45"),
                 CtrIntegratorArg::Rk23 => (Integrator::Rk23 { step }, "rk23"),
@@ -108,7 +122,19 @@ pub fn integration_options(args: &CtrIntegrationArgs) -> Result<(CtrOptions, Ctr
             };
             (integrator, name, Some(step), None)
         }
-    };
+    })
+}
+
+/// The integration and Newton part of [`options`] (J by derivative propagation, stability on:
+/// the library's defaults).
+pub fn integration_options(args: &CtrIntegrationArgs) -> Result<(CtrOptions, CtrSettings)> {
+    let (integrator, name, step, tolerance) = integrator_of(
+        args.integrator,
+        args.step,
+        args.tolerance,
+        DEFAULT_STEP,
+        DEFAULT_TOLERANCE,
+    )?;
     if args.max_iterations == 0 {
         bail!("--max-iterations must be at least 1");
     }
@@ -143,18 +169,22 @@ pub fn integration_options(args: &CtrIntegrationArgs) -> Result<(CtrOptions, Ctr
 }
 
 /// Rows of a dynamic matrix.
-fn drows(m: &DMatrix<f64>) -> Vec<Vec<f64>> {
+pub fn drows(m: &DMatrix<f64>) -> Vec<Vec<f64>> {
     (0..m.nrows())
         .map(|i| (0..m.ncols()).map(|j| m[(i, j)]).collect())
         .collect()
 }
 
-/// J, C and ∂p/∂q at one point.
+/// J, C and ∂p/∂q at one point (the actuators' columns: tubes for the CTR, tendons for the
+/// TDCR).
 #[derive(Serialize)]
-struct SensitivityJson {
-    jacobian: Vec<Vec<f64>>,
-    compliance: Vec<Vec<f64>>,
-    position_jacobian: Vec<Vec<f64>>,
+pub struct SensitivityJson {
+    /// `J^s`, rows.
+    pub jacobian: Vec<Vec<f64>>,
+    /// `C^s`, rows.
+    pub compliance: Vec<Vec<f64>>,
+    /// `∂p/∂q`, rows.
+    pub position_jacobian: Vec<Vec<f64>>,
 }
 
 /// J, C and ∂p/∂q at the tip, as the top-level fields `tip_jacobian`, `tip_compliance`,

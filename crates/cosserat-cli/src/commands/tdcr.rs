@@ -4,23 +4,22 @@
 //! vocabulary, output and error conventions.
 
 use crate::args::{
-    ActuationArgs, CtrIntegratorArg, Format, JacobianArg, LoadArgs, TdcrBatchArgs, TdcrFigureArgs,
+    ActuationArgs, CtrIntegratorArg, Format, LoadArgs, TdcrBatchArgs, TdcrFigureArgs,
     TdcrMethodArg, TdcrSolveArgs, TdcrSolverArgs,
 };
-use crate::commands::ctr::load_of;
+use crate::commands::ctr::{SensitivityJson, integrator_of, jacobian_method, load_of, positive};
 use crate::lines::{BatchSummary, ErrorJson, ErrorKind, ErrorLine};
 use crate::output::{StabilityJson, arr, rows, tip_parts};
 use crate::robot::TdcrScenario;
 use anyhow::{Context, Result, bail};
 use cosserat::Wrench;
-use cosserat::jacobian::{Integrator, JacobianMethod, PointSensitivity};
+use cosserat::jacobian::{Integrator, JacobianMethod};
 use cosserat::solver::NewtonOptions;
 use cosserat::solver::collocation::MagnusOrder;
 use cosserat::tdcr::{
     RodKind, TdcrCollocationOptions, TdcrCollocationSolver, TdcrModel, TdcrOptions, TdcrSample,
     TdcrSolver,
 };
-use nalgebra::DMatrix;
 use serde::{Deserialize, Serialize};
 use std::fmt::Write as _;
 use std::io::{BufRead, Write};
@@ -92,13 +91,6 @@ pub fn options(
     args: &TdcrSolverArgs,
 ) -> Result<(TdcrOptions, TdcrSettings, Option<JacobianMethod>)> {
     let defaults = TdcrOptions::default();
-    let positive = |name: &str, v: f64| {
-        if v.is_finite() && v > 0.0 {
-            Ok(v)
-        } else {
-            bail!("{name} must be finite and > 0, got {v}")
-        }
-    };
     let default_step = match defaults.integrator {
         Integrator::Rk45 { step }
         | Integrator::Rk23 { step }
@@ -106,33 +98,13 @@ pub fn options(
         | Integrator::AdamsBashforth4 { step } => step,
         Integrator::AdaptiveDormandPrince { .. } => 5e-3,
     };
-    let (integrator, name, step, tolerance) = match args
-        .integrator
-        .unwrap_or(CtrIntegratorArg::Rk45)
-    {
-        CtrIntegratorArg::Dp45 => {
-            if let Some(h) = args.step {
-                bail!("--step {h} applies to the fixed-step integrators, not dp45");
-            }
-            let t = positive("--tolerance", args.tolerance.unwrap_or(1e-10))?;
-            (Integrator::adaptive(t, t), "dp45", None, Some(t))
-        }
-        fixed => {
-            if let Some(t) = args.tolerance {
-                bail!(
-                    "--tolerance {t} applies to dp45 only; use --step with fixed-step integrators"
-                );
-            }
-            let step = positive("--step", args.step.unwrap_or(default_step))?;
-            let (integrator, name) = match fixed {
-                CtrIntegratorArg::Rk45 => (Integrator::Rk45 { step }, "rk45"),
-                CtrIntegratorArg::Rk23 => (Integrator::Rk23 { step }, "rk23"),
-                CtrIntegratorArg::Ab4 => (Integrator::AdamsBashforth4 { step }, "ab4"),
-                _ => (Integrator::Rk4 { step }, "rk4"),
-            };
-            (integrator, name, Some(step), None)
-        }
-    };
+    let (integrator, name, step, tolerance) = integrator_of(
+        args.integrator.unwrap_or(CtrIntegratorArg::Rk45),
+        args.step,
+        args.tolerance,
+        default_step,
+        1e-10,
+    )?;
     integrator.validate()?;
     let max_iterations = args
         .max_iterations
@@ -145,12 +117,7 @@ pub fn options(
         args.newton_tolerance
             .unwrap_or(defaults.newton.residual_tolerance),
     )?;
-    let (method, jacobian) = match args.jacobian {
-        JacobianArg::Dp => (Some(JacobianMethod::DerivativePropagation), "dp"),
-        JacobianArg::IvpFd => (Some(JacobianMethod::IvpFiniteDifferences), "ivp-fd"),
-        JacobianArg::BvpFd => (Some(JacobianMethod::BvpFiniteDifferences), "bvp-fd"),
-        JacobianArg::None => (None, "none"),
-    };
+    let (method, jacobian) = jacobian_method(args.jacobian);
     let options = TdcrOptions {
         integrator,
         newton: NewtonOptions {
@@ -204,37 +171,6 @@ impl Actuation {
             (Some(t), None) => Ok(Self::Tensions(t.clone())),
             (None, Some(d)) => Ok(Self::Displacements(d.clone())),
             _ => bail!("give --tensions or --displacements"),
-        }
-    }
-}
-
-/// Rows of a dynamic matrix.
-fn drows(m: &DMatrix<f64>) -> Vec<Vec<f64>> {
-    (0..m.nrows())
-        .map(|i| (0..m.ncols()).map(|j| m[(i, j)]).collect())
-        .collect()
-}
-
-fn rows6(c: &nalgebra::Matrix6<f64>) -> Vec<Vec<f64>> {
-    (0..6)
-        .map(|i| (0..6).map(|j| c[(i, j)]).collect())
-        .collect()
-}
-
-/// J, C and ∂p/∂τ at one point.
-#[derive(Serialize)]
-struct SensitivityJson {
-    jacobian: Vec<Vec<f64>>,
-    compliance: Vec<Vec<f64>>,
-    position_jacobian: Vec<Vec<f64>>,
-}
-
-impl From<&PointSensitivity> for SensitivityJson {
-    fn from(p: &PointSensitivity) -> Self {
-        Self {
-            jacobian: drows(&p.jacobian),
-            compliance: rows6(&p.compliance),
-            position_jacobian: drows(&p.position_jacobian),
         }
     }
 }
