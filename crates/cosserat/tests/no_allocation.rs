@@ -1,48 +1,14 @@
 //! A warm solve allocates nothing: a counting global allocator in this test binary records every
 //! allocation made while warm-started solves run, for each solver and integrator.
-//!
-//! The only `unsafe` in the workspace: a `GlobalAlloc` must be an `unsafe impl`.
-#![allow(unsafe_code)]
 
 use cosserat::fixtures::{CTR_TRAJECTORY_CENTRE, combined_wrench, ctr_trajectory, paper_rod};
 use cosserat::solver::collocation::{CollocationOptions, CollocationSolver, MagnusOrder};
 use cosserat::solver::shooting::{IntegratorKind, ShootingOptions, ShootingSolver};
 use cosserat::{RodSolver, Wrench};
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
 
-struct Counting;
+mod counting_alloc;
 
-thread_local! {
-    /// Allocations made by this thread (the test harness allocates on its own threads too).
-    static ALLOCATIONS: Cell<usize> = const { Cell::new(0) };
-}
-
-fn count() {
-    let _ = ALLOCATIONS.try_with(|c| c.set(c.get() + 1));
-}
-
-fn allocations() -> usize {
-    ALLOCATIONS.with(Cell::get)
-}
-
-// SAFETY: forwards to the system allocator unchanged; only counts calls.
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        count();
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        count();
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
-
-#[global_allocator]
-static GLOBAL: Counting = Counting;
+use counting_alloc::allocations;
 
 fn allocations_during(solver: &mut dyn RodSolver, loads: &[Wrench]) -> usize {
     let before = allocations();

@@ -1,9 +1,6 @@
 //! A warm solve of the TDCR collocation solver allocates nothing: a counting global allocator
 //! in this test binary records every allocation made while it runs (with and without a tip
 //! force, so several Newton iterations run too).
-//!
-//! A `GlobalAlloc` must be an `unsafe impl` (as in `no_allocation.rs`).
-#![allow(unsafe_code)]
 
 use cosserat::Wrench;
 use cosserat::solver::collocation::MagnusOrder;
@@ -12,36 +9,10 @@ use cosserat::tdcr::collocation::{
 };
 use cosserat::tdcr::{RodKind, TdcrModel, TendonRobot};
 use nalgebra::Vector3;
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
 
-struct Counting;
+mod counting_alloc;
 
-thread_local! {
-    static ALLOCATIONS: Cell<usize> = const { Cell::new(0) };
-}
-
-fn allocations() -> usize {
-    ALLOCATIONS.with(Cell::get)
-}
-
-// SAFETY: forwards to the system allocator unchanged; only counts calls.
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        let _ = ALLOCATIONS.try_with(|c| c.set(c.get() + 1));
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        let _ = ALLOCATIONS.try_with(|c| c.set(c.get() + 1));
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
-
-#[global_allocator]
-static GLOBAL: Counting = Counting;
+use counting_alloc::allocations;
 
 #[test]
 fn warm_collocation_solves_allocate_nothing() {
