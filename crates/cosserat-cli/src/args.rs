@@ -560,6 +560,12 @@ pub struct TdcrSolveArgs {
     /// Output format.
     #[arg(long, value_enum, default_value_t = Format::Json)]
     pub format: Format,
+    /// Start Newton from these base unknowns (a solution's `unknowns`: v(0), u(0) for the
+    /// Cosserat backbone, n(0) in the body frame and u(0) for the Kirchhoff one) instead of
+    /// the cold path from the straight robot: picks the branch. With `--tensions` and
+    /// `--method shooting`.
+    #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
+    pub unknowns: Option<Vec<f64>>,
 }
 
 /// `cosserat tdcr batch`
@@ -568,7 +574,8 @@ pub struct TdcrBatchArgs {
     /// Robot file (TOML).
     pub robot: PathBuf,
     /// Case lines: `{"tensions": [...]}` or `{"displacements": [...]}`, optional `"force"`,
-    /// `"moment"` (world frame) and `"reset": true` (the next solve is cold).
+    /// `"moment"` (world frame), `"reset": true` (the next solve is cold) and, with
+    /// `"tensions"`, `"unknowns": [...]` (start from them).
     #[arg(long)]
     pub cases: PathBuf,
     /// Solver settings.

@@ -228,3 +228,81 @@ fn collocation_agrees_with_shooting_on_a_kirchhoff_robot() {
     ]);
     assert!(!bad.status.success());
 }
+
+/// `--unknowns` and a batch line's `"unknowns"` start Newton from a saved solution: the same
+/// equilibrium comes back at once (at most one Newton iteration: the Cosserat unknowns are
+/// saved as v(0), which holds the force K_se (v − e₃) with fewer digits), from a cold solver;
+/// wrong lengths and
+/// displacement lines are input errors.
+#[test]
+fn unknowns_start_from_a_saved_solution() {
+    let r = robot();
+    let args = [
+        "tdcr",
+        "solve",
+        &r,
+        "--tensions",
+        "1,0,0.5,0,2,0",
+        "--force",
+        "0.1,-0.2,0.05",
+        "--jacobian",
+        "none",
+    ];
+    let first = json(&run(&args));
+    assert_eq!(first["converged"], true);
+    assert!(first["iterations"].as_u64().unwrap() > 0);
+    let unknowns: Vec<String> = first["unknowns"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| format!("{:e}", v.as_f64().unwrap()))
+        .collect();
+    let joined = unknowns.join(",");
+    let mut again: Vec<&str> = args.to_vec();
+    again.extend(["--unknowns", &joined]);
+    let second = json(&run(&again));
+    assert_eq!(second["converged"], true);
+    assert!(second["iterations"].as_u64().unwrap() <= 1, "{second}");
+    for k in 0..3 {
+        let (a, b) = (
+            first["tip_position"][k].as_f64().unwrap(),
+            second["tip_position"][k].as_f64().unwrap(),
+        );
+        assert!((a - b).abs() < 1e-9, "{a} {b}");
+    }
+    let mut bad: Vec<&str> = args.to_vec();
+    bad.extend(["--unknowns", "1,2,3"]);
+    let out = run(&bad);
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--unknowns"));
+
+    let dir = scratch("tdcr-unknowns");
+    let cases = dir.join("cases.jsonl");
+    std::fs::write(
+        &cases,
+        format!(
+            "{{\"tensions\": [1, 0, 0.5, 0, 2, 0], \"force\": [0.1, -0.2, 0.05], \"unknowns\": [{joined}], \"reset\": true}}\n\
+             {{\"tensions\": [1, 0, 0.5, 0, 2, 0], \"unknowns\": [1, 2]}}\n\
+             {{\"displacements\": [0, 0, 0, 1e-3, 0, 0], \"unknowns\": [{joined}]}}\n"
+        ),
+    )
+    .unwrap();
+    let out = run(&[
+        "tdcr",
+        "batch",
+        &r,
+        "--cases",
+        cases.to_str().unwrap(),
+        "--jacobian",
+        "none",
+    ]);
+    let lines: Vec<Value> = String::from_utf8_lossy(&out.stdout)
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(lines[0]["converged"], true, "{}", lines[0]);
+    assert!(lines[0]["iterations"].as_u64().unwrap() <= 1);
+    assert_eq!(lines[0]["tip_position"], second["tip_position"]);
+    assert_eq!(lines[1]["error"]["kind"], "invalid_input");
+    assert_eq!(lines[2]["error"]["kind"], "invalid_input");
+}

@@ -487,3 +487,30 @@ fn collocation_against_the_reference() {
     let e = (g.translation.vector - r.p).norm();
     assert!(e < 1e-8, "collocation tip {e:e} m from the reference");
 }
+
+/// A cold solve ends on a stable equilibrium: under a compressive tip force of six times the
+/// buckling load (with a 1 mN lateral imperfection) the statics guess — the straight robot — is
+/// an unstable equilibrium that Newton lands on at once; the cold path goes on to the buckled
+/// robot, which is stable and is an equilibrium of the independent implementation.
+#[test]
+fn cold_solve_leaves_an_unstable_equilibrium() {
+    let spec = benchmark(true);
+    let model = spec.library();
+    let tau = [0.0; 6];
+    let f = Vector3::new(0.001, 0.0, -1.0);
+    let z = Vector3::zeros();
+    let mut solver = TdcrSolver::new(&model, TdcrOptions::reference()).unwrap();
+    let s = solver.solve(&tau, &Wrench::new(f, z)).unwrap();
+    assert_eq!(s.stable(), Some(true), "{:?}", s.stability);
+    let tip = s.world_from_tip.translation.vector;
+    assert!(
+        tip.x > 0.1,
+        "the robot buckles towards the imperfection: tip {tip:?}"
+    );
+    // The same equilibrium in the reference: Newton from the library's base state stays there.
+    let reference = spec.reference();
+    let u = &s.unknowns;
+    let mut y = nalgebra::Vector6::new(u[0], u[1], u[2] - 1.0, u[3], u[4], u[5]);
+    let r = reference.tip(&mut y, &tau, &f, &z);
+    assert!((r.p - tip).norm() < 1e-9, "{:e}", (r.p - tip).norm());
+}

@@ -418,6 +418,10 @@ pub fn solve(args: &TdcrSolveArgs) -> Result<String> {
     let model = TdcrModel::new(file.robot.clone(), file.kind);
     let mut solver = TdcrSolver::new(&model, options)?;
     let mut coll = collocation_solver(&args.solver, &settings, &model, &file)?;
+    if let Some(u) = &args.unknowns {
+        start_from(&mut solver, coll.is_some(), &actuation, u, &w)
+            .context("--unknowns (v(0), u(0) or n(0), u(0): six numbers)")?;
+    }
     let report = solve_one(
         &mut solver,
         coll.as_mut(),
@@ -436,6 +440,24 @@ pub fn solve(args: &TdcrSolveArgs) -> Result<String> {
         }
         Format::Table => table(&file.name, &settings, &report),
     })
+}
+
+/// Makes `unknowns` the start of the next solve (`--unknowns`, a batch line's `"unknowns"`).
+fn start_from(
+    solver: &mut TdcrSolver<'_>,
+    collocation: bool,
+    actuation: &Actuation,
+    unknowns: &[f64],
+    w: &Wrench,
+) -> Result<()> {
+    if collocation {
+        bail!("unknowns apply to --method shooting");
+    }
+    let Actuation::Tensions(tensions) = actuation else {
+        bail!("unknowns need tensions (not displacements)");
+    };
+    solver.set_unknowns(unknowns, tensions, w)?;
+    Ok(())
 }
 
 fn table(name: &str, settings: &TdcrSettings, r: &TdcrSolveJson) -> String {
@@ -514,6 +536,8 @@ struct CaseLine {
     moment: Option<Vec<f64>>,
     #[serde(default)]
     reset: bool,
+    #[serde(default)]
+    unknowns: Option<Vec<f64>>,
 }
 
 /// `tdcr batch`: writes a line per case; returns the summary and the settings (JSON).
@@ -578,6 +602,11 @@ pub fn batch(args: &TdcrBatchArgs, out: &mut dyn Write) -> Result<(BatchSummary,
                     if let Some(c) = coll.as_mut() {
                         c.reset();
                     }
+                }
+                if let Some(u) = &case.unknowns {
+                    start_from(&mut solver, coll.is_some(), &actuation, u, &w).map_err(|e| {
+                        ErrorJson::input(ErrorKind::InvalidInput, line, format!("unknowns: {e:#}"))
+                    })?;
                 }
                 let start = Instant::now();
                 solve_one(&mut solver, coll.as_mut(), method, &actuation, &w, None).map_err(|e| {

@@ -49,7 +49,11 @@
 //! says which case applies.
 
 use crate::Wrench;
+use nalgebra::linalg::Schur;
 use nalgebra::{DMatrix, SMatrix};
+
+/// Iteration bound of the Schur decomposition behind [`nearest_zero_real_eigenvalue`].
+const SCHUR_ITERATIONS: usize = 1000;
 
 /// The outcome of the stability test (see the module docs).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -209,7 +213,12 @@ fn determinant(a: &mut [f64], piv: &mut [usize], m: usize) -> f64 {
 
 /// The real eigenvalue nearest zero of the row-major m × m matrix `a` (an eigenvalue counts as
 /// real when its imaginary part is below 1e-7 of the spectral scale); `None` if there is none or
-/// the matrix is not finite. Fixed-size (allocation-free) for m ≤ 8.
+/// the matrix is not finite. The Schur form is bounded to [`SCHUR_ITERATIONS`] (nalgebra's
+/// `complex_eigenvalues` iterates without a bound, and does not return on some exactly
+/// degenerate matrices: a straight tendon robot under a supercritical axial load); where it does
+/// not converge, it is taken of the matrix with a cyclic perturbation of 1e-12 of its largest
+/// entry, which moves the eigenvalues by far less than the test resolves.
+/// Fixed-size (allocation-free) for m ≤ 8.
 pub(crate) fn nearest_zero_real_eigenvalue(a: &[f64], m: usize) -> Option<f64> {
     if !a.iter().all(|v| v.is_finite()) {
         return None;
@@ -217,7 +226,9 @@ pub(crate) fn nearest_zero_real_eigenvalue(a: &[f64], m: usize) -> Option<f64> {
     macro_rules! fixed {
         ($n:literal) => {{
             let mat = SMatrix::<f64, $n, $n>::from_row_slice(a);
-            nearest_zero_real(mat.complex_eigenvalues().iter().map(|z| (z.re, z.im)))
+            let schur = Schur::try_new(mat, f64::EPSILON, SCHUR_ITERATIONS)
+                .or_else(|| Schur::try_new(perturbed(mat), f64::EPSILON, SCHUR_ITERATIONS))?;
+            nearest_zero_real(schur.complex_eigenvalues().iter().map(|z| (z.re, z.im)))
         }};
     }
     match m {
@@ -232,9 +243,25 @@ pub(crate) fn nearest_zero_real_eigenvalue(a: &[f64], m: usize) -> Option<f64> {
         8 => fixed!(8),
         _ => {
             let mat = DMatrix::from_row_slice(m, m, a);
-            nearest_zero_real(mat.complex_eigenvalues().iter().map(|z| (z.re, z.im)))
+            let schur = Schur::try_new(mat.clone(), f64::EPSILON, SCHUR_ITERATIONS)
+                .or_else(|| Schur::try_new(perturbed(mat), f64::EPSILON, SCHUR_ITERATIONS))?;
+            nearest_zero_real(schur.complex_eigenvalues().iter().map(|z| (z.re, z.im)))
         }
     }
+}
+
+/// `a` plus 1e-12 of its largest entry on the cyclic superdiagonal (a deterministic nudge off
+/// exact degeneracy).
+fn perturbed<D: nalgebra::Dim>(mut a: nalgebra::OMatrix<f64, D, D>) -> nalgebra::OMatrix<f64, D, D>
+where
+    nalgebra::DefaultAllocator: nalgebra::allocator::Allocator<D, D>,
+{
+    let n = a.nrows();
+    let nudge = 1e-12 * a.amax();
+    for i in 0..n {
+        a[(i, (i + 1) % n)] += nudge;
+    }
+    a
 }
 
 fn nearest_zero_real(eigenvalues: impl Iterator<Item = (f64, f64)> + Clone) -> Option<f64> {

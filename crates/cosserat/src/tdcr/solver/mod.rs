@@ -19,15 +19,25 @@
 //! From the straight robot: the statics guess at the target, checked by one plain pass (exact
 //! without loads). Otherwise the path below runs on a coarse solver (Dormand–Prince at a fixed
 //! `L/20`, whose tip error on the benchmark robot is well below a micrometre), and Newton on the
-//! configured integrator finishes from its solution. The path: Newton from the statics guess; if
-//! that fails,
-//! the tensions alone (exact by statics), then the wrench ramped `λ w`, `λ: 0 → 1` (with a
-//! distributed load, tensions and wrench together from the straight robot). The first step
-//! tries `λ = ½`; a failed step is halved, a converged one doubles the next (at most to what is
-//! left), each starting from the prediction above. Below a step of
-//! [`TdcrOptions::min_continuation_step`] the solve fails with the last step's residual
-//! ([`crate::SolveError::DidNotConverge`], `continuation_tried: true`). A warm solve that fails
-//! first runs the same continuation from the last solution to the new target, then the cold path.
+//! configured integrator finishes from its solution. Under a load a robot can have several
+//! equilibria (a strongly pulled robot under a tip force can fold over), so the path tries, in
+//! order, until one ends on a **stable** equilibrium (the conjugate-point test on the coarse
+//! solver):
+//! 1. Newton from the statics guess at the target;
+//! 2. the tensions alone (exact by statics), then the wrench ramped `λ w`;
+//! 3. the joint path `λ (τ, w)`, `λ: 0 → 1`, from the straight robot (tensions and load growing
+//!    together), in steps of at most ¼ with the stability test at each: where the branch loses
+//!    stability (located to a step of 1/256), the robot snaps, and the path lands on the stable
+//!    equilibrium that Newton reaches from the unstable one pushed either way along the
+//!    direction in which the shooting Jacobian is nearest singular, and goes on from there.
+//!
+//! If none is stable, the first converged one is returned (and reported unstable); if none
+//! converges, the last failure. A continuation's first step tries `λ = ½`; a failed step is
+//! halved, a converged one doubles the next (at most to what is left), each starting from the
+//! prediction above. Below a step of [`TdcrOptions::min_continuation_step`] it fails with the
+//! last step's residual ([`crate::SolveError::DidNotConverge`], `continuation_tried: true`).
+//! A warm solve that fails first runs the same continuation from the last solution to the new
+//! target, then the cold path.
 //! Every Newton iteration of every step is counted in [`TdcrSolution::iterations`].
 
 mod displacement;
@@ -256,6 +266,26 @@ pub struct TdcrSolver<'m> {
     pass: ShapePass,
 }
 
+/// The joint path's first (and largest) step in λ.
+const FIRST_PATH_STEP: f64 = 0.25;
+/// Where the joint path loses stability, the step in λ it is located to.
+const LOCATE_STEP: f64 = 1.0 / 256.0;
+/// At most this many snaps per path.
+const MAX_SNAPS: usize = 4;
+/// The landing's pushes along the parting direction, in the unknowns' natural scales.
+const LANDING_PUSHES: [f64; 4] = [0.3, 1.0, 3.0, 8.0];
+
+/// The starts of a cold path, in the order tried.
+#[derive(Clone, Copy, Debug)]
+enum ColdCandidate {
+    /// Newton from the statics guess at the target.
+    Direct,
+    /// The tensions alone (exact by statics), then the wrench.
+    TensionsFirst,
+    /// `λ (τ, w)`, `λ: 0 → 1`, from the straight robot, landing past a loss of stability.
+    Joint,
+}
+
 /// A solved point that predicts the next: actuation, wrench, unknowns, tip and the defect of
 /// the statics guess there.
 #[derive(Clone, Debug)]
@@ -471,10 +501,14 @@ impl<'m> TdcrSolver<'m> {
             out.cold = true;
         }
         self.reset();
-        // The statics guess at the target, checked by one plain pass (exact without loads).
+        // The statics guess at the target, checked by one plain pass (exact without loads; under
+        // a load it is an equilibrium only in special cases, e.g. the straight robot under an
+        // axial force, which must also be stable).
         let guess = self.predict(tensions, w);
         if let Some(r) = self.check(&guess, tensions, w)? {
-            return self.finish(tensions, w, r, out);
+            if !self.loaded(w) || self.is_stable(tensions, w) {
+                return self.finish(tensions, w, r, out);
+            }
         }
         // The cold path on the coarse solver, then Newton on the fine one from its solution.
         let fine = self.options.integrator;
@@ -490,31 +524,213 @@ impl<'m> TdcrSolver<'m> {
         self.finish(tensions, w, r, out)
     }
 
-    /// The cold path from the straight robot (module docs), on the current `js`.
+    /// The cold path from the straight robot (module docs), on the current `js`: the first
+    /// stable equilibrium of Newton from the statics guess, the tensions first and then the
+    /// load, and the joint tension-and-load path from the straight robot; else the first
+    /// converged one (reported unstable), else the last failure.
     fn cold_path(
         &mut self,
         tensions: &[f64],
         w: &Wrench,
         out: &mut TdcrSolution,
     ) -> Result<NewtonReport, TdcrError> {
-        let guess = self.predict(tensions, w);
-        match self.attempt(&guess, tensions, w, out) {
-            Ok(r) => return Ok(r),
-            Err(TdcrError::Solve(e)) if e.retryable() => {}
-            Err(e) => return Err(e),
-        }
-        // The tensions alone first (exact by statics without a wrench or distributed load),
-        // then the wrench.
-        let zero = Wrench::zero();
-        if *w != zero {
-            let guess = self.predict(tensions, &zero);
-            if self.attempt(&guess, tensions, &zero, out).is_ok() {
-                self.set_anchor(tensions, &zero)?;
-            } else {
-                self.reset();
+        let mut first: Option<([f64; 6], NewtonReport)> = None;
+        let mut failure: Option<TdcrError> = None;
+        for candidate in [
+            ColdCandidate::Direct,
+            ColdCandidate::TensionsFirst,
+            ColdCandidate::Joint,
+        ] {
+            let r = match candidate {
+                ColdCandidate::Direct => {
+                    let guess = self.predict(tensions, w);
+                    self.attempt(&guess, tensions, w, out)
+                }
+                ColdCandidate::Joint => {
+                    self.reset();
+                    self.stable_continuation(tensions, w, out)
+                }
+                ColdCandidate::TensionsFirst => {
+                    // Without a wrench this is the joint path again.
+                    let zero = Wrench::zero();
+                    if *w == zero {
+                        continue;
+                    }
+                    self.reset();
+                    let guess = self.predict(tensions, &zero);
+                    if self.attempt(&guess, tensions, &zero, out).is_ok() {
+                        self.set_anchor(tensions, &zero)?;
+                    } else {
+                        self.reset();
+                    }
+                    self.continuation(tensions, w, out)
+                }
+            };
+            match r {
+                Ok(r) => {
+                    // Under no load the equilibrium is the IVP's and the first one is it.
+                    if !self.loaded(w) || self.is_stable(tensions, w) {
+                        return Ok(r);
+                    }
+                    if first.is_none() {
+                        let mut y = [0.0; 6];
+                        y.copy_from_slice(self.js.unknowns());
+                        first = Some((y, r));
+                    }
+                }
+                Err(TdcrError::Solve(e)) if e.retryable() => failure = Some(TdcrError::Solve(e)),
+                Err(e) => return Err(e),
             }
         }
-        self.continuation(tensions, w, out)
+        match first {
+            Some((y, r)) => {
+                self.js.set_unknowns(&y)?;
+                self.pass_tip = None;
+                Ok(r)
+            }
+            None => Err(
+                failure.unwrap_or(TdcrError::Solve(SolveError::DidNotConverge {
+                    reason: Termination::MaxIterations,
+                    iterations: out.iterations,
+                    residual_norm: f64::NAN,
+                    last_iterate: Vec::new(),
+                    continuation_tried: true,
+                })),
+            ),
+        }
+    }
+
+    /// The joint path from the anchor to `(q1, w1)` with the stability test at every step: where
+    /// the branch it follows loses stability (located to a step of [`LOCATE_STEP`]), the robot
+    /// snaps, and the path lands on a stable equilibrium just past that point ([`Self::land`])
+    /// and goes on from there. Fails as [`Self::continuation`] does.
+    fn stable_continuation(
+        &mut self,
+        q1: &[f64],
+        w1: &Wrench,
+        out: &mut TdcrSolution,
+    ) -> Result<NewtonReport, TdcrError> {
+        let min = self.options.min_continuation_step;
+        let q0 = self.anchor.q.clone();
+        let w0 = self.anchor.w;
+        let (mut lam, mut step) = (0.0f64, FIRST_PATH_STEP);
+        let mut stable = true;
+        let mut snaps = 0;
+        let mut qt = vec![0.0; q1.len()];
+        loop {
+            let target = (lam + step).min(1.0);
+            for (q, (a, b)) in qt.iter_mut().zip(q0.iter().zip(q1)) {
+                *q = a + target * (b - a);
+            }
+            let wt = Wrench::new(
+                w0.force + (w1.force - w0.force) * target,
+                w0.moment + (w1.moment - w0.moment) * target,
+            );
+            out.continuation_steps += 1;
+            let guess = self.predict(&qt, &wt);
+            match self.attempt(&guess, &qt, &wt, out) {
+                Ok(mut r) => {
+                    let now = self.is_stable(&qt, &wt);
+                    if stable && !now {
+                        if step > LOCATE_STEP {
+                            step *= 0.5;
+                            continue;
+                        }
+                        // Stability is lost between λ and the target: the robot snaps.
+                        if snaps < MAX_SNAPS {
+                            if let Some(landed) = self.land(&qt, &wt, out)? {
+                                snaps += 1;
+                                r = landed;
+                            } else {
+                                stable = false;
+                            }
+                        } else {
+                            stable = false;
+                        }
+                    }
+                    if target >= 1.0 {
+                        return Ok(r);
+                    }
+                    self.set_anchor(&qt, &wt)?;
+                    lam = target;
+                    step = (2.0 * step).min(FIRST_PATH_STEP).min(1.0 - lam);
+                }
+                Err(TdcrError::Solve(e)) if e.retryable() => {
+                    step *= 0.5;
+                    if step < min {
+                        return Err(self.continuation_failure(e, out));
+                    }
+                }
+                Err(e) => return Err(e),
+            }
+        }
+    }
+
+    /// Whether a tip wrench or a distributed load acts (without, the equilibrium is the IVP's).
+    fn loaded(&self, w: &Wrench) -> bool {
+        *w != Wrench::zero()
+            || self.model.robot().backbone().distributed_force() != Vector3::zeros()
+    }
+
+    /// Whether the current unknowns (a solution for `(q, w)`) are a stable equilibrium.
+    fn is_stable(&mut self, q: &[f64], w: &Wrench) -> bool {
+        self.js.stability_at_solution(q, w).is_ok_and(|s| s.stable)
+    }
+
+    /// Where the path's branch has just lost stability at `(q, w)` (the current unknowns, an
+    /// unstable solution near the critical point): the stable equilibrium the robot snaps to, by
+    /// Newton from the unstable one pushed either way along the direction in which the shooting
+    /// Jacobian `B_u` is (nearly) singular — the direction the branches part in — at growing
+    /// distances. `None` if none is found (the path then goes on along the unstable branch).
+    fn land(
+        &mut self,
+        q: &[f64],
+        w: &Wrench,
+        out: &mut TdcrSolution,
+    ) -> Result<Option<NewtonReport>, TdcrError> {
+        let mut y_u = [0.0; 6];
+        y_u.copy_from_slice(self.js.unknowns());
+        let mut sens = JacobianResult::empty();
+        if self
+            .js
+            .jacobian_at_solution_into(JacobianMethod::DerivativePropagation, q, w, &mut sens)
+            .is_err()
+        {
+            return Ok(None);
+        }
+        let mut b = [0.0; 36];
+        self.js.propagated_shooting_jacobian(&mut b);
+        let mut scale = [0.0; 6];
+        self.model.unknown_scales(&mut scale);
+        // B_u in the unknowns' natural scales; its right singular vector of the smallest
+        // singular value.
+        let bu = nalgebra::Matrix6::from_fn(|r, c| b[r * 6 + c] * scale[c]);
+        if !bu.iter().all(|x| x.is_finite()) {
+            return Ok(None);
+        }
+        let Some(svd) = bu.try_svd(false, true, 1e-14, 500) else {
+            return Ok(None);
+        };
+        let Some(v_t) = svd.v_t else {
+            return Ok(None);
+        };
+        let k = svd.singular_values.imin();
+        let dir: [f64; 6] = std::array::from_fn(|c| v_t[(k, c)] * scale[c]);
+        for size in LANDING_PUSHES {
+            for sign in [1.0, -1.0] {
+                let start: [f64; 6] = std::array::from_fn(|c| y_u[c] + sign * size * dir[c]);
+                let Ok(r) = self.attempt(&start, q, w, out) else {
+                    continue;
+                };
+                let moved =
+                    (0..6).any(|c| ((self.js.unknowns()[c] - y_u[c]) / scale[c]).abs() > 1e-6);
+                if moved && self.is_stable(q, w) {
+                    return Ok(Some(r));
+                }
+            }
+        }
+        self.js.set_unknowns(&y_u)?;
+        Ok(None)
     }
 
     /// The starting guess for `(q, w)` from the anchor: the statics guess
@@ -642,35 +858,43 @@ impl<'m> TdcrSolver<'m> {
                     step = (2.0 * step).min(1.0 - lam);
                 }
                 Err(TdcrError::Solve(e)) if e.retryable() => {
-                    let (reason, residual_norm, last_iterate) = match e {
-                        SolveError::DidNotConverge {
-                            reason,
-                            residual_norm,
-                            last_iterate,
-                            ..
-                        } => (reason, residual_norm, last_iterate),
-                        // A step whose start cannot be integrated: a non-finite residual.
-                        SolveError::IntegrationFailed { unknowns, .. } => {
-                            (Termination::NonFinite, f64::NAN, unknowns)
-                        }
-                        _ => (Termination::NonFinite, f64::NAN, Vec::new()),
-                    };
                     step *= 0.5;
                     if step < min {
-                        let y = self.anchor.y;
-                        self.js.set_unknowns(&y)?;
-                        return Err(TdcrError::Solve(SolveError::DidNotConverge {
-                            reason,
-                            iterations: out.iterations,
-                            residual_norm,
-                            last_iterate,
-                            continuation_tried: true,
-                        }));
+                        return Err(self.continuation_failure(e, out));
                     }
                 }
                 Err(e) => return Err(e),
             }
         }
+    }
+
+    /// A continuation that gave up: back to its last point, and the last step's failure as
+    /// [`SolveError::DidNotConverge`] with `continuation_tried`.
+    fn continuation_failure(&mut self, e: SolveError, out: &TdcrSolution) -> TdcrError {
+        let (reason, residual_norm, last_iterate) = match e {
+            SolveError::DidNotConverge {
+                reason,
+                residual_norm,
+                last_iterate,
+                ..
+            } => (reason, residual_norm, last_iterate),
+            // A step whose start cannot be integrated: a non-finite residual.
+            SolveError::IntegrationFailed { unknowns, .. } => {
+                (Termination::NonFinite, f64::NAN, unknowns)
+            }
+            _ => (Termination::NonFinite, f64::NAN, Vec::new()),
+        };
+        let y = self.anchor.y;
+        if let Err(e) = self.js.set_unknowns(&y) {
+            return e.into();
+        }
+        TdcrError::Solve(SolveError::DidNotConverge {
+            reason,
+            iterations: out.iterations,
+            residual_norm,
+            last_iterate,
+            continuation_tried: true,
+        })
     }
 
     /// Makes the current unknowns (a solution for `(q, w)`) the anchor: its tip by one plain
