@@ -5,6 +5,7 @@
 
 use crate::solvers::{self, Settings};
 use anyhow::{Result, anyhow};
+use cosserat::jacobian::{RodModel, RodStability};
 use cosserat::{Rod, RodSolver, Wrench};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use nalgebra::IsometryMatrix3;
@@ -22,6 +23,8 @@ pub struct SetRun {
     pub iterations: usize,
     /// Solves that did not converge.
     pub failures: usize,
+    /// Solves found unstable, when the stability test ran.
+    pub unstable: usize,
 }
 
 impl SetRun {
@@ -36,14 +39,26 @@ impl SetRun {
     }
 }
 
-/// One wrench's ramp on an existing solver.
-pub fn run_sequence(solver: &mut dyn RodSolver, wrench: &Wrench, ramp_steps: usize) -> SetRun {
+/// One wrench's ramp on an existing solver; with `stability`, each solve is followed by the
+/// stability test (as `rod solve` and `rod batch` do by default), timed with it.
+pub fn run_sequence(
+    solver: &mut dyn RodSolver,
+    mut stability: Option<&mut RodStability<'_>>,
+    wrench: &Wrench,
+    ramp_steps: usize,
+) -> SetRun {
     let mut run = SetRun::default();
     solver.reset();
     for k in 1..=ramp_steps {
         let load = wrench.scaled(k as f64 / ramp_steps as f64);
         let start = Instant::now();
-        let result = solver.solve(&load);
+        let mut result = solver.solve(&load);
+        if let (Ok(_), Some(test)) = (&result, stability.as_deref_mut()) {
+            match test.test(solver, &load) {
+                Ok(verdict) => run.unstable += usize::from(!verdict.stable),
+                Err(e) => result = Err(e),
+            }
+        }
         run.seconds.push(start.elapsed().as_secs_f64());
         match result {
             Ok(stats) => {
@@ -80,23 +95,32 @@ pub fn pool(threads: usize) -> Result<rayon::ThreadPool> {
         .map_err(|e| anyhow!("cannot start {threads} worker threads: {e}"))
 }
 
-/// Runs the whole set with one solver per worker thread.
+/// Runs the whole set with one solver per worker thread (and, with `stability`, the stability
+/// test after every solve).
 pub fn run_set(
     settings: &Settings,
     rod: &Rod,
     set: &[Wrench],
     ramp_steps: usize,
+    stability: bool,
     pool: &rayon::ThreadPool,
     bar: &ProgressBar,
 ) -> Result<SetRun> {
     // Validate the settings once on this thread so errors are reported, not panicked.
     solvers::build(settings, rod)?;
+    let model = RodModel::new(rod.clone());
+    RodStability::new(&model)?;
     let parts: Vec<SetRun> = pool.install(|| {
         set.par_iter()
             .map_init(
-                || solvers::build(settings, rod).expect("settings validated above"),
-                |solver, w| {
-                    let run = run_sequence(solver.as_mut(), w, ramp_steps);
+                || {
+                    let solver = solvers::build(settings, rod).expect("settings validated above");
+                    let test = RodStability::new(&model).expect("model validated above");
+                    (solver, test)
+                },
+                |(solver, test), w| {
+                    let run =
+                        run_sequence(solver.as_mut(), stability.then_some(test), w, ramp_steps);
                     bar.inc(1);
                     run
                 },
@@ -109,6 +133,7 @@ pub fn run_set(
         all.seconds.extend(p.seconds);
         all.iterations += p.iterations;
         all.failures += p.failures;
+        all.unstable += p.unstable;
     }
     Ok(all)
 }

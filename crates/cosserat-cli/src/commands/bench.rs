@@ -1,6 +1,8 @@
 //! `cosserat bench rod`: solve rate and accuracy of the rod solvers on the collocation paper's
 //! 2,187-solve set (`CONVENTIONS.md`), one thread, warm-started ramps, against a tight shooting
-//! reference. Rates are medians over repeats; accuracy is that of the first repeat.
+//! reference. Rates are medians over repeats, without and with the stability test after every
+//! solve (`--stability off` / `on`, the repeats interleaved so both see the same machine);
+//! accuracy is that of the first repeat.
 //!
 //! `cosserat bench ctr`: warm-started rates of a concentric-tube robot along smooth trajectories
 //! (the control-loop use) — a forward solve, and a forward solve + J + C by derivative
@@ -115,6 +117,7 @@ pub fn run(args: &BenchRodArgs, out: &mut dyn Write) -> Result<()> {
         rod,
         &set,
         PAPER_RAMP_STEPS,
+        false,
         &pool,
         &hidden,
     )?;
@@ -127,32 +130,62 @@ pub fn run(args: &BenchRodArgs, out: &mut dyn Write) -> Result<()> {
     writeln!(out, "reference: {reference_settings}\n")?;
     writeln!(
         out,
-        "{:<52} {:>10} {:>7} {:>10} {:>10} {:>10} {:>10} {:>5}",
-        "solver", "solves/s", "iter", "mean e_p%", "max e_p%", "mean e_r°", "max e_r°", "fail"
+        "{:<52} {:>10} {:>10} {:>6} {:>7} {:>10} {:>10} {:>10} {:>10} {:>5} {:>8}",
+        "solver",
+        "solves/s",
+        "+stab/s",
+        "on/off",
+        "iter",
+        "mean e_p%",
+        "max e_p%",
+        "mean e_r°",
+        "max e_r°",
+        "fail",
+        "unstable"
     )?;
     for settings in configurations() {
-        let runs: Vec<SetRun> = (0..args.repeats)
-            .map(|_| sweep::run_set(&settings, rod, &set, PAPER_RAMP_STEPS, &pool, &hidden))
-            .collect::<Result<_>>()?;
-        let first = &runs[0];
+        let mut off: Vec<SetRun> = Vec::with_capacity(args.repeats);
+        let mut on: Vec<SetRun> = Vec::with_capacity(args.repeats);
+        for _ in 0..args.repeats {
+            for (stability, runs) in [(false, &mut off), (true, &mut on)] {
+                runs.push(sweep::run_set(
+                    &settings,
+                    rod,
+                    &set,
+                    PAPER_RAMP_STEPS,
+                    stability,
+                    &pool,
+                    &hidden,
+                )?);
+            }
+        }
+        let first = &off[0];
         let (ep_mean, ep_max, er_mean, er_max) = sweep::errors(first, &reference, rod.length());
+        let rate_off = median(off.iter().map(SetRun::rate).collect());
+        let rate_on = median(on.iter().map(SetRun::rate).collect());
         writeln!(
             out,
-            "{:<52} {:>10.0} {:>7.2} {:>10.2e} {:>10.2e} {:>10.2e} {:>10.2e} {:>5}",
+            "{:<52} {:>10.0} {:>10.0} {:>6.2} {:>7.2} {:>10.2e} {:>10.2e} {:>10.2e} {:>10.2e} {:>5} {:>8}",
             settings.to_string(),
-            median(runs.iter().map(SetRun::rate).collect()),
+            rate_off,
+            rate_on,
+            rate_on / rate_off,
             first.mean_iterations(),
             ep_mean,
             ep_max,
             er_mean,
             er_max,
-            first.failures
+            first.failures,
+            on[0].unstable
         )?;
     }
     writeln!(
         out,
-        "\nsolves/s: median over {} repeats of (solves / summed solver time); iter: mean Newton \
-         iterations per solve; e_p, e_r against the reference (CONVENTIONS.md)",
+        "\nsolves/s: median over {} repeats of (solves / summed solver time), --stability off; \
+         +stab/s: the same with the stability test after every solve (--stability on, the \
+         default of rod solve and rod batch), repeats interleaved with the others; iter: mean \
+         Newton iterations per solve; e_p, e_r against the reference (CONVENTIONS.md); unstable: \
+         solves the test found unstable",
         args.repeats
     )?;
     Ok(())

@@ -244,7 +244,15 @@ fn reference_run(ctx: &Context, rod: &Rod) -> Result<SetRun> {
     let set = paper_load_set();
     let settings = reference_settings();
     let bar = sweep::progress(set.len() as u64, &format!("reference: {settings}"));
-    let run = sweep::run_set(&settings, rod, &set, PAPER_RAMP_STEPS, &ctx.pool, &bar)?;
+    let run = sweep::run_set(
+        &settings,
+        rod,
+        &set,
+        PAPER_RAMP_STEPS,
+        false,
+        &ctx.pool,
+        &bar,
+    )?;
     bar.finish_and_clear();
     if run.failures > 0 {
         bail!(
@@ -258,7 +266,15 @@ fn reference_run(ctx: &Context, rod: &Rod) -> Result<SetRun> {
 fn measure(ctx: &Context, rod: &Rod, settings: &Settings) -> Result<SetRun> {
     let set = paper_load_set();
     let bar = sweep::progress(set.len() as u64, &settings.to_string());
-    let run = sweep::run_set(settings, rod, &set, PAPER_RAMP_STEPS, &ctx.pool, &bar)?;
+    let run = sweep::run_set(
+        settings,
+        rod,
+        &set,
+        PAPER_RAMP_STEPS,
+        false,
+        &ctx.pool,
+        &bar,
+    )?;
     bar.finish_and_clear();
     Ok(run)
 }
@@ -426,7 +442,7 @@ fn fig5(ctx: &Context) -> Result<Outcome> {
     // Every 13th wrench of the set (56 shapes), each reached by the paper's ramp.
     let mut shown = 0;
     for (i, w) in set.iter().enumerate().step_by(13) {
-        let run = sweep::run_sequence(solver.as_mut(), w, PAPER_RAMP_STEPS);
+        let run = sweep::run_sequence(solver.as_mut(), None, w, PAPER_RAMP_STEPS);
         if run.failures > 0 {
             continue;
         }

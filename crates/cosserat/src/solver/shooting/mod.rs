@@ -45,7 +45,7 @@
 //! ```
 
 mod integrators;
-mod variational;
+pub(crate) mod variational;
 
 #[cfg(test)]
 mod tests;
@@ -294,15 +294,7 @@ impl ShootingSolver {
 
     /// The equations for `wrench` (world frame) rotated into the base frame.
     fn equations(&self, wrench: &Wrench) -> RodEquations {
-        let rb = self.rod.world_from_base().rotation.matrix();
-        RodEquations {
-            length: self.rod.length(),
-            stiffness: self.rod.stiffness(),
-            precurvature: self.rod.precurvature(),
-            tip_force: rb.tr_mul(&wrench.force),
-            tip_moment: rb.tr_mul(&wrench.moment),
-            distributed_force: rb.tr_mul(&self.rod.distributed_force()),
-        }
+        RodEquations::new(&self.rod, wrench)
     }
 
     /// The boundary residual `r = L (u(L) − u* − K⁻¹ R(L)ᵀ l)` at `u(0) = u0` for the world-frame

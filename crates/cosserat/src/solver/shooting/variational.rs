@@ -82,6 +82,19 @@ pub(crate) fn vec3(y: &[f64], offset: usize) -> Vector3<f64> {
 }
 
 impl RodEquations {
+    /// The equations of `rod` under the world-frame `wrench`, rotated into the base frame.
+    pub fn new(rod: &crate::Rod, wrench: &crate::Wrench) -> Self {
+        let rb = rod.world_from_base().rotation.matrix();
+        Self {
+            length: rod.length(),
+            stiffness: rod.stiffness(),
+            precurvature: rod.precurvature(),
+            tip_force: rb.tr_mul(&wrench.force),
+            tip_moment: rb.tr_mul(&wrench.moment),
+            distributed_force: rb.tr_mul(&rod.distributed_force()),
+        }
+    }
+
     /// Base-frame internal force `n(s) = F + f_d (L − s)`.
     #[inline]
     pub fn internal_force(&self, s: f64) -> Vector3<f64> {
