@@ -33,6 +33,15 @@ impl SetRun {
         self.seconds.len() as f64 / self.seconds.iter().sum::<f64>()
     }
 
+    /// Appends `other`'s solves.
+    pub fn append(&mut self, other: SetRun) {
+        self.tips.extend(other.tips);
+        self.seconds.extend(other.seconds);
+        self.iterations += other.iterations;
+        self.failures += other.failures;
+        self.unstable += other.unstable;
+    }
+
     /// Mean iterations per solve.
     pub fn mean_iterations(&self) -> f64 {
         self.iterations as f64 / self.seconds.len().max(1) as f64
@@ -95,32 +104,23 @@ pub fn pool(threads: usize) -> Result<rayon::ThreadPool> {
         .map_err(|e| anyhow!("cannot start {threads} worker threads: {e}"))
 }
 
-/// Runs the whole set with one solver per worker thread (and, with `stability`, the stability
-/// test after every solve).
+/// Runs the whole set with one solver per worker thread.
 pub fn run_set(
     settings: &Settings,
     rod: &Rod,
     set: &[Wrench],
     ramp_steps: usize,
-    stability: bool,
     pool: &rayon::ThreadPool,
     bar: &ProgressBar,
 ) -> Result<SetRun> {
     // Validate the settings once on this thread so errors are reported, not panicked.
     solvers::build(settings, rod)?;
-    let model = RodModel::new(rod.clone());
-    RodStability::new(&model)?;
     let parts: Vec<SetRun> = pool.install(|| {
         set.par_iter()
             .map_init(
-                || {
-                    let solver = solvers::build(settings, rod).expect("settings validated above");
-                    let test = RodStability::new(&model).expect("model validated above");
-                    (solver, test)
-                },
-                |(solver, test), w| {
-                    let run =
-                        run_sequence(solver.as_mut(), stability.then_some(test), w, ramp_steps);
+                || solvers::build(settings, rod).expect("settings validated above"),
+                |solver, w| {
+                    let run = run_sequence(solver.as_mut(), None, w, ramp_steps);
                     bar.inc(1);
                     run
                 },
@@ -129,13 +129,35 @@ pub fn run_set(
     });
     let mut all = SetRun::default();
     for p in parts {
-        all.tips.extend(p.tips);
-        all.seconds.extend(p.seconds);
-        all.iterations += p.iterations;
-        all.failures += p.failures;
-        all.unstable += p.unstable;
+        all.append(p);
     }
     Ok(all)
+}
+
+/// The whole set on this thread twice over, wrench by wrench: each ramp once without and once
+/// with the stability test after every solve (two solvers, each warm-started from its own
+/// ramp), so that both runs see the same machine. Returns `(off, on)`.
+pub fn run_set_stability_pair(
+    settings: &Settings,
+    rod: &Rod,
+    set: &[Wrench],
+    ramp_steps: usize,
+) -> Result<(SetRun, SetRun)> {
+    let mut solver_off = solvers::build(settings, rod)?;
+    let mut solver_on = solvers::build(settings, rod)?;
+    let model = RodModel::new(rod.clone());
+    let mut test = RodStability::new(&model)?;
+    let (mut off, mut on) = (SetRun::default(), SetRun::default());
+    for w in set {
+        off.append(run_sequence(solver_off.as_mut(), None, w, ramp_steps));
+        on.append(run_sequence(
+            solver_on.as_mut(),
+            Some(&mut test),
+            w,
+            ramp_steps,
+        ));
+    }
+    Ok((off, on))
 }
 
 /// Mean and max of e_p (%) and e_r (°) of `run` against `reference`, over the solves that both

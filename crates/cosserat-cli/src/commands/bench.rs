@@ -1,7 +1,7 @@
 //! `cosserat bench rod`: solve rate and accuracy of the rod solvers on the collocation paper's
 //! 2,187-solve set (`CONVENTIONS.md`), one thread, warm-started ramps, against a tight shooting
 //! reference. Rates are medians over repeats, without and with the stability test after every
-//! solve (`--stability off` / `on`, the repeats interleaved so both see the same machine);
+//! solve (`--stability off` / `on`, interleaved wrench by wrench so both see the same machine);
 //! accuracy is that of the first repeat.
 //!
 //! `cosserat bench ctr`: warm-started rates of a concentric-tube robot along smooth trajectories
@@ -117,7 +117,6 @@ pub fn run(args: &BenchRodArgs, out: &mut dyn Write) -> Result<()> {
         rod,
         &set,
         PAPER_RAMP_STEPS,
-        false,
         &pool,
         &hidden,
     )?;
@@ -147,17 +146,9 @@ pub fn run(args: &BenchRodArgs, out: &mut dyn Write) -> Result<()> {
         let mut off: Vec<SetRun> = Vec::with_capacity(args.repeats);
         let mut on: Vec<SetRun> = Vec::with_capacity(args.repeats);
         for _ in 0..args.repeats {
-            for (stability, runs) in [(false, &mut off), (true, &mut on)] {
-                runs.push(sweep::run_set(
-                    &settings,
-                    rod,
-                    &set,
-                    PAPER_RAMP_STEPS,
-                    stability,
-                    &pool,
-                    &hidden,
-                )?);
-            }
+            let (a, b) = sweep::run_set_stability_pair(&settings, rod, &set, PAPER_RAMP_STEPS)?;
+            off.push(a);
+            on.push(b);
         }
         let first = &off[0];
         let (ep_mean, ep_max, er_mean, er_max) = sweep::errors(first, &reference, rod.length());
@@ -183,7 +174,7 @@ pub fn run(args: &BenchRodArgs, out: &mut dyn Write) -> Result<()> {
         out,
         "\nsolves/s: median over {} repeats of (solves / summed solver time), --stability off; \
          +stab/s: the same with the stability test after every solve (--stability on, the \
-         default of rod solve and rod batch), repeats interleaved with the others; iter: mean \
+         default of rod solve and rod batch), interleaved with the other wrench by wrench; iter: mean \
          Newton iterations per solve; e_p, e_r against the reference (CONVENTIONS.md); unstable: \
          solves the test found unstable",
         args.repeats

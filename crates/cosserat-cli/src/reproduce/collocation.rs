@@ -244,15 +244,7 @@ fn reference_run(ctx: &Context, rod: &Rod) -> Result<SetRun> {
     let set = paper_load_set();
     let settings = reference_settings();
     let bar = sweep::progress(set.len() as u64, &format!("reference: {settings}"));
-    let run = sweep::run_set(
-        &settings,
-        rod,
-        &set,
-        PAPER_RAMP_STEPS,
-        false,
-        &ctx.pool,
-        &bar,
-    )?;
+    let run = sweep::run_set(&settings, rod, &set, PAPER_RAMP_STEPS, &ctx.pool, &bar)?;
     bar.finish_and_clear();
     if run.failures > 0 {
         bail!(
@@ -266,15 +258,7 @@ fn reference_run(ctx: &Context, rod: &Rod) -> Result<SetRun> {
 fn measure(ctx: &Context, rod: &Rod, settings: &Settings) -> Result<SetRun> {
     let set = paper_load_set();
     let bar = sweep::progress(set.len() as u64, &settings.to_string());
-    let run = sweep::run_set(
-        settings,
-        rod,
-        &set,
-        PAPER_RAMP_STEPS,
-        false,
-        &ctx.pool,
-        &bar,
-    )?;
+    let run = sweep::run_set(settings, rod, &set, PAPER_RAMP_STEPS, &ctx.pool, &bar)?;
     bar.finish_and_clear();
     Ok(run)
 }
