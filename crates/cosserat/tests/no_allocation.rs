@@ -110,3 +110,34 @@ fn the_counter_counts() {
     assert!(allocations() > before);
     drop(v);
 }
+
+#[test]
+fn rod_stability_tests_allocate_nothing() {
+    use cosserat::jacobian::{RodModel, RodStability};
+    let rod = paper_rod();
+    let model = RodModel::new(rod.clone());
+    let mut test = RodStability::new(&model).unwrap();
+    let mut solver = CollocationSolver::new(&rod, CollocationOptions::default()).unwrap();
+    // Clear (the coarse pass decides), and one of the paper set's eight unstable loads (the
+    // fine pass with its eigenvalue test decides).
+    let unstable = Wrench::new(
+        nalgebra::Vector3::new(1.0, -1.0, -1.0),
+        nalgebra::Vector3::new(0.0, -0.5, -0.5),
+    );
+    let loads = [combined_wrench(), unstable];
+    for w in &loads {
+        solver.solve(w).unwrap();
+        test.test(&solver, w).unwrap();
+    }
+    let fine_before = test.fine_passes();
+    let mut verdicts = Vec::with_capacity(loads.len());
+    let before = allocations();
+    for w in &loads {
+        solver.solve(w).unwrap();
+        verdicts.push(test.test(&solver, w).unwrap().stable);
+    }
+    let n = allocations() - before;
+    assert_eq!(n, 0, "{n} allocations in {} stability tests", loads.len());
+    assert_eq!(verdicts, [true, false]);
+    assert_eq!(test.fine_passes() - fine_before, 1);
+}

@@ -51,6 +51,7 @@ mod fd;
 pub mod model;
 pub(crate) mod propagation;
 pub mod rod;
+mod rod_pass;
 mod solve;
 pub mod stability;
 

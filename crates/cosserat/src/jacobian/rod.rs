@@ -220,10 +220,13 @@ pub fn rod_compliance(
     solver.compute(method, &[0.0; 6], wrench)
 }
 
-/// The elastic-stability test ([`super::stability`]) of any rod solver's solution: the rod in
-/// the general model form, its shooting unknowns `u(0)` seeded with the solution's base
-/// curvature, and one pass with their sensitivities along s (fixed-step Dormand–Prince at
-/// `L / 64`, enough for the eigenvalues of `B_u` to ~1e-8). Allocation-free after the first call.
+/// The elastic-stability test ([`super::stability`]) of any rod solver's solution: the rod's
+/// shooting unknowns `u(0)` seeded with the solution's base curvature, and the rod's own pass
+/// with their sensitivities along s (`jacobian/rod_pass.rs`): a coarse pass (RKMK4, `L / 16`)
+/// whose verdict stands when it is clear (no conjugate point, `det B_u(s) / det B_u(0) ≥ 0.5`
+/// all along), else a fine pass (fixed-step Dormand–Prince at `L / 64`, enough for the
+/// eigenvalues of `B_u` to ~1e-8). So the margin is resolved to ~1e-8 wherever it is below 0.5,
+/// and to ~1e-4 above. Allocation-free.
 ///
 /// ```
 /// use cosserat::jacobian::{RodModel, RodStability};
@@ -243,20 +246,16 @@ pub fn rod_compliance(
 /// ```
 #[derive(Debug)]
 pub struct RodStability<'m> {
-    solver: JacobianSolver<'m, RodModel>,
+    model: &'m RodModel,
+    pass: super::rod_pass::RodConjugatePass,
 }
 
 impl<'m> RodStability<'m> {
     /// The test for `model`'s rod.
     pub fn new(model: &'m RodModel) -> Result<Self, ModelError> {
-        let options = JacobianOptions {
-            integrator: super::Integrator::Rk45 {
-                step: model.rod().length() / 64.0,
-            },
-            ..JacobianOptions::default()
-        };
         Ok(Self {
-            solver: JacobianSolver::new(model, options)?,
+            model,
+            pass: super::rod_pass::RodConjugatePass::default(),
         })
     }
 
@@ -269,7 +268,25 @@ impl<'m> RodStability<'m> {
         wrench: &Wrench,
     ) -> Result<super::Stability, SolveError> {
         let u0 = rod_solver.sample(0.0)?.curvature;
-        self.solver.set_unknowns(u0.as_slice())?;
-        self.solver.stability_at_solution(&[0.0; 6], wrench)
+        self.test_unknowns(&u0, wrench)
+    }
+
+    /// The stability of the rod's equilibrium under `wrench` whose base curvature is `u0`
+    /// (the shooting unknowns).
+    pub fn test_unknowns(
+        &mut self,
+        u0: &Vector3<f64>,
+        wrench: &Wrench,
+    ) -> Result<super::Stability, SolveError> {
+        wrench.validate()?;
+        crate::solver::check_unknowns(u0.as_slice(), 3, "u(0), 3 values")?;
+        self.pass
+            .test(self.model.rod(), wrench, u0)
+            .map_err(|e| SolveError::integration(e, u0.as_slice()))
+    }
+
+    /// How many tests so far needed the fine pass (the coarse verdict was not clear).
+    pub fn fine_passes(&self) -> usize {
+        self.pass.fine_passes
     }
 }

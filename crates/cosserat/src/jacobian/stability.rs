@@ -83,7 +83,7 @@ impl Stability {
 
 /// A local minimum of `|det|` below this fraction of `|det B_u(s₀)|` is checked for an even
 /// number of conjugate points.
-const DIP: f64 = 0.5;
+pub(crate) const DIP: f64 = 0.5;
 
 /// Accumulates `B_u(s)` along one derivative-propagation pass (allocation-free once sized).
 #[derive(Clone, Debug, Default)]

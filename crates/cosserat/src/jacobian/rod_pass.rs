@@ -1,0 +1,279 @@
+//! The single rod's own conjugate-point pass: [`super::RodStability`]'s verdict without the
+//! general model form.
+//!
+//! The rod's `B_u(s)` needs only the curvature and the rotation (the position enters neither
+//! `u′` nor the tip condition), so the pass integrates `(R, u)` with the sensitivities
+//! `Θ = ∂δθ/∂u(0)` (body-frame rotation perturbation, `R → R exp(δθ^)`) and `U = ∂u/∂u(0)`
+//! (the shooting solver's variational equations, [`crate::solver::shooting`], without the
+//! position blocks) on SO(3) × ℝ²¹, in fixed-size arithmetic, and after every step evaluates
+//!
+//! ```text
+//! B_u(s) = U(s) − K⁻¹ l̂_b(s) Θ(s),   l_b = R(s)ᵀ l
+//! ```
+//!
+//! (`∂b/∂u(0)` of the tip condition `b = u − u* − K⁻¹ Rᵀ l` of the rod cut at s) into the same
+//! [`StabilityTrack`] as the general pass, so the counting rules are the same.
+//!
+//! # Two resolutions
+//! A *coarse* pass (RKMK4, [`COARSE_STEPS`] steps) decides when its verdict is clear: no
+//! conjugate point and `det B_u(s) / det B_u(0) ≥` [`CLEAR_RATIO`] at every step. Otherwise — a
+//! sign change, a dip towards zero, a non-finite value — a *fine* pass decides, on the grid of
+//! the general pass it replaces (Dormand–Prince 5 at `L / 64`, eigenvalues of `B_u` to ~1e-8).
+//! The determinant ratio of a coarse pass is accurate to ~1e-4 on the collocation paper's load
+//! set, far below the [`CLEAR_RATIO`] gap to zero, so a coarse verdict is the fine one; near a
+//! threshold the fine pass runs and the margin is resolved as before.
+
+use super::stability::{Stability, StabilityTrack};
+use crate::integrate::{IntegrationFailure, Integrator, IntegratorWorkspace, LieSystem, RK4};
+use crate::solver::shooting::variational::RodEquations;
+use crate::{Rod, Wrench};
+use cosserat_lie::so3::hat;
+use nalgebra::{Matrix3, Vector3};
+
+/// Steps of the coarse pass (RKMK4).
+pub(crate) const COARSE_STEPS: usize = 8;
+
+/// Steps of the fine pass (Dormand–Prince 5, fixed step): the general pass's `L / 64`.
+pub(crate) const FINE_STEPS: usize = 64;
+
+/// A coarse verdict stands when `det B_u(s) / det B_u(0)` stays at or above this at every step:
+/// the stability track's dip level (below which it looks for an even number of conjugate points
+/// by the eigenvalues of `B_u`) plus a gap ten times the coarse pass's error on the collocation
+/// paper's load set (≤ 1e-2, its grid's sampling of the minimum included).
+pub(crate) const CLEAR_RATIO: f64 = super::stability::DIP + 0.1;
+
+/// A coarse verdict stands only where its steps resolve the Jacobi fields: `h ω(s) ≤` this at
+/// every grid point, with `ω = |u| + |K (u − u*)| / k_min + √(|n| / k_min)` (1/m), a bound on
+/// the rates of the variational equations.
+pub(crate) const RESOLUTION: f64 = 1.5;
+
+/// Length of the vector part `(u, Θ, U)`, 3 × 3 blocks column-major.
+const DIM: usize = 21;
+const THETA: usize = 3;
+const USENS: usize = 12;
+
+/// The pass's equations and the track it feeds.
+struct Pass<'a> {
+    eq: &'a RodEquations,
+    k_inv: Vector3<f64>,
+    track: &'a mut StabilityTrack,
+}
+
+#[inline]
+fn block(x: &[f64], offset: usize) -> Matrix3<f64> {
+    Matrix3::from_column_slice(&x[offset..offset + 9])
+}
+
+impl Pass<'_> {
+    /// `B_u` of the point `(R, x)`.
+    #[inline]
+    fn cut_matrix(&self, rotation: &Matrix3<f64>, x: &[f64]) -> Matrix3<f64> {
+        let l_b = rotation.tr_mul(&self.eq.tip_moment);
+        let mut lt = hat(&l_b) * block(x, THETA);
+        for i in 0..3 {
+            for j in 0..3 {
+                lt[(i, j)] *= self.k_inv[i];
+            }
+        }
+        block(x, USENS) - lt
+    }
+
+    /// Writes `B_u` of the point `(R, x)` into the track.
+    fn cut(&mut self, rotation: &Matrix3<f64>, x: &[f64]) {
+        let b = self.cut_matrix(rotation, x);
+        for i in 0..3 {
+            for j in 0..3 {
+                self.track.bu[3 * i + j] = b[(i, j)];
+            }
+        }
+    }
+
+    /// `det B_u` of the point `(R, x)` (closed form; the coarse pass only compares it with
+    /// [`CLEAR_RATIO`]).
+    #[inline]
+    fn cut_determinant(&self, rotation: &Matrix3<f64>, x: &[f64]) -> f64 {
+        self.cut_matrix(rotation, x).determinant()
+    }
+}
+
+impl LieSystem for Pass<'_> {
+    #[inline]
+    fn rhs(
+        &mut self,
+        s: f64,
+        rotation: &Matrix3<f64>,
+        x: &[f64],
+        omega: &mut Vector3<f64>,
+        dx: &mut [f64],
+    ) {
+        let k = &self.eq.stiffness;
+        let u = Vector3::new(x[0], x[1], x[2]);
+        *omega = u;
+        let m_b = k.component_mul(&(u - self.eq.precurvature));
+        let n_b = rotation.tr_mul(&self.eq.internal_force(s));
+        let du = -(u.cross(&m_b) + Vector3::z().cross(&n_b)).component_mul(&self.k_inv);
+        dx[..3].copy_from_slice(du.as_slice());
+        let theta = block(x, THETA);
+        let us = block(x, USENS);
+        let u_hat = hat(&u);
+        // ∂g/∂u = −K⁻¹ (û K − m̂_b), ∂g/∂θ = −K⁻¹ ê₃ n̂_b (see shooting's variational.rs).
+        let mut dg_du = u_hat;
+        for j in 0..3 {
+            for i in 0..3 {
+                dg_du[(i, j)] *= k[j];
+            }
+        }
+        dg_du -= hat(&m_b);
+        let mut e3_nb = Matrix3::zeros();
+        e3_nb.set_column(2, &n_b);
+        for i in 0..3 {
+            e3_nb[(i, i)] -= n_b.z;
+        }
+        let mut du_sens = dg_du * us + e3_nb * theta;
+        for i in 0..3 {
+            let inv = -self.k_inv[i];
+            for j in 0..3 {
+                du_sens[(i, j)] *= inv;
+            }
+        }
+        let dtheta = us - u_hat * theta;
+        dx[THETA..THETA + 9].copy_from_slice(dtheta.as_slice());
+        dx[USENS..USENS + 9].copy_from_slice(du_sens.as_slice());
+    }
+
+    fn accepted(&mut self, s: f64, rotation: &Matrix3<f64>, x: &[f64]) {
+        self.cut(rotation, x);
+        self.track.observe(s);
+    }
+}
+
+/// The rod's conjugate-point test (module docs); allocation-free after creation.
+#[derive(Clone, Debug)]
+pub(crate) struct RodConjugatePass {
+    ws: IntegratorWorkspace,
+    track: StabilityTrack,
+    /// Fine passes run (the coarse verdict was not clear).
+    pub(crate) fine_passes: usize,
+}
+
+impl Default for RodConjugatePass {
+    fn default() -> Self {
+        let mut track = StabilityTrack::default();
+        track.begin(3);
+        Self {
+            ws: IntegratorWorkspace::new(DIM),
+            track,
+            fine_passes: 0,
+        }
+    }
+}
+
+impl RodConjugatePass {
+    /// The verdict for the equilibrium of `rod` under `wrench` with base curvature `u0`.
+    pub(crate) fn test(
+        &mut self,
+        rod: &Rod,
+        wrench: &Wrench,
+        u0: &Vector3<f64>,
+    ) -> Result<Stability, IntegrationFailure> {
+        let eq = RodEquations::new(rod, wrench);
+        if let Some(clear) = self.coarse(&eq, wrench, u0) {
+            return Ok(clear);
+        }
+        self.fine_passes += 1;
+        self.fine(&eq, wrench, u0)
+    }
+
+    /// The start of a pass: `u(0) = u0`, `Θ = 0`, `U = I`, `R = I` (base frame).
+    fn start(u0: &Vector3<f64>) -> (Matrix3<f64>, [f64; DIM]) {
+        let mut x = [0.0; DIM];
+        x[..3].copy_from_slice(u0.as_slice());
+        for i in 0..3 {
+            x[USENS + 4 * i] = 1.0;
+        }
+        (Matrix3::identity(), x)
+    }
+
+    /// The coarse pass (RKMK4, [`COARSE_STEPS`] steps): its verdict if it is clear, `None` as
+    /// soon as a step's determinant ratio falls below [`CLEAR_RATIO`] (or is not finite).
+    /// `det B_u(0) = 1`, so the ratio is the determinant.
+    fn coarse(
+        &mut self,
+        eq: &RodEquations,
+        wrench: &Wrench,
+        u0: &Vector3<f64>,
+    ) -> Option<Stability> {
+        let l = eq.length;
+        let h = l / COARSE_STEPS as f64;
+        let (mut rotation, mut x) = Self::start(u0);
+        self.ws.resize(DIM);
+        let mut pass = Pass {
+            eq,
+            k_inv: eq.stiffness.map(|v| 1.0 / v),
+            track: &mut self.track,
+        };
+        let (mut min_ratio, mut min_s, mut ratio) = (1.0, 0.0, 1.0);
+        let k_min = eq.stiffness.min();
+        let resolved = |s: f64, rotation: &Matrix3<f64>, x: &[f64]| {
+            let u = Vector3::new(x[0], x[1], x[2]);
+            let m = eq.stiffness.component_mul(&(u - eq.precurvature));
+            let n = rotation.tr_mul(&eq.internal_force(s));
+            let omega = u.norm() + m.norm() / k_min + (n.norm() / k_min).sqrt();
+            h * omega <= RESOLUTION
+        };
+        for k in 0..COARSE_STEPS {
+            let s = k as f64 * h;
+            if !resolved(s, &rotation, &x) {
+                return None;
+            }
+            let (r_new, _) = self
+                .ws
+                .rk_step(&mut pass, &RK4, 4, false, s, h, &rotation, &x);
+            rotation = r_new;
+            x.copy_from_slice(self.ws.new_state());
+            ratio = pass.cut_determinant(&rotation, &x);
+            // NaN fails the comparison too.
+            if !(ratio >= CLEAR_RATIO) || (k + 1 == COARSE_STEPS && !resolved(l, &rotation, &x)) {
+                return None;
+            }
+            if ratio < min_ratio {
+                min_ratio = ratio;
+                min_s = if k + 1 == COARSE_STEPS { l } else { s + h };
+            }
+        }
+        Some(Stability {
+            stable: true,
+            margin: min_ratio,
+            arc_length: min_s,
+            conjugate_points: 0,
+            distal_ratio: ratio,
+            conservative: wrench.moment.iter().all(|&v| v == 0.0),
+        })
+    }
+
+    /// The fine pass (Dormand–Prince 5 at `L /` [`FINE_STEPS`]) through the stability track.
+    fn fine(
+        &mut self,
+        eq: &RodEquations,
+        wrench: &Wrench,
+        u0: &Vector3<f64>,
+    ) -> Result<Stability, IntegrationFailure> {
+        let l = eq.length;
+        let method = Integrator::Rk45 {
+            step: l / FINE_STEPS as f64,
+        };
+        let (mut rotation, mut x) = Self::start(u0);
+        self.track.begin(3);
+        let mut pass = Pass {
+            eq,
+            k_inv: eq.stiffness.map(|v| 1.0 / v),
+            track: &mut self.track,
+        };
+        pass.cut(&rotation, &x);
+        pass.track.observe(0.0);
+        self.ws.resize(DIM);
+        self.ws
+            .advance(&method, &mut pass, 0.0, l, &mut rotation, &mut x)?;
+        Ok(self.track.finish(wrench))
+    }
+}
