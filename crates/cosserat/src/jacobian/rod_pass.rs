@@ -16,12 +16,19 @@
 //!
 //! # Two resolutions
 //! A *coarse* pass (RKMK4, [`COARSE_STEPS`] steps) decides when its verdict is clear: no
-//! conjugate point and `det B_u(s) / det B_u(0) ≥` [`CLEAR_RATIO`] at every step. Otherwise — a
-//! sign change, a dip towards zero, a non-finite value — a *fine* pass decides, on the grid of
-//! the general pass it replaces (Dormand–Prince 5 at `L / 64`, eigenvalues of `B_u` to ~1e-8).
-//! The determinant ratio of a coarse pass is accurate to ~1e-4 on the collocation paper's load
-//! set, far below the [`CLEAR_RATIO`] gap to zero, so a coarse verdict is the fine one; near a
-//! threshold the fine pass runs and the margin is resolved as before.
+//! conjugate point, `det B_u(s) / det B_u(0) ≥` [`CLEAR_RATIO`] at every step (above the
+//! track's dip level, where it would look for an even number of conjugate points), and steps
+//! that resolve the Jacobi fields ([`RESOLUTION`]). Otherwise — a ratio near or below zero, a
+//! dip, a non-finite value, a load too large for the coarse grid — a *fine* pass decides, on the
+//! grid of the general model form's pass it replaces (Dormand–Prince 5 at `L / 64`, `B_u` to
+//! ~1e-8), with the track's full counting rules. The coarse pass stops at its first unclear
+//! step. On the collocation paper's 2,187 solves its ratio is within 8.1e-3 of the fine one
+//! (its grid's sampling of the minimum included), a twelfth of the gap [`CLEAR_RATIO`] leaves,
+//! and 5 % of the solves need the fine pass; the verdicts equal the general pass's on all of
+//! them (`tests/stability_paper_set.rs`).
+//!
+//! So the margin ([`Stability::margin`]) is the minimum of the ratio over the deciding pass's
+//! steps: resolved as before (~1e-8) below 0.6, to ~1e-2 above.
 
 use super::stability::{Stability, StabilityTrack};
 use crate::integrate::{IntegrationFailure, Integrator, IntegratorWorkspace, LieSystem, RK4};
@@ -232,8 +239,9 @@ impl RodConjugatePass {
             rotation = r_new;
             x.copy_from_slice(self.ws.new_state());
             ratio = pass.cut_determinant(&rotation, &x);
-            // NaN fails the comparison too.
-            if !(ratio >= CLEAR_RATIO) || (k + 1 == COARSE_STEPS && !resolved(l, &rotation, &x)) {
+            // A NaN ratio is not clear either.
+            let clear = ratio >= CLEAR_RATIO;
+            if !clear || (k + 1 == COARSE_STEPS && !resolved(l, &rotation, &x)) {
                 return None;
             }
             if ratio < min_ratio {
@@ -275,5 +283,50 @@ impl RodConjugatePass {
         self.ws
             .advance(&method, &mut pass, 0.0, l, &mut rotation, &mut x)?;
         Ok(self.track.finish(wrench))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{CrossSection, Material};
+    use std::f64::consts::PI;
+
+    fn column() -> Rod {
+        Rod::builder(
+            0.25,
+            CrossSection::solid(0.5e-3).unwrap(),
+            Material::from_poisson(60e9, 0.33).unwrap(),
+        )
+        .build()
+        .unwrap()
+    }
+
+    /// The straight column under an axial tip force `factor × P_c` (negative: tension).
+    fn axial(rod: &Rod, factor: f64) -> Wrench {
+        let p_c = PI * PI * rod.stiffness().x / (4.0 * rod.length().powi(2));
+        Wrench::new(Vector3::new(0.0, 0.0, -factor * p_c), Vector3::zeros())
+    }
+
+    #[test]
+    fn coarse_verdicts_stand_only_when_clear_and_resolved() {
+        let rod = column();
+        let mut pass = RodConjugatePass::default();
+        let u0 = Vector3::zeros();
+        // Light compression: det = cos²(s √(P/EI)) ≥ cos²(π/2 √0.1) ≈ 0.77, decided coarsely
+        // and within 1e-2 of the closed form.
+        let s = pass.test(&rod, &axial(&rod, 0.1), &u0).unwrap();
+        let expected = (0.5 * PI * 0.1f64.sqrt()).cos().powi(2);
+        assert_eq!(pass.fine_passes, 0);
+        assert!(s.stable && (s.margin - expected).abs() < 1e-2, "{s:?}");
+        // Near Euler's load the fine pass decides, to the closed form's 1e-6.
+        let s = pass.test(&rod, &axial(&rod, 0.9), &u0).unwrap();
+        let expected = (0.5 * PI * 0.9f64.sqrt()).cos().powi(2);
+        assert_eq!(pass.fine_passes, 1);
+        assert!(s.stable && (s.margin - expected).abs() < 1e-6, "{s:?}");
+        // A large tension keeps det ≥ 1 but is too fast for eight steps: fine pass.
+        let s = pass.test(&rod, &axial(&rod, -400.0), &u0).unwrap();
+        assert_eq!(pass.fine_passes, 2);
+        assert!(s.stable && s.margin == 1.0, "{s:?}");
     }
 }

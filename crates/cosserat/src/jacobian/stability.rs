@@ -37,6 +37,10 @@
 //! under an axial compressive dead load P it is `cos²(L √(P/EI))` (both bending planes); for the
 //! untwisted two-tube robot at a relative rotation of π it is proportional to `cos(L √c)`.
 //! Positive ⟺ stable. [`Stability::arc_length`] is where it is attained.
+//! The minimum is taken over the pass's accepted steps. The single rod's test
+//! ([`super::RodStability`]) decides with a coarse pass (eight steps) where the ratio stays above
+//! 0.6 and with a pass at `L / 64` otherwise, so its margin is within ~1e-2 above 0.6 and as
+//! accurate as the general pass's below.
 //!
 //! # What it proves
 //! For conservative loads — tip and distributed dead forces — the test is the Jacobi condition of
