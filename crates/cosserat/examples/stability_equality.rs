@@ -61,8 +61,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let mut old = JacobianSolver::new(&model, options)?;
         let mut new = RodStability::new(&model)?;
         let (mut solves, mut unstable, mut stable_diff, mut points_diff) = (0, 0, 0, 0);
-        let mut max_margin = 0.0f64;
-        let (mut t_solve, mut t_old, mut t_new) = (0.0, 0.0, 0.0);
+        let (mut max_margin, mut max_fine) = (0.0f64, 0.0f64);
+        let (mut t_solve, mut t_old, mut t_new, mut t_fine) = (0.0, 0.0, 0.0, 0.0);
         let mut margins = Vec::new();
         for w in &set {
             solver.reset();
@@ -80,9 +80,15 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 old.set_unknowns(u0.as_slice())?;
                 let a = old.stability_at_solution(&[0.0; 6], &load)?;
                 t_old += t0.elapsed().as_secs_f64();
+                let fine_before = new.fine_passes();
                 let t0 = Instant::now();
                 let b = new.test(solver.as_ref(), &load)?;
-                t_new += t0.elapsed().as_secs_f64();
+                let t = t0.elapsed().as_secs_f64();
+                t_new += t;
+                if new.fine_passes() > fine_before {
+                    t_fine += t;
+                    max_fine = max_fine.max((a.margin - b.margin).abs());
+                }
                 unstable += usize::from(!a.stable);
                 stable_diff += usize::from(a.stable != b.stable);
                 points_diff += usize::from(a.conjugate_points != b.conjugate_points);
@@ -106,6 +112,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             us(t_old),
             us(t_new),
             new.fine_passes()
+        );
+        println!(
+            "    of the new tests' time: {:.0} % in the {} that needed the fine pass (their \
+             largest margin difference {:.1e})",
+            100.0 * t_fine / t_new,
+            new.fine_passes(),
+            max_fine
         );
         margins.sort_by(f64::total_cmp);
         let below = |x: f64| margins.iter().filter(|&&m| m < x).count();

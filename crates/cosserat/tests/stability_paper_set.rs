@@ -3,7 +3,7 @@
 //! (`JacobianSolver::stability_at_solution`, fixed-step Dormand–Prince at L / 64) on the
 //! collocation paper's 2,187 solves, for collocation n = 6, n = 10 and shooting: the same
 //! `stable` flag and conjugate-point count everywhere, margins within 1e-2 (the coarse pass's
-//! error, above 0.6) and 1e-6 where the fine pass decided. A debug build checks every 7th
+//! error, above 0.55) and 1e-6 where the fine pass decided. A debug build checks every 7th
 //! wrench. `examples/stability_equality.rs` prints the counts and the times.
 
 use cosserat::RodSolver;
@@ -74,7 +74,7 @@ fn rod_verdicts_equal_the_general_pass_on_the_paper_set() {
                     (a.margin - b.margin).abs() <= tolerance && a.conservative == b.conservative,
                     "{name} at {load:?} (fine pass: {fine}):\n  general {a:?}\n  rod     {b:?}"
                 );
-                assert!(fine || b.margin >= 0.6, "{b:?}");
+                assert!(fine || b.margin >= 0.55, "{b:?}");
             }
         }
         assert_eq!(

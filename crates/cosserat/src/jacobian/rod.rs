@@ -224,8 +224,8 @@ pub fn rod_compliance(
 /// shooting unknowns `u(0)` seeded with the solution's base curvature, and the rod's own pass
 /// with their sensitivities along s (`jacobian/rod_pass.rs`): a coarse pass (RKMK4, `L / 16`)
 /// whose verdict stands when it is clear (no conjugate point, `det B_u(s) / det B_u(0) ≥ 0.5`
-/// all along), else a fine pass (fixed-step Dormand–Prince at `L / 64`, enough for the
-/// eigenvalues of `B_u` to ~1e-8). So the margin is resolved to ~1e-8 wherever it is below 0.5,
+/// all along), else a fine pass (RKMK4 at `L / 64`, the general pass's grid, its margin within
+/// ~1e-7 of that pass's). So the margin is resolved to ~1e-7 wherever it is below 0.55,
 /// and to ~1e-4 above. Allocation-free.
 ///
 /// ```

@@ -20,15 +20,16 @@
 //! track's dip level, where it would look for an even number of conjugate points), and steps
 //! that resolve the Jacobi fields ([`RESOLUTION`]). Otherwise — a ratio near or below zero, a
 //! dip, a non-finite value, a load too large for the coarse grid — a *fine* pass decides, on the
-//! grid of the general model form's pass it replaces (Dormand–Prince 5 at `L / 64`, `B_u` to
-//! ~1e-8), with the track's full counting rules. The coarse pass stops at its first unclear
-//! step. On the collocation paper's 2,187 solves its ratio is within 8.1e-3 of the fine one
-//! (its grid's sampling of the minimum included), a twelfth of the gap [`CLEAR_RATIO`] leaves,
-//! and 5 % of the solves need the fine pass; the verdicts equal the general pass's on all of
-//! them (`tests/stability_paper_set.rs`).
+//! grid of the general model form's pass it replaces (`L / 64`; RKMK4, whose ratio is within
+//! 2.6e-8 of that pass's Dormand–Prince 5 on the paper's set), with the track's full counting
+//! rules. The coarse pass stops at its first unclear step. On the collocation paper's 2,187
+//! solves the coarse ratio is within 8.1e-3 of the fine one (its grid's sampling of the minimum
+//! included), a sixth of the gap [`CLEAR_RATIO`] leaves, and 4 % of the solves (85) need the
+//! fine pass; the verdicts equal the general pass's on all of them
+//! (`tests/stability_paper_set.rs`).
 //!
 //! So the margin ([`Stability::margin`]) is the minimum of the ratio over the deciding pass's
-//! steps: resolved as before (~1e-8) below 0.6, to ~1e-2 above.
+//! steps: resolved as before (~1e-7) below 0.55, to ~1e-2 above.
 
 use super::stability::{Stability, StabilityTrack};
 use crate::integrate::{IntegrationFailure, Integrator, IntegratorWorkspace, LieSystem, RK4};
@@ -40,14 +41,14 @@ use nalgebra::{Matrix3, Vector3};
 /// Steps of the coarse pass (RKMK4).
 pub(crate) const COARSE_STEPS: usize = 8;
 
-/// Steps of the fine pass (Dormand–Prince 5, fixed step): the general pass's `L / 64`.
+/// Steps of the fine pass (RKMK4): the general pass's grid, `L / 64`.
 pub(crate) const FINE_STEPS: usize = 64;
 
 /// A coarse verdict stands when `det B_u(s) / det B_u(0)` stays at or above this at every step:
 /// the stability track's dip level (below which it looks for an even number of conjugate points
-/// by the eigenvalues of `B_u`) plus a gap ten times the coarse pass's error on the collocation
-/// paper's load set (≤ 1e-2, its grid's sampling of the minimum included).
-pub(crate) const CLEAR_RATIO: f64 = super::stability::DIP + 0.1;
+/// by the eigenvalues of `B_u`) plus a gap six times the coarse pass's error on the collocation
+/// paper's load set (8.1e-3, its grid's sampling of the minimum included).
+pub(crate) const CLEAR_RATIO: f64 = super::stability::DIP + 0.05;
 
 /// A coarse verdict stands only where its steps resolve the Jacobi fields: `h ω(s) ≤` this at
 /// every grid point, with `ω = |u| + |K (u − u*)| / k_min + √(|n| / k_min)` (1/m), a bound on
@@ -259,7 +260,7 @@ impl RodConjugatePass {
         })
     }
 
-    /// The fine pass (Dormand–Prince 5 at `L /` [`FINE_STEPS`]) through the stability track.
+    /// The fine pass (RKMK4 at `L /` [`FINE_STEPS`]) through the stability track.
     fn fine(
         &mut self,
         eq: &RodEquations,
@@ -267,7 +268,7 @@ impl RodConjugatePass {
         u0: &Vector3<f64>,
     ) -> Result<Stability, IntegrationFailure> {
         let l = eq.length;
-        let method = Integrator::Rk45 {
+        let method = Integrator::Rk4 {
             step: l / FINE_STEPS as f64,
         };
         let (mut rotation, mut x) = Self::start(u0);

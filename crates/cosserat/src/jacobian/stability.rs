@@ -39,7 +39,7 @@
 //! Positive ⟺ stable. [`Stability::arc_length`] is where it is attained.
 //! The minimum is taken over the pass's accepted steps. The single rod's test
 //! ([`super::RodStability`]) decides with a coarse pass (eight steps) where the ratio stays above
-//! 0.6 and with a pass at `L / 64` otherwise, so its margin is within ~1e-2 above 0.6 and as
+//! 0.55 and with a pass at `L / 64` otherwise, so its margin is within ~1e-2 above 0.55 and as
 //! accurate as the general pass's below.
 //!
 //! # What it proves
