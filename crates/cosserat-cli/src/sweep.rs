@@ -5,6 +5,7 @@
 
 use crate::solvers::{self, Settings};
 use anyhow::{Result, anyhow};
+use cosserat::jacobian::{RodModel, RodStability};
 use cosserat::{Rod, RodSolver, Wrench};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use nalgebra::IsometryMatrix3;
@@ -22,6 +23,8 @@ pub struct SetRun {
     pub iterations: usize,
     /// Solves that did not converge.
     pub failures: usize,
+    /// Solves found unstable, when the stability test ran.
+    pub unstable: usize,
 }
 
 impl SetRun {
@@ -30,20 +33,41 @@ impl SetRun {
         self.seconds.len() as f64 / self.seconds.iter().sum::<f64>()
     }
 
+    /// Appends `other`'s solves.
+    pub fn append(&mut self, other: SetRun) {
+        self.tips.extend(other.tips);
+        self.seconds.extend(other.seconds);
+        self.iterations += other.iterations;
+        self.failures += other.failures;
+        self.unstable += other.unstable;
+    }
+
     /// Mean iterations per solve.
     pub fn mean_iterations(&self) -> f64 {
         self.iterations as f64 / self.seconds.len().max(1) as f64
     }
 }
 
-/// One wrench's ramp on an existing solver.
-pub fn run_sequence(solver: &mut dyn RodSolver, wrench: &Wrench, ramp_steps: usize) -> SetRun {
+/// One wrench's ramp on an existing solver; with `stability`, each solve is followed by the
+/// stability test (as `rod solve` and `rod batch` do by default), timed with it.
+pub fn run_sequence(
+    solver: &mut dyn RodSolver,
+    mut stability: Option<&mut RodStability<'_>>,
+    wrench: &Wrench,
+    ramp_steps: usize,
+) -> SetRun {
     let mut run = SetRun::default();
     solver.reset();
     for k in 1..=ramp_steps {
         let load = wrench.scaled(k as f64 / ramp_steps as f64);
         let start = Instant::now();
-        let result = solver.solve(&load);
+        let mut result = solver.solve(&load);
+        if let (Ok(_), Some(test)) = (&result, stability.as_deref_mut()) {
+            match test.test(solver, &load) {
+                Ok(verdict) => run.unstable += usize::from(!verdict.stable),
+                Err(e) => result = Err(e),
+            }
+        }
         run.seconds.push(start.elapsed().as_secs_f64());
         match result {
             Ok(stats) => {
@@ -96,7 +120,7 @@ pub fn run_set(
             .map_init(
                 || solvers::build(settings, rod).expect("settings validated above"),
                 |solver, w| {
-                    let run = run_sequence(solver.as_mut(), w, ramp_steps);
+                    let run = run_sequence(solver.as_mut(), None, w, ramp_steps);
                     bar.inc(1);
                     run
                 },
@@ -105,12 +129,35 @@ pub fn run_set(
     });
     let mut all = SetRun::default();
     for p in parts {
-        all.tips.extend(p.tips);
-        all.seconds.extend(p.seconds);
-        all.iterations += p.iterations;
-        all.failures += p.failures;
+        all.append(p);
     }
     Ok(all)
+}
+
+/// The whole set on this thread twice over, wrench by wrench: each ramp once without and once
+/// with the stability test after every solve (two solvers, each warm-started from its own
+/// ramp), so that both runs see the same machine. Returns `(off, on)`.
+pub fn run_set_stability_pair(
+    settings: &Settings,
+    rod: &Rod,
+    set: &[Wrench],
+    ramp_steps: usize,
+) -> Result<(SetRun, SetRun)> {
+    let mut solver_off = solvers::build(settings, rod)?;
+    let mut solver_on = solvers::build(settings, rod)?;
+    let model = RodModel::new(rod.clone());
+    let mut test = RodStability::new(&model)?;
+    let (mut off, mut on) = (SetRun::default(), SetRun::default());
+    for w in set {
+        off.append(run_sequence(solver_off.as_mut(), None, w, ramp_steps));
+        on.append(run_sequence(
+            solver_on.as_mut(),
+            Some(&mut test),
+            w,
+            ramp_steps,
+        ));
+    }
+    Ok((off, on))
 }
 
 /// Mean and max of e_p (%) and e_r (°) of `run` against `reference`, over the solves that both

@@ -426,7 +426,7 @@ fn fig5(ctx: &Context) -> Result<Outcome> {
     // Every 13th wrench of the set (56 shapes), each reached by the paper's ramp.
     let mut shown = 0;
     for (i, w) in set.iter().enumerate().step_by(13) {
-        let run = sweep::run_sequence(solver.as_mut(), w, PAPER_RAMP_STEPS);
+        let run = sweep::run_sequence(solver.as_mut(), None, w, PAPER_RAMP_STEPS);
         if run.failures > 0 {
             continue;
         }
