@@ -271,9 +271,40 @@ pub struct BenchCtrColdArgs {
     /// Seed of the random configurations and wrenches.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
+    /// The load cases, comma-separated.
+    #[arg(
+        long,
+        value_enum,
+        value_delimiter = ',',
+        default_value = "none,down,mixed"
+    )]
+    pub cases: Vec<ColdLoadCase>,
+    /// The tip force (N) of the `down` and `random-force` cases.
+    #[arg(long, default_value_t = 0.4)]
+    pub force_magnitude: f64,
+    /// Skip the tip comparison with the reference solve (halves the run time).
+    #[arg(long)]
+    pub no_reference: bool,
+    /// How many of the slowest cases (and of the failures) each case lists.
+    #[arg(long, default_value_t = 3)]
+    pub list: usize,
     /// Solver settings (the `ctr solve` defaults unless given).
     #[command(flatten)]
     pub solver: CtrSolverArgs,
+}
+
+/// A load case of `bench ctr-cold`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum ColdLoadCase {
+    /// No tip load.
+    None,
+    /// `--force-magnitude` N along −z.
+    Down,
+    /// `--force-magnitude` N in a random direction (uniform on the sphere) per configuration.
+    RandomForce,
+    /// Random mixed wrenches: each force component uniform in ±0.3 N, each moment component in
+    /// ±5 mN·m.
+    Mixed,
 }
 
 /// Which solver to use.

@@ -263,6 +263,28 @@ pub fn ctr_error(py: Python<'_>, e: &CtrError) -> PyErr {
     match e {
         CtrError::Solve(s) => solve_error(py, s),
         CtrError::Model(m) => model_error(m),
+        CtrError::PathFailed {
+            steps,
+            last_iterate,
+            ..
+        } => {
+            let err = ConvergenceError::new_err(e.to_string());
+            let set = || -> PyResult<()> {
+                let v = err.value(py);
+                v.setattr("termination", "quasi-static path")?;
+                v.setattr("iterations", *steps)?;
+                v.setattr("residual_norm", f64::NAN)?;
+                v.setattr(
+                    "last_iterate",
+                    to_numpy(py, last_iterate.clone(), &[last_iterate.len()])?,
+                )?;
+                Ok(())
+            };
+            match set() {
+                Ok(()) => err,
+                Err(e) => e,
+            }
+        }
         other => PyValueError::new_err(other.to_string()),
     }
 }

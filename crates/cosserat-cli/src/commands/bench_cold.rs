@@ -1,25 +1,56 @@
 //! `cosserat bench ctr-cold`: cold solves of a concentric-tube robot — each from a new state,
 //! along the quasi-static path from the aligned, unloaded robot — on random valid
-//! configurations (α uniform in (−π, π], β uniform on its valid range), unloaded, under 0.4 N
-//! along −z and under random mixed wrenches, at the `ctr solve` settings. It prints the time per
-//! cold solve (median, max; the work `ctr solve` does: path, solve, J and C, stability), the
-//! failures, how many came back unstable or snapped on the way, and the tip against the same
-//! rule at a tight tolerance.
+//! configurations (α uniform in (−π, π], β uniform on its valid range), at the `ctr solve`
+//! settings, for the load cases of `--cases`: unloaded, `--force-magnitude` N along −z or in a
+//! random direction, random mixed wrenches. Per case it prints the time per cold solve (median,
+//! max; the work `ctr solve` does: path, solve, J and C, stability), the failures (counted by
+//! reason and listed), how many came back unstable or snapped on the way, the slowest cases,
+//! and the tip against the same rule at a tight tolerance.
 
 use super::bench::{machine, median};
-use crate::args::BenchCtrColdArgs;
+use crate::args::{BenchCtrColdArgs, ColdLoadCase};
 use crate::robot::RobotScenario;
 use anyhow::Result;
-use cosserat::Wrench;
-use cosserat::ctr::{CtrModel, CtrOptions, CtrSolver, SplitMix64, random_configurations};
+use cosserat::ctr::{
+    CtrError, CtrModel, CtrOptions, CtrSolver, PathFailure, SplitMix64, random_configurations,
+};
+use cosserat::{SolveError, Wrench};
 use nalgebra::Vector3;
+use std::collections::BTreeMap;
 use std::io::Write;
 use std::time::Instant;
+
+/// The reason of a failed cold solve, as the failure table counts it.
+fn reason(e: &CtrError) -> String {
+    match e {
+        CtrError::PathFailed { failure, .. } => match failure {
+            PathFailure::NoLanding { .. } => "path: no landing past a fold".into(),
+            PathFailure::TooManySnaps { .. } => "path: snap-through limit".into(),
+            PathFailure::TooManySteps { .. } => "path: step limit".into(),
+        },
+        CtrError::Solve(SolveError::DidNotConverge { reason, .. }) => {
+            format!("did not converge ({reason})")
+        }
+        CtrError::Solve(SolveError::IntegrationFailed { reason, .. }) => {
+            format!("integration failed ({reason})")
+        }
+        CtrError::Solve(SolveError::SingularShootingJacobian { .. }) => {
+            "singular shooting Jacobian".into()
+        }
+        other => format!("other: {other}"),
+    }
+}
 
 /// Runs the benchmark, writing the report to `out`.
 pub fn run(args: &BenchCtrColdArgs, out: &mut dyn Write) -> Result<()> {
     if args.configurations == 0 {
         anyhow::bail!("--configurations must be at least 1");
+    }
+    if !(args.force_magnitude.is_finite() && args.force_magnitude >= 0.0) {
+        anyhow::bail!(
+            "--force-magnitude must be finite and ≥ 0, got {}",
+            args.force_magnitude
+        );
     }
     let robot = match args.robot.as_ref().or(args.robot_flag.as_ref()) {
         Some(path) => RobotScenario::load(path)?,
@@ -41,6 +72,19 @@ pub fn run(args: &BenchCtrColdArgs, out: &mut dyn Write) -> Result<()> {
             )
         })
         .collect();
+    let f = args.force_magnitude;
+    let random_force: Vec<Wrench> = (0..qs.len())
+        .map(|_| {
+            // Uniform on the sphere: z uniform in [−1, 1], the azimuth uniform.
+            let z = 2.0 * rng.next_f64() - 1.0;
+            let phi = 2.0 * std::f64::consts::PI * rng.next_f64();
+            let r = (1.0 - z * z).max(0.0).sqrt();
+            Wrench::new(
+                f * Vector3::new(r * phi.cos(), r * phi.sin(), z),
+                Vector3::zeros(),
+            )
+        })
+        .collect();
     writeln!(
         out,
         "cosserat bench ctr-cold: {} ({} tubes), {} random valid configurations (seed {}), {}, \
@@ -54,10 +98,14 @@ pub fn run(args: &BenchCtrColdArgs, out: &mut dyn Write) -> Result<()> {
         settings.stability,
     )?;
     writeln!(out, "machine: {}, 1 thread", machine())?;
-    writeln!(
-        out,
-        "reference: the same path rule at dp45 tolerance 1e-12, Newton 1e-11\n"
-    )?;
+    if args.no_reference {
+        writeln!(out, "reference: off (--no-reference)\n")?;
+    } else {
+        writeln!(
+            out,
+            "reference: the same path rule at dp45 tolerance 1e-12, Newton 1e-11\n"
+        )?;
+    }
     writeln!(
         out,
         "{:<22} | {:>9} {:>9} {:>9} | {:>6} {:>8} {:>7} | {:>11} {:>11}",
@@ -73,18 +121,21 @@ pub fn run(args: &BenchCtrColdArgs, out: &mut dyn Write) -> Result<()> {
     )?;
     let mut solver = CtrSolver::new(&model, options)?;
     let mut reference = CtrSolver::new(&model, CtrOptions::reference())?;
-    let down = Wrench::new(Vector3::new(0.0, 0.0, -0.4), Vector3::zeros());
-    let cases: [(&str, Vec<Wrench>); 3] = [
-        ("none", vec![Wrench::zero(); qs.len()]),
-        ("0.4 N along −z", vec![down; qs.len()]),
-        ("mixed (≤0.3 N, ≤5 mN·m)", mixed),
-    ];
-    for (label, wrenches) in &cases {
+    let down = Wrench::new(Vector3::new(0.0, 0.0, -f), Vector3::zeros());
+    for case in &args.cases {
+        let (label, wrenches) = match case {
+            ColdLoadCase::None => ("none".to_string(), vec![Wrench::zero(); qs.len()]),
+            ColdLoadCase::Down => (format!("{f} N along −z"), vec![down; qs.len()]),
+            ColdLoadCase::RandomForce => (format!("{f} N, random dir."), random_force.clone()),
+            ColdLoadCase::Mixed => ("mixed (≤0.3 N, ≤5 mN·m)".to_string(), mixed.clone()),
+        };
         let (mut times, mut errors) = (Vec::new(), Vec::new());
-        let (mut failed, mut unstable, mut snapped) = (0, 0, 0);
-        let mut first_failure = None;
-        let mut slowest = (0.0f64, String::new());
+        let (mut unstable, mut snapped) = (0, 0);
+        let mut failures: Vec<String> = Vec::new();
+        let mut reasons: BTreeMap<String, usize> = BTreeMap::new();
         let mut first_unstable = None;
+        // (seconds, configuration index)
+        let mut timed: Vec<(f64, usize)> = Vec::with_capacity(qs.len());
         for (k, q) in qs.iter().enumerate() {
             let w = wrenches[k];
             solver.reset();
@@ -95,17 +146,14 @@ pub fn run(args: &BenchCtrColdArgs, out: &mut dyn Write) -> Result<()> {
             };
             let seconds = t0.elapsed().as_secs_f64();
             times.push(seconds);
-            if seconds > slowest.0 {
-                slowest = (
-                    seconds,
-                    format!("q = {q:?}, wrench = {:?}", w.to_force_first()),
-                );
-            }
+            timed.push((seconds, k));
             let s = match r {
                 Ok(s) => s,
                 Err(e) => {
-                    failed += 1;
-                    first_failure.get_or_insert(format!("q = {q:?}: {e}"));
+                    *reasons.entry(reason(&e)).or_default() += 1;
+                    if failures.len() < args.list.max(1) {
+                        failures.push(format!("q = {q:?}, wrench = {:?}: {e}", w.to_force_first()));
+                    }
                     continue;
                 }
             };
@@ -118,6 +166,9 @@ pub fn run(args: &BenchCtrColdArgs, out: &mut dyn Write) -> Result<()> {
                 ));
             }
             snapped += usize::from(s.snapped.is_some());
+            if args.no_reference {
+                continue;
+            }
             reference.reset();
             if let Ok(rf) = reference.solve(q, &w) {
                 errors.push(
@@ -126,9 +177,10 @@ pub fn run(args: &BenchCtrColdArgs, out: &mut dyn Write) -> Result<()> {
                 );
             }
         }
+        let failed: usize = reasons.values().sum();
         let max = times.iter().copied().fold(0.0f64, f64::max);
         let mean = times.iter().sum::<f64>() / times.len() as f64;
-        let emax = errors.iter().copied().fold(0.0f64, f64::max);
+        let emax = errors.iter().copied().fold(f64::NAN, f64::max);
         writeln!(
             out,
             "{:<22} | {:>9.2} {:>9.2} {:>9.2} | {:>6} {:>8} {:>7} | {:>11.2e} {:>11.2e}",
@@ -142,13 +194,25 @@ pub fn run(args: &BenchCtrColdArgs, out: &mut dyn Write) -> Result<()> {
             median(errors),
             emax
         )?;
-        if let Some(f) = first_failure {
-            writeln!(out, "  first failure: {f}")?;
+        for (r, count) in &reasons {
+            writeln!(out, "  failed, {r}: {count}")?;
+        }
+        for f in &failures {
+            writeln!(out, "  failure: {f}")?;
         }
         if let Some(u) = first_unstable {
             writeln!(out, "  first unstable: {u}")?;
         }
-        writeln!(out, "  slowest ({:.1} ms): {}", 1e3 * slowest.0, slowest.1)?;
+        timed.sort_by(|a, b| b.0.total_cmp(&a.0));
+        for (seconds, k) in timed.iter().take(args.list) {
+            writeln!(
+                out,
+                "  slow ({:.1} ms): q = {:?}, wrench = {:?}",
+                1e3 * seconds,
+                qs[*k],
+                wrenches[*k].to_force_first()
+            )?;
+        }
     }
     writeln!(
         out,

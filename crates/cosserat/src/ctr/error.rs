@@ -72,6 +72,101 @@ pub enum CtrError {
     /// The BVP solve failed.
     #[error(transparent)]
     Solve(#[from] SolveError),
+    /// A quasi-static path (a cold solve's from the aligned robot, or a warm solve's from the
+    /// last solution; [`crate::ctr::CtrSolver::solve`]) found no equilibrium to go on with, and
+    /// Newton from the straight guess at the target failed too.
+    #[error(
+        "the quasi-static path stopped at t = {t:.6} ({phase}) after {steps} steps and {snaps} \
+         snap-throughs: {failure}; the last step was rejected because {rejection}"
+    )]
+    PathFailed {
+        /// The path parameter where it stopped (a cold path: rotations for `t ≤ 1`, then the
+        /// wrench; a warm path: the fraction of the move).
+        t: f64,
+        /// `"rotations"`, `"wrench"` or `"warm move"`.
+        phase: &'static str,
+        /// What failed there.
+        failure: PathFailure,
+        /// The test the last rejected path step failed.
+        rejection: StepRejection,
+        /// Path steps taken.
+        steps: usize,
+        /// Snap-throughs landed before.
+        snaps: usize,
+        /// The unknowns of the last path point.
+        last_iterate: Vec<f64>,
+    },
+}
+
+/// Why a quasi-static path stopped ([`CtrError::PathFailed`]).
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+pub enum PathFailure {
+    /// The branch ends at a fold and no equilibrium was found just past it: Newton failed from
+    /// every start and the release of the holding load found none.
+    #[error(
+        "no equilibrium past the fold (Newton from {newton_starts} starts and {release_passes} \
+         passes releasing the holding load, stopped at {holding_load:.3e} 1/m)"
+    )]
+    NoLanding {
+        /// Newton starts tried.
+        newton_starts: usize,
+        /// Passes of the release of the holding load.
+        release_passes: usize,
+        /// The holding load (a residual norm, 1/m) where the release stopped.
+        holding_load: f64,
+    },
+    /// More snap-throughs than the limit (a bound on the cost).
+    #[error("more than {limit} snap-throughs")]
+    TooManySnaps {
+        /// The limit.
+        limit: usize,
+    },
+    /// More path steps than the limit (a bound on the cost).
+    #[error("more than {limit} path steps")]
+    TooManySteps {
+        /// The limit.
+        limit: usize,
+    },
+}
+
+/// The test a path step failed ([`CtrError::PathFailed`]).
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+pub enum StepRejection {
+    /// No step was rejected.
+    #[error("none was")]
+    None,
+    /// Newton from the prediction did not converge.
+    #[error("Newton from the prediction did not converge (step {step:.3e})")]
+    NewtonFailed {
+        /// The path step.
+        step: f64,
+    },
+    /// Newton converged too far from the prediction (another branch).
+    #[error("Newton's correction {correction:.3e} 1/m exceeded {limit:.3e} 1/m (step {step:.3e})")]
+    TooFar {
+        /// The correction's ∞-norm (1/m).
+        correction: f64,
+        /// The largest allowed (1/m).
+        limit: f64,
+        /// The path step.
+        step: f64,
+    },
+    /// The sign of `det B_u(ℓ)` changed (a fold was crossed) or could not be evaluated.
+    #[error("det B_u(ℓ) changed sign, ratio {distal_ratio:.3e} (step {step:.3e})")]
+    FoldCrossed {
+        /// `det B_u(ℓ) / det B_u(s₀)` at the step's end.
+        distal_ratio: f64,
+        /// The path step.
+        step: f64,
+    },
+    /// The step's end is unstable (a conjugate point) under conservative loads.
+    #[error("the equilibrium is unstable, margin {margin:.3e} (step {step:.3e})")]
+    Unstable {
+        /// The stability margin.
+        margin: f64,
+        /// The path step.
+        step: f64,
+    },
 }
 
 impl CtrError {
@@ -110,6 +205,7 @@ impl CtrError {
             CtrError::Model(e) => e.clone(),
             CtrError::Solve(SolveError::Model(e)) => e.clone(),
             CtrError::Solve(_) => p("solve", f64::NAN, "converged"),
+            CtrError::PathFailed { t, .. } => p("quasi-static path parameter", *t, "reached"),
         }
     }
 }

@@ -334,6 +334,41 @@ impl<'m, M: RobotModel + ?Sized> JacobianSolver<'m, M> {
         r
     }
 
+    /// The residual `b(x)` and `B_u(x)` (row-major m × m, by [`JacobianOptions::shooting_jacobian`])
+    /// at `x` by one pass, as a Newton iteration evaluates them; `Ok(false)` when the pass fails
+    /// to integrate or either is not finite. The current unknowns are left as they were.
+    pub(crate) fn residual_and_shooting_jacobian(
+        &mut self,
+        x: &[f64],
+        q: &[f64],
+        w: &Wrench,
+        residual: &mut [f64],
+        jacobian: &mut [f64],
+    ) -> Result<bool, SolveError> {
+        self.check_inputs(q, w)?;
+        let mut sys = Shooting {
+            prop: &mut self.prop,
+            q,
+            w,
+            samples: &[],
+            mode: self.options.shooting_jacobian,
+            scales: &self.unknown_scales,
+            shot: &mut self.shot,
+            probe: &mut self.probe,
+            x_probe: &mut self.x_probe,
+            failure: None,
+        };
+        sys.evaluate(x, residual, Some(jacobian));
+        match sys.failure {
+            Some(ShotFailure::Model(e)) => Err(SolveError::Model(e)),
+            Some(ShotFailure::Integration(_)) => Ok(false),
+            None => Ok(residual
+                .iter()
+                .chain(jacobian.iter())
+                .all(|v| v.is_finite())),
+        }
+    }
+
     /// Solves the BVP for actuators `q` and tip wrench `w`, warm-started from the current
     /// unknowns; if that fails (no convergence, or a start that cannot be integrated), retries
     /// from the same start with the wrench ramped in [`CONTINUATION_SCHEDULE`] equal steps (the

@@ -495,21 +495,25 @@ impl<'m> CtrSolver<'m> {
 
     /// If cold, runs the cold path to `(q, w)` and returns where it snapped. If the path fails
     /// (no equilibrium found past a fold), one Newton solve from the straight guess at the target
-    /// is the last resort; its failure is the error (reported at once: no load continuation,
-    /// whose cost on a configuration without a reachable equilibrium is unbounded in practice).
+    /// is the last resort; if that fails too, the path's failure ([`CtrError::PathFailed`]:
+    /// where and why) is the error (reported at once: no load continuation, whose cost on a
+    /// configuration without a reachable equilibrium is unbounded in practice).
     fn leave_cold(&mut self, q: &[f64], w: &Wrench) -> Result<Option<f64>, CtrError> {
         if !self.cold {
             return Ok(None);
         }
-        match self.cold_path(q, w) {
-            Ok(snapped) => Ok(snapped),
-            Err(CtrError::Solve(_)) => {
-                self.js.set_unknowns(&vec![0.0; self.model.unknown_dim()])?;
-                let newton = self.options.newton;
-                self.js.solve_once(q, w, &newton)?;
-                Ok(None)
-            }
-            Err(e) => Err(e),
+        let path_error = match self.cold_path(q, w) {
+            Ok(snapped) => return Ok(snapped),
+            Err(e @ CtrError::PathFailed { .. }) => Some(e),
+            Err(CtrError::Solve(_)) => None,
+            Err(e) => return Err(e),
+        };
+        self.js.set_unknowns(&vec![0.0; self.model.unknown_dim()])?;
+        let newton = self.options.newton;
+        match self.js.solve_once(q, w, &newton) {
+            Ok(_) => Ok(None),
+            Err(crate::SolveError::Model(e)) => Err(e.into()),
+            Err(e) => Err(path_error.unwrap_or(e.into())),
         }
     }
 

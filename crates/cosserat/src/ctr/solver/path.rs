@@ -32,6 +32,7 @@
 
 use super::{CtrError, CtrSolver};
 use crate::Wrench;
+use crate::ctr::{PathFailure, StepRejection};
 use crate::jacobian::{RobotModel, Stability};
 use crate::solver::NewtonOptions;
 use std::f64::consts::PI;
@@ -45,6 +46,13 @@ const MAX_STEPS: usize = 400;
 /// At most this many snap-throughs per path: each landing tries many starts, so this bounds
 /// the cost of a path through a wild region (a real robot's move snaps once or twice).
 const MAX_SNAPS: usize = 8;
+
+/// At most this many passes of one release of the holding load ([`CtrSolver::release`]).
+const RELEASE_PASSES: usize = 400;
+/// Corrector iterations per release step.
+const RELEASE_CORRECTIONS: usize = 5;
+/// The release gives up where an unknown exceeds this many times the unknowns' scale.
+const RELEASE_BOUND: f64 = 50.0;
 
 /// The path's integrator: fixed-step Dormand–Prince 5 at 1 cm, whatever the solver's own (the
 /// path only has to stay on its branch; its tip is within ~1e-9 m of a tight solve on the
@@ -108,6 +116,15 @@ impl Path<'_> {
                     from.1.moment + (to.1.moment - from.1.moment) * t,
                 )
             }
+        }
+    }
+
+    /// The phase of the path at `t` (for errors).
+    fn phase(&self, t: f64) -> &'static str {
+        match self {
+            Path::Cold { .. } if t < 1.0 => "rotations",
+            Path::Cold { .. } => "wrench",
+            Path::Warm { .. } => "warm move",
         }
     }
 
@@ -216,16 +233,22 @@ impl CtrSolver<'_> {
         let mut steps = 0;
         let mut snaps = 0;
         let mut pred = vec![0.0; m];
+        let mut rejection = StepRejection::None;
+        let failed = |t: f64, failure, rejection, steps, snaps, x: &[f64]| CtrError::PathFailed {
+            t,
+            phase: path.phase(t),
+            failure,
+            rejection,
+            steps,
+            snaps,
+            last_iterate: x.to_vec(),
+        };
         while t < t_end {
             steps += 1;
             if steps > MAX_STEPS {
-                return Err(CtrError::Solve(crate::SolveError::DidNotConverge {
-                    reason: crate::solver::Termination::MaxIterations,
-                    iterations: steps,
-                    residual_norm: f64::NAN,
-                    last_iterate: last.x.clone(),
-                    continuation_tried: true,
-                }));
+                let limit = MAX_STEPS;
+                let failure = PathFailure::TooManySteps { limit };
+                return Err(failed(t, failure, rejection, steps - 1, snaps, &last.x));
             }
             // Do not step across the end of a phase (the rotations').
             let mut next = (t + h).min(t_end);
@@ -246,16 +269,35 @@ impl CtrSolver<'_> {
                 }
             }
             let wt = path.at(next, &mut qt);
-            let close = self
-                .path_step(&qt, &wt, &pred, &step_newton)?
-                .is_some_and(|correction| correction <= 0.1 * kmax + 0.5 * predicted_move);
-            // No fold crossed: the branch's `det B_u(ℓ)` keeps its sign; under conservative
-            // loads the point must also be stable (a conjugate point between two steps).
-            let ok = close
-                && self
-                    .path_stability(&qt, &wt)?
-                    .is_some_and(|s| s.fold_sign() == Some(sign) && (s.stable || !s.conservative));
-            if ok {
+            let step = next - t;
+            let limit = 0.1 * kmax + 0.5 * predicted_move;
+            // Newton converges close to the prediction; no fold crossed: the branch's
+            // `det B_u(ℓ)` keeps its sign; under conservative loads the point must also be
+            // stable (a conjugate point between two steps).
+            rejection = match self.path_step(&qt, &wt, &pred, &step_newton)? {
+                None => StepRejection::NewtonFailed { step },
+                Some(correction) if correction > limit => StepRejection::TooFar {
+                    correction,
+                    limit,
+                    step,
+                },
+                Some(_) => match self.path_stability(&qt, &wt)? {
+                    Some(s) if s.fold_sign() != Some(sign) => StepRejection::FoldCrossed {
+                        distal_ratio: s.distal_ratio,
+                        step,
+                    },
+                    Some(s) if !s.stable && s.conservative => StepRejection::Unstable {
+                        margin: s.margin,
+                        step,
+                    },
+                    Some(_) => StepRejection::None,
+                    None => StepRejection::FoldCrossed {
+                        distal_ratio: f64::NAN,
+                        step,
+                    },
+                },
+            };
+            if rejection == StepRejection::None {
                 before = Some(std::mem::replace(
                     &mut last,
                     PathPoint {
@@ -273,15 +315,9 @@ impl CtrSolver<'_> {
             }
             // A fold: the branch ends between t and t + MIN_STEP; land on the branch the robot
             // jumps to, just past it.
-            snaps += 1;
-            if snaps > MAX_SNAPS {
-                return Err(CtrError::Solve(crate::SolveError::DidNotConverge {
-                    reason: crate::solver::Termination::Stalled,
-                    iterations: steps,
-                    residual_norm: f64::NAN,
-                    last_iterate: last.x.clone(),
-                    continuation_tried: true,
-                }));
+            if snaps == MAX_SNAPS {
+                let failure = PathFailure::TooManySnaps { limit: MAX_SNAPS };
+                return Err(failed(t, failure, rejection, steps, snaps, &last.x));
             }
             let past = (t + MIN_STEP).min(t_end);
             let past = if t < phase_end && past > phase_end {
@@ -290,16 +326,19 @@ impl CtrSolver<'_> {
                 past
             };
             let wt = path.at(past, &mut qt);
-            let x = match self.land_after_fold(&qt, &wt, &last.x, &scale, &step_newton) {
+            let x = match self.land_after_fold(&qt, &wt, &last.x, &scale, &step_newton)? {
                 Ok(x) => x,
                 // A warm path's last resort: the equilibrium the cold path reaches there.
-                Err(CtrError::Solve(_)) if matches!(path, Path::Warm { .. }) => {
+                Err(_) if matches!(path, Path::Warm { .. }) => {
                     let wq = qt.clone();
                     self.cold_path(&wq, &wt)?;
                     self.js.unknowns().to_vec()
                 }
-                Err(e) => return Err(e),
+                Err(failure) => {
+                    return Err(failed(t, failure, rejection, steps, snaps, &last.x));
+                }
             };
+            snaps += 1;
             self.path_js.set_unknowns(&x)?;
             sign = self
                 .path_stability(&qt, &wt)?
@@ -346,10 +385,11 @@ impl CtrSolver<'_> {
         }
     }
 
-    /// The equilibrium of `(q, w)` the robot jumps to from the end `from` of a branch: the first
-    /// stable one of Newton from `from`, from the straight robot, and from `from` with the
-    /// torsions pushed either way (by fractions of the unknowns' `scale`); else the first that
-    /// converged (unstable); else an error.
+    /// The equilibrium of `(q, w)` the robot jumps to from the end `from` of a branch: the
+    /// first stable one of Newton from `from`, of the release of the holding load from `from`
+    /// ([`Self::release`]), of Newton from the straight robot and from `from` with the torsions
+    /// pushed either way (by fractions of the unknowns' `scale`); else the first that converged
+    /// (unstable); else what was tried.
     fn land_after_fold(
         &mut self,
         q: &[f64],
@@ -357,7 +397,7 @@ impl CtrSolver<'_> {
         from: &[f64],
         scale: &[f64],
         newton: &NewtonOptions,
-    ) -> Result<Vec<f64>, CtrError> {
+    ) -> Result<Result<Vec<f64>, PathFailure>, CtrError> {
         let m = from.len();
         let free = NewtonOptions {
             max_iterations: self.options.newton.max_iterations.min(20),
@@ -365,10 +405,20 @@ impl CtrSolver<'_> {
             max_step: f64::INFINITY,
             ..*newton
         };
-        // Newton from the branch's end, from the straight robot, then from the branch's end
-        // with one torsion pushed either way by growing amounts (a torsional snap moves the
-        // torsions by a sizeable fraction of the tubes' curvature).
-        let mut starts = vec![from.to_vec(), vec![0.0; m]];
+        let mut fallback = None;
+        // Newton from the branch's end (a fold the step rule met early, or a branch that goes
+        // on), then the release of the holding load.
+        if self.try_landing(q, w, from, &free, &mut fallback)? {
+            return Ok(Ok(self.path_js.unknowns().to_vec()));
+        }
+        let release = self.release(q, w, from, scale, &free, &mut fallback)?;
+        if let Some(x) = release.landed {
+            return Ok(Ok(x));
+        }
+        // Newton from the straight robot, then from the branch's end with one torsion pushed
+        // either way by growing amounts (a torsional snap moves the torsions by a sizeable
+        // fraction of the tubes' curvature).
+        let mut starts = vec![vec![0.0; m]];
         for a in [0.1, 0.25, 0.5, 1.0] {
             for j in 2..m {
                 for sign in [1.0, -1.0] {
@@ -378,26 +428,207 @@ impl CtrSolver<'_> {
                 }
             }
         }
-        let mut fallback = None;
         for start in &starts {
-            if self.path_step(q, w, start, &free)?.is_none() {
+            if self.try_landing(q, w, start, &free, &mut fallback)? {
+                return Ok(Ok(self.path_js.unknowns().to_vec()));
+            }
+        }
+        Ok(fallback.ok_or(PathFailure::NoLanding {
+            newton_starts: starts.len() + 1,
+            release_passes: release.passes,
+            holding_load: release.holding_load,
+        }))
+    }
+
+    /// Newton from `start`: true when it converged on a stable equilibrium (in the path's
+    /// unknowns); an unstable one is kept in `fallback` if it is the first.
+    fn try_landing(
+        &mut self,
+        q: &[f64],
+        w: &Wrench,
+        start: &[f64],
+        newton: &NewtonOptions,
+        fallback: &mut Option<Vec<f64>>,
+    ) -> Result<bool, CtrError> {
+        if self.path_step(q, w, start, newton)?.is_none() {
+            return Ok(false);
+        }
+        if self.path_stability(q, w)?.is_some_and(|s| s.stable) {
+            return Ok(true);
+        }
+        fallback.get_or_insert_with(|| self.path_js.unknowns().to_vec());
+        Ok(false)
+    }
+
+    /// The release of the holding load (module docs): past a fold the branch's end `from` is
+    /// an equilibrium of `(q, w)` only under the extra distal load its residual `r₀ = b(from)`
+    /// stands for. The robot is followed while that load is released, `b(x) = μ r₀ / ‖r₀‖`
+    /// from `μ = ‖r₀‖` towards 0, by pseudo-arclength continuation in `(x, μ)` (which goes on
+    /// round the turning points of μ, where the robot would snap again), and each crossing of
+    /// `μ = 0` is polished by Newton: the first stable equilibrium is the landing, the first
+    /// unstable one goes to `fallback`. At most [`RELEASE_PASSES`] passes.
+    fn release(
+        &mut self,
+        q: &[f64],
+        w: &Wrench,
+        from: &[f64],
+        scale: &[f64],
+        newton: &NewtonOptions,
+        fallback: &mut Option<Vec<f64>>,
+    ) -> Result<Release, CtrError> {
+        let m = from.len();
+        let n1 = m + 1;
+        let kmax = scale.iter().fold(0.0f64, |a, &b| a.max(b));
+        let mut out = Release {
+            landed: None,
+            passes: 0,
+            holding_load: f64::NAN,
+        };
+        let mut r = vec![0.0; m];
+        let mut b = vec![0.0; m * m];
+        out.passes += 1;
+        if !self.eval_rb(q, w, from, &mut r, &mut b)? {
+            return Ok(out);
+        }
+        let r0 = super::warm::norm(&r);
+        out.holding_load = r0;
+        if !(r0.is_finite() && r0 > 0.0) {
+            return Ok(out);
+        }
+        let e0: Vec<f64> = r.iter().map(|v| v / r0).collect();
+        // z = (x, μ), both in 1/m.
+        let mut z: Vec<f64> = from.iter().copied().chain([r0]).collect();
+        let mut tangent = vec![0.0; n1];
+        let mut orient = vec![0.0; n1];
+        orient[m] = -1.0;
+        let mut a = vec![0.0; n1 * n1];
+        let mut lu = vec![0.0; n1 * n1];
+        let mut piv = vec![0; n1];
+        let mut rhs = vec![0.0; n1];
+        let (h_max, h_min) = (0.25 * kmax, 1e-4 * kmax);
+        let mut h = 0.05 * kmax;
+        let tol = newton.residual_tolerance;
+        // The tangent at z (r, b evaluated there): [B_u, −e₀; orientᵀ] t = [0; 1], normalised.
+        let tangent_at = |b: &[f64],
+                          orient: &[f64],
+                          t: &mut [f64],
+                          a: &mut [f64],
+                          lu: &mut [f64],
+                          piv: &mut [usize]| {
+            fill_extended(a, b, &e0, orient, m);
+            t.fill(0.0);
+            t[m] = 1.0;
+            if !super::warm::lu_solve(a, lu, piv, t) {
+                return false;
+            }
+            let nt = super::warm::norm(t);
+            t.iter_mut().for_each(|v| *v /= nt);
+            true
+        };
+        if !tangent_at(&b, &orient, &mut tangent, &mut a, &mut lu, &mut piv) {
+            return Ok(out);
+        }
+        let mut pred = vec![0.0; n1];
+        let mut zt = vec![0.0; n1];
+        while out.passes < RELEASE_PASSES {
+            for i in 0..n1 {
+                pred[i] = z[i] + h * tangent[i];
+            }
+            zt.copy_from_slice(&pred);
+            // The corrector: Newton on (b(x) − μ e₀, tᵀ(z − pred)) = 0.
+            let mut converged = false;
+            for _ in 0..RELEASE_CORRECTIONS {
+                out.passes += 1;
+                if !self.eval_rb(q, w, &zt[..m], &mut r, &mut b)? {
+                    break;
+                }
+                for i in 0..m {
+                    rhs[i] = -(r[i] - zt[m] * e0[i]);
+                }
+                let hn = super::warm::norm(&rhs[..m]);
+                if hn <= tol.max(1e-9 * r0) {
+                    converged = true;
+                    break;
+                }
+                rhs[m] = -(0..n1).map(|i| tangent[i] * (zt[i] - pred[i])).sum::<f64>();
+                fill_extended(&mut a, &b, &e0, &tangent, m);
+                if !super::warm::lu_solve(&a, &mut lu, &mut piv, &mut rhs) {
+                    break;
+                }
+                for i in 0..n1 {
+                    zt[i] += rhs[i];
+                }
+            }
+            let moved = (0..n1).fold(0.0f64, |acc, i| acc.max((zt[i] - pred[i]).abs()));
+            if !converged || moved > 0.5 * h {
+                h *= 0.5;
+                if h < h_min {
+                    return Ok(out);
+                }
                 continue;
             }
-            if self.path_stability(q, w)?.is_some_and(|s| s.stable) {
-                return Ok(self.path_js.unknowns().to_vec());
+            // Accepted: the new tangent, oriented along the last one.
+            let mut t_new = vec![0.0; n1];
+            if !tangent_at(&b, &tangent, &mut t_new, &mut a, &mut lu, &mut piv) {
+                return Ok(out);
             }
-            fallback.get_or_insert_with(|| self.path_js.unknowns().to_vec());
+            let (mu0, mu1) = (z[m], zt[m]);
+            if (mu0 > 0.0) != (mu1 > 0.0) {
+                // A crossing of μ = 0: Newton from the interpolated point.
+                let f = mu0 / (mu0 - mu1);
+                let x: Vec<f64> = (0..m).map(|i| z[i] + f * (zt[i] - z[i])).collect();
+                out.passes += 1;
+                if self.try_landing(q, w, &x, newton, fallback)? {
+                    out.landed = Some(self.path_js.unknowns().to_vec());
+                    return Ok(out);
+                }
+            }
+            z.copy_from_slice(&zt);
+            tangent = t_new;
+            out.holding_load = z[m];
+            if z[..m].iter().any(|v| v.abs() > RELEASE_BOUND * kmax) {
+                return Ok(out);
+            }
+            h = (1.5 * h).min(h_max);
         }
-        fallback.ok_or_else(|| {
-            CtrError::Solve(crate::SolveError::DidNotConverge {
-                reason: crate::solver::Termination::Stalled,
-                iterations: 0,
-                residual_norm: f64::NAN,
-                last_iterate: from.to_vec(),
-                continuation_tried: true,
-            })
-        })
+        Ok(out)
     }
+
+    /// The residual and `B_u` at `x` on the path's solver; false when the pass failed.
+    fn eval_rb(
+        &mut self,
+        q: &[f64],
+        w: &Wrench,
+        x: &[f64],
+        r: &mut [f64],
+        b: &mut [f64],
+    ) -> Result<bool, CtrError> {
+        match self.path_js.residual_and_shooting_jacobian(x, q, w, r, b) {
+            Ok(ok) => Ok(ok),
+            Err(crate::SolveError::Model(e)) => Err(e.into()),
+            Err(_) => Ok(false),
+        }
+    }
+}
+
+/// What the release of the holding load found and what it cost.
+struct Release {
+    /// The stable equilibrium it landed on.
+    landed: Option<Vec<f64>>,
+    /// Passes spent.
+    passes: usize,
+    /// The holding load `μ` (the residual, 1/m) where it stopped.
+    holding_load: f64,
+}
+
+/// `[B_u, −e₀; lastᵀ]`, row-major (m + 1) × (m + 1), into `a`.
+fn fill_extended(a: &mut [f64], b: &[f64], e0: &[f64], last: &[f64], m: usize) {
+    let n1 = m + 1;
+    for i in 0..m {
+        a[i * n1..i * n1 + m].copy_from_slice(&b[i * m..(i + 1) * m]);
+        a[i * n1 + m] = -e0[i];
+    }
+    a[m * n1..].copy_from_slice(last);
 }
 
 #[cfg(test)]
