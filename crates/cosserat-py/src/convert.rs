@@ -263,20 +263,16 @@ pub fn ctr_error(py: Python<'_>, e: &CtrError) -> PyErr {
     match e {
         CtrError::Solve(s) => solve_error(py, s),
         CtrError::Model(m) => model_error(m),
-        CtrError::PathFailed {
-            steps,
-            last_iterate,
-            ..
-        } => {
+        CtrError::PathFailed(stop) => {
             let err = ConvergenceError::new_err(e.to_string());
             let set = || -> PyResult<()> {
                 let v = err.value(py);
                 v.setattr("termination", "quasi-static path")?;
-                v.setattr("iterations", *steps)?;
+                v.setattr("iterations", stop.steps)?;
                 v.setattr("residual_norm", f64::NAN)?;
                 v.setattr(
                     "last_iterate",
-                    to_numpy(py, last_iterate.clone(), &[last_iterate.len()])?,
+                    to_numpy(py, stop.last_iterate.clone(), &[stop.last_iterate.len()])?,
                 )?;
                 Ok(())
             };

@@ -23,7 +23,7 @@ use std::time::Instant;
 /// The reason of a failed cold solve, as the failure table counts it.
 fn reason(e: &CtrError) -> String {
     match e {
-        CtrError::PathFailed { failure, .. } => match failure {
+        CtrError::PathFailed(stop) => match stop.failure {
             PathFailure::NoLanding { .. } => "path: no landing past a fold".into(),
             PathFailure::TooManySnaps { .. } => "path: snap-through limit".into(),
             PathFailure::TooManySteps { .. } => "path: step limit".into(),
@@ -39,6 +39,14 @@ fn reason(e: &CtrError) -> String {
         }
         other => format!("other: {other}"),
     }
+}
+
+/// This thread's CPU time (s) from `/proc/thread-self/schedstat` (Linux), `None` elsewhere: on a
+/// shared machine the wall time includes waiting for a core.
+fn thread_cpu_seconds() -> Option<f64> {
+    let s = std::fs::read_to_string("/proc/thread-self/schedstat").ok()?;
+    let ns: f64 = s.split_whitespace().next()?.parse().ok()?;
+    Some(1e-9 * ns)
 }
 
 /// Runs the benchmark, writing the report to `out`.
@@ -129,7 +137,7 @@ pub fn run(args: &BenchCtrColdArgs, out: &mut dyn Write) -> Result<()> {
             ColdLoadCase::RandomForce => (format!("{f} N, random dir."), random_force.clone()),
             ColdLoadCase::Mixed => ("mixed (≤0.3 N, ≤5 mN·m)".to_string(), mixed.clone()),
         };
-        let (mut times, mut errors) = (Vec::new(), Vec::new());
+        let (mut times, mut errors, mut cpu) = (Vec::new(), Vec::new(), Vec::new());
         let (mut unstable, mut snapped) = (0, 0);
         let mut failures: Vec<String> = Vec::new();
         let mut reasons: BTreeMap<String, usize> = BTreeMap::new();
@@ -139,12 +147,16 @@ pub fn run(args: &BenchCtrColdArgs, out: &mut dyn Write) -> Result<()> {
         for (k, q) in qs.iter().enumerate() {
             let w = wrenches[k];
             solver.reset();
+            let c0 = thread_cpu_seconds();
             let t0 = Instant::now();
             let r = match method {
                 Some(m) => solver.compute(m, q, &w).map(|r| r.solution),
                 None => solver.solve(q, &w),
             };
             let seconds = t0.elapsed().as_secs_f64();
+            if let (Some(a), Some(b)) = (c0, thread_cpu_seconds()) {
+                cpu.push(b - a);
+            }
             times.push(seconds);
             timed.push((seconds, k));
             let s = match r {
@@ -194,6 +206,16 @@ pub fn run(args: &BenchCtrColdArgs, out: &mut dyn Write) -> Result<()> {
             median(errors),
             emax
         )?;
+        if !cpu.is_empty() {
+            let cpu_max = cpu.iter().copied().fold(0.0f64, f64::max);
+            writeln!(
+                out,
+                "  cpu time per solve (this thread; the wall times include waiting for a core): \
+                 median {:.2} ms, max {:.2} ms",
+                1e3 * median(cpu),
+                1e3 * cpu_max
+            )?;
+        }
         for (r, count) in &reasons {
             writeln!(out, "  failed, {r}: {count}")?;
         }

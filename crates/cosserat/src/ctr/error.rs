@@ -74,28 +74,33 @@ pub enum CtrError {
     Solve(#[from] SolveError),
     /// A quasi-static path (a cold solve's from the aligned robot, or a warm solve's from the
     /// last solution; [`crate::ctr::CtrSolver::solve`]) found no equilibrium to go on with, and
-    /// Newton from the straight guess at the target failed too.
-    #[error(
-        "the quasi-static path stopped at t = {t:.6} ({phase}) after {steps} steps and {snaps} \
-         snap-throughs: {failure}; the last step was rejected because {rejection}"
-    )]
-    PathFailed {
-        /// The path parameter where it stopped (a cold path: rotations for `t ≤ 1`, then the
-        /// wrench; a warm path: the fraction of the move).
-        t: f64,
-        /// `"rotations"`, `"wrench"` or `"warm move"`.
-        phase: &'static str,
-        /// What failed there.
-        failure: PathFailure,
-        /// The test the last rejected path step failed.
-        rejection: StepRejection,
-        /// Path steps taken.
-        steps: usize,
-        /// Snap-throughs landed before.
-        snaps: usize,
-        /// The unknowns of the last path point.
-        last_iterate: Vec<f64>,
-    },
+    /// Newton from the straight guess at the target failed too: where and why.
+    #[error(transparent)]
+    PathFailed(Box<PathStop>),
+}
+
+/// Where and why a quasi-static path stopped ([`CtrError::PathFailed`]).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error(
+    "the quasi-static path stopped at t = {t:.6} ({phase}) after {steps} steps and {snaps} \
+     snap-throughs: {failure}; the last step was rejected because {rejection}"
+)]
+pub struct PathStop {
+    /// The path parameter where it stopped (a cold path: rotations for `t ≤ 1`, then the
+    /// wrench; a warm path: the fraction of the move).
+    pub t: f64,
+    /// `"rotations"`, `"wrench"` or `"warm move"`.
+    pub phase: &'static str,
+    /// What failed there.
+    pub failure: PathFailure,
+    /// The test the last rejected path step failed.
+    pub rejection: StepRejection,
+    /// Path steps taken.
+    pub steps: usize,
+    /// Snap-throughs landed before.
+    pub snaps: usize,
+    /// The unknowns of the last path point.
+    pub last_iterate: Vec<f64>,
 }
 
 /// Why a quasi-static path stopped ([`CtrError::PathFailed`]).
@@ -205,7 +210,7 @@ impl CtrError {
             CtrError::Model(e) => e.clone(),
             CtrError::Solve(SolveError::Model(e)) => e.clone(),
             CtrError::Solve(_) => p("solve", f64::NAN, "converged"),
-            CtrError::PathFailed { t, .. } => p("quasi-static path parameter", *t, "reached"),
+            CtrError::PathFailed(stop) => p("quasi-static path parameter", stop.t, "reached"),
         }
     }
 }

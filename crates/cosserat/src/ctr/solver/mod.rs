@@ -504,7 +504,7 @@ impl<'m> CtrSolver<'m> {
         }
         let path_error = match self.cold_path(q, w) {
             Ok(snapped) => return Ok(snapped),
-            Err(e @ CtrError::PathFailed { .. }) => Some(e),
+            Err(e @ CtrError::PathFailed(_)) => Some(e),
             Err(CtrError::Solve(_)) => None,
             Err(e) => return Err(e),
         };
