@@ -62,7 +62,7 @@ const MAX_SNAPS: usize = 8;
 
 /// At most this many passes each way of one release of the holding load
 /// ([`CtrSolver::release`]).
-const RELEASE_PASSES: usize = 150;
+const RELEASE_PASSES: usize = 300;
 /// Corrector iterations per release step.
 const RELEASE_CORRECTIONS: usize = 5;
 /// The release gives up where an unknown exceeds this many times the unknowns' scale.
@@ -518,7 +518,7 @@ impl CtrSolver<'_> {
         let mut lu = vec![0.0; n1 * n1];
         let mut piv = vec![0; n1];
         let mut rhs = vec![0.0; n1];
-        let (h_max, h_min) = (0.25 * kmax, 1e-4 * kmax);
+        let (h_max, h_min) = (0.5 * kmax, 1e-4 * kmax);
         let tol = newton.residual_tolerance;
         // The tangent at z (r, b evaluated there): [B_u, −e₀; orientᵀ] t = [0; 1], normalised.
         let tangent_at = |b: &[f64],
@@ -610,7 +610,7 @@ impl CtrSolver<'_> {
                 if z[..m].iter().any(|v| v.abs() > RELEASE_BOUND * kmax) {
                     break;
                 }
-                h = (1.5 * h).min(h_max);
+                h = (2.0 * h).min(h_max);
             }
         }
         Ok(out)
