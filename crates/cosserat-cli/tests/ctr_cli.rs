@@ -482,3 +482,52 @@ fn ctr_settings_reproduce_the_run_and_loads_are_force_and_moment() {
     ]);
     assert!(!mixed.status.success());
 }
+
+/// `bench ctr-cold --cases` picks the load cases; `--force-magnitude` sets the force of `down`
+/// and `random-force`; `--no-reference` skips the tip comparison (NaN columns); every case
+/// lists its slowest configurations.
+#[test]
+fn cold_bench_runs_the_chosen_load_cases() {
+    let out = run(&[
+        "bench",
+        "ctr-cold",
+        "--configurations",
+        "3",
+        "--cases",
+        "random-force,down",
+        "--force-magnitude",
+        "0.2",
+        "--no-reference",
+        "--list",
+        "2",
+        "--jacobian",
+        "none",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = String::from_utf8_lossy(&out.stdout);
+    let labels: Vec<&str> = text
+        .lines()
+        .filter(|l| l.contains(" | "))
+        .map(|l| l.split('|').next().unwrap().trim())
+        .collect();
+    assert_eq!(
+        labels,
+        ["tip load", "0.2 N, random dir.", "0.2 N along −z"],
+        "{text}"
+    );
+    assert_eq!(text.matches("  slow (").count(), 4, "{text}");
+    assert!(text.contains("reference: off"), "{text}");
+    for l in text.lines().filter(|l| l.starts_with("0.2 N")) {
+        let cols: Vec<&str> = l
+            .split('|')
+            .skip(1)
+            .flat_map(|c| c.split_whitespace())
+            .collect();
+        assert_eq!(cols[3], "0", "failures: {text}");
+        assert_eq!(cols[6], "NaN", "{text}");
+    }
+}

@@ -26,7 +26,10 @@ class SolveError(RuntimeError):
     """The unknowns at the last iterate (None where not applicable)."""
 
 class ConvergenceError(SolveError):
-    """The nonlinear solve did not meet its residual tolerance."""
+    """The nonlinear solve did not meet its residual tolerance, or (``termination ==
+    "quasi-static path"``) a CTR solve's quasi-static path found no equilibrium to go on with:
+    the message says where (the path parameter and phase) and why; ``iterations`` is then the
+    path steps taken, ``last_iterate`` the unknowns of the last path point."""
 
 @final
 class Rod:
