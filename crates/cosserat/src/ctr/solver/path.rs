@@ -423,8 +423,9 @@ impl CtrSolver<'_> {
             ..*newton
         };
         let mut fallback = None;
-        // The release of the holding load (on 1,500 random unloaded Table I configurations it
-        // landed at 114 of 117 folds, Newton from the branch's end at none).
+        // The release of the holding load first: on 1,500 random unloaded Table I
+        // configurations it landed at 114 of 117 folds, Newton from the branch's end (then tried
+        // before it) at none, the torsion pushes at the other 3.
         let release = self.release(q, w, from, scale, &free, &mut fallback)?;
         if let Some(x) = release.landed {
             return Ok(Ok(x));
