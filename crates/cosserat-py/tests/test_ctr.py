@@ -207,7 +207,11 @@ def test_failures_raise_with_statistics_and_are_data_in_a_batch():
     s = cosserat.CtrSolver(cosserat.CtrRobot.table1(), integrator="ab4", max_iterations=1)
     with pytest.raises(cosserat.ConvergenceError) as info:
         s.solve([0.0, 2.5, -2.0, -0.25, -0.15, -0.05])
-    assert info.value.iterations == 1 and info.value.residual_norm > 1.0
+    # One Newton iteration per step cannot follow the path: the error says where it stopped
+    # (iterations: the path steps taken) and the unknowns of its last point.
+    e = info.value
+    assert e.termination == "quasi-static path" and "t = " in str(e)
+    assert e.iterations >= 1 and e.last_iterate.shape == (5,)
     impossible = cosserat.CtrSolver(cosserat.CtrRobot.table1(), integrator="ab4",
                                     residual_tolerance=1e-300, max_iterations=2)
     out = impossible.solve_many(trajectory(3), threads=1)
