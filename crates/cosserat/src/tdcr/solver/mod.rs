@@ -495,7 +495,7 @@ impl<'m> TdcrSolver<'m> {
                 Err(e) => return Err(e),
             }
             // Continuation from the last solution.
-            if let Ok(r) = self.continuation(tensions, w, out) {
+            if let Ok(r) = self.continuation(tensions, w, out, false) {
                 return self.finish(tensions, w, r, out);
             }
             out.cold = true;
@@ -548,7 +548,7 @@ impl<'m> TdcrSolver<'m> {
                 }
                 ColdCandidate::Joint => {
                     self.reset();
-                    self.stable_continuation(tensions, w, out)
+                    self.continuation(tensions, w, out, true)
                 }
                 ColdCandidate::TensionsFirst => {
                     // Without a wrench this is the joint path again.
@@ -563,7 +563,7 @@ impl<'m> TdcrSolver<'m> {
                     } else {
                         self.reset();
                     }
-                    self.continuation(tensions, w, out)
+                    self.continuation(tensions, w, out, false)
                 }
             };
             match r {
@@ -597,72 +597,6 @@ impl<'m> TdcrSolver<'m> {
                     continuation_tried: true,
                 })),
             ),
-        }
-    }
-
-    /// The joint path from the anchor to `(q1, w1)` with the stability test at every step: where
-    /// the branch it follows loses stability (located to a step of [`LOCATE_STEP`]), the robot
-    /// snaps, and the path lands on a stable equilibrium just past that point ([`Self::land`])
-    /// and goes on from there. Fails as [`Self::continuation`] does.
-    fn stable_continuation(
-        &mut self,
-        q1: &[f64],
-        w1: &Wrench,
-        out: &mut TdcrSolution,
-    ) -> Result<NewtonReport, TdcrError> {
-        let min = self.options.min_continuation_step;
-        let q0 = self.anchor.q.clone();
-        let w0 = self.anchor.w;
-        let (mut lam, mut step) = (0.0f64, FIRST_PATH_STEP);
-        let mut stable = true;
-        let mut snaps = 0;
-        let mut qt = vec![0.0; q1.len()];
-        loop {
-            let target = (lam + step).min(1.0);
-            for (q, (a, b)) in qt.iter_mut().zip(q0.iter().zip(q1)) {
-                *q = a + target * (b - a);
-            }
-            let wt = Wrench::new(
-                w0.force + (w1.force - w0.force) * target,
-                w0.moment + (w1.moment - w0.moment) * target,
-            );
-            out.continuation_steps += 1;
-            let guess = self.predict(&qt, &wt);
-            match self.attempt(&guess, &qt, &wt, out) {
-                Ok(mut r) => {
-                    let now = self.is_stable(&qt, &wt);
-                    if stable && !now {
-                        if step > LOCATE_STEP {
-                            step *= 0.5;
-                            continue;
-                        }
-                        // Stability is lost between λ and the target: the robot snaps.
-                        if snaps < MAX_SNAPS {
-                            if let Some(landed) = self.land(&qt, &wt, out)? {
-                                snaps += 1;
-                                r = landed;
-                            } else {
-                                stable = false;
-                            }
-                        } else {
-                            stable = false;
-                        }
-                    }
-                    if target >= 1.0 {
-                        return Ok(r);
-                    }
-                    self.set_anchor(&qt, &wt)?;
-                    lam = target;
-                    step = (2.0 * step).min(FIRST_PATH_STEP).min(1.0 - lam);
-                }
-                Err(TdcrError::Solve(e)) if e.retryable() => {
-                    step *= 0.5;
-                    if step < min {
-                        return Err(self.continuation_failure(e, out));
-                    }
-                }
-                Err(e) => return Err(e),
-            }
         }
     }
 
@@ -825,17 +759,25 @@ impl<'m> TdcrSolver<'m> {
     }
 
     /// The continuation from the anchor to `(q1, w1)` (module docs); the anchor follows each
-    /// converged step.
+    /// converged step. `guarded`: the joint path of a cold solve, in steps of at most
+    /// [`FIRST_PATH_STEP`] with the stability test at every step: where the branch it follows
+    /// loses stability (located to a step of [`LOCATE_STEP`]), the robot snaps, and the path
+    /// lands on a stable equilibrium just past that point ([`Self::land`]) and goes on from
+    /// there.
     fn continuation(
         &mut self,
         q1: &[f64],
         w1: &Wrench,
         out: &mut TdcrSolution,
+        guarded: bool,
     ) -> Result<NewtonReport, TdcrError> {
         let min = self.options.min_continuation_step;
         let q0 = self.anchor.q.clone();
         let w0 = self.anchor.w;
-        let (mut lam, mut step) = (0.0f64, 0.5f64);
+        let max_step = if guarded { FIRST_PATH_STEP } else { 1.0 };
+        let (mut lam, mut step) = (0.0f64, max_step.min(0.5));
+        let mut stable = true;
+        let mut snaps = 0;
         let mut qt = vec![0.0; q1.len()];
         loop {
             let target = (lam + step).min(1.0);
@@ -849,13 +791,32 @@ impl<'m> TdcrSolver<'m> {
             out.continuation_steps += 1;
             let guess = self.predict(&qt, &wt);
             match self.attempt(&guess, &qt, &wt, out) {
-                Ok(r) => {
+                Ok(mut r) => {
+                    if guarded && stable && !self.is_stable(&qt, &wt) {
+                        if step > LOCATE_STEP {
+                            step *= 0.5;
+                            continue;
+                        }
+                        // Stability is lost between λ and the target: the robot snaps.
+                        let landed = if snaps < MAX_SNAPS {
+                            self.land(&qt, &wt, out)?
+                        } else {
+                            None
+                        };
+                        match landed {
+                            Some(l) => {
+                                snaps += 1;
+                                r = l;
+                            }
+                            None => stable = false,
+                        }
+                    }
                     if target >= 1.0 {
                         return Ok(r);
                     }
                     self.set_anchor(&qt, &wt)?;
                     lam = target;
-                    step = (2.0 * step).min(1.0 - lam);
+                    step = (2.0 * step).min(max_step).min(1.0 - lam);
                 }
                 Err(TdcrError::Solve(e)) if e.retryable() => {
                     step *= 0.5;
