@@ -33,7 +33,7 @@
 
 use super::stability::{Stability, StabilityTrack};
 use crate::integrate::{IntegrationFailure, Integrator, IntegratorWorkspace, LieSystem, RK4};
-use crate::solver::shooting::variational::RodEquations;
+use crate::solver::shooting::variational::{RodEquations, block};
 use crate::{Rod, Wrench};
 use cosserat_lie::so3::hat;
 use nalgebra::{Matrix3, Vector3};
@@ -65,11 +65,6 @@ struct Pass<'a> {
     eq: &'a RodEquations,
     k_inv: Vector3<f64>,
     track: &'a mut StabilityTrack,
-}
-
-#[inline]
-fn block(x: &[f64], offset: usize) -> Matrix3<f64> {
-    Matrix3::from_column_slice(&x[offset..offset + 9])
 }
 
 impl Pass<'_> {
@@ -114,37 +109,13 @@ impl LieSystem for Pass<'_> {
         omega: &mut Vector3<f64>,
         dx: &mut [f64],
     ) {
-        let k = &self.eq.stiffness;
         let u = Vector3::new(x[0], x[1], x[2]);
         *omega = u;
-        let m_b = k.component_mul(&(u - self.eq.precurvature));
-        let n_b = rotation.tr_mul(&self.eq.internal_force(s));
-        let du = -(u.cross(&m_b) + Vector3::z().cross(&n_b)).component_mul(&self.k_inv);
+        let (du, m_b, n_b) = self.eq.curvature_rate(s, rotation, &u);
         dx[..3].copy_from_slice(du.as_slice());
-        let theta = block(x, THETA);
-        let us = block(x, USENS);
-        let u_hat = hat(&u);
-        // ∂g/∂u = −K⁻¹ (û K − m̂_b), ∂g/∂θ = −K⁻¹ ê₃ n̂_b (see shooting's variational.rs).
-        let mut dg_du = u_hat;
-        for j in 0..3 {
-            for i in 0..3 {
-                dg_du[(i, j)] *= k[j];
-            }
-        }
-        dg_du -= hat(&m_b);
-        let mut e3_nb = Matrix3::zeros();
-        e3_nb.set_column(2, &n_b);
-        for i in 0..3 {
-            e3_nb[(i, i)] -= n_b.z;
-        }
-        let mut du_sens = dg_du * us + e3_nb * theta;
-        for i in 0..3 {
-            let inv = -self.k_inv[i];
-            for j in 0..3 {
-                du_sens[(i, j)] *= inv;
-            }
-        }
-        let dtheta = us - u_hat * theta;
+        let (dtheta, du_sens) =
+            self.eq
+                .sensitivity_rates(&u, &m_b, &n_b, &block(x, THETA), &block(x, USENS));
         dx[THETA..THETA + 9].copy_from_slice(dtheta.as_slice());
         dx[USENS..USENS + 9].copy_from_slice(du_sens.as_slice());
     }

@@ -116,52 +116,82 @@ impl RodEquations {
         y
     }
 
+    /// `u′ = −K⁻¹ (u × m_b + e₃ × n_b)` at s for rotation `r` and curvature `u`, with the
+    /// body-frame moment `m_b` and force `n_b` it came from (shared by [`Self::rhs`] and the
+    /// rod's conjugate-point pass).
+    #[inline]
+    pub(crate) fn curvature_rate(
+        &self,
+        s: f64,
+        r: &Matrix3<f64>,
+        u: &Vector3<f64>,
+    ) -> (Vector3<f64>, Vector3<f64>, Vector3<f64>) {
+        let k = &self.stiffness;
+        let m_b = k.component_mul(&(u - self.precurvature));
+        let n_b = r.tr_mul(&self.internal_force(s));
+        let du = -(u.cross(&m_b) + Vector3::z().cross(&n_b)).component_div(k);
+        (du, m_b, n_b)
+    }
+
+    /// The rates of the sensitivities `Θ = ∂θ/∂u(0)` (body-frame rotation) and
+    /// `U = ∂u/∂u(0)` at the point of [`Self::curvature_rate`]: `Θ′ = U − û Θ` and
+    /// `U′ = −K⁻¹ ((û K − m̂_b) U + ê₃ n̂_b Θ)`.
+    #[inline]
+    pub(crate) fn sensitivity_rates(
+        &self,
+        u: &Vector3<f64>,
+        m_b: &Vector3<f64>,
+        n_b: &Vector3<f64>,
+        theta: &Matrix3<f64>,
+        us: &Matrix3<f64>,
+    ) -> (Matrix3<f64>, Matrix3<f64>) {
+        let k = &self.stiffness;
+        let u_hat = hat(u);
+        // −K⁻¹ (û K − m̂_b): scale the columns of û by K, then the rows by −K⁻¹.
+        let mut dg_du = u_hat;
+        for j in 0..3 {
+            for i in 0..3 {
+                dg_du[(i, j)] *= k[j];
+            }
+        }
+        dg_du -= hat(m_b);
+        // ê₃ n̂_b = n_b e₃ᵀ − (e₃ · n_b) I (the BAC–CAB rule for e₃ × (n_b × ·)).
+        let mut e3_nb = Matrix3::zeros();
+        e3_nb.set_column(2, n_b);
+        for i in 0..3 {
+            e3_nb[(i, i)] -= n_b.z;
+        }
+        let mut du_rhs = dg_du * us + e3_nb * theta;
+        for i in 0..3 {
+            let inv = -1.0 / k[i];
+            for j in 0..3 {
+                du_rhs[(i, j)] *= inv;
+            }
+        }
+        (us - u_hat * theta, du_rhs)
+    }
+
     /// `dy = y' = f(s, R, y)` for `y = (p, u)` (6 components) or, with the sensitivity
     /// blocks, all 33.
     #[inline]
     pub fn rhs(&self, s: f64, r: &Matrix3<f64>, y: &[f64], dy: &mut [f64]) {
-        let k = &self.stiffness;
         let u = vec3(y, U);
-        let m_b = k.component_mul(&(u - self.precurvature));
-        let n_b = r.tr_mul(&self.internal_force(s));
-        let e3 = Vector3::z();
-        let du = -(u.cross(&m_b) + e3.cross(&n_b)).component_div(k);
+        let (du, m_b, n_b) = self.curvature_rate(s, r, &u);
         for i in 0..3 {
             dy[P + i] = r[(i, 2)];
         }
         dy[U..U + 3].copy_from_slice(du.as_slice());
         if y.len() == VECTOR_DIM {
             let theta = block(y, THETA_SENS);
-            let us = block(y, U_SENS);
-            let u_hat = hat(&u);
-            // −K⁻¹ (û K − m̂_b): scale the columns of û by K, then the rows by −K⁻¹.
-            let mut dg_du = u_hat;
-            for j in 0..3 {
-                for i in 0..3 {
-                    dg_du[(i, j)] *= k[j];
-                }
-            }
-            dg_du -= hat(&m_b);
-            // ê₃ n̂_b = n_b e₃ᵀ − (e₃ · n_b) I (the BAC–CAB rule for e₃ × (n_b × ·)).
-            let mut e3_nb = Matrix3::zeros();
-            e3_nb.set_column(2, &n_b);
-            for i in 0..3 {
-                e3_nb[(i, i)] -= n_b.z;
-            }
-            let mut du_rhs = dg_du * us + e3_nb * theta;
-            for i in 0..3 {
-                let inv = -1.0 / k[i];
-                for j in 0..3 {
-                    du_rhs[(i, j)] *= inv;
-                }
-            }
+            let (dtheta, du_rhs) =
+                self.sensitivity_rates(&u, &m_b, &n_b, &theta, &block(y, U_SENS));
             // −R ê₃ Θ: ê₃ v = (−v_y, v_x, 0).
             let mut e3_theta = Matrix3::zeros();
             for j in 0..3 {
                 e3_theta[(0, j)] = -theta[(1, j)];
                 e3_theta[(1, j)] = theta[(0, j)];
             }
-            set_block(dy, THETA_SENS, &(us - u_hat * theta));
+            set_block(dy, THETA_SENS, &dtheta);
             set_block(dy, P_SENS, &(-(r * e3_theta)));
             set_block(dy, U_SENS, &du_rhs);
         }
