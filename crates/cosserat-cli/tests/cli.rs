@@ -229,10 +229,7 @@ fn non_convergence_is_one_line_and_a_non_zero_exit() {
         "2",
     ]);
     assert!(!out.status.success());
-    let lines: Vec<Value> = String::from_utf8_lossy(&out.stdout)
-        .lines()
-        .map(|l| serde_json::from_str(l).unwrap())
-        .collect();
+    let lines = common::stdout_lines(&out);
     assert_eq!(lines.len(), 3);
     assert_eq!(lines[0]["converged"], true);
     assert_eq!(lines[1]["error"]["kind"], "did_not_converge");

@@ -172,10 +172,7 @@ fn batch_warm_starts_and_reports_bad_lines() {
         "ab4",
     ]);
     assert!(!out.status.success());
-    let lines: Vec<Value> = String::from_utf8_lossy(&out.stdout)
-        .lines()
-        .map(|l| serde_json::from_str(l).unwrap())
-        .collect();
+    let lines = common::stdout_lines(&out);
     assert_eq!(lines.len(), 5);
     for i in [0, 1, 3] {
         assert_eq!(lines[i]["converged"], true, "{}", lines[i]);
@@ -335,10 +332,7 @@ fn unknowns_round_trip_through_solve_and_batch() {
         "--jacobian",
         "none",
     ]);
-    let lines: Vec<Value> = String::from_utf8_lossy(&out.stdout)
-        .lines()
-        .map(|l| serde_json::from_str(l).unwrap())
-        .collect();
+    let lines = common::stdout_lines(&out);
     assert_eq!(
         lines[0]["tip_position"], cold["tip_position"],
         "{}",

@@ -4,7 +4,6 @@
 mod common;
 
 use common::{matrix, run, scratch, stdout_json as json};
-use serde_json::Value;
 use std::path::Path;
 
 fn robot() -> String {
@@ -122,10 +121,7 @@ fn batch_uses_the_shared_error_model() {
         "none",
     ]);
     assert!(!out.status.success());
-    let lines: Vec<Value> = String::from_utf8_lossy(&out.stdout)
-        .lines()
-        .map(|l| serde_json::from_str(l).unwrap())
-        .collect();
+    let lines = common::stdout_lines(&out);
     assert_eq!(lines.len(), 6);
     assert_eq!(lines[0]["converged"], true);
     assert_eq!(lines[1]["converged"], true);
@@ -296,10 +292,7 @@ fn unknowns_start_from_a_saved_solution() {
         "--jacobian",
         "none",
     ]);
-    let lines: Vec<Value> = String::from_utf8_lossy(&out.stdout)
-        .lines()
-        .map(|l| serde_json::from_str(l).unwrap())
-        .collect();
+    let lines = common::stdout_lines(&out);
     assert_eq!(lines[0]["converged"], true, "{}", lines[0]);
     assert!(lines[0]["iterations"].as_u64().unwrap() <= 1);
     assert_eq!(lines[0]["tip_position"], second["tip_position"]);

@@ -30,6 +30,14 @@ pub fn stdout_json(out: &Output) -> Value {
     serde_json::from_slice(&out.stdout).expect("stdout is JSON")
 }
 
+/// Each line of stdout as JSON (a batch's output).
+pub fn stdout_lines(out: &Output) -> Vec<Value> {
+    String::from_utf8_lossy(&out.stdout)
+        .lines()
+        .map(|l| serde_json::from_str(l).expect("each stdout line is JSON"))
+        .collect()
+}
+
 /// A JSON matrix (rows) of the given shape.
 pub fn matrix(v: &Value, rows: usize, cols: usize) -> Vec<Vec<f64>> {
     let m: Vec<Vec<f64>> = v
