@@ -82,7 +82,7 @@ fn rod_verdicts_equal_the_general_pass_on_the_paper_set() {
             "{name}: {mismatches} of {solves} verdicts differ"
         );
         if every == 1 {
-            assert_eq!((solves, unstable), (2187, 8), "{name}");
+            assert_eq!((solves, unstable), (2187, 0), "{name}");
         }
     }
 }

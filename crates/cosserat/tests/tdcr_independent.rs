@@ -514,3 +514,44 @@ fn cold_solve_leaves_an_unstable_equilibrium() {
     let r = reference.tip(&mut y, &tau, &f, &z);
     assert!((r.p - tip).norm() < 1e-9, "{:e}", (r.p - tip).norm());
 }
+
+/// At high tension under a tip force a cold solve ends on the stable equilibrium that a joint
+/// tension-and-load continuation of the independent implementation reaches from the straight
+/// robot. Before the stability test's cut robot carried the distal force with its lever arm,
+/// the first of these read unstable (its determinant ratio went negative on s ∈ (0.31, 0.37) m;
+/// a dense energy Hessian of the equilibrium is positive definite) and the cold path moved on
+/// to an equilibrium 115 mm away.
+#[test]
+fn high_tension_under_a_force_ends_on_the_continued_stable_equilibrium() {
+    let spec = benchmark(true);
+    let model = spec.library();
+    let reference = spec.reference();
+    let z = Vector3::zeros();
+    for (tau, f) in [
+        (
+            [0.0, 0.0, 0.4, 0.0, 22.0, 0.0],
+            Vector3::new(0.87, -0.82, -0.61),
+        ),
+        (
+            [1.6, 0.0, 0.0, 0.0, 26.9, 0.0],
+            Vector3::new(-1.0, -0.16, -0.2),
+        ),
+    ] {
+        let mut solver = TdcrSolver::new(&model, TdcrOptions::reference()).unwrap();
+        let s = solver.solve(&tau, &Wrench::new(f, z)).unwrap();
+        let tip = s.world_from_tip.translation.vector;
+        let stability = s.stability.expect("the verdict is on by default");
+        assert!(
+            stability.stable && stability.margin > 0.0,
+            "{tau:?} under {f:?}: {stability:?}"
+        );
+        let mut y = reference.solve_from_straight(&tau, &f, &z, 16);
+        let r = reference.tip(&mut y, &tau, &f, &z);
+        assert!(
+            (r.p - tip).norm() < 1e-9,
+            "{tau:?} under {f:?}: {:e} m from the continued equilibrium {:?}",
+            (r.p - tip).norm(),
+            r.p
+        );
+    }
+}

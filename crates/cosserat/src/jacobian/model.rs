@@ -216,6 +216,14 @@ pub trait RobotModel {
     /// Partials of `b` (m rows, zeroed first).
     fn residual_partials(&self, at: &Point<'_>, out: &mut Partials);
 
+    /// The external distributed force per unit length at `at` (world frame, a dead load: N/m),
+    /// zero by default. Only the stability test reads it: the cut robot at s carries the
+    /// distal loads with their lever arms ([`crate::jacobian::Stability`]).
+    fn distributed_force(&self, at: &Point<'_>) -> nalgebra::Vector3<f64> {
+        let _ = at;
+        nalgebra::Vector3::zeros()
+    }
+
     /// Which wrench components `[f; l]` enter the initial value problem — `f`, the transitions
     /// or the base conditions `H`, `h` (default: all six). Derivative propagation integrates no
     /// sensitivity columns for the others (their E and V stay zero along s; they reach J and C

@@ -165,7 +165,8 @@ impl Layout {
 }
 
 /// `B_u(s) = (∂b/∂y) V_u + (∂b/∂g) E_u` of the robot cut at the current point into
-/// `track.bu`, recorded at s (the stability test, [`super::stability`]).
+/// `track.bu`, with what the distal loads' lever term needs (`∂b/∂w`, `E_ω`, `p`, `p′`, the
+/// distributed force), recorded at s (the stability test, [`super::stability`]).
 fn observe_cut<M: RobotModel + ?Sized>(
     model: &M,
     layout: Layout,
@@ -189,7 +190,19 @@ fn observe_cut<M: RobotModel + ?Sized>(
             }
             track.bu[r * m + u] = acc;
         }
+        for c in 0..6 {
+            track.load[6 * r + c] = bp.wrt_wrench[(r, c)];
+        }
     }
+    for a in 0..3 {
+        for u in 0..m {
+            track.turn[a * m + u] = x[layout.e(3 + a, layout.unknown_column(u))];
+        }
+    }
+    let rotation = at.world_from_body.rotation.matrix();
+    track.position = at.world_from_body.translation.vector;
+    track.tangent = rotation * model.body_twist(at.segment, at.state).linear;
+    track.distributed = model.distributed_force(at);
     track.observe(at.s);
 }
 

@@ -109,6 +109,10 @@ impl RobotModel for RodModel {
         set_block(&mut out.state_wrt_unknowns, 0, 0, &Matrix3::identity());
     }
 
+    fn distributed_force(&self, _at: &Point<'_>) -> Vector3<f64> {
+        self.rod.distributed_force()
+    }
+
     /// The tip force enters f; the tip moment enters the distal condition only.
     fn wrench_enters_ivp(&self) -> [bool; 6] {
         [true, true, true, false, false, false]

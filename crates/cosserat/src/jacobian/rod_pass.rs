@@ -1,18 +1,19 @@
 //! The single rod's own conjugate-point pass: [`super::RodStability`]'s verdict without the
 //! general model form.
 //!
-//! The rod's `B_u(s)` needs only the curvature and the rotation (the position enters neither
-//! `u′` nor the tip condition), so the pass integrates `(R, u)` with the sensitivities
+//! The rod's `B(s)` needs only the curvature, the rotation and the position (for the lever arms
+//! of the distal loads), so the pass integrates `(R, u, p)` with the sensitivities
 //! `Θ = ∂δθ/∂u(0)` (body-frame rotation perturbation, `R → R exp(δθ^)`) and `U = ∂u/∂u(0)`
 //! (the shooting solver's variational equations, [`crate::solver::shooting`], without the
-//! position blocks) on SO(3) × ℝ²¹, in fixed-size arithmetic, and after every step evaluates
+//! position blocks) on SO(3) × ℝ²⁴, in fixed-size arithmetic, and after every step records
 //!
 //! ```text
 //! B_u(s) = U(s) − K⁻¹ l̂_b(s) Θ(s),   l_b = R(s)ᵀ l
 //! ```
 //!
-//! (`∂b/∂u(0)` of the tip condition `b = u − u* − K⁻¹ Rᵀ l` of the rod cut at s) into the same
-//! [`StabilityTrack`] as the general pass, so the counting rules are the same.
+//! (`∂b/∂u(0)` of the tip condition `b = u − u* − K⁻¹ Rᵀ l` at s), `∂b/∂l = −K⁻¹ Rᵀ`,
+//! `E_ω = R Θ` and `p` into the same [`StabilityTrack`] as the general pass, which adds the
+//! distal loads' lever term and counts by the same rules.
 //!
 //! # Two resolutions
 //! A *coarse* pass (RKMK4, [`COARSE_STEPS`] steps) decides when its verdict is clear: no
@@ -21,12 +22,12 @@
 //! that resolve the Jacobi fields ([`RESOLUTION`]). Otherwise — a ratio near or below zero, a
 //! dip, a non-finite value, a load too large for the coarse grid — a *fine* pass decides, on the
 //! grid of the general model form's pass it replaces (`L / 64`; RKMK4, whose ratio is within
-//! 2.6e-8 of that pass's Dormand–Prince 5 on the paper's set), with the track's full counting
-//! rules. The coarse pass stops at its first unclear step. On the collocation paper's 2,187
-//! solves the coarse ratio is within 8.1e-3 of the fine one (its grid's sampling of the minimum
-//! included), a sixth of the gap [`CLEAR_RATIO`] leaves, and 4 % of the solves (85) need the
-//! fine pass; the verdicts equal the general pass's on all of them
-//! (`tests/stability_paper_set.rs`).
+//! 2.3e-8 of that pass's Dormand–Prince 5 on the paper's set), with the track's full counting
+//! rules. The coarse pass stops at its first unresolved step. On the collocation paper's 2,187
+//! solves the coarse ratio is within 2.8e-3 of the fine one (its grid's sampling of the minimum
+//! included), under a tenth of the gap [`CLEAR_RATIO`] leaves, and 2.8 % of the solves (61)
+//! need the fine pass; the verdicts equal the general pass's on all of them
+//! (`tests/stability_paper_set.rs`, `examples/stability_equality.rs`).
 //!
 //! So the margin ([`Stability::margin`]) is the minimum of the ratio over the deciding pass's
 //! steps: resolved as before (~1e-7) below 0.55, to ~1e-2 above.
@@ -45,9 +46,10 @@ pub(crate) const COARSE_STEPS: usize = 8;
 pub(crate) const FINE_STEPS: usize = 64;
 
 /// A coarse verdict stands when `det B_u(s) / det B_u(0)` stays at or above this at every step:
-/// the stability track's dip level (below which it looks for an even number of conjugate points
-/// by the eigenvalues of `B_u`) plus a gap six times the coarse pass's error on the collocation
-/// paper's load set (8.1e-3, its grid's sampling of the minimum included).
+/// the stability track's dip level (below which it looks for conjugate points hidden between
+/// steps) plus a gap of over ten times the coarse pass's error on the collocation paper's load
+/// set (2.8e-3, its grid's sampling of the minimum included; 8.1e-3 before the cut robot
+/// carried its distal loads' lever arms).
 pub(crate) const CLEAR_RATIO: f64 = super::stability::DIP + 0.05;
 
 /// A coarse verdict stands only where its steps resolve the Jacobi fields: `h ω(s) ≤` this at
@@ -55,10 +57,11 @@ pub(crate) const CLEAR_RATIO: f64 = super::stability::DIP + 0.05;
 /// the rates of the variational equations.
 pub(crate) const RESOLUTION: f64 = 1.5;
 
-/// Length of the vector part `(u, Θ, U)`, 3 × 3 blocks column-major.
-const DIM: usize = 21;
+/// Length of the vector part `(u, Θ, U, p)`, 3 × 3 blocks column-major.
+const DIM: usize = 24;
 const THETA: usize = 3;
 const USENS: usize = 12;
+const POSITION: usize = 21;
 
 /// The pass's equations and the track it feeds.
 struct Pass<'a> {
@@ -81,21 +84,24 @@ impl Pass<'_> {
         block(x, USENS) - lt
     }
 
-    /// Writes `B_u` of the point `(R, x)` into the track.
-    fn cut(&mut self, rotation: &Matrix3<f64>, x: &[f64]) {
+    /// Writes `B_u` of the point `(R, x)` and what the distal loads' lever term needs
+    /// (`∂b/∂l = −K⁻¹ Rᵀ`, `E_ω = R Θ`, `p`, `p′ = R e₃`, the distributed force) into the track,
+    /// and records it at s.
+    fn cut(&mut self, s: f64, rotation: &Matrix3<f64>, x: &[f64]) {
         let b = self.cut_matrix(rotation, x);
+        let turn = rotation * block(x, THETA);
         for i in 0..3 {
             for j in 0..3 {
                 self.track.bu[3 * i + j] = b[(i, j)];
+                self.track.turn[3 * i + j] = turn[(i, j)];
+                self.track.load[6 * i + j] = 0.0;
+                self.track.load[6 * i + 3 + j] = -self.k_inv[i] * rotation[(j, i)];
             }
         }
-    }
-
-    /// `det B_u` of the point `(R, x)` (closed form; the coarse pass only compares it with
-    /// [`CLEAR_RATIO`]).
-    #[inline]
-    fn cut_determinant(&self, rotation: &Matrix3<f64>, x: &[f64]) -> f64 {
-        self.cut_matrix(rotation, x).determinant()
+        self.track.position = Vector3::new(x[POSITION], x[POSITION + 1], x[POSITION + 2]);
+        self.track.tangent = rotation.column(2).into_owned();
+        self.track.distributed = self.eq.distributed_force;
+        self.track.observe(s);
     }
 }
 
@@ -118,11 +124,11 @@ impl LieSystem for Pass<'_> {
                 .sensitivity_rates(&u, &m_b, &n_b, &block(x, THETA), &block(x, USENS));
         dx[THETA..THETA + 9].copy_from_slice(dtheta.as_slice());
         dx[USENS..USENS + 9].copy_from_slice(du_sens.as_slice());
+        dx[POSITION..POSITION + 3].copy_from_slice(rotation.column(2).as_slice());
     }
 
     fn accepted(&mut self, s: f64, rotation: &Matrix3<f64>, x: &[f64]) {
-        self.cut(rotation, x);
-        self.track.observe(s);
+        self.cut(s, rotation, x);
     }
 }
 
@@ -173,9 +179,9 @@ impl RodConjugatePass {
         (Matrix3::identity(), x)
     }
 
-    /// The coarse pass (RKMK4, [`COARSE_STEPS`] steps): its verdict if it is clear, `None` as
-    /// soon as a step's determinant ratio falls below [`CLEAR_RATIO`] (or is not finite).
-    /// `det B_u(0) = 1`, so the ratio is the determinant.
+    /// The coarse pass (RKMK4, [`COARSE_STEPS`] steps) through the stability track: its verdict
+    /// if it is clear — no conjugate point, every step's ratio at or above [`CLEAR_RATIO`], every
+    /// step resolved — else `None` (also as soon as a step is not resolved).
     fn coarse(
         &mut self,
         eq: &RodEquations,
@@ -186,12 +192,13 @@ impl RodConjugatePass {
         let h = l / COARSE_STEPS as f64;
         let (mut rotation, mut x) = Self::start(u0);
         self.ws.resize(DIM);
+        self.track.begin(3);
         let mut pass = Pass {
             eq,
             k_inv: eq.stiffness.map(|v| 1.0 / v),
             track: &mut self.track,
         };
-        let (mut min_ratio, mut min_s, mut ratio) = (1.0, 0.0, 1.0);
+        pass.cut(0.0, &rotation, &x);
         let k_min = eq.stiffness.min();
         let resolved = |s: f64, rotation: &Matrix3<f64>, x: &[f64]| {
             let u = Vector3::new(x[0], x[1], x[2]);
@@ -210,25 +217,14 @@ impl RodConjugatePass {
                 .rk_step(&mut pass, &RK4, 4, false, s, h, &rotation, &x);
             rotation = r_new;
             x.copy_from_slice(self.ws.new_state());
-            ratio = pass.cut_determinant(&rotation, &x);
-            // A NaN ratio is not clear either.
-            let clear = ratio >= CLEAR_RATIO;
-            if !clear || (k + 1 == COARSE_STEPS && !resolved(l, &rotation, &x)) {
-                return None;
-            }
-            if ratio < min_ratio {
-                min_ratio = ratio;
-                min_s = if k + 1 == COARSE_STEPS { l } else { s + h };
-            }
+            let end = if k + 1 == COARSE_STEPS { l } else { s + h };
+            pass.cut(end, &rotation, &x);
         }
-        Some(Stability {
-            stable: true,
-            margin: min_ratio,
-            arc_length: min_s,
-            conjugate_points: 0,
-            distal_ratio: ratio,
-            conservative: wrench.moment.iter().all(|&v| v == 0.0),
-        })
+        if !resolved(l, &rotation, &x) {
+            return None;
+        }
+        let verdict = self.track.finish(&base_frame(eq, wrench));
+        (verdict.stable && verdict.margin >= CLEAR_RATIO).then_some(verdict)
     }
 
     /// The fine pass (RKMK4 at `L /` [`FINE_STEPS`]) through the stability track.
@@ -249,13 +245,21 @@ impl RodConjugatePass {
             k_inv: eq.stiffness.map(|v| 1.0 / v),
             track: &mut self.track,
         };
-        pass.cut(&rotation, &x);
-        pass.track.observe(0.0);
+        pass.cut(0.0, &rotation, &x);
         self.ws.resize(DIM);
         self.ws
             .advance(&method, &mut pass, 0.0, l, &mut rotation, &mut x)?;
-        Ok(self.track.finish(wrench))
+        Ok(self.track.finish(&base_frame(eq, wrench)))
     }
+}
+
+/// The tip wrench in the pass's (base) frame, with the world wrench's conservativeness.
+fn base_frame(eq: &RodEquations, wrench: &Wrench) -> Wrench {
+    let mut w = Wrench::new(eq.tip_force, eq.tip_moment);
+    if wrench.moment.iter().all(|&v| v == 0.0) {
+        w.moment = Vector3::zeros();
+    }
+    w
 }
 
 #[cfg(test)]

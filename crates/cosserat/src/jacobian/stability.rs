@@ -4,30 +4,51 @@
 //! R. J. Webster III, IEEE T-RO 32(1), 2016).
 //!
 //! # The test
-//! Cut the robot at an arc length s and keep the distal conditions `b` there: the cut robot's
-//! shooting Jacobian is
+//! Cut the robot at an arc length s and make its distal part `[s, ℓ]` rigid: the cut robot is
+//! the robot on `[s₀, s]` carrying at s the distal part as a rigid body with the distal loads
+//! where they act — the tip wrench at `p(ℓ)`, the distributed force on `[s, ℓ]` — so that the
+//! wrench they apply at s turns with the frame there. Its shooting Jacobian is
 //!
 //! ```text
-//! B_u(s) = ∂b(y(s), g(s)) / ∂y_u = (∂b/∂y) V_u(s) + (∂b/∂g) E_u(s)
+//! B(s) = (∂b/∂y) V_u(s) + (∂b/∂g) E_u(s) + (∂b/∂w) Λ(s) E_ω(s)
+//! Λ(s) = [Ĝ(s); P(s) − tr P(s) I],   G(s) = ∫ₛ^ℓ f dσ,
+//! P(s) = F (p(ℓ) − p(s))ᵀ + ∫ₛ^ℓ f(σ) (p(σ) − p(s))ᵀ dσ
 //! ```
 //!
-//! with the IVP sensitivities `V_u`, `E_u` that derivative propagation integrates anyway. A
-//! nontrivial solution of the linearised equilibrium equations that meets the base conditions and
-//! the cut robot's distal conditions exists exactly where `B_u(s)` is singular: a *conjugate
-//! point*. A very short robot is stable (`B_u(s₀)` has only positive eigenvalues: the identity for
-//! the rod, unit-triangular for a CTR); growing it to its full length, the second variation of
-//! the energy can only lose positive definiteness where an eigenvalue of `B_u(s)` passes
-//! through zero. So the equilibrium is stable when no real eigenvalue of `B_u(s)` reaches zero
-//! on `[s₀, ℓ]`, and unstable past the first one that does.
+//! with the IVP sensitivities `V_u`, `E_u` that derivative propagation integrates anyway (`E_ω`:
+//! their rotation rows, world frame), `F` the tip force and `f` the distributed force
+//! ([`super::RobotModel::distributed_force`]). The first two terms are the model's own distal
+//! conditions `b` evaluated at s, which hold the tip wrench fixed in the world at s; the last
+//! adds the distal force beyond the tip's and the turning of the lever arms `d = p(σ) − p(s)`
+//! with the frame at s (`δ(d × φ) = (d φᵀ − (d·φ) I) δθ`, with the turning of the moment
+//! `d × φ` itself in the body frame). Models take the wrench into `b` through `Rᵀ w`, so
+//! `∂b/∂w` is the derivative with respect to a load applied at s. `Λ` needs `p(ℓ)`: the track
+//! records every step and decides at the end of the pass.
 //!
-//! The pass evaluates `det B_u(s)` after every accepted integration step and counts the
-//! conjugate points: a sign change of the determinant between two steps is one of odd
-//! multiplicity. An even number at once — a symmetric cross-section under an axial load buckles
-//! in two planes at the same load, so the determinant touches zero without changing sign —
-//! shows at a local minimum of `|det B_u(s)|`: there the real eigenvalue of `B_u` nearest zero
-//! is compared on both sides, and a sign change without one of the determinant is counted as
-//! two. (`B_u` is not symmetric and its eigenvalues far from zero carry no verdict: a complex
-//! pair may meet on the negative real axis without any conjugate point.)
+//! Why this family: the cut robot's second variation of the energy is the robot's own,
+//! restricted to perturbations whose strains vanish on `[s, ℓ]`. Those subspaces grow with s, so
+//! the restricted second variation loses positive definiteness first where `B(s)` becomes
+//! singular: a *conjugate point*. A very short robot is stable (`B(s₀)` has only positive
+//! eigenvalues: the identity for the rod, unit-triangular for a CTR); growing it to its full
+//! length, the second variation can only lose positive definiteness where an eigenvalue of
+//! `B(s)` passes through zero. So the equilibrium is stable when no real eigenvalue of `B(s)`
+//! reaches zero on `[s₀, ℓ]`, and unstable past the first one that does. (The robot *truncated*
+//! at s under the same tip wrench is not such a restriction: under a tip force its family loses
+//! definiteness in the interior of stable robots — the tendon robot of issue 16 at 22 N under
+//! 1.4 N, whose energy Hessian is positive definite, read unstable.) For a concentric-tube robot
+//! the cut robot also ends its tubes at s (torsion-free there), as in Gilbert et al.
+//!
+//! The pass evaluates `det B(s)` at every accepted integration step and counts the conjugate
+//! points: a sign change of the determinant between two steps is one of odd multiplicity. An
+//! even number at once — a symmetric cross-section under an axial load buckles in two planes at
+//! the same load, so the determinant touches zero without changing sign — or two closer
+//! together than the steps show at a local minimum of `|det B(s)|` below [`DIP`]: there the
+//! determinant is followed along the straight matrix path between the neighbouring steps'
+//! `B` (sampled, minima refined), and sign changes beyond the steps' own or a touch of zero
+//! count. (`B` is not symmetric and its eigenvalues carry no verdict away from zero: a complex
+//! pair may meet on the negative real axis without any conjugate point, and the determinant
+//! stays positive through it. Comparing the real eigenvalue nearest zero on both sides of a dip,
+//! as this test once did, counted that as two conjugate points.)
 //!
 //! # The margin
 //! [`Stability::margin`] is the smallest value over s of `det B_u(s) / det B_u(s₀)`: 1 for a
@@ -53,11 +74,8 @@
 //! says which case applies.
 
 use crate::Wrench;
-use nalgebra::linalg::Schur;
-use nalgebra::{DMatrix, SMatrix};
-
-/// Iteration bound of the Schur decomposition behind [`nearest_zero_real_eigenvalue`].
-const SCHUR_ITERATIONS: usize = 1000;
+use cosserat_lie::so3::hat;
+use nalgebra::{Matrix3, Vector3};
 
 /// The outcome of the stability test (see the module docs).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -93,12 +111,38 @@ impl Stability {
 /// number of conjugate points.
 pub(crate) const DIP: f64 = 0.5;
 
-/// Accumulates `B_u(s)` along one derivative-propagation pass (allocation-free once sized).
+/// Accumulates the robot cut at every accepted step of one pass and decides at its end, when the
+/// lever arms of the distal loads are known (allocation-free once sized: the record buffer keeps
+/// its capacity).
+///
+/// At each point the caller fills [`Self::bu`] (`B_u(s)` of the model's distal conditions at s),
+/// [`Self::load`] (`∂b/∂w` there), [`Self::turn`] (the world-frame rotation sensitivities
+/// `E_ω(s)` of the unknowns), [`Self::position`], [`Self::tangent`] (`p′`) and
+/// [`Self::distributed`] (the external distributed force per unit length, world frame), then
+/// calls [`Self::observe`]. [`Self::finish`] adds the distal loads' lever term (module docs) and
+/// counts.
 #[derive(Clone, Debug, Default)]
 pub(crate) struct StabilityTrack {
     m: usize,
     /// `B_u(s)` of the current point, row-major m × m.
     pub(crate) bu: Vec<f64>,
+    /// `∂b/∂w` of the current point, row-major m × 6 (columns `f_x … l_z`).
+    pub(crate) load: Vec<f64>,
+    /// `E_ω(s)`: the world-frame rotation rows of the unknowns' pose sensitivities, row-major
+    /// 3 × m.
+    pub(crate) turn: Vec<f64>,
+    /// `p(s)`, world frame.
+    pub(crate) position: Vector3<f64>,
+    /// `p′(s)`, world frame.
+    pub(crate) tangent: Vector3<f64>,
+    /// The external distributed force per unit length at s, world frame (N/m).
+    pub(crate) distributed: Vector3<f64>,
+    /// One record per observed point: `[s, B_u, ∂b/∂w, E_ω, p, p′, f]`.
+    records: Vec<f64>,
+    /// The distal loads' `[ĝ; P − tr P I]` (6 × 3, row-major) of every record.
+    lever: Vec<f64>,
+    /// Evaluation: the lever-corrected `B_u` of the current point.
+    cut: Vec<f64>,
     lu: Vec<f64>,
     piv: Vec<usize>,
     det0: f64,
@@ -117,58 +161,88 @@ impl StabilityTrack {
     /// Starts a pass for m unknowns.
     pub(crate) fn begin(&mut self, m: usize) {
         self.m = m;
-        for v in [&mut self.bu, &mut self.lu, &mut self.back2, &mut self.back1] {
+        for v in [
+            &mut self.bu,
+            &mut self.cut,
+            &mut self.lu,
+            &mut self.back2,
+            &mut self.back1,
+        ] {
             v.resize(m * m, 0.0);
         }
+        self.load.resize(6 * m, 0.0);
+        self.turn.resize(3 * m, 0.0);
         self.piv.resize(m, 0);
+        self.records.clear();
+        self.position = Vector3::zeros();
+        self.tangent = Vector3::zeros();
+        self.distributed = Vector3::zeros();
+    }
+
+    /// Length of one record.
+    fn stride(&self) -> usize {
+        1 + self.m * self.m + 9 * self.m + 9
+    }
+
+    /// Records the current point (the public fields) as the value at arc length s.
+    pub(crate) fn observe(&mut self, s: f64) {
+        self.records.push(s);
+        self.records.extend_from_slice(&self.bu);
+        self.records.extend_from_slice(&self.load);
+        self.records.extend_from_slice(&self.turn);
+        for v in [self.position, self.tangent, self.distributed] {
+            self.records.extend_from_slice(v.as_slice());
+        }
+    }
+
+    /// Number of points observed since [`Self::begin`].
+    pub(crate) fn points(&self) -> usize {
+        self.records.len() / self.stride()
+    }
+
+    /// The verdict after the last point (the distal end) was observed, for the tip wrench
+    /// `wrench` (world frame, applied at the last point).
+    pub(crate) fn finish(&mut self, wrench: &Wrench) -> Stability {
+        self.levers(&wrench.force);
         self.det0 = f64::NAN;
         self.min_ratio = f64::INFINITY;
         self.min_s = f64::NAN;
         self.seen = 0;
         self.crossings = 0;
-    }
-
-    /// Records [`Self::bu`] as the value at arc length s.
-    pub(crate) fn observe(&mut self, s: f64) {
-        self.lu.copy_from_slice(&self.bu);
-        let det = determinant(&mut self.lu, &mut self.piv, self.m);
-        if self.seen == 0 {
-            self.det0 = det;
-        }
-        let ratio = det / self.det0;
-        // A non-finite value is kept as the minimum.
-        if ratio.is_nan() || ratio < self.min_ratio {
-            self.min_ratio = ratio;
-            self.min_s = s;
-        }
-        if self.seen >= 1 && (ratio > 0.0) != (self.ratio1 > 0.0) {
-            self.crossings += 1;
-        }
-        if self.seen >= 2 {
-            let dip = self.ratio1.abs() <= self.ratio2.abs()
-                && self.ratio1.abs() <= ratio.abs()
-                && self.ratio1.abs() < DIP;
-            if dip && (ratio > 0.0) == (self.ratio2 > 0.0) {
-                self.crossings += even_crossings(&self.back2, &self.bu, self.m);
+        let (m, stride) = (self.m, self.stride());
+        for k in 0..self.points() {
+            let r = &self.records[k * stride..(k + 1) * stride];
+            let (bu, rest) = r[1..].split_at(m * m);
+            let (load, rest) = rest.split_at(6 * m);
+            let turn = &rest[..3 * m];
+            let lever = &self.lever[18 * k..18 * k + 18];
+            // B_u + (∂b/∂w) Λ E_ω, Λ = lever (6 × 3).
+            for i in 0..m {
+                let mut row = [0.0; 3];
+                for (a, ra) in row.iter_mut().enumerate() {
+                    for c in 0..6 {
+                        *ra += load[6 * i + c] * lever[3 * c + a];
+                    }
+                }
+                for j in 0..m {
+                    self.cut[m * i + j] = bu[m * i + j]
+                        + row[0] * turn[j]
+                        + row[1] * turn[m + j]
+                        + row[2] * turn[2 * m + j];
+                }
             }
+            self.evaluate(r[0]);
         }
-        std::mem::swap(&mut self.back2, &mut self.back1);
-        self.back1.copy_from_slice(&self.bu);
-        self.ratio2 = self.ratio1;
-        self.ratio1 = ratio;
-        self.seen += 1;
-    }
-
-    /// The verdict after the last point (the distal end) was observed.
-    pub(crate) fn finish(&self, wrench: &Wrench) -> Stability {
         let mut crossings = self.crossings;
         // A dip at the distal end: compare with the point before.
-        if self.seen >= 2
-            && self.ratio1.abs() <= self.ratio2.abs()
-            && self.ratio1.abs() < DIP
-            && (self.ratio1 > 0.0) == (self.ratio2 > 0.0)
-        {
-            crossings += even_crossings(&self.back2, &self.back1, self.m);
+        if self.seen >= 2 && self.ratio1.abs() <= self.ratio2.abs() && self.ratio1.abs() < DIP {
+            crossings += hidden_crossings(
+                &self.back2,
+                &self.back1,
+                self.m,
+                &mut self.lu,
+                &mut self.piv,
+            );
         }
         let finite = self.min_ratio.is_finite() && self.det0.is_finite() && self.det0 != 0.0;
         let margin = if !finite {
@@ -187,19 +261,156 @@ impl StabilityTrack {
             conservative: wrench.moment.iter().all(|&v| v == 0.0),
         }
     }
+
+    /// The lever term `Λ(s) = [Ĝ; P − tr(P) I]` of every record (module docs):
+    /// `G(s) = ∫ₛ^ℓ f`, `P(s) = F (p(ℓ) − p(s))ᵀ + ∫ₛ^ℓ f(σ) (p(σ) − p(s))ᵀ dσ`, the integrals by
+    /// the cubic-Hermite rule on the records (exact for a piecewise-constant f and a cubic p).
+    fn levers(&mut self, tip_force: &Vector3<f64>) {
+        let (m, stride) = (self.m, self.stride());
+        let count = self.points();
+        self.lever.resize(18 * count, 0.0);
+        if count == 0 {
+            return;
+        }
+        let at = |k: usize, field: usize| {
+            let o = k * stride + 1 + m * m + 9 * m + 3 * field;
+            Vector3::new(self.records[o], self.records[o + 1], self.records[o + 2])
+        };
+        let tip = at(count - 1, 0);
+        let mut g = Vector3::zeros();
+        let mut fp = Matrix3::zeros();
+        for k in (0..count).rev() {
+            let (p, f) = (at(k, 0), at(k, 2));
+            if k + 1 < count {
+                let h = self.records[(k + 1) * stride] - self.records[k * stride];
+                let (p1, t1, f1) = (at(k + 1, 0), at(k + 1, 1), at(k + 1, 2));
+                let t = at(k, 1);
+                g += (f + f1) * (0.5 * h);
+                fp += (f * p.transpose() + f1 * p1.transpose()) * (0.5 * h)
+                    + (f * t.transpose() - f1 * t1.transpose()) * (h * h / 12.0);
+            }
+            let big_p = tip_force * (tip - p).transpose() + fp - g * p.transpose();
+            let moment = big_p - Matrix3::identity() * big_p.trace();
+            let force = hat(&g);
+            let lever = &mut self.lever[18 * k..18 * k + 18];
+            for a in 0..3 {
+                for b in 0..3 {
+                    lever[3 * a + b] = force[(a, b)];
+                    lever[9 + 3 * a + b] = moment[(a, b)];
+                }
+            }
+        }
+    }
+
+    /// Counts with [`Self::cut`] as the lever-corrected `B_u` at arc length s.
+    fn evaluate(&mut self, s: f64) {
+        self.lu.copy_from_slice(&self.cut);
+        let det = determinant(&mut self.lu, &mut self.piv, self.m);
+        if self.seen == 0 {
+            self.det0 = det;
+        }
+        let ratio = det / self.det0;
+        // A non-finite value is kept as the minimum.
+        if ratio.is_nan() || ratio < self.min_ratio {
+            self.min_ratio = ratio;
+            self.min_s = s;
+        }
+        if self.seen >= 1 && (ratio > 0.0) != (self.ratio1 > 0.0) {
+            self.crossings += 1;
+        }
+        if self.seen >= 2 {
+            let dip = self.ratio1.abs() <= self.ratio2.abs()
+                && self.ratio1.abs() <= ratio.abs()
+                && self.ratio1.abs() < DIP;
+            if dip {
+                for (a, b) in [(&self.back2, &self.back1), (&self.back1, &self.cut)] {
+                    self.crossings += hidden_crossings(a, b, self.m, &mut self.lu, &mut self.piv);
+                }
+            }
+        }
+        std::mem::swap(&mut self.back2, &mut self.back1);
+        self.back1.copy_from_slice(&self.cut);
+        self.ratio2 = self.ratio1;
+        self.ratio1 = ratio;
+        self.seen += 1;
+    }
 }
 
-/// 2 if the real eigenvalue nearest zero has opposite signs in `before` and `after` (both
-/// row-major m × m), else 0: an even number of conjugate points between them when their
-/// determinants have the same sign.
-fn even_crossings(before: &[f64], after: &[f64], m: usize) -> usize {
-    match (
-        nearest_zero_real_eigenvalue(before, m),
-        nearest_zero_real_eigenvalue(after, m),
-    ) {
-        (Some(a), Some(b)) if (a > 0.0) != (b > 0.0) => 2,
-        _ => 0,
+/// Samples of `det` along each step of the linear matrix path between two points.
+const PATH_SAMPLES: usize = 32;
+
+/// `det` along the path touches zero (a double root) where its minimum, refined, is at or
+/// below this fraction of the path's largest sampled `|det|`.
+const TOUCH: f64 = 1e-9;
+
+/// Conjugate points on the linear matrix path `a → b` (both row-major m × m) that the signs of
+/// the determinants at its ends do not show: sign changes of `det((1 − t) a + t b)` on
+/// [`PATH_SAMPLES`] steps beyond the one the ends show, and 2 for every local minimum of `|det|`
+/// without a sign change that a golden-section refinement takes to zero (two conjugate points
+/// at once, or closer together than the samples). `work` (m × m) and `piv` (m) are scratch.
+///
+/// The path is the track's model of `B_u` between two integration steps. Its determinant is a
+/// polynomial in t and changes sign only where an eigenvalue passes through zero; a complex pair
+/// of eigenvalues that lands on the negative real axis (no conjugate point) leaves it positive.
+fn hidden_crossings(a: &[f64], b: &[f64], m: usize, work: &mut [f64], piv: &mut [usize]) -> usize {
+    let mut det_at = |t: f64| {
+        for ((w, &x), &y) in work.iter_mut().zip(a).zip(b) {
+            *w = (1.0 - t) * x + t * y;
+        }
+        determinant(work, piv, m)
+    };
+    let mut samples = [0.0; PATH_SAMPLES + 1];
+    for (k, d) in samples.iter_mut().enumerate() {
+        *d = det_at(k as f64 / PATH_SAMPLES as f64);
     }
+    if !samples.iter().all(|d| d.is_finite()) {
+        return 0;
+    }
+    let scale = samples.iter().fold(0.0f64, |s, d| s.max(d.abs()));
+    let (first, last) = (samples[0], samples[PATH_SAMPLES]);
+    let ends_differ = usize::from((first > 0.0) != (last > 0.0));
+    let mut changes = 0;
+    let mut touches = 0;
+    for k in 1..=PATH_SAMPLES {
+        if (samples[k] > 0.0) != (samples[k - 1] > 0.0) {
+            changes += 1;
+        } else if k < PATH_SAMPLES
+            && (samples[k + 1] > 0.0) == (samples[k] > 0.0)
+            && samples[k].abs() <= samples[k - 1].abs()
+            && samples[k].abs() <= samples[k + 1].abs()
+        {
+            // Refine the minimum of |det| on the bracket around sample k.
+            let sign = samples[k].signum();
+            let h = 1.0 / PATH_SAMPLES as f64;
+            let (mut lo, mut hi) = ((k - 1) as f64 * h, (k + 1) as f64 * h);
+            let ratio = 0.5 * (5f64.sqrt() - 1.0);
+            let mut x1 = hi - ratio * (hi - lo);
+            let mut x2 = lo + ratio * (hi - lo);
+            let (mut f1, mut f2) = (sign * det_at(x1), sign * det_at(x2));
+            let mut lowest = f1.min(f2);
+            for _ in 0..48 {
+                if f1 <= f2 {
+                    hi = x2;
+                    (x2, f2) = (x1, f1);
+                    x1 = hi - ratio * (hi - lo);
+                    f1 = sign * det_at(x1);
+                } else {
+                    lo = x1;
+                    (x1, f1) = (x2, f2);
+                    x2 = lo + ratio * (hi - lo);
+                    f2 = sign * det_at(x2);
+                }
+                lowest = lowest.min(f1.min(f2));
+                if lowest <= 0.0 {
+                    break;
+                }
+            }
+            if lowest <= TOUCH * scale {
+                touches += 2;
+            }
+        }
+    }
+    changes - ends_differ.min(changes) + touches
 }
 
 /// `det A` of the row-major m × m matrix `a` (destroyed), by the solver's LU with partial
@@ -213,72 +424,6 @@ fn determinant(a: &mut [f64], piv: &mut [usize], m: usize) -> f64 {
         return 0.0;
     }
     crate::solver::dense::lu_determinant(a, piv, m)
-}
-
-/// The real eigenvalue nearest zero of the row-major m × m matrix `a` (an eigenvalue counts as
-/// real when its imaginary part is below 1e-7 of the spectral scale); `None` if there is none or
-/// the matrix is not finite. The Schur form is bounded to [`SCHUR_ITERATIONS`] (nalgebra's
-/// `complex_eigenvalues` iterates without a bound, and does not return on some exactly
-/// degenerate matrices: a straight tendon robot under a supercritical axial load); where it does
-/// not converge, it is taken of the matrix with a cyclic perturbation of 1e-12 of its largest
-/// entry, which moves the eigenvalues by far less than the test resolves.
-/// Fixed-size (allocation-free) for m ≤ 8.
-pub(crate) fn nearest_zero_real_eigenvalue(a: &[f64], m: usize) -> Option<f64> {
-    if !a.iter().all(|v| v.is_finite()) {
-        return None;
-    }
-    macro_rules! fixed {
-        ($n:literal) => {{
-            let mat = SMatrix::<f64, $n, $n>::from_row_slice(a);
-            let schur = Schur::try_new(mat, f64::EPSILON, SCHUR_ITERATIONS)
-                .or_else(|| Schur::try_new(perturbed(mat), f64::EPSILON, SCHUR_ITERATIONS))?;
-            nearest_zero_real(schur.complex_eigenvalues().iter().map(|z| (z.re, z.im)))
-        }};
-    }
-    match m {
-        0 => None,
-        1 => Some(a[0]),
-        2 => fixed!(2),
-        3 => fixed!(3),
-        4 => fixed!(4),
-        5 => fixed!(5),
-        6 => fixed!(6),
-        7 => fixed!(7),
-        8 => fixed!(8),
-        _ => {
-            let mat = DMatrix::from_row_slice(m, m, a);
-            let schur = Schur::try_new(mat.clone(), f64::EPSILON, SCHUR_ITERATIONS)
-                .or_else(|| Schur::try_new(perturbed(mat), f64::EPSILON, SCHUR_ITERATIONS))?;
-            nearest_zero_real(schur.complex_eigenvalues().iter().map(|z| (z.re, z.im)))
-        }
-    }
-}
-
-/// `a` plus 1e-12 of its largest entry on the cyclic superdiagonal (a deterministic nudge off
-/// exact degeneracy).
-fn perturbed<D: nalgebra::Dim>(mut a: nalgebra::OMatrix<f64, D, D>) -> nalgebra::OMatrix<f64, D, D>
-where
-    nalgebra::DefaultAllocator: nalgebra::allocator::Allocator<D, D>,
-{
-    let n = a.nrows();
-    let nudge = 1e-12 * a.amax();
-    for i in 0..n {
-        a[(i, (i + 1) % n)] += nudge;
-    }
-    a
-}
-
-fn nearest_zero_real(eigenvalues: impl Iterator<Item = (f64, f64)> + Clone) -> Option<f64> {
-    let scale = eigenvalues
-        .clone()
-        .fold(0.0f64, |s, (re, im)| s.max(re.hypot(im)));
-    if !scale.is_finite() {
-        return None;
-    }
-    eigenvalues
-        .filter(|&(_, im)| im.abs() <= 1e-7 * scale.max(f64::MIN_POSITIVE))
-        .map(|(re, _)| re)
-        .reduce(|a, b| if b.abs() < a.abs() { b } else { a })
 }
 
 #[cfg(test)]
@@ -300,22 +445,24 @@ mod tests {
     }
 
     #[test]
-    fn nearest_zero_real_eigenvalue_ignores_complex_pairs() {
-        // A rotation by 90° scaled (eigenvalues ±2i) next to a real −0.5.
-        let a = [0.0, -2.0, 0.0, 2.0, 0.0, 0.0, 0.0, 0.0, -0.5];
-        assert_eq!(nearest_zero_real_eigenvalue(&a, 3), Some(-0.5));
-        let r = [0.0, -2.0, 2.0, 0.0];
-        assert_eq!(nearest_zero_real_eigenvalue(&r, 2), None);
-        let d: Vec<f64> = (0..81)
-            .map(|k| {
-                if k % 10 == 0 {
-                    1.0 + (k / 10) as f64
-                } else {
-                    0.0
-                }
-            })
-            .collect();
-        assert_eq!(nearest_zero_real_eigenvalue(&d, 9), Some(1.0));
+    fn a_complex_pair_landing_on_the_negative_axis_is_no_conjugate_point() {
+        let (mut work, mut piv) = ([0.0; 9], [0; 3]);
+        // Eigenvalues −1 ± 2i and 0.3, then −0.1, −0.2 and 0.3: the real eigenvalue nearest zero
+        // changes sign, but no eigenvalue passes through zero (det stays positive).
+        let before = [-1.0, -2.0, 0.0, 2.0, -1.0, 0.0, 0.0, 0.0, 0.3];
+        let after = [-0.1, 0.0, 0.0, 0.0, -0.2, 0.0, 0.0, 0.0, 0.3];
+        assert_eq!(hidden_crossings(&before, &after, 3, &mut work, &mut piv), 0);
+        // Two real eigenvalues through zero between the same ends' signs: diag(c, c, 1) from
+        // c = 0.5 to −0.5 (a double root), and from diag(0.5, 0.5, 1) to diag(−0.47, −0.46, 1)
+        // (two roots at t = 0.515 and 0.521, between two samples).
+        let a = [0.5, 0.0, 0.0, 0.0, 0.5, 0.0, 0.0, 0.0, 1.0];
+        let b = [-0.5, 0.0, 0.0, 0.0, -0.5, 0.0, 0.0, 0.0, 1.0];
+        assert_eq!(hidden_crossings(&a, &b, 3, &mut work, &mut piv), 2);
+        let b = [-0.47, 0.0, 0.0, 0.0, -0.46, 0.0, 0.0, 0.0, 1.0];
+        assert_eq!(hidden_crossings(&a, &b, 3, &mut work, &mut piv), 2);
+        // One crossing the ends show is not hidden.
+        let b = [-0.5, 0.0, 0.0, 0.0, 0.5, 0.0, 0.0, 0.0, 1.0];
+        assert_eq!(hidden_crossings(&a, &b, 3, &mut work, &mut piv), 0);
     }
 
     fn run(values: impl Iterator<Item = [f64; 9]>) -> Stability {

@@ -573,6 +573,10 @@ impl RobotModel for TdcrModel {
         out.state_wrt_unknowns.fill_with_identity();
     }
 
+    fn distributed_force(&self, _at: &Point<'_>) -> Vector3<f64> {
+        self.f_dist
+    }
+
     fn wrench_enters_ivp(&self) -> [bool; 6] {
         [false; 6]
     }
