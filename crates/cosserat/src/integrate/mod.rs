@@ -41,19 +41,30 @@
 //! the interval's end is stretched to it; the last stage is the next step's first (FSAL).
 //!
 //! # Where the steps fall
-//! A pass integrates interval by interval, `[s₀, s₁]` (between segment ends or
-//! requested arc lengths): fixed-step methods take `⌈(s₁ − s₀)/step⌉` equal steps and the
-//! multistep method starts afresh in every interval (the interval's ends are where a model's
-//! right-hand side may jump); the adaptive step carries over from interval to interval within a
-//! pass. The rod's shooting solver instead marches one uniform grid over the whole rod and
-//! reaches arc lengths between grid points by partial steps ([`crate::solver::shooting`]), with
-//! the same steps.
+//! A pass integrates interval by interval, `[s₀, s₁]` between segment ends (where a model's
+//! right-hand side may jump): fixed-step methods take `⌈(s₁ − s₀)/step⌉` equal steps and the
+//! multistep method starts afresh in every interval; the adaptive step carries over from
+//! interval to interval within a pass. The rod's shooting solver marches one uniform grid over
+//! the whole rod ([`crate::solver::shooting`]).
+//!
+//! # Samples never move the steps
+//! Arc lengths requested inside an interval ([`IntegratorWorkspace::advance_sampled`]) are not
+//! interval ends: the steps are those of the same interval without them, so the state at the
+//! interval's end (the tip) is the same bit for bit whether or not samples were asked for.
+//! * Adaptive Dormand–Prince: the state at a sample is the continuous extension of the step
+//!   that contains it ([`DORMAND_PRINCE_45_DENSE`], order 4: local error O(h⁵), globally as
+//!   accurate as the steps' ends), on the group as RKMK: `θ(σ) = h Σ wᵢ(σ) kθᵢ` from the
+//!   step's stage increments `kθᵢ = J_r⁻¹(Θᵢ) ωᵢ`, `R(σ) = R₀ exp(θ̂(σ))` (on SO(3) to
+//!   rounding), `x(σ) = x₀ + h Σ wᵢ(σ) kxᵢ`. No extra right-hand-side evaluations.
+//! * Fixed steps: a partial step of the same tableau from the grid point before the sample
+//!   (RKMK4 for Adams–Bashforth 4), off the march: the method's own order, one step's
+//!   evaluations per sample.
 
 mod tableau;
 
 pub use tableau::{
     ADAMS_BASHFORTH_4, BOGACKI_SHAMPINE_32, ButcherTableau, DORMAND_PRINCE_45,
-    DORMAND_PRINCE_45_EMBEDDED, RK4,
+    DORMAND_PRINCE_45_DENSE, DORMAND_PRINCE_45_EMBEDDED, RK4, dormand_prince_45_dense_weights,
 };
 
 use crate::ModelError;
@@ -359,6 +370,10 @@ pub(crate) struct IntegratorWorkspace {
     pub(crate) steps: usize,
     /// The adaptive step proposed last (the first guess of the next interval; 0: none).
     last_adaptive_step: f64,
+    /// The states at the points of the last [`Self::advance_sampled`], one after another
+    /// (`n` each), and their rotations.
+    sample_x: Vec<f64>,
+    sample_r: Vec<Matrix3<f64>>,
 }
 
 impl IntegratorWorkspace {
@@ -383,6 +398,8 @@ impl IntegratorWorkspace {
             rhs_evaluations: 0,
             steps: 0,
             last_adaptive_step: 0.0,
+            sample_x: Vec::new(),
+            sample_r: Vec::new(),
         }
     }
 
@@ -567,29 +584,56 @@ impl IntegratorWorkspace {
         rotation: &mut Matrix3<f64>,
         x: &mut [f64],
     ) -> Result<(), IntegrationFailure> {
-        debug_assert_eq!(x.len(), self.n);
+        self.advance_sampled(method, sys, s0, s1, rotation, x, &[])
+    }
+
+    /// [`Self::advance`] that also gives the state at each of `points` (ascending, in
+    /// `[s0, s1]`), read back by [`Self::sampled`], without changing the steps: the end state
+    /// is the one of [`Self::advance`] bit for bit (module docs, "Samples never move the
+    /// steps"). A point at the start (end) of a step gets that point's state exactly.
+    /// Allocation-free once the sample buffers have held as many points of this dimension.
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn advance_sampled<Y: LieSystem + ?Sized>(
+        &mut self,
+        method: &Integrator,
+        sys: &mut Y,
+        s0: f64,
+        s1: f64,
+        rotation: &mut Matrix3<f64>,
+        x: &mut [f64],
+        points: &[f64],
+    ) -> Result<(), IntegrationFailure> {
+        let n = self.n;
+        debug_assert_eq!(x.len(), n);
+        debug_assert!(points.windows(2).all(|p| p[0] <= p[1]));
+        self.sample_x.resize(points.len() * n, 0.0);
+        self.sample_r.resize(points.len(), Matrix3::identity());
         if s1 - s0 <= 0.0 {
+            self.sample_rest(0, rotation, x);
             return Ok(());
         }
         match *method {
             Integrator::Rk45 { step } => {
-                self.fixed_rk(sys, &DORMAND_PRINCE_45, step, s0, s1, rotation, x)
+                self.fixed_rk(sys, &DORMAND_PRINCE_45, step, s0, s1, rotation, x, points)
             }
             Integrator::Rk23 { step } => {
-                self.fixed_rk(sys, &BOGACKI_SHAMPINE_32, step, s0, s1, rotation, x)
+                self.fixed_rk(sys, &BOGACKI_SHAMPINE_32, step, s0, s1, rotation, x, points)
             }
-            Integrator::Rk4 { step } => self.fixed_rk(sys, &RK4, step, s0, s1, rotation, x),
+            Integrator::Rk4 { step } => self.fixed_rk(sys, &RK4, step, s0, s1, rotation, x, points),
             Integrator::AdamsBashforth4 { step } => {
                 let steps = step_count(s0, s1 - s0, step)?;
                 let h = (s1 - s0) / steps as f64;
                 self.ab4_restart();
+                let mut next = 0;
                 for k in 0..steps {
                     let s = s0 + k as f64 * h;
-                    self.ab4_step(sys, s, h, rotation, x);
                     let s_new = if k + 1 == steps { s1 } else { s + h };
+                    next = self.partial_steps(sys, &RK4, 4, s, s_new, rotation, x, points, next);
+                    self.ab4_step(sys, s, h, rotation, x);
                     finite_frame(s_new, rotation, x)?;
                     sys.accepted(s_new, rotation, x);
                 }
+                self.sample_rest(next, rotation, x);
                 finite(s1, rotation, x)
             }
             Integrator::AdaptiveDormandPrince {
@@ -600,11 +644,79 @@ impl IntegratorWorkspace {
                 sys,
                 (relative_tolerance, absolute_tolerance),
                 max_steps,
-                s0,
-                s1,
+                (s0, s1),
                 rotation,
                 x,
+                points,
             ),
+        }
+    }
+
+    /// The state at point `k` of the last [`Self::advance_sampled`]: rotation and Euclidean
+    /// part.
+    pub(crate) fn sampled(&self, k: usize) -> (&Matrix3<f64>, &[f64]) {
+        let n = self.n;
+        (&self.sample_r[k], &self.sample_x[k * n..(k + 1) * n])
+    }
+
+    /// Sample `k` := the state `(rotation, x)`.
+    fn sample_here(&mut self, k: usize, rotation: &Matrix3<f64>, x: &[f64]) {
+        let n = self.n;
+        self.sample_r[k] = *rotation;
+        self.sample_x[k * n..(k + 1) * n].copy_from_slice(x);
+    }
+
+    /// The samples from `k` on := the state `(rotation, x)` (the interval's end).
+    fn sample_rest(&mut self, k: usize, rotation: &Matrix3<f64>, x: &[f64]) {
+        for j in k..self.sample_r.len() {
+            self.sample_here(j, rotation, x);
+        }
+    }
+
+    /// The samples `next, …` that lie before `s_new` (the end of the fixed step from `s`), by
+    /// partial steps of `tab` from `(s, R, x)` (a sample at s is that state); returns the first
+    /// sample not taken.
+    #[allow(clippy::too_many_arguments)]
+    fn partial_steps<Y: LieSystem + ?Sized, const S: usize>(
+        &mut self,
+        sys: &mut Y,
+        tab: &ButcherTableau<S>,
+        stages: usize,
+        s: f64,
+        s_new: f64,
+        rotation: &Matrix3<f64>,
+        x: &[f64],
+        points: &[f64],
+        mut next: usize,
+    ) -> usize {
+        let n = self.n;
+        while next < points.len() && points[next] < s_new {
+            let d = points[next] - s;
+            if d > 0.0 {
+                let (r, _) = self.rk_step(sys, tab, stages, false, s, d, rotation, x);
+                self.sample_r[next] = r;
+                self.sample_x[next * n..(next + 1) * n].copy_from_slice(&self.x_new);
+            } else {
+                self.sample_here(next, rotation, x);
+            }
+            next += 1;
+        }
+        next
+    }
+
+    /// Sample `k` at `s₀ + σh` inside the accepted adaptive step of size h from `(R₀, x₀)`,
+    /// whose stages are in `k_x`, `k_theta` (before the first-same-as-last shift): the
+    /// continuous extension ([`DORMAND_PRINCE_45_DENSE`]) in the step's exponential
+    /// coordinates.
+    fn dense_sample(&mut self, k: usize, sigma: f64, h: f64, r0: &Matrix3<f64>, x0: &[f64]) {
+        let n = self.n;
+        let w = dormand_prince_45_dense_weights(sigma);
+        let out = &mut self.sample_x[k * n..(k + 1) * n];
+        let (theta, any) = weighted_sum(out, x0, h, &w, &self.k_x, &self.k_theta);
+        if any {
+            self.sample_r[k] = r0 * so3::exp_matrix(&theta);
+        } else {
+            self.sample_here(k, r0, x0);
         }
     }
 
@@ -618,20 +730,24 @@ impl IntegratorWorkspace {
         s1: f64,
         rotation: &mut Matrix3<f64>,
         x: &mut [f64],
+        points: &[f64],
     ) -> Result<(), IntegrationFailure> {
         let steps = step_count(s0, s1 - s0, step)?;
         let h = (s1 - s0) / steps as f64;
         let stages = tab.fixed_step_stages();
+        let mut next = 0;
         for k in 0..steps {
             let s = s0 + k as f64 * h;
+            let s_new = if k + 1 == steps { s1 } else { s + h };
+            next = self.partial_steps(sys, tab, stages, s, s_new, rotation, x, points, next);
             let (r_new, _) = self.rk_step(sys, tab, stages, false, s, h, rotation, x);
             *rotation = r_new;
             x.copy_from_slice(&self.x_new);
             self.steps += 1;
-            let s_new = if k + 1 == steps { s1 } else { s + h };
             finite_frame(s_new, rotation, x)?;
             sys.accepted(s_new, rotation, x);
         }
+        self.sample_rest(next, rotation, x);
         finite(s1, rotation, x)
     }
 
@@ -641,10 +757,10 @@ impl IntegratorWorkspace {
         sys: &mut Y,
         (rtol, atol): (f64, f64),
         max_steps: usize,
-        s0: f64,
-        s1: f64,
+        (s0, s1): (f64, f64),
         rotation: &mut Matrix3<f64>,
         x: &mut [f64],
+        points: &[f64],
     ) -> Result<(), IntegrationFailure> {
         let tab = &DORMAND_PRINCE_45;
         let n = self.n;
@@ -660,6 +776,7 @@ impl IntegratorWorkspace {
         let mut taken = 0;
         let mut first_ready = false;
         let mut rejected_last = false;
+        let mut next = 0;
         while s < s1 {
             if taken >= max_steps {
                 return Err(IntegrationFailure {
@@ -701,7 +818,15 @@ impl IntegratorWorkspace {
             }
             taken += 1;
             if e <= 1.0 {
-                s = if lands { s1 } else { s + h_try };
+                let s_new = if lands { s1 } else { s + h_try };
+                // The samples inside the step, from its continuous extension (before the
+                // state and the first stage move on).
+                while next < points.len() && points[next] < s_new {
+                    let sigma = ((points[next] - s) / h_try).clamp(0.0, 1.0);
+                    self.dense_sample(next, sigma, h_try, rotation, x);
+                    next += 1;
+                }
+                s = s_new;
                 *rotation = r_new;
                 x.copy_from_slice(&self.x_new);
                 // First same as last: the last stage is the rate at the new point.
@@ -728,6 +853,7 @@ impl IntegratorWorkspace {
             }
         }
         self.last_adaptive_step = h;
+        self.sample_rest(next, rotation, x);
         finite(s1, rotation, x)
     }
 }

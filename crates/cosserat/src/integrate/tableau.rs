@@ -107,6 +107,40 @@ pub const DORMAND_PRINCE_45_EMBEDDED: [f64; 7] = [
     1.0 / 40.0,
 ];
 
+/// The continuous extension of [`DORMAND_PRINCE_45`] (Dormand & Prince 1986; Hairer, Nørsett &
+/// Wanner, *Solving ODEs I*, §II.6, the dense output of their code `DOPRI5`): for σ ∈ [0, 1],
+///
+/// `y(s₀ + σh) ≈ y₀ + h Σᵢ wᵢ(σ) kᵢ`, with
+/// `wᵢ(σ) = σ bᵢ + σ(1−σ) (δᵢ₁ − bᵢ) + σ²(1−σ) (2bᵢ − δᵢ₁ − δᵢ₇) + σ²(1−σ)² dᵢ`,
+///
+/// quartic polynomials in σ built from the step's seven stages, the last being the rate at the
+/// new point (first same as last: no extra evaluation). It is of **order 4**: its local error
+/// is O(h⁵) at every σ (O(h⁶) at σ = 1, where `w(1) = b`, the 5th-order step), so over a pass
+/// its values are as accurate as the 5th-order steps' ends, O(h⁵) globally
+/// (Hairer, Nørsett & Wanner I, Thm. II.6.2). The `dᵢ` are these constants.
+pub const DORMAND_PRINCE_45_DENSE: [f64; 7] = [
+    -12715105075.0 / 11282082432.0,
+    0.0,
+    87487479700.0 / 32700410799.0,
+    -10690763975.0 / 1880347072.0,
+    701980252875.0 / 199316789632.0,
+    -1453857185.0 / 822651844.0,
+    69997945.0 / 29380423.0,
+];
+
+/// The weights `wᵢ(σ)` of [`DORMAND_PRINCE_45_DENSE`] at σ ∈ [0, 1] (`w(0) = 0`, `w(1) = b`).
+pub fn dormand_prince_45_dense_weights(sigma: f64) -> [f64; 7] {
+    let b = DORMAND_PRINCE_45.b;
+    let d = DORMAND_PRINCE_45_DENSE;
+    let s1 = 1.0 - sigma;
+    let (a, bb, c, dd) = (sigma, sigma * s1, sigma * sigma * s1, (sigma * s1).powi(2));
+    std::array::from_fn(|i| {
+        let first = if i == 0 { 1.0 } else { 0.0 };
+        let last = if i == 6 { 1.0 } else { 0.0 };
+        a * b[i] + bb * (first - b[i]) + c * (2.0 * b[i] - first - last) + dd * d[i]
+    })
+}
+
 /// Bogacki & Shampine, "A 3(2) pair of Runge–Kutta formulas", Appl. Math. Lett. 2 (1989):
 /// 3rd-order propagated weights, 2nd-order embedded, first same as last.
 pub const BOGACKI_SHAMPINE_32: ButcherTableau<4> = ButcherTableau {
@@ -201,6 +235,48 @@ mod tests {
         assert!(!RK4.first_same_as_last());
         assert_eq!(DORMAND_PRINCE_45.fixed_step_stages(), 6);
         assert_eq!(RK4.fixed_step_stages(), 4);
+    }
+
+    /// The continuous extension's order conditions up to order 4 at several σ
+    /// (`Σ wᵢ(σ) Φᵢ = σ^ρ(t) / γ(t)` for each tree t of order ≤ 4), its ends `w(0) = 0`,
+    /// `w(1) = b`, and that order 5 fails (it is of order 4, not 5).
+    #[test]
+    fn the_dense_output_has_order_four() {
+        let tab = DORMAND_PRINCE_45;
+        let (a, c) = (tab.a, tab.c);
+        let ac = |i: usize| (0..7).map(|j| a[i][j] * c[j]).sum::<f64>();
+        let acc = |i: usize| (0..7).map(|j| a[i][j] * c[j] * c[j]).sum::<f64>();
+        let aac = |i: usize| (0..7).map(|j| a[i][j] * ac(j)).sum::<f64>();
+        for sigma in [0.1, 0.37, 0.5, 0.8, 1.0] {
+            let w = dormand_prince_45_dense_weights(sigma);
+            let sum = |f: &dyn Fn(usize) -> f64| (0..7).map(|i| w[i] * f(i)).sum::<f64>();
+            let conditions = [
+                (sum(&|_| 1.0), sigma),
+                (sum(&|i| c[i]), sigma.powi(2) / 2.0),
+                (sum(&|i| c[i] * c[i]), sigma.powi(3) / 3.0),
+                (sum(&ac), sigma.powi(3) / 6.0),
+                (sum(&|i| c[i].powi(3)), sigma.powi(4) / 4.0),
+                (sum(&|i| c[i] * ac(i)), sigma.powi(4) / 8.0),
+                (sum(&acc), sigma.powi(4) / 12.0),
+                (sum(&aac), sigma.powi(4) / 24.0),
+            ];
+            for (k, (got, want)) in conditions.into_iter().enumerate() {
+                assert!((got - want).abs() < 1e-14, "σ = {sigma}: condition {k}");
+            }
+            if sigma < 1.0 {
+                let fifth = sum(&|i| c[i].powi(4)) - sigma.powi(5) / 5.0;
+                assert!(fifth.abs() > 1e-6, "σ = {sigma}: order 5 holds ({fifth:e})");
+            }
+        }
+        assert!(
+            dormand_prince_45_dense_weights(0.0)
+                .iter()
+                .all(|&v| v == 0.0)
+        );
+        let w1 = dormand_prince_45_dense_weights(1.0);
+        for i in 0..7 {
+            assert!((w1[i] - DORMAND_PRINCE_45.b[i]).abs() < 1e-15);
+        }
     }
 
     #[test]

@@ -219,3 +219,133 @@ fn invalid_options_are_errors() {
     assert!(Integrator::adaptive(-1.0, 1e-9).validate().is_err());
     assert!(Integrator::default().validate().is_ok());
 }
+
+/// The helix's exact state at s: `R = exp(s û)`, `p = s J_l(s u) e₃`, `x₃ = e^{−s}`.
+fn helix_exact(s: f64) -> (Matrix3<f64>, Vec<f64>) {
+    let u = Vector3::new(3.0, -1.0, 2.0) * s;
+    let p = so3::left_jacobian(&u) * Vector3::z() * s;
+    (so3::exp_matrix(&u), vec![p[0], p[1], p[2], (-s).exp()])
+}
+
+/// `advance_sampled` from the helix's base over `[0, s1]`: the end state and the samples.
+#[allow(clippy::type_complexity)]
+fn run_sampled(
+    method: Integrator,
+    s1: f64,
+    points: &[f64],
+) -> ((Matrix3<f64>, Vec<f64>), Vec<(Matrix3<f64>, Vec<f64>)>) {
+    let mut ws = IntegratorWorkspace::new(4);
+    let mut r = Matrix3::identity();
+    let mut x = vec![0.0, 0.0, 0.0, 1.0];
+    ws.advance_sampled(&method, &mut Helix, 0.0, s1, &mut r, &mut x, points)
+        .unwrap();
+    let samples = (0..points.len())
+        .map(|k| {
+            let (r, x) = ws.sampled(k);
+            (*r, x.to_vec())
+        })
+        .collect();
+    ((r, x), samples)
+}
+
+/// Asking for samples never changes the steps: every method's end state is bit for bit the
+/// one without samples; samples at the interval's ends are its end states exactly, those inside
+/// are as accurate as the method (the adaptive one's continuous extension, the fixed ones'
+/// partial steps), and the rotation stays on SO(3).
+#[test]
+fn samples_never_move_the_steps() {
+    let points = [0.0, 0.013, 0.25, 0.25, 0.5, 0.77, 0.999, 1.0];
+    // Fixed steps: a sample is a shorter step from a point the march reaches, no less accurate
+    // than the end; adaptive: within the tolerance's bound (the continuous extension is one
+    // order below the steps, so its error may exceed the end's).
+    let methods = [
+        (Integrator::Rk45 { step: 0.07 }, None),
+        (Integrator::Rk23 { step: 0.02 }, None),
+        (Integrator::Rk4 { step: 0.07 }, None),
+        (Integrator::AdamsBashforth4 { step: 0.03 }, None),
+        (Integrator::adaptive(1e-6, 1e-6), Some(1e-6)),
+        (Integrator::adaptive(1e-10, 1e-10), Some(1e-10)),
+    ];
+    for (method, tol) in methods {
+        let name = method.name();
+        let (plain, _) = run_sampled(method, 1.0, &[]);
+        let (end, samples) = run_sampled(method, 1.0, &points);
+        assert_eq!(end, plain, "{name}");
+        assert_eq!(samples[0], (Matrix3::identity(), vec![0.0, 0.0, 0.0, 1.0]));
+        assert_eq!(samples[points.len() - 1], end, "{name}");
+        assert_eq!(samples[2], samples[3], "{name}");
+        let end_error = distance(&end, &helix_exact(1.0));
+        for (k, &s) in points.iter().enumerate() {
+            let e = distance(&samples[k], &helix_exact(s));
+            let bound = tol.map_or(2.0 * end_error + 1e-14, |tol| 100.0 * tol);
+            assert!(e <= bound, "{name}: s = {s}: {e:e} (end {end_error:e})");
+            let orth = (samples[k].0.transpose() * samples[k].0 - Matrix3::identity()).norm();
+            assert!(orth < 1e-14, "{name}: orthogonality {orth:e}");
+        }
+    }
+}
+
+/// The adaptive method's continuous extension is of order 4: over one step of size h from
+/// the exact state its error at σ = ½ is O(h⁵) (observed order 5 when h halves), at the step's
+/// end O(h⁶) (the 5th-order step itself).
+#[test]
+fn the_continuous_extension_has_local_order_five() {
+    // A huge tolerance: each interval is one accepted step.
+    let one_step = Integrator::adaptive(1e6, 1e6);
+    let error = |h: f64| {
+        let (end, samples) = run_sampled(one_step, h, &[0.5 * h]);
+        (
+            distance(&samples[0], &helix_exact(0.5 * h)),
+            distance(&end, &helix_exact(h)),
+        )
+    };
+    let (mid1, end1) = error(0.2);
+    let (mid2, end2) = error(0.1);
+    let (order_mid, order_end) = ((mid1 / mid2).log2(), (end1 / end2).log2());
+    assert!(
+        (order_mid - 5.0).abs() < 0.4,
+        "mid-step errors {mid1:e} {mid2:e}: order {order_mid}"
+    );
+    assert!(
+        (order_end - 6.0).abs() < 0.5,
+        "end errors {end1:e} {end2:e}: order {order_end}"
+    );
+}
+
+/// Over a pass, adaptive samples are as accurate as the tolerance asks (the bound of the
+/// step ends, `100 tol`), on the state-dependent system too, and converge with it.
+#[test]
+fn adaptive_samples_meet_the_tolerance() {
+    let points: Vec<f64> = (1..20).map(|k| 0.05 * k as f64 - 0.0123).collect();
+    let sampled = |sys: &mut dyn LieSystem, method: Integrator| {
+        let mut ws = IntegratorWorkspace::new(4);
+        let mut r = Matrix3::identity();
+        let mut x = vec![0.0, 0.0, 0.0, 1.0];
+        ws.advance_sampled(&method, sys, 0.0, 1.0, &mut r, &mut x, &points)
+            .unwrap();
+        (0..points.len())
+            .map(|k| {
+                let (r, x) = ws.sampled(k);
+                (*r, x.to_vec())
+            })
+            .collect::<Vec<_>>()
+    };
+    let reference = sampled(&mut Twisting, Integrator::adaptive(1e-13, 1e-15));
+    let mut last = f64::INFINITY;
+    for tol in [1e-5, 1e-7, 1e-9] {
+        let got = sampled(&mut Twisting, Integrator::adaptive(tol, tol));
+        let e = got
+            .iter()
+            .zip(&reference)
+            .map(|(a, b)| distance(a, b))
+            .fold(0.0, f64::max);
+        assert!(e < 100.0 * tol, "tolerance {tol:e}: sample error {e:e}");
+        assert!(e < 0.1 * last, "tolerance {tol:e}: {e:e} after {last:e}");
+        last = e;
+        let helix = sampled(&mut Helix, Integrator::adaptive(tol, tol));
+        for (k, &s) in points.iter().enumerate() {
+            let e = distance(&helix[k], &helix_exact(s));
+            assert!(e < 100.0 * tol, "helix, tolerance {tol:e}, s = {s}: {e:e}");
+        }
+    }
+}

@@ -270,9 +270,11 @@ impl From<ModelError> for ShotFailure {
 /// 1's angle ψ₁ and records curvature, angles and torsions ([`Propagator::shoot_visiting`]).
 ///
 /// The extra states ride at the end of the pass's state vector. They are excluded from the
-/// adaptive error norm, so a visited pass takes exactly the steps of the plain pass from the
-/// same inputs: its tip pose and residual are the plain pass's, bit for bit. Transitions
-/// leave them unchanged (continuous across breakpoints).
+/// adaptive error norm, so a visited pass takes exactly the steps of the pass with the same
+/// columns from the same inputs: its tip pose and residual are that pass's, bit for bit.
+/// Samples do not move the steps either (dense output inside a step,
+/// [`IntegratorWorkspace::advance_sampled`]). Transitions leave the extra states unchanged
+/// (continuous across breakpoints).
 pub(crate) trait PassVisitor<M: RobotModel + ?Sized> {
     /// Number of extra states.
     fn extra_dim(&self) -> usize;
@@ -283,6 +285,10 @@ pub(crate) trait PassVisitor<M: RobotModel + ?Sized> {
     /// Sample `index` of the pass's request, at its arc length `s`, in `segment` (which starts
     /// at `breaks[segment]`), with the model's state and pose in `at`.
     fn sample(&mut self, index: usize, s: f64, breaks: &[f64], at: &Point<'_>, extra: &[f64]);
+    /// The distal end `ℓ` of the pass, with the extra states there (default: nothing).
+    fn end(&mut self, at: &Point<'_>, extra: &[f64]) {
+        let _ = (at, extra);
+    }
 }
 
 /// The right-hand side of the (augmented) IVP in one segment.
@@ -489,6 +495,8 @@ pub(crate) struct Propagator<'m, M: RobotModel + ?Sized> {
     sigma: Vec<f64>,
     x: Vec<f64>,
     order: Vec<usize>,
+    /// The samples inside the current interval, ascending (handed to the integrator).
+    points: Vec<f64>,
     fp: Partials,
     tp: Partials,
     bp: Partials,
@@ -530,6 +538,7 @@ impl<'m, M: RobotModel + ?Sized> Propagator<'m, M> {
             sigma: vec![0.0; nq],
             x: Vec::new(),
             order: Vec::new(),
+            points: Vec::new(),
             fp: Partials::zeros(n, n, nq),
             tp: Partials::zeros(n, n, nq),
             bp: Partials::zeros(m, n, nq),
@@ -717,76 +726,74 @@ impl<'m, M: RobotModel + ?Sized> Propagator<'m, M> {
             if seg > 0 {
                 self.transition(seg, s0, &rotation, q, w, layout);
             }
-            let mut s = s0;
-            loop {
-                // Record every sample at the current arc length (within the slack).
-                while next_sample < samples.len() && samples[self.order[next_sample]] <= s + slack {
-                    let idx = self.order[next_sample];
-                    self.record(idx, &rotation, layout, out);
-                    self.visit(
-                        idx,
-                        samples[idx],
-                        seg,
-                        &rotation,
-                        q,
-                        w,
-                        base_dim,
-                        &mut visitor,
-                    );
-                    next_sample += 1;
-                }
-                let target = if next_sample < samples.len()
-                    && samples[self.order[next_sample]] < s1 - slack
-                {
-                    samples[self.order[next_sample]]
+            // The samples at the interval's start (within the slack; after the transition).
+            while next_sample < samples.len() && samples[self.order[next_sample]] <= s0 + slack {
+                let idx = self.order[next_sample];
+                Self::record(idx, &rotation, &self.x, layout, out);
+                self.visit(
+                    idx,
+                    samples[idx],
+                    seg,
+                    (&rotation, &self.x),
+                    q,
+                    w,
+                    base_dim,
+                    &mut visitor,
+                );
+                next_sample += 1;
+            }
+            // Those inside it come from the integrator without changing its steps; those at
+            // its end belong to the next interval (or the tip).
+            let first = next_sample;
+            self.points.clear();
+            while next_sample < samples.len() && samples[self.order[next_sample]] < s1 - slack {
+                self.points.push(samples[self.order[next_sample]]);
+                next_sample += 1;
+            }
+            let mut rhs = Rhs {
+                model: self.model,
+                segment: seg,
+                actuators: q,
+                wrench: w,
+                layout,
+                fp: &mut self.fp,
+                xi_y: &mut self.xi_y,
+                a: &mut self.a,
+                track: if tracking {
+                    Some((&mut self.bp, &mut self.track))
                 } else {
-                    s1
-                };
-                if target <= s {
-                    break;
-                }
-                let mut rhs = Rhs {
-                    model: self.model,
-                    segment: seg,
-                    actuators: q,
-                    wrench: w,
-                    layout,
-                    fp: &mut self.fp,
-                    xi_y: &mut self.xi_y,
-                    a: &mut self.a,
-                    track: if tracking {
-                        Some((&mut self.bp, &mut self.track))
-                    } else {
-                        None
-                    },
-                    visitor: visitor.as_deref_mut(),
-                    norm_scales: &self.norm_scales,
-                };
-                self.ws
-                    .advance(
-                        &self.integrator,
-                        &mut rhs,
-                        s,
-                        target,
-                        &mut rotation,
-                        &mut self.x,
-                    )
-                    .map_err(ShotFailure::Integration)?;
-                s = target;
-                if s >= s1 {
-                    break;
-                }
+                    None
+                },
+                visitor: visitor.as_deref_mut(),
+                norm_scales: &self.norm_scales,
+            };
+            self.ws
+                .advance_sampled(
+                    &self.integrator,
+                    &mut rhs,
+                    s0,
+                    s1,
+                    &mut rotation,
+                    &mut self.x,
+                    &self.points,
+                )
+                .map_err(ShotFailure::Integration)?;
+            for (k, j) in (first..next_sample).enumerate() {
+                let idx = self.order[j];
+                let (r, x) = self.ws.sampled(k);
+                Self::record(idx, r, x, layout, out);
+                self.visit(idx, samples[idx], seg, (r, x), q, w, base_dim, &mut visitor);
             }
         }
+        let last = segments - 1;
         while next_sample < samples.len() {
             let idx = self.order[next_sample];
-            self.record(idx, &rotation, layout, out);
-            let last = segments - 1;
+            Self::record(idx, &rotation, &self.x, layout, out);
             self.visit(
                 idx,
                 samples[idx],
                 last,
-                &rotation,
+                (&rotation, &self.x),
                 q,
                 w,
                 base_dim,
@@ -799,7 +806,6 @@ impl<'m, M: RobotModel + ?Sized> Propagator<'m, M> {
         let tip = pose_of(&rotation, Vector3::new(self.x[0], self.x[1], self.x[2]));
         out.tip = tip;
         out.tip_state.copy_from_slice(&self.x[3..3 + n]);
-        let last = segments - 1;
         let y = &self.x[3..3 + n];
         let at = Point {
             segment: last,
@@ -809,6 +815,9 @@ impl<'m, M: RobotModel + ?Sized> Propagator<'m, M> {
             actuators: q,
             wrench: w,
         };
+        if let Some(v) = visitor.as_deref_mut() {
+            v.end(&at, &self.x[base_dim..]);
+        }
         self.model.residual(&at, &mut out.residual);
         if cols > 0 {
             self.bp.clear();
@@ -862,14 +871,15 @@ impl<'m, M: RobotModel + ?Sized> Propagator<'m, M> {
         }
     }
 
-    /// Hands sample `idx` (arc length `s`, in `segment`) to the visitor, if any.
+    /// Hands sample `idx` (arc length `s`, in `segment`, state `(R, x)` there) to the
+    /// visitor, if any.
     #[allow(clippy::too_many_arguments)]
     fn visit(
         &self,
         idx: usize,
         s: f64,
         segment: usize,
-        rotation: &Matrix3<f64>,
+        (rotation, x): (&Matrix3<f64>, &[f64]),
         q: &[f64],
         w: &Wrench,
         base_dim: usize,
@@ -877,25 +887,26 @@ impl<'m, M: RobotModel + ?Sized> Propagator<'m, M> {
     ) {
         if let Some(v) = visitor.as_deref_mut() {
             let n = self.n;
-            let pose = pose_of(rotation, Vector3::new(self.x[0], self.x[1], self.x[2]));
+            let pose = pose_of(rotation, Vector3::new(x[0], x[1], x[2]));
             let at = Point {
                 segment,
                 s,
-                state: &self.x[3..3 + n],
+                state: &x[3..3 + n],
                 world_from_body: &pose,
                 actuators: q,
                 wrench: w,
             };
-            v.sample(idx, s, &self.breaks, &at, &self.x[base_dim..]);
+            v.sample(idx, s, &self.breaks, &at, &x[base_dim..]);
         }
     }
 
-    fn record(&self, idx: usize, rotation: &Matrix3<f64>, layout: Layout, out: &mut Shot) {
-        out.sample_poses[idx] = pose_of(rotation, Vector3::new(self.x[0], self.x[1], self.x[2]));
+    /// Sample `idx`'s pose and E from the state `(R, x)` at its arc length.
+    fn record(idx: usize, rotation: &Matrix3<f64>, x: &[f64], layout: Layout, out: &mut Shot) {
+        out.sample_poses[idx] = pose_of(rotation, Vector3::new(x[0], x[1], x[2]));
         for k in 0..layout.output_count() {
             let col = layout.output(k).1;
             for r6 in 0..6 {
-                out.sample_e[idx][(r6, k)] = col.map_or(0.0, |j| self.x[layout.e(r6, j)]);
+                out.sample_e[idx][(r6, k)] = col.map_or(0.0, |j| x[layout.e(r6, j)]);
             }
         }
     }

@@ -10,6 +10,7 @@ use warm::{HISTORY, Quasi, Tangent};
 
 use super::{CtrError, CtrModel};
 use crate::Wrench;
+use crate::jacobian::propagation::Columns;
 use crate::jacobian::{
     FiniteDifference, Integrator, JacobianMethod, JacobianOptions, JacobianResult, JacobianSolver,
     PointSensitivity, RobotModel, ShootingJacobian, Stability,
@@ -255,6 +256,9 @@ pub struct CtrSolver<'m> {
     /// The cold path's solver ([`path`]).
     path_js: JacobianSolver<'m, CtrModel>,
     pass: ShapePass<'m>,
+    /// The columns of the pass whose tip the current solution reports (all after a compute
+    /// by derivative propagation, else none): the shape pass takes its steps.
+    shape_columns: Columns,
     scratch: Vec<CtrSample>,
     quasi: Quasi,
     tangent: Tangent,
@@ -307,6 +311,7 @@ impl<'m> CtrSolver<'m> {
         Ok(Self {
             model,
             pass: ShapePass::new(model, options.integrator)?,
+            shape_columns: Columns::None,
             options,
             js,
             path_js,
@@ -371,6 +376,7 @@ impl<'m> CtrSolver<'m> {
         self.tangent.clear();
         self.js.set_unknowns(unknowns)?;
         self.cold = false;
+        self.shape_columns = Columns::None;
         Ok(())
     }
 
@@ -427,6 +433,7 @@ impl<'m> CtrSolver<'m> {
             done => done?,
         };
         self.cold = false;
+        self.shape_columns = Columns::None;
         out.stability = stability;
         out.snapped = snapped;
         out.world_from_tip = match tip {
@@ -582,6 +589,10 @@ impl<'m> CtrSolver<'m> {
         s.unknowns.extend_from_slice(self.js.unknowns());
         s.tip_arc_length = self.model.robot().tip_arc_length(q)?;
         s.world_from_tip = out.sensitivities.tip.world_from_body;
+        self.shape_columns = match method {
+            JacobianMethod::DerivativePropagation => Columns::All,
+            _ => Columns::None,
+        };
         s.report = report;
         self.previous.record(q, w, self.js.unknowns(), stability);
         Ok(())
@@ -644,14 +655,16 @@ impl<'m> CtrSolver<'m> {
         self.model.robot().validate_configuration(q)?;
         let mut out = std::mem::take(&mut self.scratch);
         let u = self.js.unknowns().to_vec();
-        let r = self.pass.run(&u, q, w, &[], &mut out);
+        let r = self.pass.run(Columns::None, &u, q, w, &[], &mut out);
         self.scratch = out;
         r
     }
 
     /// The robot at the arc lengths `arc_lengths` (each in `[0, β₁ + L₁]`, any order) for the
     /// current unknowns (call after [`Self::solve`]): frames, curvature, every tube's angle and
-    /// torsion.
+    /// torsion. One pass with the steps of the one that gave the solution's tip (plain, or after
+    /// a compute by derivative propagation that pass): a sample at `β₁ + L₁` is
+    /// [`CtrSolution::world_from_tip`] exactly.
     pub fn shape(
         &mut self,
         q: &[f64],
@@ -661,7 +674,8 @@ impl<'m> CtrSolver<'m> {
         self.model.robot().validate_configuration(q)?;
         let mut out = Vec::with_capacity(arc_lengths.len());
         let u = self.js.unknowns().to_vec();
-        self.pass.run(&u, q, w, arc_lengths, &mut out)?;
+        self.pass
+            .run(self.shape_columns, &u, q, w, arc_lengths, &mut out)?;
         Ok(out)
     }
 }

@@ -2,8 +2,9 @@
 //! the one propagator ([`crate::jacobian::propagation`]): the same segment loop, transitions,
 //! guards and adaptive-step handling as every other pass, with a [`PassVisitor`] that adds tube
 //! 1's angle ψ₁ (`ψ₁′ = u₁z`, `ψ₁(0) = α₁ − β₁ u₁z(0)`) and records a [`CtrSample`] at every
-//! requested arc length. ψ₁ is left out of the adaptive error norm, so a shape pass takes the
-//! steps of the residual pass from the same unknowns: same tip, same residual.
+//! requested arc length. ψ₁ is left out of the adaptive error norm and samples come from the
+//! integrator's dense output, so a shape pass takes the steps of the pass with the same
+//! columns from the same unknowns: same tip, same residual, and a sample at the tip is the tip.
 
 use crate::ctr::{CtrError, CtrModel, CtrSample};
 use crate::jacobian::propagation::{Columns, PassVisitor, Propagator, Shot, ShotFailure};
@@ -100,10 +101,12 @@ impl<'m> ShapePass<'m> {
         Ok(self.shot.tip)
     }
 
-    /// A plain pass recording a [`CtrSample`] at each of `samples` (any order) into `out`
-    /// (in request order); the tip pose back.
+    /// A pass with the sensitivity `columns` (none: a plain pass; all: the steps of a
+    /// derivative-propagation pass) recording a [`CtrSample`] at each of `samples` (any order)
+    /// into `out` (in request order); the tip pose back.
     pub(super) fn run(
         &mut self,
+        columns: Columns,
         unknowns: &[f64],
         q: &[f64],
         w: &Wrench,
@@ -123,7 +126,7 @@ impl<'m> ShapePass<'m> {
                 unknowns,
                 q,
                 w,
-                Columns::None,
+                columns,
                 samples,
                 &mut self.shot,
                 Some(&mut recorder),
@@ -141,9 +144,11 @@ mod tests {
     use nalgebra::Vector3;
 
     /// The shape pass is the residual pass plus ψ₁: with the adaptive integrator (whose steps
-    /// would shift if ψ₁ entered the error norm, as it did in the CTR's own segment loop) the
-    /// tip, the residual and the poses at the samples agree with the propagator's plain pass
-    /// bit for bit, in any sample order; angles start at ψ_i(0) = α_i − β_i u_iz(0).
+    /// would shift if ψ₁ entered the error norm, as it did in the CTR's own segment loop, or if
+    /// samples cut the steps) the tip and the residual agree with the propagator's pass
+    /// *without* samples bit for bit, in any sample order, for the plain and the
+    /// derivative-propagation columns, and a sample at the tip is the tip; the poses at the
+    /// samples are the propagator's; angles start at ψ_i(0) = α_i − β_i u_iz(0).
     #[test]
     fn the_shape_pass_takes_the_plain_pass_steps_exactly() {
         let model = CtrModel::new(CtrRobot::table1());
@@ -152,39 +157,51 @@ mod tests {
         let u = [2.0, -1.0, 0.7, -0.3, 0.4];
         for integrator in [
             Integrator::adaptive(1e-8, 1e-8),
+            Integrator::adaptive(1e-4, 1e-4),
             Integrator::Rk45 { step: 1e-2 },
+            Integrator::AdamsBashforth4 { step: 1e-2 },
         ] {
-            let mut pass = ShapePass::new(&model, integrator).unwrap();
-            let mut prop = Propagator::new(&model, integrator).unwrap();
-            let ell = q[3] + model.robot().tubes()[0].length();
-            let samples = [ell, 0.5 * ell, 0.0, 0.123];
-            let mut shot = Shot::new();
-            prop.shoot(&u, &q, &w, Columns::None, &samples, &mut shot)
-                .unwrap();
-            let mut out = Vec::new();
-            let tip = pass.run(&u, &q, &w, &samples, &mut out).unwrap();
-            assert_eq!(tip, shot.tip, "{}", integrator.name());
-            assert_eq!(out.len(), samples.len());
-            for (k, sample) in out.iter().enumerate() {
-                assert_eq!(sample.s, samples[k]);
-                assert_eq!(sample.world_from_body, shot.sample_poses[k], "sample {k}");
+            for columns in [Columns::None, Columns::All] {
+                let name = integrator.name();
+                let mut pass = ShapePass::new(&model, integrator).unwrap();
+                let mut prop = Propagator::new(&model, integrator).unwrap();
+                let ell = q[3] + model.robot().tubes()[0].length();
+                let samples = [ell, 0.5 * ell, 0.0, 0.123, 0.1];
+                let mut plain = Shot::new();
+                prop.shoot(&u, &q, &w, columns, &[], &mut plain).unwrap();
+                let mut shot = Shot::new();
+                prop.shoot(&u, &q, &w, columns, &samples, &mut shot)
+                    .unwrap();
+                assert_eq!(shot.tip, plain.tip, "{name} {columns:?}");
+                let mut out = Vec::new();
+                let tip = pass.run(columns, &u, &q, &w, &samples, &mut out).unwrap();
+                assert_eq!(tip, plain.tip, "{name} {columns:?}");
+                assert_eq!(out[0].world_from_body, plain.tip, "{name} {columns:?}");
+                assert_eq!(out.len(), samples.len());
+                for (k, sample) in out.iter().enumerate() {
+                    assert_eq!(sample.s, samples[k]);
+                    assert_eq!(sample.world_from_body, shot.sample_poses[k], "sample {k}");
+                }
+                if columns == Columns::All {
+                    continue;
+                }
+                // Without samples (the quasi-Newton residual pass): the plain pass.
+                let mut residual = [0.0; 5];
+                assert_eq!(pass.shoot(&u, &q, &w, &mut residual).unwrap(), plain.tip);
+                assert_eq!(residual.as_slice(), plain.residual.as_slice());
+                assert_eq!(
+                    pass.run(columns, &u, &q, &w, &[], &mut out).unwrap(),
+                    plain.tip
+                );
+                let mut out = Vec::new();
+                pass.run(columns, &u, &q, &w, &samples, &mut out).unwrap();
+                let at_base = &out[2];
+                assert_eq!(at_base.angles[0], q[0] - q[3] * u[2]);
+                assert!((at_base.angles[1] - (q[1] - q[4] * u[3])).abs() < 1e-12);
+                assert!(at_base.present.iter().all(|&p| p));
+                // Only tube 1 reaches its tip.
+                assert_eq!(out[0].present, vec![true, false, false]);
             }
-            // Without samples (the quasi-Newton residual pass): the plain pass without samples.
-            let mut plain = Shot::new();
-            prop.shoot(&u, &q, &w, Columns::None, &[], &mut plain)
-                .unwrap();
-            let mut residual = [0.0; 5];
-            assert_eq!(pass.shoot(&u, &q, &w, &mut residual).unwrap(), plain.tip);
-            assert_eq!(residual.as_slice(), plain.residual.as_slice());
-            assert_eq!(pass.run(&u, &q, &w, &[], &mut out).unwrap(), plain.tip);
-            let mut out = Vec::new();
-            pass.run(&u, &q, &w, &samples, &mut out).unwrap();
-            let at_base = &out[2];
-            assert_eq!(at_base.angles[0], q[0] - q[3] * u[2]);
-            assert!((at_base.angles[1] - (q[1] - q[4] * u[3])).abs() < 1e-12);
-            assert!(at_base.present.iter().all(|&p| p));
-            // Only tube 1 reaches its tip.
-            assert_eq!(out[0].present, vec![true, false, false]);
         }
     }
 }

@@ -8,8 +8,10 @@
 //!   whole rod; an arc length between grid points (a sample) is reached by one RKMK4 partial
 //!   step from the grid point before it, without disturbing the march (so the tip does not
 //!   depend on which samples were asked for).
-//! * Adaptive Dormand–Prince 5(4) lands on each requested arc length and goes on from there.
-//!   Its error norm is the max-norm over the rotation increment θ (rad), `p / L` and `u L`
+//! * Adaptive Dormand–Prince 5(4) integrates the whole rod, `[0, L]`, and a requested arc
+//!   length inside it is read from the continuous extension of the step that contains it
+//!   ([`crate::integrate`], order 4), so the steps, and the tip, do not depend on which samples
+//!   were asked for either. Its error norm is the max-norm over the rotation increment θ (rad), `p / L` and `u L`
 //!   (dimensionless), each component weighted by `tol (1 + |value|)`; the sensitivity blocks
 //!   are integrated on the same accepted steps but are *not* part of the norm (so the Newton
 //!   Jacobian's step sequence is the residual's).
@@ -153,12 +155,42 @@ pub(crate) fn integrate(
                 max_steps: MAX_ADAPTIVE_STEPS,
             };
             ws.reset_adaptive_step();
-            for (i, &t) in targets.iter().enumerate() {
-                if t - cur.s > slack {
-                    ws.advance(&method, &mut sys, cur.s, t, &mut cur.r, &mut cur.y[..dim])?;
-                    cur.s = t;
+            let at = |st: &State, t: f64| State { s: t, ..*st };
+            // Targets at the start, inside (from the dense output), at the tip.
+            let mut i = 0;
+            while i < targets.len() && targets[i] - cur.s <= slack {
+                visit(i, &at(&cur, targets[i]));
+                i += 1;
+            }
+            let inside = targets[i..]
+                .iter()
+                .take_while(|&&t| t < eq.length - slack)
+                .count();
+            if i < targets.len() {
+                let start = cur;
+                ws.advance_sampled(
+                    &method,
+                    &mut sys,
+                    cur.s,
+                    eq.length,
+                    &mut cur.r,
+                    &mut cur.y[..dim],
+                    &targets[i..i + inside],
+                )?;
+                cur.s = eq.length;
+                for k in 0..inside {
+                    let (r, x) = ws.sampled(k);
+                    let mut st = State {
+                        s: targets[i + k],
+                        r: *r,
+                        y: start.y,
+                    };
+                    st.y[..dim].copy_from_slice(x);
+                    visit(i + k, &st);
                 }
-                visit(i, &cur);
+                for (j, &t) in targets.iter().enumerate().skip(i + inside) {
+                    visit(j, &at(&cur, t));
+                }
             }
         }
     }

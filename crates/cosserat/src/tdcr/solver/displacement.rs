@@ -99,15 +99,8 @@ impl TdcrSolver<'_> {
         *solves += 1;
         self.solve_only(tau, w, sol)?;
         let unknowns: Vec<f64> = self.js.unknowns().to_vec();
-        self.pass.run(
-            self.model,
-            &self.options.integrator,
-            &unknowns,
-            tau,
-            w,
-            &[],
-            None,
-        )?;
+        self.pass
+            .run(&self.options.integrator, &unknowns, tau, w, &[], None)?;
         out.copy_from_slice(self.pass.lengths());
         Ok(())
     }

@@ -47,6 +47,7 @@ pub use displacement::DisplacementSolution;
 use shape::ShapePass;
 
 use super::{RodKind, TdcrError, TdcrModel};
+use crate::jacobian::propagation::Columns;
 use crate::jacobian::{
     FiniteDifference, Integrator, JacobianMethod, JacobianOptions, JacobianResult, JacobianSolver,
     RobotModel, ShootingJacobian, Stability,
@@ -263,7 +264,10 @@ pub struct TdcrSolver<'m> {
     scales: (Vec<f64>, [f64; 6]),
     /// The tip of the last plain pass, when it was at the current unknowns.
     pass_tip: Option<IsometryMatrix3<f64>>,
-    pass: ShapePass,
+    pass: ShapePass<'m>,
+    /// The columns of the pass whose tip the current solution reports (all after a compute
+    /// by derivative propagation, else none): the shape pass takes its steps.
+    shape_columns: Columns,
 }
 
 /// The joint path's first (and largest) step in λ.
@@ -321,6 +325,7 @@ impl<'m> TdcrSolver<'m> {
         )?;
         js.set_stability_test(options.stability_check);
         let m = model.robot().tendon_count();
+        let integrator = options.integrator;
         let mut s = Self {
             model,
             options,
@@ -345,7 +350,8 @@ impl<'m> TdcrSolver<'m> {
                 (q, model.wrench_scales())
             },
             pass_tip: None,
-            pass: ShapePass::new(m),
+            pass: ShapePass::new(model, integrator)?,
+            shape_columns: Columns::None,
         };
         s.reset();
         Ok(s)
@@ -404,6 +410,7 @@ impl<'m> TdcrSolver<'m> {
         }
         self.js.set_unknowns(&y)?;
         self.pass_tip = None;
+        self.shape_columns = Columns::None;
         self.set_anchor(tensions, wrench)?;
         Ok(())
     }
@@ -487,6 +494,7 @@ impl<'m> TdcrSolver<'m> {
         out.iterations = 0;
         out.continuation_steps = 0;
         out.cold = !self.anchor.warm;
+        self.shape_columns = Columns::None;
         if self.anchor.warm {
             let guess = self.predict(tensions, w);
             match self.attempt(&guess, tensions, w, out) {
@@ -720,7 +728,7 @@ impl<'m> TdcrSolver<'m> {
         self.pass_tip = None;
         let tip = self
             .pass
-            .run(self.model, &self.options.integrator, guess, q, w, &[], None);
+            .run(&self.options.integrator, guess, q, w, &[], None);
         let Ok(tip) = tip else { return Ok(None) };
         let norm = self.pass.residual.iter().map(|x| x * x).sum::<f64>().sqrt();
         if norm <= self.options.newton.residual_tolerance {
@@ -867,7 +875,7 @@ impl<'m> TdcrSolver<'m> {
             Some(t) => t,
             None => self
                 .pass
-                .run(self.model, &self.options.integrator, &y, q, w, &[], None)?,
+                .run(&self.options.integrator, &y, q, w, &[], None)?,
         };
         let a = &mut self.anchor;
         if a.warm {
@@ -927,16 +935,16 @@ impl<'m> TdcrSolver<'m> {
         w: &Wrench,
         out: &mut TdcrJacobians,
     ) -> Result<(), TdcrError> {
-        if method == JacobianMethod::DerivativePropagation
-            && self.anchor.warm
-            && self.predicted_compute(tensions, w, out)?
-        {
+        let dp = method == JacobianMethod::DerivativePropagation;
+        if dp && self.anchor.warm && self.predicted_compute(tensions, w, out)? {
+            self.shape_columns = Columns::All;
             return Ok(());
         }
         self.solve_only(tensions, w, &mut out.solution)?;
         self.js
             .jacobian_at_solution_into(method, tensions, w, &mut out.sensitivities)?;
         out.solution.world_from_tip = out.sensitivities.tip.world_from_body;
+        self.shape_columns = if dp { Columns::All } else { Columns::None };
         out.solution.stability = match (self.options.stability_check, method) {
             (false, _) => None,
             (true, JacobianMethod::DerivativePropagation) => out.sensitivities.stability,
@@ -999,7 +1007,9 @@ impl<'m> TdcrSolver<'m> {
 
     /// The shape of the current solution (call after a solve with the same `tensions`, `w`):
     /// frames, strains, forces and tendon points at `arc_lengths` and at the disks, and the
-    /// tendon lengths. One plain pass.
+    /// tendon lengths. One pass with the steps of the one that gave the solution's tip (plain,
+    /// or after a compute by derivative propagation that pass): the last disk, and a sample at
+    /// L, are [`TdcrSolution::world_from_tip`] exactly.
     pub fn shape(
         &mut self,
         tensions: &[f64],
@@ -1017,8 +1027,8 @@ impl<'m> TdcrSolver<'m> {
         let nreq = all.len();
         all.extend_from_slice(self.model.robot().disks());
         let mut samples = Vec::new();
-        self.pass.run(
-            self.model,
+        self.pass.run_with(
+            self.shape_columns,
             &self.options.integrator,
             self.js.unknowns(),
             tensions,

@@ -1,97 +1,70 @@
-//! The plain IVP pass of the TDCR solver: tip pose, distal residual, samples along s and the
-//! tendon lengths.
+//! The TDCR solver's plain passes — the shape output, the tendon lengths and the residual
+//! checks of predictions — as a mode of the one propagator ([`crate::jacobian::propagation`]):
+//! the same segment loop, transitions, guards, adaptive-step handling and error norm as the
+//! solve's own passes, with a [`PassVisitor`] that integrates the tendon lengths
+//! `ℓ_i′ = ‖ṗ_i‖` (where tendon i is present) and records a [`TdcrSample`] at every requested
+//! arc length. The lengths are left out of the adaptive error norm and samples come from the
+//! integrator's dense output, so a shape pass takes the steps of the pass with the same columns
+//! from the same unknowns: its tip, last disk and tip sample are that pass's tip, bit for bit.
 
 use super::TdcrSample;
-use crate::integrate::{IntegratorWorkspace, LieSystem};
-use crate::jacobian::{Integrator, Point, RobotModel};
+use crate::jacobian::propagation::{Columns, PassVisitor, Propagator, Shot, ShotFailure};
+use crate::jacobian::{Integrator, Point};
 use crate::tdcr::{TdcrError, TdcrModel};
-use crate::{SolveError, Termination, Wrench};
-use nalgebra::{IsometryMatrix3, Matrix3, Rotation3, Translation3, Vector3};
+use crate::{ModelError, SolveError, Wrench};
+use nalgebra::{IsometryMatrix3, Vector3};
 
-/// The plain pass of the shape output: `x = (p, y, ℓ_1 … ℓ_m)`, `ℓ_i′ = ‖ṗ_i‖` where tendon i is
-/// present.
+/// The plain passes of the TDCR solver, over one propagator and its buffers.
 #[derive(Clone, Debug)]
-pub(super) struct ShapePass {
-    ws: IntegratorWorkspace,
-    x: Vec<f64>,
-    breaks: Vec<f64>,
-    order: Vec<usize>,
-    y_minus: [f64; 6],
+pub(super) struct ShapePass<'m> {
+    prop: Propagator<'m, TdcrModel>,
+    shot: Shot,
+    /// The tendon lengths at the end of the last pass.
+    lengths: Vec<f64>,
+    /// The samples of the last shape pass, in request order (reused).
+    recorded: Vec<Option<TdcrSample>>,
     /// The distal residual b of the last pass.
     pub(super) residual: [f64; 6],
 }
 
-struct ShapeRhs<'a> {
+/// Integrates the tendon lengths and records the samples of a shape pass.
+struct Recorder<'a> {
     model: &'a TdcrModel,
-    segment: usize,
-    q: &'a [f64],
-    w: &'a Wrench,
+    /// Where the samples go, when they are wanted.
+    out: Option<&'a mut [Option<TdcrSample>]>,
+    lengths: &'a mut [f64],
 }
 
-fn pose_of(r: &Matrix3<f64>, p: &[f64]) -> IsometryMatrix3<f64> {
-    IsometryMatrix3::from_parts(
-        Translation3::new(p[0], p[1], p[2]),
-        Rotation3::from_matrix_unchecked(*r),
-    )
-}
+impl PassVisitor<TdcrModel> for Recorder<'_> {
+    fn extra_dim(&self) -> usize {
+        self.lengths.len()
+    }
 
-impl LieSystem for ShapeRhs<'_> {
-    fn rhs(
-        &mut self,
-        s: f64,
-        rotation: &Matrix3<f64>,
-        x: &[f64],
-        omega: &mut Vector3<f64>,
-        dx: &mut [f64],
-    ) {
-        let pose = pose_of(rotation, &x[..3]);
-        let y = &x[3..9];
+    fn base(&mut self, _unknowns: &[f64], _q: &[f64], _w: &Wrench, extra: &mut [f64]) {
+        extra.fill(0.0);
+    }
+
+    fn rhs(&mut self, at: &Point<'_>, _extra: &[f64], dx: &mut [f64]) {
+        let y = at.state;
         let (v, _) = self.model.strain_and_force(y);
         let u = Vector3::new(y[3], y[4], y[5]);
-        *omega = u;
-        let dp = rotation * v;
-        dx[..3].copy_from_slice(dp.as_slice());
-        let at = Point {
-            segment: self.segment,
-            s,
-            state: y,
-            world_from_body: &pose,
-            actuators: self.q,
-            wrench: self.w,
+        dx.fill(0.0);
+        for &(i, p) in self.model.active(at.segment) {
+            let (_, _, rho) = self.model.tendon_point(i, p, at.s, &v, &u);
+            dx[i] = rho;
+        }
+    }
+
+    fn sample(&mut self, index: usize, s: f64, _breaks: &[f64], at: &Point<'_>, _extra: &[f64]) {
+        let Some(out) = self.out.as_deref_mut() else {
+            return;
         };
-        self.model.derivative(&at, &mut dx[3..9]);
-        dx[9..].fill(0.0);
-        for &(i, p) in self.model.active(self.segment) {
-            let (_, _, rho) = self.model.tendon_point(i, p, s, &v, &u);
-            dx[9 + i] = rho;
-        }
-    }
-}
-
-impl ShapePass {
-    pub(super) fn new(tendons: usize) -> Self {
-        Self {
-            ws: IntegratorWorkspace::new(9 + tendons),
-            x: vec![0.0; 9 + tendons],
-            breaks: Vec::new(),
-            order: Vec::new(),
-            y_minus: [0.0; 6],
-            residual: [0.0; 6],
-        }
-    }
-
-    /// The tendon lengths of the last pass.
-    pub(super) fn lengths(&self) -> &[f64] {
-        &self.x[9..]
-    }
-
-    fn sample(&self, model: &TdcrModel, s: f64, r: &Matrix3<f64>, seg: usize) -> TdcrSample {
-        let g = pose_of(r, &self.x[..3]);
-        let y = &self.x[3..9];
-        let (v, n) = model.strain_and_force(y);
-        let robot = model.robot();
-        let _ = seg;
-        TdcrSample {
+        let g = *at.world_from_body;
+        let y = at.state;
+        let (v, n) = self.model.strain_and_force(y);
+        let robot = self.model.robot();
+        let r = g.rotation.matrix();
+        out[index] = Some(TdcrSample {
             s,
             world_from_body: g,
             strain: v,
@@ -104,14 +77,61 @@ impl ShapePass {
                         .map(|o| g.translation.vector + r * o.r)
                 })
                 .collect(),
-        }
+        });
     }
 
-    /// One plain pass from `unknowns`; records samples at `samples` when `out` is given.
+    fn end(&mut self, _at: &Point<'_>, extra: &[f64]) {
+        self.lengths.copy_from_slice(extra);
+    }
+}
+
+fn pass_error(e: ShotFailure, unknowns: &[f64]) -> TdcrError {
+    match e {
+        ShotFailure::Model(e) => TdcrError::Model(e),
+        ShotFailure::Integration(e) => TdcrError::Solve(SolveError::integration(e, unknowns)),
+    }
+}
+
+impl<'m> ShapePass<'m> {
+    pub(super) fn new(model: &'m TdcrModel, integrator: Integrator) -> Result<Self, ModelError> {
+        Ok(Self {
+            prop: Propagator::new(model, integrator)?,
+            shot: Shot::new(),
+            lengths: vec![0.0; model.robot().tendon_count()],
+            recorded: Vec::new(),
+            residual: [0.0; 6],
+        })
+    }
+
+    /// The tendon lengths of the last pass.
+    pub(super) fn lengths(&self) -> &[f64] {
+        &self.lengths
+    }
+
+    /// One plain pass from `unknowns` with `integrator` (the solver's, or its coarse one on a
+    /// cold path); records samples at `samples` (any order) into `out` (in request order) when
+    /// it is given. The tip pose back, the residual in [`Self::residual`], the tendon lengths
+    /// in [`Self::lengths`].
     #[allow(clippy::too_many_arguments)]
     pub(super) fn run(
         &mut self,
-        model: &TdcrModel,
+        integrator: &Integrator,
+        unknowns: &[f64],
+        q: &[f64],
+        w: &Wrench,
+        samples: &[f64],
+        out: Option<&mut Vec<TdcrSample>>,
+    ) -> Result<IsometryMatrix3<f64>, TdcrError> {
+        self.run_with(Columns::None, integrator, unknowns, q, w, samples, out)
+    }
+
+    /// [`Self::run`] as a pass with the sensitivity `columns`: the steps (and so the tip) of
+    /// the solve's pass with those columns, for the shape of a solution whose tip came from a
+    /// derivative-propagation pass.
+    #[allow(clippy::too_many_arguments)]
+    pub(super) fn run_with(
+        &mut self,
+        columns: Columns,
         integrator: &Integrator,
         unknowns: &[f64],
         q: &[f64],
@@ -119,102 +139,123 @@ impl ShapePass {
         samples: &[f64],
         mut out: Option<&mut Vec<TdcrSample>>,
     ) -> Result<IsometryMatrix3<f64>, TdcrError> {
-        model.breakpoints(q, &mut self.breaks)?;
-        let ell = *self.breaks.last().unwrap_or(&0.0);
-        let slack = 1e-12 * ell.max(1.0);
-        self.order.clear();
-        self.order.extend(0..samples.len());
-        self.order
-            .sort_by(|&a, &b| samples[a].total_cmp(&samples[b]));
-        self.ws.reset_adaptive_step();
-        let mut recorded: Vec<Option<TdcrSample>> = Vec::new();
-        if out.is_some() {
-            recorded.resize(samples.len(), None);
+        self.prop.integrator = *integrator;
+        let wanted = out.is_some();
+        self.recorded.clear();
+        if wanted {
+            self.recorded.resize(samples.len(), None);
         }
-        let g0 = model.base_pose(unknowns, q, w);
-        let mut rotation = *g0.rotation.matrix();
-        self.x.fill(0.0);
-        self.x[..3].copy_from_slice(g0.translation.vector.as_slice());
-        model.base_state(unknowns, q, w, &mut self.x[3..9]);
-        let segments = self.breaks.len() - 1;
-        let mut next = 0;
-        for seg in 0..segments {
-            let (s0, s1) = (self.breaks[seg], self.breaks[seg + 1]);
-            if seg > 0 {
-                let pose = pose_of(&rotation, &self.x[..3]);
-                self.y_minus.copy_from_slice(&self.x[3..9]);
-                let at = Point {
-                    segment: seg - 1,
-                    s: s0,
-                    state: &self.y_minus,
-                    world_from_body: &pose,
-                    actuators: q,
-                    wrench: w,
-                };
-                model.transition(seg, &at, &mut self.x[3..9]);
-            }
-            let mut s = s0;
-            loop {
-                while next < samples.len() && samples[self.order[next]] <= s + slack {
-                    let idx = self.order[next];
-                    if out.is_some() {
-                        recorded[idx] = Some(self.sample(model, samples[idx], &rotation, seg));
-                    }
-                    next += 1;
-                }
-                let target = if next < samples.len() && samples[self.order[next]] < s1 - slack {
-                    samples[self.order[next]]
-                } else {
-                    s1
-                };
-                if target <= s {
-                    break;
-                }
-                let mut rhs = ShapeRhs {
-                    model,
-                    segment: seg,
-                    q,
-                    w,
-                };
-                self.ws
-                    .advance(integrator, &mut rhs, s, target, &mut rotation, &mut self.x)
-                    .map_err(|_| {
-                        TdcrError::Solve(SolveError::DidNotConverge {
-                            reason: Termination::NonFinite,
-                            iterations: 0,
-                            residual_norm: f64::NAN,
-                            last_iterate: unknowns.to_vec(),
-                            continuation_tried: false,
-                        })
-                    })?;
-                s = target;
-                if s >= s1 {
-                    break;
-                }
-            }
-        }
-        while next < samples.len() {
-            let idx = self.order[next];
-            if out.is_some() {
-                recorded[idx] = Some(self.sample(model, samples[idx], &rotation, segments - 1));
-            }
-            next += 1;
-        }
+        let model = self.prop.model;
+        let mut recorder = Recorder {
+            model,
+            out: wanted.then_some(self.recorded.as_mut_slice()),
+            lengths: &mut self.lengths,
+        };
+        self.prop
+            .shoot_visiting(
+                unknowns,
+                q,
+                w,
+                columns,
+                samples,
+                &mut self.shot,
+                Some(&mut recorder),
+            )
+            .map_err(|e| pass_error(e, unknowns))?;
+        self.residual.copy_from_slice(&self.shot.residual);
         if let Some(o) = out.as_mut() {
             o.clear();
-            o.extend(recorded.into_iter().flatten());
+            o.extend(self.recorded.drain(..).flatten());
         }
-        let tip = pose_of(&rotation, &self.x[..3]);
-        self.y_minus.copy_from_slice(&self.x[3..9]);
-        let at = Point {
-            segment: segments - 1,
-            s: ell,
-            state: &self.y_minus,
-            world_from_body: &tip,
-            actuators: q,
-            wrench: w,
-        };
-        model.residual(&at, &mut self.residual);
-        Ok(tip)
+        Ok(self.shot.tip)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::tdcr::{RodKind, TendonRobot};
+    use nalgebra::Vector3;
+
+    /// The shape pass is the propagator's pass plus the tendon lengths: with the adaptive
+    /// integrator (whose steps would shift if the lengths entered the error norm, as they did in
+    /// the TDCR's own segment loop, or if samples cut the steps) the tip and the residual equal
+    /// the propagator's pass without samples bit for bit, for the plain pass and the
+    /// derivative-propagation one, and the tip sample is the tip.
+    #[test]
+    fn the_shape_pass_takes_the_solve_pass_steps_exactly() {
+        for kind in [RodKind::Cosserat, RodKind::Kirchhoff] {
+            let model = TdcrModel::new(TendonRobot::benchmark(), kind);
+            let q = [0.0, 1.5, 0.0, 2.0, 0.0, 0.5];
+            let w = Wrench::new(Vector3::new(0.1, 0.0, -0.2), Vector3::new(0.0, 0.01, 0.0));
+            let u = [0.05, -0.1, 0.3, 1.0, -2.0, 0.1];
+            let ell = model.robot().length();
+            let samples = [ell, 0.5 * ell, 0.0, 0.123, 0.2];
+            for integrator in [
+                Integrator::adaptive(1e-4, 1e-4),
+                Integrator::Rk45 { step: 1.5e-2 },
+                Integrator::AdamsBashforth4 { step: 1e-2 },
+            ] {
+                for columns in [Columns::None, Columns::All] {
+                    let mut pass = ShapePass::new(&model, integrator).unwrap();
+                    let mut prop = Propagator::new(&model, integrator).unwrap();
+                    let mut shot = Shot::new();
+                    prop.shoot(&u, &q, &w, columns, &[], &mut shot).unwrap();
+                    let mut out = Vec::new();
+                    let tip = pass
+                        .run_with(columns, &integrator, &u, &q, &w, &samples, Some(&mut out))
+                        .unwrap();
+                    let name = integrator.name();
+                    assert_eq!(tip, shot.tip, "{name} {columns:?}");
+                    assert_eq!(pass.residual.as_slice(), shot.residual.as_slice());
+                    assert_eq!(out.len(), samples.len());
+                    assert_eq!(out[0].world_from_body, shot.tip, "{name} {columns:?}");
+                    for (k, sample) in out.iter().enumerate() {
+                        assert_eq!(sample.s, samples[k]);
+                    }
+                    // Tendons 1–3 end at 0.2 m: no point past it.
+                    assert!(out[0].tendon_points[0].is_none());
+                    assert!(out[4].tendon_points[0].is_some());
+                    // The lengths do not depend on the samples either.
+                    let lengths = pass.lengths().to_vec();
+                    pass.run_with(columns, &integrator, &u, &q, &w, &[], None)
+                        .unwrap();
+                    assert_eq!(pass.lengths(), lengths.as_slice());
+                }
+            }
+            // The lengths are those of the tendons' paths: the polygons through their points
+            // at N samples of a tight pass fall short by O(N⁻²).
+            let tight = Integrator::adaptive(1e-12, 1e-12);
+            let mut pass = ShapePass::new(&model, tight).unwrap();
+            let mut gaps = Vec::new();
+            for n in [200, 400] {
+                let fine: Vec<f64> = (0..=n).map(|k| ell * k as f64 / n as f64).collect();
+                let mut out = Vec::new();
+                pass.run(&tight, &u, &q, &w, &fine, Some(&mut out)).unwrap();
+                let gap: Vec<f64> = (0..6)
+                    .map(|i| {
+                        let polygon: f64 = out
+                            .windows(2)
+                            .filter_map(|p| {
+                                Some((p[1].tendon_points[i]? - p[0].tendon_points[i]?).norm())
+                            })
+                            .sum();
+                        pass.lengths()[i] - polygon
+                    })
+                    .collect();
+                gaps.push(gap);
+            }
+            for i in 0..6 {
+                let (g1, g2) = (gaps[0][i], gaps[1][i]);
+                assert!(
+                    g1 > 0.0 && g1 < 1e-4 * pass.lengths()[i],
+                    "tendon {i}: {g1:e}"
+                );
+                assert!(
+                    (g1 / g2 - 4.0).abs() < 0.3,
+                    "tendon {i}: gaps {g1:e} {g2:e}"
+                );
+            }
+        }
     }
 }
