@@ -569,3 +569,38 @@ fn batch_lines_carry_their_settings() {
     let solved = stdout_json(&run(&args));
     assert_eq!(solved["tip_position"], line["tip_position"], "{flags:?}");
 }
+
+/// Shape = solution (issue 18): at a loose dp45 tolerance the shooting solver's samples come
+/// from the dense output of the solve's own steps, so the tip sample is `tip_position` exactly
+/// however many samples are asked for (16 µm apart at 11 samples before).
+#[test]
+fn shooting_samples_at_a_loose_tolerance_end_on_the_tip() {
+    let scenario = scenarios().join("nitinol-rod-50deg.toml");
+    let s = scenario.to_str().unwrap();
+    for samples in ["2", "11", "51"] {
+        for extra in [&[][..], &["--compliance", "dp"][..]] {
+            let mut args = vec![
+                "rod",
+                "solve",
+                s,
+                "--method",
+                "shooting",
+                "--integrator",
+                "dp45",
+                "--tolerance",
+                "1e-4",
+                "--samples",
+                samples,
+            ];
+            args.extend_from_slice(extra);
+            let out = stdout_json(&run(&args));
+            let all = out["samples"].as_array().unwrap();
+            let last = vec3(&all[all.len() - 1]["position"]);
+            assert_eq!(
+                last,
+                vec3(&out["tip_position"]),
+                "{samples} samples {extra:?}"
+            );
+        }
+    }
+}

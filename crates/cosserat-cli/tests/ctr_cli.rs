@@ -525,3 +525,40 @@ fn cold_bench_runs_the_chosen_load_cases() {
         assert_eq!(cols[6], "NaN", "{text}");
     }
 }
+
+/// Shape = solution (issue 18): at dp45 1e-4 the sample at the tip is `tip_position` exactly,
+/// with J and C by derivative propagation or without, for few and many samples (1.3 µm apart
+/// before: the samples cut the steps, and the shape pass was plain after an augmented solve).
+#[test]
+fn the_tip_sample_is_the_tip_at_a_loose_tolerance() {
+    let r = robot();
+    let q = "0.3,1.0,-0.5,-0.25,-0.15,-0.05";
+    for jacobian in ["dp", "none"] {
+        for at in [
+            "0.35",
+            "0.01,0.02,0.05,0.11,0.13,0.17,0.23,0.29,0.31,0.34,0.35",
+        ] {
+            let out = json(&run(&[
+                "ctr",
+                "solve",
+                &r,
+                "--q",
+                q,
+                "--force",
+                "0.05,0,-0.1",
+                "--integrator",
+                "dp45",
+                "--tolerance",
+                "1e-4",
+                "--jacobian",
+                jacobian,
+                "--at",
+                at,
+            ]));
+            assert_eq!(out["tip_arc_length"].as_f64().unwrap(), 0.35);
+            let samples = out["samples"].as_array().unwrap();
+            let last = &samples[samples.len() - 1]["position"];
+            assert_eq!(*last, out["tip_position"], "{jacobian} at {at}");
+        }
+    }
+}

@@ -299,3 +299,41 @@ fn unknowns_start_from_a_saved_solution() {
     assert_eq!(lines[1]["error"]["kind"], "invalid_input");
     assert_eq!(lines[2]["error"]["kind"], "invalid_input");
 }
+
+/// Shape = solution (issue 18): at dp45 1e-4 the last disk and the sample at the tip are
+/// `tip_position` exactly, with J and C by derivative propagation or without (35 µm apart
+/// without, 4 µm with, before: the shape pass had its own loop and error norm).
+#[test]
+fn the_last_disk_is_the_tip_at_a_loose_tolerance() {
+    let r = robot();
+    for jacobian in ["dp", "none"] {
+        for at in ["0.4", "0.02,0.1,0.13,0.25,0.31,0.4"] {
+            let out = json(&run(&[
+                "tdcr",
+                "solve",
+                &r,
+                "--tensions",
+                "0,0,0,3,1,0",
+                "--force",
+                "0.1,0,-0.2",
+                "--integrator",
+                "dp45",
+                "--tolerance",
+                "1e-4",
+                "--jacobian",
+                jacobian,
+                "--at",
+                at,
+            ]));
+            let disks = out["disks"].as_array().unwrap();
+            assert_eq!(
+                disks[disks.len() - 1],
+                out["tip_position"],
+                "{jacobian} at {at}"
+            );
+            let samples = out["samples"].as_array().unwrap();
+            let last = &samples[samples.len() - 1]["position"];
+            assert_eq!(*last, out["tip_position"], "{jacobian} at {at}");
+        }
+    }
+}
