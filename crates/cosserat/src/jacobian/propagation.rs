@@ -815,7 +815,7 @@ impl<'m, M: RobotModel + ?Sized> Propagator<'m, M> {
             actuators: q,
             wrench: w,
         };
-        if let Some(v) = visitor.as_deref_mut() {
+        if let Some(v) = visitor {
             v.end(&at, &self.x[base_dim..]);
         }
         self.model.residual(&at, &mut out.residual);
