@@ -612,7 +612,7 @@ impl IntegratorWorkspace {
             self.sample_rest(0, rotation, x);
             return Ok(());
         }
-        match *method {
+        let result = match *method {
             Integrator::Rk45 { step } => {
                 self.fixed_rk(sys, &DORMAND_PRINCE_45, step, s0, s1, rotation, x, points)
             }
@@ -649,7 +649,15 @@ impl IntegratorWorkspace {
                 x,
                 points,
             ),
+        };
+        result?;
+        // A sample between steps is not checked by the march (a visitor's states are not in
+        // the error norm): every one, here.
+        for (k, &p) in points.iter().enumerate() {
+            let (r, xs) = self.sampled(k);
+            finite(p, r, xs)?;
         }
+        Ok(())
     }
 
     /// The state at point `k` of the last [`Self::advance_sampled`]: rotation and Euclidean

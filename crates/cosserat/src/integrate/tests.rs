@@ -349,3 +349,40 @@ fn adaptive_samples_meet_the_tolerance() {
         }
     }
 }
+
+/// A sample between steps is checked too: a rate that is NaN only in a window the steps
+/// jump over but a sample's partial step reaches fails there, not silently.
+#[test]
+fn a_non_finite_sample_is_a_failure_at_its_arc_length() {
+    struct Window;
+    impl LieSystem for Window {
+        fn rhs(
+            &mut self,
+            _: f64,
+            _: &Matrix3<f64>,
+            x: &[f64],
+            w: &mut Vector3<f64>,
+            dx: &mut [f64],
+        ) {
+            *w = Vector3::zeros();
+            dx.fill(0.0);
+            dx[0] = if x[3] > 0.34 && x[3] < 0.36 {
+                f64::NAN
+            } else {
+                1.0
+            };
+            dx[3] = 1.0;
+        }
+    }
+    let mut ws = IntegratorWorkspace::new(4);
+    let method = Integrator::Rk4 { step: 0.5 };
+    let (mut r, mut x) = (Matrix3::identity(), vec![0.0; 4]);
+    ws.advance_sampled(&method, &mut Window, 0.0, 1.0, &mut r, &mut x, &[0.2])
+        .unwrap();
+    let (mut r, mut x) = (Matrix3::identity(), vec![0.0; 4]);
+    let e = ws
+        .advance_sampled(&method, &mut Window, 0.0, 1.0, &mut r, &mut x, &[0.2, 0.35])
+        .unwrap_err();
+    assert_eq!(e.reason, IntegrationFailureReason::NonFinite);
+    assert_eq!(e.s, 0.35);
+}
