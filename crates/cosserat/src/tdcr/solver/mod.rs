@@ -935,8 +935,10 @@ impl<'m> TdcrSolver<'m> {
         w: &Wrench,
         out: &mut TdcrJacobians,
     ) -> Result<(), TdcrError> {
-        let dp = method == JacobianMethod::DerivativePropagation;
-        if dp && self.anchor.warm && self.predicted_compute(tensions, w, out)? {
+        if method == JacobianMethod::DerivativePropagation
+            && self.anchor.warm
+            && self.predicted_compute(tensions, w, out)?
+        {
             self.shape_columns = Columns::All;
             return Ok(());
         }
@@ -944,7 +946,10 @@ impl<'m> TdcrSolver<'m> {
         self.js
             .jacobian_at_solution_into(method, tensions, w, &mut out.sensitivities)?;
         out.solution.world_from_tip = out.sensitivities.tip.world_from_body;
-        self.shape_columns = if dp { Columns::All } else { Columns::None };
+        self.shape_columns = match method {
+            JacobianMethod::DerivativePropagation => Columns::All,
+            _ => Columns::None,
+        };
         out.solution.stability = match (self.options.stability_check, method) {
             (false, _) => None,
             (true, JacobianMethod::DerivativePropagation) => out.sensitivities.stability,
