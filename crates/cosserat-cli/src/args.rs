@@ -253,6 +253,43 @@ pub enum BenchCommand {
     /// random valid configurations, unloaded and loaded: time per solve (median, max),
     /// failures, stability, snap-throughs, and the tip against a tight-tolerance reference.
     CtrCold(BenchCtrColdArgs),
+    /// Warm-started rates of a tendon-driven robot along smooth trajectories on which every
+    /// tendon moves, unloaded and under a turning tip force: library calls and `tdcr batch`
+    /// itself, forward and with J + C, beside the Newton passes per solve and the tip error
+    /// against a dp45 1e-12 run of the same trajectory.
+    TdcrWarm(BenchTdcrWarmArgs),
+}
+
+/// `cosserat bench tdcr-warm`
+#[derive(Debug, Args)]
+pub struct BenchTdcrWarmArgs {
+    /// Robot file (TOML); the Rao et al. 2021 benchmark robot (`scenarios/tdcr-two-segment.toml`)
+    /// when omitted.
+    pub robot: Option<PathBuf>,
+    /// Phases of the trajectories (`fixtures::tdcr_trajectory`), comma-separated: each phase is
+    /// another trajectory (other tension phases, another start direction of the force).
+    #[arg(long, value_delimiter = ',', allow_hyphen_values = true, default_value = "0.7,2.3,4.1")]
+    pub phases: Vec<f64>,
+    /// Time step of the trajectories (`t = k·dt`).
+    #[arg(long, default_value_t = 0.005)]
+    pub dt: f64,
+    /// Magnitude of the turning tip force of the loaded rows (N).
+    #[arg(long, default_value_t = 0.2)]
+    pub force: f64,
+    /// Configurations per trajectory.
+    #[arg(long, default_value_t = 2000)]
+    pub configurations: usize,
+    /// Repetitions of each trajectory (the median rate is reported).
+    #[arg(long, default_value_t = 5)]
+    pub repeats: usize,
+    /// The tip is compared with the reference at every this many configurations.
+    #[arg(long, default_value_t = 10)]
+    pub accuracy_every: usize,
+    /// Solver settings (the `tdcr batch` defaults unless given; the forward columns run with
+    /// `--jacobian none --stability off`, the J + C columns with `--jacobian dp` and the given
+    /// `--stability`).
+    #[command(flatten)]
+    pub solver: TdcrSolverArgs,
 }
 
 /// `cosserat bench ctr-cold`

@@ -68,6 +68,9 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Bench(BenchCommand::CtrCold(a)) => {
             commands::bench_cold::run(&a, &mut stdout.lock())?;
         }
+        Command::Bench(BenchCommand::TdcrWarm(a)) => {
+            commands::bench_tdcr::run(&a, &mut stdout.lock())?;
+        }
         Command::Ctr(CtrCommand::Solve(a)) => {
             let text = commands::ctr::solve(&a)?;
             stdout.lock().write_all(text.as_bytes())?;

@@ -75,3 +75,32 @@ pub fn ctr_joint_trajectory(centre: &[f64], dt: f64, phase: f64, k: usize, q: &m
         q[n + i] += 0.015 * (NU[i % 3] * t + phi + 1.0).sin();
     }
 }
+
+/// Step k of a smooth tendon-robot trajectory on which every tendon moves and the tip force
+/// turns (the warm-started control-loop case of `cosserat bench tdcr-warm` and the tests):
+/// tension `τ_i = 2.5 + 2 sin(ω_i t + φ_i)` N (between 0.5 and 4.5 N, never slack), `t = k·dt`,
+/// `ω = (1.0, 1.3, 0.7, 1.1, 0.9, 1.2, …)` (cycled for more tendons), `φ_i = phase · (i + 1)`,
+/// and a tip force of magnitude `force` (N) in the world x–y plane turning at 0.4 rad per unit
+/// t, `f = force (cos θ, sin θ, 0)`, `θ = phase + 0.4 t`. Per step a tension moves by up to
+/// `2.6 dt` N: `dt = 0.005` is ≤ 13 mN and 2 mrad of the force's direction per step.
+///
+/// ```
+/// let (mut a, mut b) = ([0.0; 6], [0.0; 6]);
+/// let wa = cosserat::fixtures::tdcr_trajectory(0.005, 0.7, 0.2, 10, &mut a);
+/// let wb = cosserat::fixtures::tdcr_trajectory(0.005, 0.7, 0.2, 11, &mut b);
+/// assert!((0..6).all(|i| a[i] != b[i] && (a[i] - b[i]).abs() < 0.013 && a[i] > 0.0));
+/// assert!((wa.force.norm() - 0.2).abs() < 1e-15 && (wa.force - wb.force).norm() < 1e-3);
+/// ```
+pub fn tdcr_trajectory(dt: f64, phase: f64, force: f64, k: usize, tensions: &mut [f64]) -> Wrench {
+    const OMEGA: [f64; 6] = [1.0, 1.3, 0.7, 1.1, 0.9, 1.2];
+    let t = k as f64 * dt;
+    for (i, tau) in tensions.iter_mut().enumerate() {
+        let phi = phase * (i + 1) as f64;
+        *tau = 2.5 + 2.0 * (OMEGA[i % 6] * t + phi).sin();
+    }
+    let theta = phase + 0.4 * t;
+    Wrench::new(
+        Vector3::new(force * theta.cos(), force * theta.sin(), 0.0),
+        Vector3::zeros(),
+    )
+}

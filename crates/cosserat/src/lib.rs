@@ -44,6 +44,7 @@ pub mod jacobian;
 pub mod load;
 pub mod metrics;
 pub mod reference;
+pub(crate) mod robot;
 pub mod rod;
 pub mod solver;
 pub mod tdcr;

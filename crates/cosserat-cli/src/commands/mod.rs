@@ -3,6 +3,7 @@
 pub mod batch;
 pub mod bench;
 pub mod bench_cold;
+pub mod bench_tdcr;
 pub mod ctr;
 pub mod demo;
 pub mod solve;

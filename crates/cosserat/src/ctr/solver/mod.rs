@@ -6,10 +6,10 @@ mod shape;
 mod warm;
 
 use shape::ShapePass;
-use warm::{HISTORY, Quasi, Tangent};
 
 use super::{CtrError, CtrModel};
 use crate::Wrench;
+use crate::robot::warm::Warm;
 use crate::jacobian::{
     FiniteDifference, Integrator, JacobianMethod, JacobianOptions, JacobianResult, JacobianSolver,
     PointSensitivity, RobotModel, ShootingJacobian, Stability,
@@ -256,10 +256,8 @@ pub struct CtrSolver<'m> {
     path_js: JacobianSolver<'m, CtrModel>,
     pass: ShapePass<'m>,
     scratch: Vec<CtrSample>,
-    quasi: Quasi,
-    tangent: Tangent,
-    /// The last derivative-propagation result of a warm path (swapped into the caller's).
-    dp: JacobianResult,
+    /// The shared warm path: history, tangent, quasi-Newton buffers, the last warm J and C.
+    warm: Warm,
     /// No warm state: the next solve follows the cold path ([`path`]).
     cold: bool,
     /// The last solve's configuration, wrench, solution and verdict: where a warm solve's path
@@ -311,8 +309,7 @@ impl<'m> CtrSolver<'m> {
             js,
             path_js,
             scratch: Vec::new(),
-            tangent: Tangent::new(model),
-            dp: JacobianResult::empty(),
+            warm: Warm::new(model),
             cold: true,
             previous: Previous {
                 q: Vec::with_capacity(model.actuator_dim()),
@@ -320,30 +317,6 @@ impl<'m> CtrSolver<'m> {
                 x: Vec::with_capacity(model.unknown_dim()),
                 stable: false,
                 valid: false,
-            },
-            quasi: {
-                let m = model.unknown_dim();
-                let mut scales = vec![1.0; m];
-                model.unknown_scales(&mut scales);
-                Quasi {
-                    m,
-                    b: vec![0.0; m * m],
-                    have_b: false,
-                    lu: vec![0.0; m * m],
-                    piv: vec![0; m],
-                    x: vec![0.0; m],
-                    xt: vec![0.0; m],
-                    r: vec![0.0; m],
-                    rt: vec![0.0; m],
-                    dx: vec![0.0; m],
-                    scales,
-                    start: vec![0.0; m],
-                    contraction: None,
-                    prediction_ok: false,
-                    history: Vec::with_capacity(HISTORY),
-                    last_solution: Vec::with_capacity(m),
-                    z: Vec::new(),
-                }
             },
         })
     }
@@ -367,8 +340,7 @@ impl<'m> CtrSolver<'m> {
     /// solve starts Newton from them (a warm solve), which picks the branch.
     pub fn set_unknowns(&mut self, unknowns: &[f64]) -> Result<(), CtrError> {
         self.previous.valid = false;
-        self.quasi.history.clear();
-        self.tangent.clear();
+        self.warm.forget_trajectory();
         self.js.set_unknowns(unknowns)?;
         self.cold = false;
         Ok(())
@@ -379,9 +351,7 @@ impl<'m> CtrSolver<'m> {
     pub fn reset(&mut self) {
         self.cold = true;
         self.previous.valid = false;
-        self.quasi.history.clear();
-        self.tangent.clear();
-        self.quasi.have_b = false;
+        self.warm.clear();
         let zeros = vec![0.0; self.model.unknown_dim()];
         // Length is right by construction.
         let _ = self.js.set_unknowns(&zeros);
@@ -454,7 +424,7 @@ impl<'m> CtrSolver<'m> {
         ),
         CtrError,
     > {
-        let done = self.forward(q, w, false)?;
+        let done = self.forward(q, w)?;
         let stability = if self.options.stability_check {
             Some(self.js.stability_at_solution(q, w)?)
         } else {
@@ -473,9 +443,7 @@ impl<'m> CtrSolver<'m> {
     /// move that turns a tube by more than π relative to the last solve is no trajectory step:
     /// it follows the cold path instead (whose path parameter `snapped` then is).
     fn snap_from_previous(&mut self, q: &[f64], w: &Wrench) -> Result<Option<f64>, CtrError> {
-        self.quasi.history.clear();
-        self.tangent.clear();
-        self.quasi.have_b = false;
+        self.warm.clear();
         let n = self.model.tubes();
         let turn = (0..n).any(|i| (q[i] - self.previous.q[i]).abs() > std::f64::consts::PI);
         if turn {
@@ -603,33 +571,18 @@ impl<'m> CtrSolver<'m> {
         };
         let report = match warm {
             Some(report) => {
-                std::mem::swap(&mut out.sensitivities, &mut self.dp);
+                self.warm.take_result(&mut out.sensitivities);
                 report
             }
             None => {
-                let (report, _) = self.forward(q, w, false)?;
+                let (report, _) = self.forward(q, w)?;
                 self.js
                     .jacobian_at_solution_into(method, q, w, &mut out.sensitivities)?;
                 report
             }
         };
         if learn {
-            // The exact B_u seeds the next quasi-Newton step; the solution refined by one more
-            // Newton step (it met the tolerance, not zero) and X the next prediction.
-            let qn = &mut self.quasi;
-            self.js.propagated_shooting_jacobian(&mut qn.b);
-            qn.have_b = true;
-            qn.r.copy_from_slice(self.js.propagated_residual());
-            if !qn.newton_step() {
-                qn.dx.fill(0.0);
-            }
-            self.tangent.record(
-                q,
-                w,
-                self.js.unknowns(),
-                &qn.dx,
-                self.js.propagated_boundary_solution(),
-            );
+            self.warm.learn(&self.js, q, w);
         }
         let stability = match out.sensitivities.stability {
             Some(st) if self.options.stability_check => Some(st),

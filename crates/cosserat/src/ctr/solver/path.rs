@@ -507,7 +507,7 @@ impl CtrSolver<'_> {
         if !self.eval_rb(q, w, from, &mut r, &mut b)? {
             return Ok(out);
         }
-        let r0 = super::warm::norm(&r);
+        let r0 = crate::robot::warm::norm(&r);
         out.holding_load = r0;
         if !(r0.is_finite() && r0 > 0.0) {
             return Ok(out);
@@ -531,10 +531,10 @@ impl CtrSolver<'_> {
             fill_extended(a, b, &e0, orient, m);
             t.fill(0.0);
             t[m] = 1.0;
-            if !super::warm::lu_solve(a, lu, piv, t) {
+            if !crate::robot::warm::lu_solve(a, lu, piv, t) {
                 return false;
             }
-            let nt = super::warm::norm(t);
+            let nt = crate::robot::warm::norm(t);
             t.iter_mut().for_each(|v| *v /= nt);
             true
         };
@@ -569,13 +569,13 @@ impl CtrSolver<'_> {
                     for i in 0..m {
                         rhs[i] = -(r[i] - zt[m] * e0[i]);
                     }
-                    if super::warm::norm(&rhs[..m]) <= tol.max(1e-9 * r0) {
+                    if crate::robot::warm::norm(&rhs[..m]) <= tol.max(1e-9 * r0) {
                         converged = true;
                         break;
                     }
                     rhs[m] = -(0..n1).map(|i| tangent[i] * (zt[i] - pred[i])).sum::<f64>();
                     fill_extended(&mut a, &b, &e0, &tangent, m);
-                    if !super::warm::lu_solve(&a, &mut lu, &mut piv, &mut rhs) {
+                    if !crate::robot::warm::lu_solve(&a, &mut lu, &mut piv, &mut rhs) {
                         break;
                     }
                     for i in 0..n1 {

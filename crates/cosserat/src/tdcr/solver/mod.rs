@@ -156,6 +156,9 @@ pub struct TdcrSolution {
     pub continuation_steps: usize,
     /// Whether the solve started from the straight robot (cold).
     pub cold: bool,
+    /// Whether a warm solve's quasi-Newton path ([`crate::robot`]) did not converge and the
+    /// full solve (Newton, then continuation, then the cold path) ran instead.
+    pub warm_fallback: bool,
     /// The stability test; `None` when [`TdcrOptions::stability_check`] is off.
     pub stability: Option<Stability>,
 }
@@ -176,6 +179,7 @@ impl TdcrSolution {
             iterations: 0,
             continuation_steps: 0,
             cold: false,
+            warm_fallback: false,
             stability: None,
         }
     }

@@ -1,0 +1,864 @@
+//! The warm path of any robot solver along a trajectory, written once over
+//! [`RobotModel`] and its [`JacobianSolver`]:
+//!
+//! * **the predictor chain**: the branch's tangent from the last derivative-propagation computes
+//!   ([`Tangent`]: `∂y_u/∂(q, w) = −X`, with the last predictions' errors carried forward), else
+//!   the Lagrange polynomial through the last converged solutions ([`Warm::predict`]), else the
+//!   robot's own guess (the caller's: the CTR's last solution, the TDCR's statics guess with its
+//!   defect);
+//! * **quasi-Newton acceptance** ([`Warm::quasi_newton`]): the prediction is accepted after one
+//!   plain pass when it meets the residual tolerance; else steps with the last `B_u` updated by
+//!   Broyden's rank-one formula, and an exact refresh of `B_u` (forward differences) when a step
+//!   fails to reduce the residual; `None` when even a refreshed step stalls, so the caller falls
+//!   back to its full (cold) solve;
+//! * **warm computes** ([`Warm::compute`]): the same with an evaluation expected to land within
+//!   the tolerance done by the derivative-propagation pass itself, which then also yields `J`,
+//!   `C` (and the exact `B_u`, and the tangent for the next prediction).
+//!
+//! The solution always meets the same residual tolerance as the full solve (the tolerance is the
+//! caller's Newton tolerance, on the same 2-norm). All buffers are sized at creation: a warm
+//! solve allocates nothing once [`HISTORY`] solutions and two tangent points are held.
+
+use crate::jacobian::propagation::{Columns, Propagator, Shot, ShotFailure};
+use crate::jacobian::{Integrator, JacobianMethod, JacobianResult, JacobianSolver, RobotModel};
+use crate::solver::Termination;
+use crate::solver::dense;
+use crate::solver::newton::NewtonReport;
+use crate::{ModelError, SolveError, Wrench};
+use nalgebra::{DMatrix, IsometryMatrix3};
+
+/// Converged solutions the predictor keeps.
+pub(crate) const HISTORY: usize = 4;
+
+/// Quasi-Newton steps before a warm solve gives up (and the caller's full solve runs).
+pub(crate) const MAX_STEPS: usize = 12;
+
+/// A robot's plain IVP pass: the distal residual at the unknowns `x` into `r`, the tip pose
+/// back; `Ok(None)` when the pass fails to integrate or the residual is not finite (a rejected
+/// trial), `Err` for an error of the inputs.
+pub(crate) trait PlainPass {
+    /// The robot's error type.
+    type Error: From<ModelError>;
+
+    /// One plain pass at `x` for `(q, w)`.
+    fn residual(
+        &mut self,
+        x: &[f64],
+        q: &[f64],
+        w: &Wrench,
+        r: &mut [f64],
+    ) -> Result<Option<IsometryMatrix3<f64>>, Self::Error>;
+}
+
+/// The plain pass of the one propagator ([`Propagator::shoot`] without sensitivity columns):
+/// the residual exactly as a Newton iteration of [`JacobianSolver`] evaluates it.
+#[derive(Clone, Debug)]
+pub(crate) struct ModelPass<'m, M: RobotModel + ?Sized> {
+    prop: Propagator<'m, M>,
+    shot: Shot,
+}
+
+impl<'m, M: RobotModel + ?Sized> ModelPass<'m, M> {
+    pub(crate) fn new(model: &'m M, integrator: Integrator) -> Result<Self, ModelError> {
+        Ok(Self {
+            prop: Propagator::new(model, integrator)?,
+            shot: Shot::new(),
+        })
+    }
+}
+
+impl<M: RobotModel + ?Sized> PlainPass for ModelPass<'_, M> {
+    type Error = ModelError;
+
+    fn residual(
+        &mut self,
+        x: &[f64],
+        q: &[f64],
+        w: &Wrench,
+        r: &mut [f64],
+    ) -> Result<Option<IsometryMatrix3<f64>>, ModelError> {
+        match self.prop.shoot(x, q, w, Columns::None, &[], &mut self.shot) {
+            Ok(()) => {
+                r.copy_from_slice(&self.shot.residual);
+                Ok(r.iter().all(|v| v.is_finite()).then_some(self.shot.tip))
+            }
+            Err(ShotFailure::Model(e)) => Err(e),
+            Err(ShotFailure::Integration(_)) => Ok(None),
+        }
+    }
+}
+
+/// Buffers of the quasi-Newton path (all of length m or m × m, row-major).
+#[derive(Clone, Debug)]
+pub(crate) struct Quasi {
+    m: usize,
+    /// The current `B_u` estimate and whether it is set.
+    b: Vec<f64>,
+    have_b: bool,
+    lu: Vec<f64>,
+    piv: Vec<usize>,
+    x: Vec<f64>,
+    xt: Vec<f64>,
+    r: Vec<f64>,
+    rt: Vec<f64>,
+    dx: Vec<f64>,
+    scales: Vec<f64>,
+    /// The unknowns a warm compute started from (restored when it gives up).
+    start: Vec<f64>,
+    /// `‖r⁺‖ / ‖r‖` of the last step of a warm compute: how far the next step is expected to
+    /// reduce the residual.
+    contraction: Option<f64>,
+    /// Whether the last prediction of a warm compute landed within half the tolerance
+    /// (the next one then goes straight to the derivative-propagation pass).
+    prediction_ok: bool,
+    /// The last [`HISTORY`] converged `(ζ, y_u)` (the predictor), newest first, `y_u` refined
+    /// by one more step.
+    history: Vec<(Vec<f64>, Vec<f64>)>,
+    /// The newest converged unknowns (a prediction applies only from there).
+    last_solution: Vec<f64>,
+    /// Scratch: the scaled `(q, w)` of a prediction.
+    z: Vec<f64>,
+}
+
+/// The solution branch at the last two derivative-propagation computes: the predictor of the
+/// next warm compute. Coordinates `ζ = (q, w)` divided by the model's natural scales, so that
+/// the inner products below weigh angles, lengths and loads alike.
+#[derive(Clone, Debug)]
+struct Tangent {
+    /// The newest point's solution (a prediction applies only from there).
+    solution: Vec<f64>,
+    /// `(ζ, y_u, ∂y_u/∂ζ)` (the last row-major m × (n_q + 6)), newest first, at most two; `y_u`
+    /// refined by one Newton step beyond the solution.
+    points: Vec<(Vec<f64>, Vec<f64>, Vec<f64>)>,
+    /// The step length `‖d‖` of the two-point prediction of the point being solved, if the
+    /// solve started from one.
+    pending: Option<f64>,
+    prediction: Vec<f64>,
+    /// The error of the newest point's two-point prediction and its step length, and the same
+    /// for the point before.
+    defect: Option<f64>,
+    defect_error: Vec<f64>,
+    defect_before: Option<f64>,
+    defect_error_before: Vec<f64>,
+    scales: Vec<f64>,
+    d: Vec<f64>,
+}
+
+impl Tangent {
+    fn new<M: RobotModel + ?Sized>(model: &M) -> Self {
+        let nq = model.actuator_dim();
+        let m = model.unknown_dim();
+        let mut scales = vec![1.0; nq];
+        model.actuator_scales(&mut scales);
+        scales.extend_from_slice(&model.wrench_scales());
+        let nz = scales.len();
+        Self {
+            solution: Vec::with_capacity(m),
+            points: Vec::with_capacity(2),
+            pending: None,
+            prediction: Vec::with_capacity(m),
+            defect: None,
+            defect_error: Vec::with_capacity(m),
+            defect_before: None,
+            defect_error_before: Vec::with_capacity(m),
+            d: vec![0.0; nz],
+            scales,
+        }
+    }
+
+    fn clear(&mut self) {
+        self.solution.clear();
+        self.points.clear();
+        self.pending = None;
+        self.defect = None;
+        self.defect_before = None;
+    }
+
+    fn scaled(&self, q: &[f64], w: &Wrench, out: &mut Vec<f64>) {
+        out.clear();
+        out.extend(q.iter().chain(w.to_force_first().iter()));
+        for (v, s) in out.iter_mut().zip(&self.scales) {
+            *v /= s;
+        }
+    }
+
+    /// Records the solution `x` at `(q, w)`, its Newton correction `dx` and
+    /// `X = B_u⁻¹ [B_q B_w]` (no allocation once two points are held).
+    fn record(&mut self, q: &[f64], w: &Wrench, x: &[f64], dx: &[f64], boundary: &DMatrix<f64>) {
+        self.solution.clear();
+        self.solution.extend_from_slice(x);
+        let mut point = if self.points.len() == 2 {
+            self.points.pop().unwrap_or_default()
+        } else {
+            Default::default()
+        };
+        self.scaled(q, w, &mut point.0);
+        point.1.clear();
+        point.1.extend(x.iter().zip(dx).map(|(a, b)| a + b));
+        let (m, nz) = boundary.shape();
+        point.2.clear();
+        for r in 0..m {
+            for c in 0..nz {
+                point.2.push(-boundary[(r, c)] * self.scales[c]);
+            }
+        }
+        std::mem::swap(&mut self.defect_error, &mut self.defect_error_before);
+        self.defect_before = self.defect;
+        self.defect = self.pending.take();
+        if self.defect.is_some() {
+            self.defect_error.clear();
+            self.defect_error
+                .extend(point.1.iter().zip(&self.prediction).map(|(a, b)| a - b));
+        }
+        self.points.insert(0, point);
+    }
+
+    /// The predicted unknowns at `(q, w)` into `x`, when the newest point's solution is `x`.
+    /// With one point, the tangent step `y₁ + D₁ d` (`d = ζ − ζ₁`, `D = ∂y_u/∂ζ`). With two,
+    /// along the last move `Δ = ζ₁ − ζ₀` (`τ = ⟨d, Δ⟩ / ‖Δ‖²`, clamped to [0, 2]) the quadratic
+    /// through both solutions with the curvature from the change of the tangent, and the
+    /// tangent across it:
+    ///
+    /// ```text
+    /// y ≈ y₁ + τ (y₁ − y₀) + ½ τ (1 + τ) (D₁ − D₀) Δ + D₁ (d − τ Δ) + ‖d‖³ (2 g₁ − g₀)
+    /// ```
+    ///
+    /// The solutions carry the discretisation's own dependence on ζ exactly; the propagated
+    /// tangents (derivatives of the continuous model, off the discrete ones by the integration
+    /// error) enter only through the curvature and the sideways terms. The last term carries the
+    /// errors of the same prediction at the last two points forward as the third-order term they
+    /// are: `g_k = e_k / ‖d_k‖³`, the error per cubed step, extrapolated linearly (`g₁` alone
+    /// while the two differ by more than `g₁`'s size); on a smooth trajectory it changes little
+    /// from step to step.
+    fn predict(&mut self, q: &[f64], w: &Wrench, x: &mut [f64]) -> bool {
+        self.pending = None;
+        let Some((z1, x1, d1)) = self.points.first() else {
+            return false;
+        };
+        if self.solution.as_slice() != x {
+            return false;
+        }
+        x.copy_from_slice(x1);
+        let mut d = std::mem::take(&mut self.d);
+        self.scaled(q, w, &mut d);
+        for (di, zi) in d.iter_mut().zip(z1) {
+            *di -= zi;
+        }
+        let nz = d.len();
+        let mv =
+            |row: &[f64], v: &dyn Fn(usize) -> f64| (0..nz).map(|c| row[c] * v(c)).sum::<f64>();
+        match self.points.get(1) {
+            Some((z0, x0, d0)) => {
+                let delta = |i: usize| z1[i] - z0[i];
+                let den: f64 = (0..nz).map(|i| delta(i) * delta(i)).sum();
+                let tau = if den > 0.0 {
+                    ((0..nz).map(|i| d[i] * delta(i)).sum::<f64>() / den).clamp(0.0, 2.0)
+                } else {
+                    0.0
+                };
+                for (r, xr) in x.iter_mut().enumerate() {
+                    let row1 = &d1[r * nz..(r + 1) * nz];
+                    let row0 = &d0[r * nz..(r + 1) * nz];
+                    let curvature = mv(row1, &delta) - mv(row0, &delta);
+                    let sideways = mv(row1, &|c| d[c] - tau * delta(c));
+                    *xr += tau * (x1[r] - x0[r]) + 0.5 * tau * (1.0 + tau) * curvature + sideways;
+                }
+                let step = d.iter().map(|v| v * v).sum::<f64>().sqrt();
+                self.prediction.clear();
+                self.prediction.extend_from_slice(x);
+                self.pending = Some(step);
+                if let Some(last) = self.defect.filter(|&l| l > 0.0) {
+                    // The error per cubed step, extrapolated linearly from the last two while
+                    // they change by less than their size (else the last one alone).
+                    let f1 = (step / last).powi(3);
+                    let f0 = self
+                        .defect_before
+                        .filter(|&l| l > 0.0)
+                        .map_or(0.0, |l| (step / l).powi(3));
+                    let (e1, e0) = (&self.defect_error, &self.defect_error_before);
+                    let smooth = f0 > 0.0 && {
+                        let change: f64 = e1
+                            .iter()
+                            .zip(e0)
+                            .map(|(a, b)| (f1 * a - f0 * b).powi(2))
+                            .sum();
+                        let size: f64 = e1.iter().map(|a| (f1 * a).powi(2)).sum();
+                        change < size
+                    };
+                    for (r, xr) in x.iter_mut().enumerate() {
+                        *xr += if smooth {
+                            2.0 * f1 * e1[r] - f0 * e0[r]
+                        } else {
+                            f1 * e1[r]
+                        };
+                    }
+                }
+            }
+            None => {
+                for (r, xr) in x.iter_mut().enumerate() {
+                    *xr += mv(&d1[r * nz..(r + 1) * nz], &|c| d[c]);
+                }
+            }
+        }
+        self.d = d;
+        true
+    }
+}
+
+/// How a residual evaluation of the warm compute went.
+enum Evaluation {
+    /// The pass failed or the residual is not finite.
+    Failed,
+    /// A plain pass.
+    Plain,
+    /// The derivative-propagation pass (its J and C in [`Warm::result`]).
+    Augmented,
+}
+
+impl Quasi {
+    fn new<M: RobotModel + ?Sized>(model: &M) -> Self {
+        let m = model.unknown_dim();
+        let mut scales = vec![1.0; m];
+        model.unknown_scales(&mut scales);
+        Self {
+            m,
+            b: vec![0.0; m * m],
+            have_b: false,
+            lu: vec![0.0; m * m],
+            piv: vec![0; m],
+            x: vec![0.0; m],
+            xt: vec![0.0; m],
+            r: vec![0.0; m],
+            rt: vec![0.0; m],
+            dx: vec![0.0; m],
+            scales,
+            start: vec![0.0; m],
+            contraction: None,
+            prediction_ok: false,
+            history: Vec::with_capacity(HISTORY),
+            last_solution: Vec::with_capacity(m),
+            z: Vec::new(),
+        }
+    }
+
+    /// The Newton step `dx = −B⁻¹ r`; false when B is unset or singular.
+    fn newton_step(&mut self) -> bool {
+        for (d, r) in self.dx.iter_mut().zip(&self.r) {
+            *d = -r;
+        }
+        self.have_b && lu_solve(&self.b, &mut self.lu, &mut self.piv, &mut self.dx)
+    }
+
+    /// The trial `xt = x + dx` of the Newton step; false as [`Self::newton_step`].
+    fn trial_step(&mut self) -> bool {
+        if !self.newton_step() {
+            return false;
+        }
+        for ((t, x), d) in self.xt.iter_mut().zip(&self.x).zip(&self.dx) {
+            *t = x + d;
+        }
+        true
+    }
+
+    /// Broyden's rank-one update after the step `dx` from `x` (residual `r`) to `xt` (`rt`):
+    /// `B += (Δr − B Δx) Δxᵀ / (Δxᵀ Δx)`.
+    fn broyden_update(&mut self) {
+        let m = self.m;
+        let dd: f64 = self.dx.iter().map(|v| v * v).sum();
+        if dd > 0.0 {
+            for i in 0..m {
+                let mut bdx = 0.0;
+                for j in 0..m {
+                    bdx += self.b[i * m + j] * self.dx[j];
+                }
+                let k = (self.rt[i] - self.r[i] - bdx) / dd;
+                for j in 0..m {
+                    self.b[i * m + j] += k * self.dx[j];
+                }
+            }
+        }
+    }
+}
+
+pub(crate) fn norm(v: &[f64]) -> f64 {
+    v.iter().map(|x| x * x).sum::<f64>().sqrt()
+}
+
+/// Solves `A x = b` in place in `b` (A row-major m × m, copied into `lu`) by the crate's dense
+/// LU ([`crate::solver::dense`]); false when A is singular to working precision (its relative
+/// pivot test) or the solution is not finite.
+pub(crate) fn lu_solve(a: &[f64], lu: &mut [f64], piv: &mut [usize], b: &mut [f64]) -> bool {
+    let m = b.len();
+    lu.copy_from_slice(a);
+    if dense::lu_factor(lu, piv, m).is_err() {
+        return false;
+    }
+    dense::lu_solve(lu, piv, m, b);
+    b.iter().all(|v| v.is_finite())
+}
+
+fn converged(iterations: usize, rn: f64, evals: usize, jac_evals: usize) -> NewtonReport {
+    NewtonReport {
+        termination: Termination::ResidualTolerance,
+        iterations,
+        residual_norm: rn,
+        residual_evaluations: evals,
+        jacobian_evaluations: jac_evals,
+    }
+}
+
+/// The warm state of a robot solver along a trajectory (module docs): the history of converged
+/// solutions, the tangent, the quasi-Newton buffers and the last warm compute's J and C.
+#[derive(Clone, Debug)]
+pub(crate) struct Warm {
+    quasi: Quasi,
+    tangent: Tangent,
+    /// The last derivative-propagation result of a warm compute.
+    dp: JacobianResult,
+    /// Warm solves whose quasi-Newton path gave up since creation (each then ran the caller's
+    /// full solve).
+    fallbacks: usize,
+}
+
+impl Warm {
+    /// The warm state of a solver of `model`: empty (the first solves have no prediction).
+    pub(crate) fn new<M: RobotModel + ?Sized>(model: &M) -> Self {
+        Self {
+            quasi: Quasi::new(model),
+            tangent: Tangent::new(model),
+            dp: JacobianResult::empty(),
+            fallbacks: 0,
+        }
+    }
+
+    /// Forgets the trajectory (the history and the tangent); keeps `B_u` as a first estimate.
+    pub(crate) fn forget_trajectory(&mut self) {
+        self.quasi.history.clear();
+        self.tangent.clear();
+    }
+
+    /// Forgets everything: the trajectory and `B_u`.
+    pub(crate) fn clear(&mut self) {
+        self.forget_trajectory();
+        self.quasi.have_b = false;
+    }
+
+    /// After a failed quasi-Newton solve: forgets `B_u` and the history of solutions.
+    pub(crate) fn forget_after_failure(&mut self) {
+        self.quasi.have_b = false;
+        self.quasi.history.clear();
+    }
+
+    /// Warm solves whose quasi-Newton path gave up since creation.
+    pub(crate) fn fallbacks(&self) -> usize {
+        self.fallbacks
+    }
+
+    /// Swaps the last warm compute's J and C into `out`.
+    pub(crate) fn take_result(&mut self, out: &mut JacobianResult) {
+        std::mem::swap(out, &mut self.dp);
+    }
+
+    /// The quasi-Newton forward solve for `(q, w)` from the prediction, plain passes only
+    /// (module docs): the starting point is the Lagrange prediction from the history when the
+    /// current unknowns of `js` are its newest solution, else `guess` if given, else those
+    /// unknowns. On success the solution is set as the unknowns of `js` and recorded, and the
+    /// report and the tip pose of the last pass come back; `None` when it does not converge
+    /// within [`MAX_STEPS`] or stalls after an exact refresh of `B_u` (the unknowns of `js` are
+    /// then unchanged, and the caller runs its full solve).
+    pub(crate) fn quasi_newton<M, P>(
+        &mut self,
+        js: &mut JacobianSolver<'_, M>,
+        pass: &mut P,
+        tol: f64,
+        q: &[f64],
+        w: &Wrench,
+        guess: Option<&[f64]>,
+    ) -> Result<Option<(NewtonReport, IsometryMatrix3<f64>)>, P::Error>
+    where
+        M: RobotModel + ?Sized,
+        P: PlainPass,
+    {
+        let r = self.quasi_newton_inner(js, pass, tol, q, w, guess)?;
+        if r.is_none() {
+            self.fallbacks += 1;
+        }
+        Ok(r)
+    }
+
+    fn quasi_newton_inner<M, P>(
+        &mut self,
+        js: &mut JacobianSolver<'_, M>,
+        pass: &mut P,
+        tol: f64,
+        q: &[f64],
+        w: &Wrench,
+        guess: Option<&[f64]>,
+    ) -> Result<Option<(NewtonReport, IsometryMatrix3<f64>)>, P::Error>
+    where
+        M: RobotModel + ?Sized,
+        P: PlainPass,
+    {
+        let m = self.quasi.m;
+        self.quasi.x.copy_from_slice(js.unknowns());
+        if !self.predict(q, w) {
+            if let Some(g) = guess {
+                self.quasi.x.copy_from_slice(g);
+            }
+        }
+        let Some(mut tip) = self.residual_at(pass, false, q, w)? else {
+            return Ok(None);
+        };
+        let mut evals = 1;
+        let mut jac_evals = 0;
+        let mut rn = norm(&self.quasi.r);
+        let mut iterations = 0;
+        let mut refreshed = false;
+        while rn > tol {
+            if iterations >= MAX_STEPS {
+                return Ok(None);
+            }
+            if !self.quasi.have_b {
+                if !self.refresh_jacobian(pass, q, w)? {
+                    return Ok(None);
+                }
+                evals += m;
+                jac_evals += 1;
+                refreshed = true;
+            }
+            iterations += 1;
+            let qn = &mut self.quasi;
+            if !qn.trial_step() {
+                if refreshed {
+                    return Ok(None);
+                }
+                qn.have_b = false;
+                continue;
+            }
+            let trial = self.residual_at(pass, true, q, w)?;
+            evals += 1;
+            let qn = &mut self.quasi;
+            let rtn = norm(&qn.rt);
+            match trial {
+                Some(t) if rtn < 0.9 * rn || rtn <= tol => {
+                    qn.broyden_update();
+                    qn.x.copy_from_slice(&qn.xt);
+                    qn.r.copy_from_slice(&qn.rt);
+                    rn = rtn;
+                    tip = t;
+                    refreshed = false;
+                }
+                _ => {
+                    // The step did not reduce the residual: refresh B_u exactly and retry;
+                    // a refreshed step that stalls gives up.
+                    if refreshed {
+                        return Ok(None);
+                    }
+                    qn.have_b = false;
+                }
+            }
+        }
+        js.set_unknowns(&self.quasi.x)?;
+        self.remember(q, w);
+        Ok(Some((converged(iterations, rn, evals, jac_evals), tip)))
+    }
+
+    /// The warm compute by derivative propagation (module docs): predicts the unknowns from the
+    /// branch's tangent, else as [`Self::quasi_newton`] does, then quasi-Newton with plain
+    /// passes, except that an evaluation expected to land within the tolerance — the prediction,
+    /// when the last one landed within half of it; a step, when the contraction of the last step
+    /// says so — is the derivative-propagation pass itself, which then also yields `J` and `C`
+    /// (in [`Self::take_result`]; the exact `B_u` for the next step). `None` when it does not
+    /// converge within [`MAX_STEPS`] (the unknowns of `js` are then as they were, for the
+    /// caller's full solve). Call [`Self::learn`] after every compute by derivative
+    /// propagation, this one's or the full solve's.
+    pub(crate) fn compute<M, P>(
+        &mut self,
+        js: &mut JacobianSolver<'_, M>,
+        pass: &mut P,
+        tol: f64,
+        q: &[f64],
+        w: &Wrench,
+        guess: Option<&[f64]>,
+    ) -> Result<Option<NewtonReport>, P::Error>
+    where
+        M: RobotModel + ?Sized,
+        P: PlainPass,
+    {
+        let r = self.compute_inner(js, pass, tol, q, w, guess)?;
+        if r.is_none() {
+            self.fallbacks += 1;
+        }
+        Ok(r)
+    }
+
+    fn compute_inner<M, P>(
+        &mut self,
+        js: &mut JacobianSolver<'_, M>,
+        pass: &mut P,
+        tol: f64,
+        q: &[f64],
+        w: &Wrench,
+        guess: Option<&[f64]>,
+    ) -> Result<Option<NewtonReport>, P::Error>
+    where
+        M: RobotModel + ?Sized,
+        P: PlainPass,
+    {
+        self.quasi.start.copy_from_slice(js.unknowns());
+        self.quasi.x.copy_from_slice(js.unknowns());
+        let predicted = self.tangent.predict(q, w, &mut self.quasi.x);
+        if !predicted && !self.predict(q, w) {
+            if let Some(g) = guess {
+                self.quasi.x.copy_from_slice(g);
+            }
+        }
+        let direct = predicted && self.quasi.prediction_ok;
+        let (mut evals, mut jac_evals, mut iterations) = (1, usize::from(direct), 0);
+        let mut last_augmented = match self.evaluate(js, pass, false, direct, q, w)? {
+            Evaluation::Failed => return self.give_up(js),
+            Evaluation::Plain => false,
+            Evaluation::Augmented => true,
+        };
+        let mut rn = norm(&self.quasi.r);
+        if predicted {
+            self.quasi.prediction_ok = rn <= 0.5 * tol;
+        }
+        while rn > tol {
+            if iterations >= MAX_STEPS || !self.quasi.have_b {
+                return self.give_up(js);
+            }
+            iterations += 1;
+            let qn = &mut self.quasi;
+            if !qn.trial_step() {
+                return self.give_up(js);
+            }
+            let augmented = qn.contraction.is_some_and(|rho| rho * rn <= 0.5 * tol);
+            evals += 1;
+            let trial = self.evaluate(js, pass, true, augmented, q, w)?;
+            let qn = &mut self.quasi;
+            let rtn = match trial {
+                Evaluation::Failed => f64::INFINITY,
+                Evaluation::Plain => {
+                    qn.broyden_update();
+                    norm(&qn.rt)
+                }
+                Evaluation::Augmented => {
+                    jac_evals += 1;
+                    norm(&qn.rt)
+                }
+            };
+            if !(rtn < 0.9 * rn || rtn <= tol) {
+                return self.give_up(js);
+            }
+            qn.contraction = Some(rtn / rn);
+            qn.x.copy_from_slice(&qn.xt);
+            qn.r.copy_from_slice(&qn.rt);
+            rn = rtn;
+            last_augmented = matches!(trial, Evaluation::Augmented);
+        }
+        js.set_unknowns(&self.quasi.x)?;
+        if !last_augmented {
+            evals += 1;
+            let dp = JacobianMethod::DerivativePropagation;
+            match js.jacobian_at_solution_into(dp, q, w, &mut self.dp) {
+                Ok(()) => {}
+                Err(SolveError::Model(e)) => return Err(e.into()),
+                Err(_) => return self.give_up(js),
+            }
+        }
+        self.remember(q, w);
+        Ok(Some(converged(iterations, rn, evals, jac_evals)))
+    }
+
+    /// After a compute by derivative propagation at the solution that `js` holds (its last
+    /// pass): the exact `B_u` seeds the next quasi-Newton step; the solution refined by one more
+    /// Newton step (it met the tolerance, not zero) and `X` are the tangent's next point.
+    pub(crate) fn learn<M: RobotModel + ?Sized>(
+        &mut self,
+        js: &JacobianSolver<'_, M>,
+        q: &[f64],
+        w: &Wrench,
+    ) {
+        let qn = &mut self.quasi;
+        js.propagated_shooting_jacobian(&mut qn.b);
+        qn.have_b = true;
+        qn.r.copy_from_slice(js.propagated_residual());
+        if !qn.newton_step() {
+            qn.dx.fill(0.0);
+        }
+        self.tangent.record(
+            q,
+            w,
+            js.unknowns(),
+            &qn.dx,
+            js.propagated_boundary_solution(),
+        );
+    }
+
+    /// Restores the unknowns a warm compute started from; `Ok(None)`.
+    fn give_up<M: RobotModel + ?Sized, E: From<ModelError>>(
+        &mut self,
+        js: &mut JacobianSolver<'_, M>,
+    ) -> Result<Option<NewtonReport>, E> {
+        self.quasi.prediction_ok = false;
+        js.set_unknowns(&self.quasi.start)?;
+        Ok(None)
+    }
+
+    /// The residual at `quasi.x` (or, with `trial`, at `quasi.xt`) into `quasi.r` (`quasi.rt`):
+    /// by a plain pass, or with `augmented` by the derivative-propagation pass, which also sets
+    /// `quasi.b` to the exact `B_u` there and leaves `J` and `C` in `dp`.
+    fn evaluate<M, P>(
+        &mut self,
+        js: &mut JacobianSolver<'_, M>,
+        pass: &mut P,
+        trial: bool,
+        augmented: bool,
+        q: &[f64],
+        w: &Wrench,
+    ) -> Result<Evaluation, P::Error>
+    where
+        M: RobotModel + ?Sized,
+        P: PlainPass,
+    {
+        if !augmented {
+            return Ok(match self.residual_at(pass, trial, q, w)? {
+                Some(_) => Evaluation::Plain,
+                None => Evaluation::Failed,
+            });
+        }
+        let qn = &mut self.quasi;
+        js.set_unknowns(if trial { &qn.xt } else { &qn.x })?;
+        match js.jacobian_at_solution_into(JacobianMethod::DerivativePropagation, q, w, &mut self.dp)
+        {
+            Ok(()) => {
+                let qn = &mut self.quasi;
+                let out = if trial { &mut qn.rt } else { &mut qn.r };
+                out.copy_from_slice(js.propagated_residual());
+                if !out.iter().all(|v| v.is_finite()) {
+                    return Ok(Evaluation::Failed);
+                }
+                js.propagated_shooting_jacobian(&mut qn.b);
+                qn.have_b = true;
+                Ok(Evaluation::Augmented)
+            }
+            Err(SolveError::Model(e)) => Err(e.into()),
+            Err(_) => Ok(Evaluation::Failed),
+        }
+    }
+
+    /// One plain pass: the residual at `x` (or `xt`) into `r` (`rt`), the tip pose returned;
+    /// None if it fails.
+    fn residual_at<P: PlainPass>(
+        &mut self,
+        pass: &mut P,
+        x_is_trial: bool,
+        q: &[f64],
+        w: &Wrench,
+    ) -> Result<Option<IsometryMatrix3<f64>>, P::Error> {
+        let qn = &mut self.quasi;
+        let (x, r) = if x_is_trial {
+            (&qn.xt, &mut qn.rt)
+        } else {
+            (&qn.x, &mut qn.r)
+        };
+        pass.residual(x, q, w, r)
+    }
+
+    /// The exact refresh: `B_u` by forward differences at `quasi.x` (residual `quasi.r`);
+    /// false on failure.
+    fn refresh_jacobian<P: PlainPass>(
+        &mut self,
+        pass: &mut P,
+        q: &[f64],
+        w: &Wrench,
+    ) -> Result<bool, P::Error> {
+        let m = self.quasi.m;
+        for c in 0..m {
+            self.quasi.xt.copy_from_slice(&self.quasi.x);
+            let h = 1e-7 * self.quasi.scales[c];
+            self.quasi.xt[c] += h;
+            if self.residual_at(pass, true, q, w)?.is_none() {
+                return Ok(false);
+            }
+            for i in 0..m {
+                self.quasi.b[i * m + c] = (self.quasi.rt[i] - self.quasi.r[i]) / h;
+            }
+        }
+        self.quasi.have_b = true;
+        Ok(true)
+    }
+
+    /// The predictor of a warm solve along a trajectory, from the last converged solutions
+    /// (each refined by one more quasi-Newton step), newest `(ζ₁, x₁)` first, `ζ = (q, w)`
+    /// scaled as in [`Tangent`], while `quasi.x` is still the newest solution. The
+    /// solutions are placed along the last move `Δ = ζ₁ − ζ₀` at `t = ⟨ζ_k − ζ₁, Δ⟩ / ‖Δ‖²`
+    /// (0, −1, …; the older ones kept while successive spacings stay within a factor of 5 of
+    /// each other) and the target at `τ` likewise (clamped to [0, 2]); the prediction is their
+    /// Lagrange polynomial at `τ` — with the four of [`HISTORY`], fourth-order accurate on a
+    /// smooth trajectory. Returns whether it predicted (into `quasi.x`).
+    fn predict(&mut self, q: &[f64], w: &Wrench) -> bool {
+        let mut z = std::mem::take(&mut self.quasi.z);
+        self.tangent.scaled(q, w, &mut z);
+        let qn = &mut self.quasi;
+        let mut predicted = false;
+        if qn.history.len() >= 2 && qn.last_solution == qn.x {
+            let (z1, z0) = (&qn.history[0].0, &qn.history[1].0);
+            let along = |a: &[f64], b: &[f64]| {
+                (0..z.len())
+                    .map(|i| (a[i] - b[i]) * (z1[i] - z0[i]))
+                    .sum::<f64>()
+            };
+            let den = along(z1, z0);
+            if den > 0.0 {
+                let tau = (along(&z, z1) / den).clamp(0.0, 2.0);
+                let mut t = [0.0, -1.0, 0.0, 0.0];
+                let mut used = 2;
+                while used < qn.history.len() {
+                    let gap = along(&qn.history[used - 1].0, &qn.history[used].0) / den;
+                    let last_gap = t[used - 2] - t[used - 1];
+                    if !(gap >= 0.2 * last_gap && gap <= 5.0 * last_gap) {
+                        break;
+                    }
+                    t[used] = t[used - 1] - gap;
+                    used += 1;
+                }
+                qn.x.fill(0.0);
+                for k in 0..used {
+                    let mut weight = 1.0;
+                    for j in (0..used).filter(|&j| j != k) {
+                        weight *= (tau - t[j]) / (t[k] - t[j]);
+                    }
+                    for (x, v) in qn.x.iter_mut().zip(&qn.history[k].1) {
+                        *x += weight * v;
+                    }
+                }
+                predicted = true;
+            }
+        }
+        self.quasi.z = z;
+        predicted
+    }
+
+    /// Records the converged solution `quasi.x` (residual `quasi.r`) at `(q, w)` for the
+    /// predictor, refined by one more step with the current `B_u` (no allocation once
+    /// [`HISTORY`] are held).
+    fn remember(&mut self, q: &[f64], w: &Wrench) {
+        let mut entry = if self.quasi.history.len() == HISTORY {
+            self.quasi.history.pop().unwrap_or_default()
+        } else {
+            Default::default()
+        };
+        self.tangent.scaled(q, w, &mut entry.0);
+        let qn = &mut self.quasi;
+        if !qn.newton_step() {
+            qn.dx.fill(0.0);
+        }
+        entry.1.clear();
+        entry.1.extend(qn.x.iter().zip(&qn.dx).map(|(x, d)| x + d));
+        qn.last_solution.clear();
+        qn.last_solution.extend_from_slice(&qn.x);
+        qn.history.insert(0, entry);
+    }
+}
