@@ -268,7 +268,12 @@ pub struct BenchTdcrWarmArgs {
     pub robot: Option<PathBuf>,
     /// Phases of the trajectories (`fixtures::tdcr_trajectory`), comma-separated: each phase is
     /// another trajectory (other tension phases, another start direction of the force).
-    #[arg(long, value_delimiter = ',', allow_hyphen_values = true, default_value = "0.7,2.3,4.1")]
+    #[arg(
+        long,
+        value_delimiter = ',',
+        allow_hyphen_values = true,
+        default_value = "0.7,2.3,4.1"
+    )]
     pub phases: Vec<f64>,
     /// Time step of the trajectories (`t = k·dt`).
     #[arg(long, default_value_t = 0.005)]

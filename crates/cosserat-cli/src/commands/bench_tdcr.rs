@@ -88,7 +88,11 @@ fn tip_of(s: &TdcrSolution) -> Vector3<f64> {
 
 /// `tdcr batch` on `cases` with `solver`: configurations per second of wall time (output to a
 /// sink, the robot file parsed once per run as the command does).
-fn batch_rate(robot: &std::path::Path, cases: &std::path::Path, solver: &TdcrSolverArgs) -> Result<f64> {
+fn batch_rate(
+    robot: &std::path::Path,
+    cases: &std::path::Path,
+    solver: &TdcrSolverArgs,
+) -> Result<f64> {
     let args = TdcrBatchArgs {
         robot: robot.to_path_buf(),
         cases: cases.to_path_buf(),

@@ -111,9 +111,12 @@ pub(crate) struct Quasi {
     /// Whether the last prediction of a warm compute landed within half the tolerance
     /// (the next one then goes straight to the derivative-propagation pass).
     prediction_ok: bool,
-    /// The last [`HISTORY`] converged `(ζ, y_u)` (the predictor), newest first, `y_u` refined
-    /// by one more step.
+    /// The last [`HISTORY`] converged `(ζ, y_u − g)` (the predictor), newest first, `y_u`
+    /// refined by one more step, `g` the robot's guess there (zero without one): the defect of
+    /// the guess, which the predictor extrapolates.
     history: Vec<(Vec<f64>, Vec<f64>)>,
+    /// The robot's guess at the point being solved (zero without one).
+    guess: Vec<f64>,
     /// The newest converged unknowns (a prediction applies only from there).
     last_solution: Vec<f64>,
     /// Scratch: the scaled `(q, w)` of a prediction.
@@ -336,6 +339,7 @@ impl Quasi {
             contraction: None,
             prediction_ok: false,
             history: Vec::with_capacity(HISTORY),
+            guess: vec![0.0; m],
             last_solution: Vec::with_capacity(m),
             z: Vec::new(),
         }
@@ -415,9 +419,6 @@ pub(crate) struct Warm {
     tangent: Tangent,
     /// The last derivative-propagation result of a warm compute.
     dp: JacobianResult,
-    /// Warm solves whose quasi-Newton path gave up since creation (each then ran the caller's
-    /// full solve).
-    fallbacks: usize,
 }
 
 impl Warm {
@@ -427,7 +428,6 @@ impl Warm {
             quasi: Quasi::new(model),
             tangent: Tangent::new(model),
             dp: JacobianResult::empty(),
-            fallbacks: 0,
         }
     }
 
@@ -447,11 +447,6 @@ impl Warm {
     pub(crate) fn forget_after_failure(&mut self) {
         self.quasi.have_b = false;
         self.quasi.history.clear();
-    }
-
-    /// Warm solves whose quasi-Newton path gave up since creation.
-    pub(crate) fn fallbacks(&self) -> usize {
-        self.fallbacks
     }
 
     /// Swaps the last warm compute's J and C into `out`.
@@ -479,28 +474,9 @@ impl Warm {
         M: RobotModel + ?Sized,
         P: PlainPass,
     {
-        let r = self.quasi_newton_inner(js, pass, tol, q, w, guess)?;
-        if r.is_none() {
-            self.fallbacks += 1;
-        }
-        Ok(r)
-    }
-
-    fn quasi_newton_inner<M, P>(
-        &mut self,
-        js: &mut JacobianSolver<'_, M>,
-        pass: &mut P,
-        tol: f64,
-        q: &[f64],
-        w: &Wrench,
-        guess: Option<&[f64]>,
-    ) -> Result<Option<(NewtonReport, IsometryMatrix3<f64>)>, P::Error>
-    where
-        M: RobotModel + ?Sized,
-        P: PlainPass,
-    {
         let m = self.quasi.m;
         self.quasi.x.copy_from_slice(js.unknowns());
+        self.set_guess(guess);
         if !self.predict(q, w) {
             if let Some(g) = guess {
                 self.quasi.x.copy_from_slice(g);
@@ -585,34 +561,26 @@ impl Warm {
         M: RobotModel + ?Sized,
         P: PlainPass,
     {
-        let r = self.compute_inner(js, pass, tol, q, w, guess)?;
-        if r.is_none() {
-            self.fallbacks += 1;
-        }
-        Ok(r)
-    }
-
-    fn compute_inner<M, P>(
-        &mut self,
-        js: &mut JacobianSolver<'_, M>,
-        pass: &mut P,
-        tol: f64,
-        q: &[f64],
-        w: &Wrench,
-        guess: Option<&[f64]>,
-    ) -> Result<Option<NewtonReport>, P::Error>
-    where
-        M: RobotModel + ?Sized,
-        P: PlainPass,
-    {
         self.quasi.start.copy_from_slice(js.unknowns());
         self.quasi.x.copy_from_slice(js.unknowns());
-        let predicted = self.tangent.predict(q, w, &mut self.quasi.x);
-        if !predicted && !self.predict(q, w) {
-            if let Some(g) = guess {
-                self.quasi.x.copy_from_slice(g);
+        self.set_guess(guess);
+        // A robot's guess is extrapolated by its defect (exact where the guess is); without
+        // one, the branch's tangent predicts, else the fit of the last solutions.
+        let predicted = match guess {
+            Some(g) => {
+                if !self.predict(q, w) {
+                    self.quasi.x.copy_from_slice(g);
+                }
+                true
             }
-        }
+            None => {
+                let tangent = self.tangent.predict(q, w, &mut self.quasi.x);
+                if !tangent {
+                    self.predict(q, w);
+                }
+                tangent
+            }
+        };
         let direct = predicted && self.quasi.prediction_ok;
         let (mut evals, mut jac_evals, mut iterations) = (1, usize::from(direct), 0);
         let mut last_augmented = match self.evaluate(js, pass, false, direct, q, w)? {
@@ -696,6 +664,14 @@ impl Warm {
         );
     }
 
+    /// The robot's guess at the point being solved, zero without one.
+    fn set_guess(&mut self, guess: Option<&[f64]>) {
+        match guess {
+            Some(g) => self.quasi.guess.copy_from_slice(g),
+            None => self.quasi.guess.fill(0.0),
+        }
+    }
+
     /// Restores the unknowns a warm compute started from; `Ok(None)`.
     fn give_up<M: RobotModel + ?Sized, E: From<ModelError>>(
         &mut self,
@@ -730,8 +706,12 @@ impl Warm {
         }
         let qn = &mut self.quasi;
         js.set_unknowns(if trial { &qn.xt } else { &qn.x })?;
-        match js.jacobian_at_solution_into(JacobianMethod::DerivativePropagation, q, w, &mut self.dp)
-        {
+        match js.jacobian_at_solution_into(
+            JacobianMethod::DerivativePropagation,
+            q,
+            w,
+            &mut self.dp,
+        ) {
             Ok(()) => {
                 let qn = &mut self.quasi;
                 let out = if trial { &mut qn.rt } else { &mut qn.r };
@@ -797,7 +777,10 @@ impl Warm {
     /// (0, −1, …; the older ones kept while successive spacings stay within a factor of 5 of
     /// each other) and the target at `τ` likewise (clamped to [0, 2]); the prediction is their
     /// Lagrange polynomial at `τ` — with the four of [`HISTORY`], fourth-order accurate on a
-    /// smooth trajectory. Returns whether it predicted (into `quasi.x`).
+    /// smooth trajectory. What is fitted is the defect of the robot's guess (the solutions
+    /// themselves without one), added to the guess at the target: where the guess is exact
+    /// (a TDCR without loads) so is the prediction, and where it captures the statics the
+    /// defect varies far less than the solution. Returns whether it predicted (into `quasi.x`).
     fn predict(&mut self, q: &[f64], w: &Wrench) -> bool {
         let mut z = std::mem::take(&mut self.quasi.z);
         self.tangent.scaled(q, w, &mut z);
@@ -824,7 +807,7 @@ impl Warm {
                     t[used] = t[used - 1] - gap;
                     used += 1;
                 }
-                qn.x.fill(0.0);
+                qn.x.copy_from_slice(&qn.guess);
                 for k in 0..used {
                     let mut weight = 1.0;
                     for j in (0..used).filter(|&j| j != k) {
@@ -856,7 +839,12 @@ impl Warm {
             qn.dx.fill(0.0);
         }
         entry.1.clear();
-        entry.1.extend(qn.x.iter().zip(&qn.dx).map(|(x, d)| x + d));
+        entry.1.extend(
+            qn.x.iter()
+                .zip(&qn.dx)
+                .zip(&qn.guess)
+                .map(|((x, d), g)| x + d - g),
+        );
         qn.last_solution.clear();
         qn.last_solution.extend_from_slice(&qn.x);
         qn.history.insert(0, entry);

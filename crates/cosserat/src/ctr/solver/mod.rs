@@ -9,11 +9,11 @@ use shape::ShapePass;
 
 use super::{CtrError, CtrModel};
 use crate::Wrench;
-use crate::robot::warm::Warm;
 use crate::jacobian::{
     FiniteDifference, Integrator, JacobianMethod, JacobianOptions, JacobianResult, JacobianSolver,
     PointSensitivity, RobotModel, ShootingJacobian, Stability,
 };
+use crate::robot::warm::Warm;
 use crate::solver::NewtonOptions;
 use crate::solver::newton::NewtonReport;
 use nalgebra::{IsometryMatrix3, Matrix3, Vector3};

@@ -97,7 +97,7 @@ impl TdcrSolver<'_> {
         out: &mut [f64],
     ) -> Result<(), TdcrError> {
         *solves += 1;
-        self.solve_only(tau, w, sol)?;
+        self.solve_only(tau, w, sol, true)?;
         let unknowns: Vec<f64> = self.js.unknowns().to_vec();
         self.pass.run(
             self.model,

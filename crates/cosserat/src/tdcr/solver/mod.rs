@@ -51,6 +51,7 @@ use crate::jacobian::{
     FiniteDifference, Integrator, JacobianMethod, JacobianOptions, JacobianResult, JacobianSolver,
     RobotModel, ShootingJacobian, Stability,
 };
+use crate::robot::warm::{ModelPass, Warm};
 use crate::solver::newton::NewtonReport;
 use crate::solver::{NewtonOptions, Termination};
 use crate::{ModelError, SolveError, Wrench};
@@ -77,6 +78,14 @@ pub struct TdcrOptions {
     pub stability_check: bool,
     /// Smallest continuation step in λ before a cold solve gives up (default 1/4096).
     pub min_continuation_step: f64,
+    /// Whether warm solves first take the shared quasi-Newton path (default true,
+    /// `crate::robot::warm`): from the prediction by the last solutions (the branch's tangent
+    /// for computes by derivative propagation; else the Lagrange fit of the last solutions; else
+    /// the statics guess with its defect below), plain passes only, with the last `B_u` updated
+    /// by Broyden's formula and refreshed exactly when a step stalls; if that does not converge
+    /// the full solve below runs ([`TdcrSolution::warm_fallback`]). Off: every warm solve is the
+    /// full solve.
+    pub fast_forward: bool,
 }
 
 impl Default for TdcrOptions {
@@ -94,6 +103,7 @@ impl Default for TdcrOptions {
             arc_lengths: Vec::new(),
             stability_check: true,
             min_continuation_step: 1.0 / 4096.0,
+            fast_forward: true,
         }
     }
 }
@@ -268,6 +278,10 @@ pub struct TdcrSolver<'m> {
     /// The tip of the last plain pass, when it was at the current unknowns.
     pass_tip: Option<IsometryMatrix3<f64>>,
     pass: ShapePass,
+    /// The shared warm path along a trajectory and its plain pass (the propagator's, so its
+    /// residual is the one Newton converges).
+    warm: Warm,
+    plain: ModelPass<'m, TdcrModel>,
 }
 
 /// The joint path's first (and largest) step in λ.
@@ -324,6 +338,7 @@ impl<'m> TdcrSolver<'m> {
             },
         )?;
         js.set_stability_test(options.stability_check);
+        let plain = ModelPass::new(model, options.integrator)?;
         let m = model.robot().tendon_count();
         let mut s = Self {
             model,
@@ -350,6 +365,8 @@ impl<'m> TdcrSolver<'m> {
             },
             pass_tip: None,
             pass: ShapePass::new(m),
+            warm: Warm::new(model),
+            plain,
         };
         s.reset();
         Ok(s)
@@ -408,6 +425,7 @@ impl<'m> TdcrSolver<'m> {
         }
         self.js.set_unknowns(&y)?;
         self.pass_tip = None;
+        self.warm.forget_trajectory();
         self.set_anchor(tensions, wrench)?;
         Ok(())
     }
@@ -428,6 +446,7 @@ impl<'m> TdcrSolver<'m> {
         a.warm = false;
         a.has_prev = false;
         self.pass_tip = None;
+        self.warm.clear();
     }
 
     fn straight(&self) -> [f64; 6] {
@@ -471,7 +490,7 @@ impl<'m> TdcrSolver<'m> {
         w: &Wrench,
         out: &mut TdcrSolution,
     ) -> Result<(), TdcrError> {
-        self.solve_only(tensions, w, out)?;
+        self.solve_only(tensions, w, out, true)?;
         out.stability = if self.options.stability_check {
             Some(self.js.stability_at_solution(tensions, w)?)
         } else {
@@ -480,17 +499,37 @@ impl<'m> TdcrSolver<'m> {
         Ok(())
     }
 
+    /// The solve: with `quasi_newton` (and [`TdcrOptions::fast_forward`]) a warm one first takes
+    /// the shared quasi-Newton path; then Newton from the prediction, continuation from the last
+    /// solution, and the cold path.
     fn solve_only(
         &mut self,
         tensions: &[f64],
         w: &Wrench,
         out: &mut TdcrSolution,
+        quasi_newton: bool,
     ) -> Result<(), TdcrError> {
         self.model.robot().check_tensions(tensions)?;
         w.validate()?;
         out.iterations = 0;
         out.continuation_steps = 0;
         out.cold = !self.anchor.warm;
+        out.warm_fallback = false;
+        if self.anchor.warm && quasi_newton && self.options.fast_forward {
+            let guess = self.statics_guess(tensions, w);
+            let tol = self.options.newton.residual_tolerance;
+            let (js, plain) = (&mut self.js, &mut self.plain);
+            if let Some((r, tip)) =
+                self.warm
+                    .quasi_newton(js, plain, tol, tensions, w, Some(&guess))?
+            {
+                out.iterations = r.iterations;
+                self.pass_tip = Some(tip);
+                return self.finish(tensions, w, r, out);
+            }
+            self.warm.forget_after_failure();
+            out.warm_fallback = true;
+        }
         if self.anchor.warm {
             let guess = self.predict(tensions, w);
             match self.attempt(&guess, tensions, w, out) {
@@ -669,6 +708,15 @@ impl<'m> TdcrSolver<'m> {
         }
         self.js.set_unknowns(&y_u)?;
         Ok(None)
+    }
+
+    /// The robot's guess of the shared warm path: the statics guess
+    /// ([`TdcrModel::base_guess`]) at the last solution's tip, exact without loads; the warm
+    /// path extrapolates its defect along the trajectory.
+    fn statics_guess(&self, q: &[f64], w: &Wrench) -> [f64; 6] {
+        self.model
+            .base_guess(q, w, &self.anchor.tip)
+            .unwrap_or(self.anchor.y)
     }
 
     /// The starting guess for `(q, w)` from the anchor: the statics guess
@@ -923,7 +971,12 @@ impl<'m> TdcrSolver<'m> {
     }
 
     /// [`Self::compute`] into an existing result: a warm compute by derivative propagation
-    /// allocates nothing.
+    /// allocates nothing. With [`TdcrOptions::fast_forward`], a warm compute by derivative
+    /// propagation takes the shared warm path (`crate::robot::warm`): predicted from the
+    /// branch's tangent, quasi-Newton with plain passes, and the derivative-propagation pass
+    /// evaluating the point expected to meet the tolerance — along a smooth trajectory, solve +
+    /// J + C (+ the stability test) in one pass; if it does not converge, the full solve
+    /// ([`TdcrSolution::warm_fallback`]).
     pub fn compute_into(
         &mut self,
         method: JacobianMethod,
@@ -931,15 +984,22 @@ impl<'m> TdcrSolver<'m> {
         w: &Wrench,
         out: &mut TdcrJacobians,
     ) -> Result<(), TdcrError> {
-        if method == JacobianMethod::DerivativePropagation
-            && self.anchor.warm
-            && self.predicted_compute(tensions, w, out)?
-        {
-            return Ok(());
+        let dp = method == JacobianMethod::DerivativePropagation;
+        let learn = dp && self.options.fast_forward;
+        let mut fallback = false;
+        if learn && self.anchor.warm {
+            if self.warm_compute(tensions, w, out)? {
+                return Ok(());
+            }
+            fallback = true;
         }
-        self.solve_only(tensions, w, &mut out.solution)?;
+        self.solve_only(tensions, w, &mut out.solution, !learn)?;
+        out.solution.warm_fallback |= fallback;
         self.js
             .jacobian_at_solution_into(method, tensions, w, &mut out.sensitivities)?;
+        if learn {
+            self.warm.learn(&self.js, tensions, w);
+        }
         out.solution.world_from_tip = out.sensitivities.tip.world_from_body;
         out.solution.stability = match (self.options.stability_check, method) {
             (false, _) => None,
@@ -949,10 +1009,9 @@ impl<'m> TdcrSolver<'m> {
         Ok(())
     }
 
-    /// A warm compute by derivative propagation evaluated at the prediction: when the pass's
-    /// own residual meets the tolerance (always, without loads: the IVP case), the solve and
-    /// J + C cost that one pass. Returns whether it was accepted.
-    fn predicted_compute(
+    /// The warm compute by derivative propagation on the shared warm path; whether it
+    /// converged (else the unknowns are as they were, for the full solve).
+    fn warm_compute(
         &mut self,
         tensions: &[f64],
         w: &Wrench,
@@ -960,38 +1019,24 @@ impl<'m> TdcrSolver<'m> {
     ) -> Result<bool, TdcrError> {
         self.model.robot().check_tensions(tensions)?;
         w.validate()?;
-        let guess = self.predict(tensions, w);
-        self.js.set_unknowns(&guess)?;
-        let dp = JacobianMethod::DerivativePropagation;
-        if self
-            .js
-            .jacobian_at_solution_into(dp, tensions, w, &mut out.sensitivities)
-            .is_err()
-        {
+        let guess = self.statics_guess(tensions, w);
+        let tol = self.options.newton.residual_tolerance;
+        let (js, plain) = (&mut self.js, &mut self.plain);
+        let Some(report) = self
+            .warm
+            .compute(js, plain, tol, tensions, w, Some(&guess))?
+        else {
+            self.warm.forget_after_failure();
             return Ok(false);
-        }
-        let norm = self
-            .js
-            .propagated_residual()
-            .iter()
-            .map(|x| x * x)
-            .sum::<f64>()
-            .sqrt();
-        if norm.is_nan() || norm > self.options.newton.residual_tolerance {
-            return Ok(false);
-        }
+        };
+        self.warm.take_result(&mut out.sensitivities);
+        self.warm.learn(&self.js, tensions, w);
         let sol = &mut out.solution;
-        sol.iterations = 0;
+        sol.iterations = report.iterations;
         sol.continuation_steps = 0;
         sol.cold = false;
+        sol.warm_fallback = false;
         self.pass_tip = Some(out.sensitivities.tip.world_from_body);
-        let report = NewtonReport {
-            termination: Termination::ResidualTolerance,
-            iterations: 0,
-            residual_norm: norm,
-            residual_evaluations: 1,
-            jacobian_evaluations: 1,
-        };
         self.finish(tensions, w, report, sol)?;
         sol.stability = if self.options.stability_check {
             out.sensitivities.stability
