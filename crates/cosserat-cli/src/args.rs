@@ -583,7 +583,7 @@ pub struct TdcrSolverArgs {
     pub integrator: Option<CtrIntegratorArg>,
     /// Fixed-step integrators: maximum step length (m); each interval between segment ends,
     /// tendon ends and routing kinks is split into equal steps no longer than this
-    /// [default: 0.005].
+    /// [default: 0.02].
     #[arg(long, conflicts_with = "tolerance")]
     pub step: Option<f64>,
     /// dp45: the local error tolerance per step (relative and absolute) [default: 1e-10].

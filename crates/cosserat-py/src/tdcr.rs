@@ -216,7 +216,7 @@ impl PyTdcrSolver {
             step,
             tolerance,
             residual_tolerance,
-            (5e-3, 1e-10),
+            (0.02, 1e-10),
         )?;
         let err = |m: String| Err(PyValueError::new_err(m));
         if max_iterations == 0 {

@@ -780,13 +780,17 @@ impl Warm {
     /// smooth trajectory. What is fitted is the defect of the robot's guess (the solutions
     /// themselves without one), added to the guess at the target: where the guess is exact
     /// (a TDCR without loads) so is the prediction, and where it captures the statics the
-    /// defect varies far less than the solution. Returns whether it predicted (into `quasi.x`).
+    /// defect varies far less than the solution. At the newest solution's own `(q, w)` the
+    /// prediction is that solution. Returns whether it predicted (into `quasi.x`).
     fn predict(&mut self, q: &[f64], w: &Wrench) -> bool {
         let mut z = std::mem::take(&mut self.quasi.z);
         self.tangent.scaled(q, w, &mut z);
         let qn = &mut self.quasi;
         let mut predicted = false;
-        if qn.history.len() >= 2 && qn.last_solution == qn.x {
+        if qn.history.first().is_some_and(|(z1, _)| *z1 == z) && qn.last_solution == qn.x {
+            // The point of the last solution again: that solution is the prediction.
+            predicted = true;
+        } else if qn.history.len() >= 2 && qn.last_solution == qn.x {
             let (z1, z0) = (&qn.history[0].0, &qn.history[1].0);
             let along = |a: &[f64], b: &[f64]| {
                 (0..z.len())
@@ -848,5 +852,123 @@ impl Warm {
         qn.last_solution.clear();
         qn.last_solution.extend_from_slice(&qn.x);
         qn.history.insert(0, entry);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::jacobian::JacobianOptions;
+    use crate::tdcr::{RodKind, TdcrModel, TendonRobot};
+    use nalgebra::Vector3;
+
+    /// A plain pass that counts its calls.
+    struct Counting<'m> {
+        inner: ModelPass<'m, TdcrModel>,
+        calls: usize,
+    }
+
+    impl PlainPass for Counting<'_> {
+        type Error = ModelError;
+        fn residual(
+            &mut self,
+            x: &[f64],
+            q: &[f64],
+            w: &Wrench,
+            r: &mut [f64],
+        ) -> Result<Option<IsometryMatrix3<f64>>, ModelError> {
+            self.calls += 1;
+            self.inner.residual(x, q, w, r)
+        }
+    }
+
+    /// A quasi-Newton step with a `B_u` that points the wrong way does not reduce the
+    /// residual: the path refreshes `B_u` exactly (m forward-difference passes, counted as a
+    /// Jacobian evaluation) and converges to the tolerance; without that refresh it would stall
+    /// and give up.
+    #[test]
+    fn a_stalled_quasi_newton_step_refreshes_b_exactly_and_converges() {
+        let model = TdcrModel::new(TendonRobot::benchmark(), RodKind::Cosserat);
+        let integrator = Integrator::Rk45 { step: 0.02 };
+        let options = JacobianOptions {
+            integrator,
+            ..JacobianOptions::default()
+        };
+        let mut js = JacobianSolver::new(&model, options).unwrap();
+        let mut pass = Counting {
+            inner: ModelPass::new(&model, integrator).unwrap(),
+            calls: 0,
+        };
+        let tau = [3.0, 1.0, 0.5, 2.0, 0.0, 1.5];
+        let w = Wrench::new(Vector3::new(0.03, -0.02, 0.0), Vector3::zeros());
+        let mut warm = Warm::new(&model);
+        let m = model.unknown_dim();
+        // A start near the solution: the statics guess at the straight robot's tip.
+        let guess = model
+            .base_guess(&tau, &w, &Vector3::new(0.0, 0.0, 0.4))
+            .unwrap();
+        // B = −(the exact B_u at the start): every step goes uphill.
+        warm.quasi.x.copy_from_slice(&guess);
+        assert!(
+            pass.residual(&guess, &tau, &w, &mut warm.quasi.r)
+                .unwrap()
+                .is_some()
+        );
+        let r0 = norm(&warm.quasi.r);
+        assert!(warm.refresh_jacobian(&mut pass, &tau, &w).unwrap());
+        for b in &mut warm.quasi.b {
+            *b = -*b;
+        }
+        pass.calls = 0;
+        let tol = 1e-10;
+        let (report, _) = warm
+            .quasi_newton(&mut js, &mut pass, tol, &tau, &w, Some(&guess))
+            .unwrap()
+            .expect("converges after the exact refresh");
+        assert!(r0 > 1e3 * tol, "the start must need steps: {r0:e}");
+        assert!(report.residual_norm <= tol);
+        assert!(
+            report.jacobian_evaluations >= 1,
+            "no exact refresh: {report:?}"
+        );
+        // The prediction, the uphill trial, the m refresh passes, then the steps.
+        assert!(report.residual_evaluations >= 3 + m, "{report:?}");
+        assert_eq!(report.residual_evaluations, pass.calls);
+        // The solution is the one Newton converges to: its residual by a fresh pass.
+        let mut r = vec![0.0; m];
+        pass.residual(js.unknowns(), &tau, &w, &mut r).unwrap();
+        assert!(norm(&r) <= tol);
+    }
+
+    /// A residual that no step can reduce (a pass blind to the unknowns): after the exact
+    /// refresh the step is singular, so the path gives up (`None`, the caller's full solve
+    /// runs) and leaves the solver's unknowns as they were.
+    #[test]
+    fn a_path_that_stalls_after_the_refresh_gives_up() {
+        struct Blind;
+        impl PlainPass for Blind {
+            type Error = ModelError;
+            fn residual(
+                &mut self,
+                _x: &[f64],
+                _q: &[f64],
+                _w: &Wrench,
+                r: &mut [f64],
+            ) -> Result<Option<IsometryMatrix3<f64>>, ModelError> {
+                r.fill(1.0);
+                Ok(Some(IsometryMatrix3::identity()))
+            }
+        }
+        let model = TdcrModel::new(TendonRobot::benchmark(), RodKind::Kirchhoff);
+        let mut js = JacobianSolver::new(&model, JacobianOptions::default()).unwrap();
+        let start = [0.1, 0.2, 0.3, 0.4, 0.5, 0.6];
+        js.set_unknowns(&start).unwrap();
+        let mut warm = Warm::new(&model);
+        let tau = [1.0; 6];
+        let r = warm
+            .quasi_newton(&mut js, &mut Blind, 1e-10, &tau, &Wrench::zero(), None)
+            .unwrap();
+        assert!(r.is_none());
+        assert_eq!(js.unknowns(), start.as_slice());
     }
 }

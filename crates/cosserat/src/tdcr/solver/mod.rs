@@ -60,8 +60,11 @@ use nalgebra::{IsometryMatrix3, Vector3};
 /// Options of [`TdcrSolver`]; [`TdcrOptions::default`] is the one place the defaults live.
 #[derive(Clone, Debug, PartialEq)]
 pub struct TdcrOptions {
-    /// The integrator (default: Dormand–Prince 5 at a fixed 5 mm step; see the `tdcr_bench`
-    /// example for the work–precision of the others).
+    /// The integrator (default: Dormand–Prince 5 at a fixed 20 mm step: on the benchmark robot
+    /// along `cosserat bench tdcr-warm`'s trajectories, tensions up to 4.5 N under a turning
+    /// 0.2 N tip force, the tip is within ~2e-9 m of a dp45 1e-12 solve, and under 1 N with a
+    /// tip moment (`tests/tdcr_independent.rs`) within 1 µm and 1 µrad, which 40 mm misses;
+    /// see the `tdcr_bench` example for the work–precision of the others).
     pub integrator: Integrator,
     /// Newton options of each shooting solve (default: residual tolerance 1e-10 in the scaled
     /// units of the residual, strains and 1/m; step cap 2 in those units).
@@ -91,7 +94,7 @@ pub struct TdcrOptions {
 impl Default for TdcrOptions {
     fn default() -> Self {
         Self {
-            integrator: Integrator::Rk45 { step: 5e-3 },
+            integrator: Integrator::Rk45 { step: 0.02 },
             newton: NewtonOptions {
                 residual_tolerance: 1e-10,
                 max_iterations: 30,
