@@ -2,18 +2,26 @@
 //! tension/load continuation from the straight robot, shapes with disks and tendon paths, and
 //! `J`, `C` by any of the three methods with the stability test.
 //!
-//! # Starting points
-//! Every solve starts from a prediction, evaluated by one plain pass and accepted if it meets
-//! the tolerance (else Newton from it): the statics guess [`TdcrModel::base_guess`] at the last
-//! solution's tip, plus the *defect* the guess had at the last solution (what statics with a
-//! fixed tip missed: the tip's motion under a load, the distributed load's moment), both moved
-//! along the secant of the last two solutions when the new actuation continues their direction.
-//! Without a tip wrench or distributed load the guess is exact (the BVP is an IVP) and a solve
-//! is one plain pass.
+//! # Warm solves
+//! A warm solve (after a solve or [`TdcrSolver::set_unknowns`]) takes the shared warm path of
+//! every robot (`crate::robot::warm`, [`TdcrOptions::fast_forward`]): the robot's guess is the
+//! statics guess [`TdcrModel::base_guess`] at the last solution's tip, exact without a tip
+//! wrench or distributed load (the BVP is then an IVP and a solve is one plain pass); along a
+//! trajectory the warm path adds the defect of that guess (what statics with a fixed tip missed:
+//! the tip's motion under a load, the distributed load's moment), extrapolated by the Lagrange
+//! fit of the last solutions' defects, evaluates it by one plain pass of the propagator (the
+//! pass Newton converges) and accepts it at the Newton tolerance, else takes quasi-Newton steps
+//! with the last `B_u` (Broyden updates, refreshed exactly when a step stalls). A warm
+//! [`TdcrSolver::compute_into`] by derivative propagation does the same with the point expected
+//! to meet the tolerance evaluated by the derivative-propagation pass itself (J, C and the
+//! stability test from that pass): the unloaded robot's solve + J + C + stability test is one
+//! pass, a loaded one typically one plain pass and one augmented.
 //!
-//! A warm [`TdcrSolver::compute_into`] by derivative propagation evaluates the prediction with
-//! the derivative-propagation pass itself and accepts it when that pass's residual meets the
-//! tolerance: the unloaded robot's solve + J + C + stability test is then one pass.
+//! If the warm path does not converge, the full solve runs and the solution says so
+//! ([`TdcrSolution::warm_fallback`]): Newton from the prediction below, then the continuation
+//! from the last solution, then the cold path. That prediction (also every continuation step's)
+//! is the statics guess plus the defect the guess had at the last solution, both moved along the
+//! secant of the last two solutions when the new actuation continues their direction.
 //!
 //! # Cold solves
 //! From the straight robot: the statics guess at the target, checked by one plain pass (exact
@@ -82,12 +90,12 @@ pub struct TdcrOptions {
     /// Smallest continuation step in λ before a cold solve gives up (default 1/4096).
     pub min_continuation_step: f64,
     /// Whether warm solves first take the shared quasi-Newton path (default true,
-    /// `crate::robot::warm`): from the prediction by the last solutions (the branch's tangent
-    /// for computes by derivative propagation; else the Lagrange fit of the last solutions; else
-    /// the statics guess with its defect below), plain passes only, with the last `B_u` updated
-    /// by Broyden's formula and refreshed exactly when a step stalls; if that does not converge
-    /// the full solve below runs ([`TdcrSolution::warm_fallback`]). Off: every warm solve is the
-    /// full solve.
+    /// `crate::robot::warm`; module docs): from the statics guess plus its defect extrapolated
+    /// from the last solutions, plain passes only (a compute by derivative propagation lets
+    /// that pass evaluate the point expected to converge), with the last `B_u` updated by
+    /// Broyden's formula and refreshed exactly when a step stalls; if that does not converge the
+    /// full solve runs ([`TdcrSolution::warm_fallback`]). Off: every warm solve is the full
+    /// solve.
     pub fast_forward: bool,
 }
 
@@ -169,7 +177,7 @@ pub struct TdcrSolution {
     pub continuation_steps: usize,
     /// Whether the solve started from the straight robot (cold).
     pub cold: bool,
-    /// Whether a warm solve's quasi-Newton path ([`crate::robot`]) did not converge and the
+    /// Whether a warm solve's quasi-Newton path (`crate::robot::warm`) did not converge and the
     /// full solve (Newton, then continuation, then the cold path) ran instead.
     pub warm_fallback: bool,
     /// The stability test; `None` when [`TdcrOptions::stability_check`] is off.
