@@ -233,6 +233,9 @@ struct TdcrSolveJson {
     residual_norm: f64,
     /// Continuation steps of a cold solve (0: direct).
     continuation_steps: usize,
+    /// Present (true) when the warm quasi-Newton path did not converge and the full solve ran.
+    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    warm_fallback: bool,
     /// All the work of the line: displacement iteration, solve, J and C, stability test.
     solve_seconds: f64,
     #[serde(flatten)]
@@ -360,6 +363,7 @@ fn solve_tensions(
         iterations: solution.iterations,
         residual_norm: solution.report.residual_norm,
         continuation_steps: solution.continuation_steps,
+        warm_fallback: solution.warm_fallback,
         solve_seconds,
         stability: solution.stability.into(),
         unknowns: solution.unknowns.clone(),
