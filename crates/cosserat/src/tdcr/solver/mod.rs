@@ -2,18 +2,26 @@
 //! tension/load continuation from the straight robot, shapes with disks and tendon paths, and
 //! `J`, `C` by any of the three methods with the stability test.
 //!
-//! # Starting points
-//! Every solve starts from a prediction, evaluated by one plain pass and accepted if it meets
-//! the tolerance (else Newton from it): the statics guess [`TdcrModel::base_guess`] at the last
-//! solution's tip, plus the *defect* the guess had at the last solution (what statics with a
-//! fixed tip missed: the tip's motion under a load, the distributed load's moment), both moved
-//! along the secant of the last two solutions when the new actuation continues their direction.
-//! Without a tip wrench or distributed load the guess is exact (the BVP is an IVP) and a solve
-//! is one plain pass.
+//! # Warm solves
+//! A warm solve (after a solve or [`TdcrSolver::set_unknowns`]) takes the shared warm path of
+//! every robot (`crate::robot::warm`, [`TdcrOptions::fast_forward`]): the robot's guess is the
+//! statics guess [`TdcrModel::base_guess`] at the last solution's tip, exact without a tip
+//! wrench or distributed load (the BVP is then an IVP and a solve is one plain pass); along a
+//! trajectory the warm path adds the defect of that guess (what statics with a fixed tip missed:
+//! the tip's motion under a load, the distributed load's moment), extrapolated by the Lagrange
+//! fit of the last solutions' defects, evaluates it by one plain pass of the propagator (the
+//! pass Newton converges) and accepts it at the Newton tolerance, else takes quasi-Newton steps
+//! with the last `B_u` (Broyden updates, refreshed exactly when a step stalls). A warm
+//! [`TdcrSolver::compute_into`] by derivative propagation does the same with the point expected
+//! to meet the tolerance evaluated by the derivative-propagation pass itself (J, C and the
+//! stability test from that pass): the unloaded robot's solve + J + C + stability test is one
+//! pass, a loaded one typically one plain pass and one augmented.
 //!
-//! A warm [`TdcrSolver::compute_into`] by derivative propagation evaluates the prediction with
-//! the derivative-propagation pass itself and accepts it when that pass's residual meets the
-//! tolerance: the unloaded robot's solve + J + C + stability test is then one pass.
+//! If the warm path does not converge, the full solve runs and the solution says so
+//! ([`TdcrSolution::warm_fallback`]): Newton from the prediction below, then the continuation
+//! from the last solution, then the cold path. That prediction (also every continuation step's)
+//! is the statics guess plus the defect the guess had at the last solution, both moved along the
+//! secant of the last two solutions when the new actuation continues their direction.
 //!
 //! # Cold solves
 //! From the straight robot: the statics guess at the target, checked by one plain pass (exact
@@ -52,6 +60,7 @@ use crate::jacobian::{
     FiniteDifference, Integrator, JacobianMethod, JacobianOptions, JacobianResult, JacobianSolver,
     RobotModel, ShootingJacobian, Stability,
 };
+use crate::robot::warm::{ModelPass, Warm};
 use crate::solver::newton::NewtonReport;
 use crate::solver::{NewtonOptions, Termination};
 use crate::{ModelError, SolveError, Wrench};
@@ -60,8 +69,11 @@ use nalgebra::{IsometryMatrix3, Vector3};
 /// Options of [`TdcrSolver`]; [`TdcrOptions::default`] is the one place the defaults live.
 #[derive(Clone, Debug, PartialEq)]
 pub struct TdcrOptions {
-    /// The integrator (default: Dormand–Prince 5 at a fixed 5 mm step; see the `tdcr_bench`
-    /// example for the work–precision of the others).
+    /// The integrator (default: Dormand–Prince 5 at a fixed 20 mm step: on the benchmark robot
+    /// along `cosserat bench tdcr-warm`'s trajectories, tensions up to 4.5 N under a turning
+    /// 0.2 N tip force, the tip is within ~2e-9 m of a dp45 1e-12 solve, and under 1 N with a
+    /// tip moment (`tests/tdcr_independent.rs`) within 1 µm and 1 µrad, which 40 mm misses;
+    /// see the `tdcr_bench` example for the work–precision of the others).
     pub integrator: Integrator,
     /// Newton options of each shooting solve (default: residual tolerance 1e-10 in the scaled
     /// units of the residual, strains and 1/m; step cap 2 in those units).
@@ -78,12 +90,20 @@ pub struct TdcrOptions {
     pub stability_check: bool,
     /// Smallest continuation step in λ before a cold solve gives up (default 1/4096).
     pub min_continuation_step: f64,
+    /// Whether warm solves first take the shared quasi-Newton path (default true,
+    /// `crate::robot::warm`; module docs): from the statics guess plus its defect extrapolated
+    /// from the last solutions, plain passes only (a compute by derivative propagation lets
+    /// that pass evaluate the point expected to converge), with the last `B_u` updated by
+    /// Broyden's formula and refreshed exactly when a step stalls; if that does not converge the
+    /// full solve runs ([`TdcrSolution::warm_fallback`]). Off: every warm solve is the full
+    /// solve.
+    pub fast_forward: bool,
 }
 
 impl Default for TdcrOptions {
     fn default() -> Self {
         Self {
-            integrator: Integrator::Rk45 { step: 5e-3 },
+            integrator: Integrator::Rk45 { step: 0.02 },
             newton: NewtonOptions {
                 residual_tolerance: 1e-10,
                 max_iterations: 30,
@@ -95,6 +115,7 @@ impl Default for TdcrOptions {
             arc_lengths: Vec::new(),
             stability_check: true,
             min_continuation_step: 1.0 / 4096.0,
+            fast_forward: true,
         }
     }
 }
@@ -157,6 +178,9 @@ pub struct TdcrSolution {
     pub continuation_steps: usize,
     /// Whether the solve started from the straight robot (cold).
     pub cold: bool,
+    /// Whether a warm solve's quasi-Newton path (`crate::robot::warm`) did not converge and the
+    /// full solve (Newton, then continuation, then the cold path) ran instead.
+    pub warm_fallback: bool,
     /// The stability test; `None` when [`TdcrOptions::stability_check`] is off.
     pub stability: Option<Stability>,
 }
@@ -177,6 +201,7 @@ impl TdcrSolution {
             iterations: 0,
             continuation_steps: 0,
             cold: false,
+            warm_fallback: false,
             stability: None,
         }
     }
@@ -268,6 +293,10 @@ pub struct TdcrSolver<'m> {
     /// The columns of the pass whose tip the current solution reports (all after a compute
     /// by derivative propagation, else none): the shape pass takes its steps.
     shape_columns: Columns,
+    /// The shared warm path along a trajectory and its plain pass (the propagator's, so its
+    /// residual is the one Newton converges).
+    warm: Warm,
+    plain: ModelPass<'m, TdcrModel>,
 }
 
 /// The joint path's first (and largest) step in λ.
@@ -324,6 +353,7 @@ impl<'m> TdcrSolver<'m> {
             },
         )?;
         js.set_stability_test(options.stability_check);
+        let plain = ModelPass::new(model, options.integrator)?;
         let m = model.robot().tendon_count();
         let integrator = options.integrator;
         let mut s = Self {
@@ -352,6 +382,8 @@ impl<'m> TdcrSolver<'m> {
             pass_tip: None,
             pass: ShapePass::new(model, integrator)?,
             shape_columns: Columns::None,
+            warm: Warm::new(model),
+            plain,
         };
         s.reset();
         Ok(s)
@@ -411,6 +443,7 @@ impl<'m> TdcrSolver<'m> {
         self.js.set_unknowns(&y)?;
         self.pass_tip = None;
         self.shape_columns = Columns::None;
+        self.warm.forget_trajectory();
         self.set_anchor(tensions, wrench)?;
         Ok(())
     }
@@ -431,6 +464,7 @@ impl<'m> TdcrSolver<'m> {
         a.warm = false;
         a.has_prev = false;
         self.pass_tip = None;
+        self.warm.clear();
     }
 
     fn straight(&self) -> [f64; 6] {
@@ -474,7 +508,7 @@ impl<'m> TdcrSolver<'m> {
         w: &Wrench,
         out: &mut TdcrSolution,
     ) -> Result<(), TdcrError> {
-        self.solve_only(tensions, w, out)?;
+        self.solve_only(tensions, w, out, true)?;
         out.stability = if self.options.stability_check {
             Some(self.js.stability_at_solution(tensions, w)?)
         } else {
@@ -483,11 +517,15 @@ impl<'m> TdcrSolver<'m> {
         Ok(())
     }
 
+    /// The solve: with `quasi_newton` (and [`TdcrOptions::fast_forward`]) a warm one first takes
+    /// the shared quasi-Newton path; then Newton from the prediction, continuation from the last
+    /// solution, and the cold path.
     fn solve_only(
         &mut self,
         tensions: &[f64],
         w: &Wrench,
         out: &mut TdcrSolution,
+        quasi_newton: bool,
     ) -> Result<(), TdcrError> {
         self.model.robot().check_tensions(tensions)?;
         w.validate()?;
@@ -495,6 +533,22 @@ impl<'m> TdcrSolver<'m> {
         out.continuation_steps = 0;
         out.cold = !self.anchor.warm;
         self.shape_columns = Columns::None;
+        out.warm_fallback = false;
+        if self.anchor.warm && quasi_newton && self.options.fast_forward {
+            let guess = self.statics_guess(tensions, w);
+            let tol = self.options.newton.residual_tolerance;
+            let (js, plain) = (&mut self.js, &mut self.plain);
+            if let Some((r, tip)) =
+                self.warm
+                    .quasi_newton(js, plain, tol, tensions, w, Some(&guess))?
+            {
+                out.iterations = r.iterations;
+                self.pass_tip = Some(tip);
+                return self.finish(tensions, w, r, out);
+            }
+            self.warm.forget_after_failure();
+            out.warm_fallback = true;
+        }
         if self.anchor.warm {
             let guess = self.predict(tensions, w);
             match self.attempt(&guess, tensions, w, out) {
@@ -673,6 +727,15 @@ impl<'m> TdcrSolver<'m> {
         }
         self.js.set_unknowns(&y_u)?;
         Ok(None)
+    }
+
+    /// The robot's guess of the shared warm path: the statics guess
+    /// ([`TdcrModel::base_guess`]) at the last solution's tip, exact without loads; the warm
+    /// path extrapolates its defect along the trajectory.
+    fn statics_guess(&self, q: &[f64], w: &Wrench) -> [f64; 6] {
+        self.model
+            .base_guess(q, w, &self.anchor.tip)
+            .unwrap_or(self.anchor.y)
     }
 
     /// The starting guess for `(q, w)` from the anchor: the statics guess
@@ -927,7 +990,12 @@ impl<'m> TdcrSolver<'m> {
     }
 
     /// [`Self::compute`] into an existing result: a warm compute by derivative propagation
-    /// allocates nothing.
+    /// allocates nothing. With [`TdcrOptions::fast_forward`], a warm compute by derivative
+    /// propagation takes the shared warm path (`crate::robot::warm`): predicted from the
+    /// branch's tangent, quasi-Newton with plain passes, and the derivative-propagation pass
+    /// evaluating the point expected to meet the tolerance — along a smooth trajectory, solve +
+    /// J + C (+ the stability test) in one pass; if it does not converge, the full solve
+    /// ([`TdcrSolution::warm_fallback`]).
     pub fn compute_into(
         &mut self,
         method: JacobianMethod,
@@ -935,16 +1003,23 @@ impl<'m> TdcrSolver<'m> {
         w: &Wrench,
         out: &mut TdcrJacobians,
     ) -> Result<(), TdcrError> {
-        if method == JacobianMethod::DerivativePropagation
-            && self.anchor.warm
-            && self.predicted_compute(tensions, w, out)?
-        {
-            self.shape_columns = Columns::All;
-            return Ok(());
+        let dp = method == JacobianMethod::DerivativePropagation;
+        let learn = dp && self.options.fast_forward;
+        let mut fallback = false;
+        if learn && self.anchor.warm {
+            if self.warm_compute(tensions, w, out)? {
+                self.shape_columns = Columns::All;
+                return Ok(());
+            }
+            fallback = true;
         }
-        self.solve_only(tensions, w, &mut out.solution)?;
+        self.solve_only(tensions, w, &mut out.solution, !learn)?;
+        out.solution.warm_fallback |= fallback;
         self.js
             .jacobian_at_solution_into(method, tensions, w, &mut out.sensitivities)?;
+        if learn {
+            self.warm.learn(&self.js, tensions, w);
+        }
         out.solution.world_from_tip = out.sensitivities.tip.world_from_body;
         self.shape_columns = match method {
             JacobianMethod::DerivativePropagation => Columns::All,
@@ -958,10 +1033,9 @@ impl<'m> TdcrSolver<'m> {
         Ok(())
     }
 
-    /// A warm compute by derivative propagation evaluated at the prediction: when the pass's
-    /// own residual meets the tolerance (always, without loads: the IVP case), the solve and
-    /// J + C cost that one pass. Returns whether it was accepted.
-    fn predicted_compute(
+    /// The warm compute by derivative propagation on the shared warm path; whether it
+    /// converged (else the unknowns are as they were, for the full solve).
+    fn warm_compute(
         &mut self,
         tensions: &[f64],
         w: &Wrench,
@@ -969,38 +1043,24 @@ impl<'m> TdcrSolver<'m> {
     ) -> Result<bool, TdcrError> {
         self.model.robot().check_tensions(tensions)?;
         w.validate()?;
-        let guess = self.predict(tensions, w);
-        self.js.set_unknowns(&guess)?;
-        let dp = JacobianMethod::DerivativePropagation;
-        if self
-            .js
-            .jacobian_at_solution_into(dp, tensions, w, &mut out.sensitivities)
-            .is_err()
-        {
+        let guess = self.statics_guess(tensions, w);
+        let tol = self.options.newton.residual_tolerance;
+        let (js, plain) = (&mut self.js, &mut self.plain);
+        let Some(report) = self
+            .warm
+            .compute(js, plain, tol, tensions, w, Some(&guess))?
+        else {
+            self.warm.forget_after_failure();
             return Ok(false);
-        }
-        let norm = self
-            .js
-            .propagated_residual()
-            .iter()
-            .map(|x| x * x)
-            .sum::<f64>()
-            .sqrt();
-        if norm.is_nan() || norm > self.options.newton.residual_tolerance {
-            return Ok(false);
-        }
+        };
+        self.warm.take_result(&mut out.sensitivities);
+        self.warm.learn(&self.js, tensions, w);
         let sol = &mut out.solution;
-        sol.iterations = 0;
+        sol.iterations = report.iterations;
         sol.continuation_steps = 0;
         sol.cold = false;
+        sol.warm_fallback = false;
         self.pass_tip = Some(out.sensitivities.tip.world_from_body);
-        let report = NewtonReport {
-            termination: Termination::ResidualTolerance,
-            iterations: 0,
-            residual_norm: norm,
-            residual_evaluations: 1,
-            jacobian_evaluations: 1,
-        };
         self.finish(tensions, w, report, sol)?;
         sol.stability = if self.options.stability_check {
             out.sensitivities.stability
