@@ -518,6 +518,11 @@ impl RobotModel for CtrModel {
         }
     }
 
+    /// The cut robot ends its tubes at s, torsion-free ([`RobotModel::cut_keeps_distal_part`]).
+    fn cut_keeps_distal_part(&self) -> bool {
+        false
+    }
+
     fn residual_partials(&self, at: &Point<'_>, out: &mut Partials) {
         let t = self.tubes();
         let b = self.bending_index();

@@ -216,6 +216,16 @@ pub trait RobotModel {
     /// Partials of `b` (m rows, zeroed first).
     fn residual_partials(&self, at: &Point<'_>, out: &mut Partials);
 
+    /// Whether the stability test's cut robot at s keeps the distal part `[s, ℓ]` as a rigid
+    /// body with the distal loads where they act (default; [`crate::jacobian::Stability`]).
+    /// A model whose distal conditions at a cut are not those of such a body says false, and
+    /// its cut robot is the robot truncated at s under the tip wrench: the concentric-tube
+    /// robot, whose cut ends its tubes at s torsion-free (Gilbert et al.), which a rigid distal
+    /// part would contradict (its tubes' torsion at s is the distal part's energy gradient).
+    fn cut_keeps_distal_part(&self) -> bool {
+        true
+    }
+
     /// The external distributed force per unit length at `at` (world frame, a dead load: N/m),
     /// zero by default. Only the stability test reads it: the cut robot at s carries the
     /// distal loads with their lever arms ([`crate::jacobian::Stability`]).

@@ -176,6 +176,7 @@ fn observe_cut<M: RobotModel + ?Sized>(
     track: &mut StabilityTrack,
 ) {
     let (n, m) = (layout.n, layout.m);
+    let rigid_distal = model.cut_keeps_distal_part();
     bp.clear();
     model.residual_partials(at, bp);
     for r in 0..m {
@@ -191,7 +192,11 @@ fn observe_cut<M: RobotModel + ?Sized>(
             track.bu[r * m + u] = acc;
         }
         for c in 0..6 {
-            track.load[6 * r + c] = bp.wrt_wrench[(r, c)];
+            track.load[6 * r + c] = if rigid_distal {
+                bp.wrt_wrench[(r, c)]
+            } else {
+                0.0
+            };
         }
     }
     for a in 0..3 {

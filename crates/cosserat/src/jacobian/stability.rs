@@ -35,8 +35,13 @@
 //! reaches zero on `[s₀, ℓ]`, and unstable past the first one that does. (The robot *truncated*
 //! at s under the same tip wrench is not such a restriction: under a tip force its family loses
 //! definiteness in the interior of stable robots — the tendon robot of issue 16 at 22 N under
-//! 1.4 N, whose energy Hessian is positive definite, read unstable.) For a concentric-tube robot
-//! the cut robot also ends its tubes at s (torsion-free there), as in Gilbert et al.
+//! 1.4 N, whose energy Hessian is positive definite, read unstable.) A concentric-tube robot's
+//! cut ends its tubes at s, torsion-free (Gilbert et al.), which a rigid distal part would
+//! contradict — the tubes' torsion at s would be the distal part's energy gradient — so its cut
+//! robot stays the robot truncated at s under the tip wrench
+//! ([`super::RobotModel::cut_keeps_distal_part`]), exact without a tip force. (With the lever
+//! term in that family, 24 of 2,000 random Table I configurations under 0.2 N in random
+//! directions failed their cold path on spurious losses of stability.)
 //!
 //! The pass evaluates `det B(s)` at every accepted integration step and counts the conjugate
 //! points: a sign change of the determinant between two steps is one of odd multiplicity. An
