@@ -48,7 +48,7 @@
 //! the whole rod ([`crate::solver::shooting`]).
 //!
 //! # Samples never move the steps
-//! Arc lengths requested inside an interval ([`IntegratorWorkspace::advance_sampled`]) are not
+//! Arc lengths requested inside an interval (`IntegratorWorkspace::advance_sampled`) are not
 //! interval ends: the steps are those of the same interval without them, so the state at the
 //! interval's end (the tip) is the same bit for bit whether or not samples were asked for.
 //! * Adaptive Dormand–Prince: the state at a sample is the continuous extension of the step

@@ -47,10 +47,10 @@
 //! points: a sign change of the determinant between two steps is one of odd multiplicity. An
 //! even number at once — a symmetric cross-section under an axial load buckles in two planes at
 //! the same load, so the determinant touches zero without changing sign — or two closer
-//! together than the steps show at a local minimum of `|det B(s)|` below [`DIP`]: there the
-//! determinant is followed along the straight matrix path between the neighbouring steps'
-//! `B` (sampled, minima refined), and sign changes beyond the steps' own or a touch of zero
-//! count. (`B` is not symmetric and its eigenvalues carry no verdict away from zero: a complex
+//! together than the steps show at a local minimum of `|det B(s)|` below half its base value:
+//! there the determinant is followed along the straight matrix path between the neighbouring
+//! steps' `B` (sampled, minima refined), and sign changes beyond the steps' own or a touch of
+//! zero count. (`B` is not symmetric and its eigenvalues carry no verdict away from zero: a complex
 //! pair may meet on the negative real axis without any conjugate point, and the determinant
 //! stays positive through it. Comparing the real eigenvalue nearest zero on both sides of a dip,
 //! as this test once did, counted that as two conjugate points.)
