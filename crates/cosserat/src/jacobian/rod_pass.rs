@@ -162,11 +162,11 @@ impl RodConjugatePass {
         u0: &Vector3<f64>,
     ) -> Result<Stability, IntegrationFailure> {
         let eq = RodEquations::new(rod, wrench);
-        if let Some(clear) = self.coarse(&eq, wrench, u0) {
+        if let Some(clear) = self.coarse(&eq, u0) {
             return Ok(clear);
         }
         self.fine_passes += 1;
-        self.fine(&eq, wrench, u0)
+        self.fine(&eq, u0)
     }
 
     /// The start of a pass: `u(0) = u0`, `Θ = 0`, `U = I`, `R = I` (base frame).
@@ -182,12 +182,7 @@ impl RodConjugatePass {
     /// The coarse pass (RKMK4, [`COARSE_STEPS`] steps) through the stability track: its verdict
     /// if it is clear — no conjugate point, every step's ratio at or above [`CLEAR_RATIO`], every
     /// step resolved — else `None` (also as soon as a step is not resolved).
-    fn coarse(
-        &mut self,
-        eq: &RodEquations,
-        wrench: &Wrench,
-        u0: &Vector3<f64>,
-    ) -> Option<Stability> {
+    fn coarse(&mut self, eq: &RodEquations, u0: &Vector3<f64>) -> Option<Stability> {
         let l = eq.length;
         let h = l / COARSE_STEPS as f64;
         let (mut rotation, mut x) = Self::start(u0);
@@ -223,7 +218,7 @@ impl RodConjugatePass {
         if !resolved(l, &rotation, &x) {
             return None;
         }
-        let verdict = self.track.finish(&base_frame(eq, wrench));
+        let verdict = self.track.finish(&base_frame(eq));
         (verdict.stable && verdict.margin >= CLEAR_RATIO).then_some(verdict)
     }
 
@@ -231,7 +226,6 @@ impl RodConjugatePass {
     fn fine(
         &mut self,
         eq: &RodEquations,
-        wrench: &Wrench,
         u0: &Vector3<f64>,
     ) -> Result<Stability, IntegrationFailure> {
         let l = eq.length;
@@ -249,17 +243,14 @@ impl RodConjugatePass {
         self.ws.resize(DIM);
         self.ws
             .advance(&method, &mut pass, 0.0, l, &mut rotation, &mut x)?;
-        Ok(self.track.finish(&base_frame(eq, wrench)))
+        Ok(self.track.finish(&base_frame(eq)))
     }
 }
 
-/// The tip wrench in the pass's (base) frame, with the world wrench's conservativeness.
-fn base_frame(eq: &RodEquations, wrench: &Wrench) -> Wrench {
-    let mut w = Wrench::new(eq.tip_force, eq.tip_moment);
-    if wrench.moment.iter().all(|&v| v == 0.0) {
-        w.moment = Vector3::zeros();
-    }
-    w
+/// The tip wrench in the pass's (base) frame (a zero moment stays exactly zero, so the
+/// verdict's conservativeness is the world wrench's).
+fn base_frame(eq: &RodEquations) -> Wrench {
+    Wrench::new(eq.tip_force, eq.tip_moment)
 }
 
 #[cfg(test)]
