@@ -309,8 +309,22 @@ fn unknowns_round_trip_through_solve_and_batch() {
         &unknowns.join(","),
     ]));
     assert_eq!(warm["snapped"], Value::Null);
+    // At most one iteration (the cold solve's last residual came from a pass with the unknowns'
+    // sensitivities, whose adaptive steps differ), so the tips agree to the Newton tolerance.
     assert!(warm["iterations"].as_u64().unwrap() <= 1, "{warm}");
-    assert_eq!(warm["tip_position"], cold["tip_position"], "{warm} {cold}");
+    let tip = |v: &Value| -> Vec<f64> {
+        v["tip_position"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|x| x.as_f64().unwrap())
+            .collect()
+    };
+    let gap = tip(&warm)
+        .iter()
+        .zip(tip(&cold))
+        .fold(0.0f64, |a, (x, y)| a.max((x - y).abs()));
+    assert!(gap < 1e-9, "{gap:e}: {warm} {cold}");
     // The same from a batch line; unknowns of the wrong length are invalid input.
     let dir = scratch("ctr-unknowns");
     let cases = dir.join("cases.jsonl");
@@ -333,11 +347,11 @@ fn unknowns_round_trip_through_solve_and_batch() {
         "none",
     ]);
     let lines = common::stdout_lines(&out);
-    assert_eq!(
-        lines[0]["tip_position"], cold["tip_position"],
-        "{}",
-        lines[0]
-    );
+    let gap = tip(&lines[0])
+        .iter()
+        .zip(tip(&cold))
+        .fold(0.0f64, |a, (x, y)| a.max((x - y).abs()));
+    assert!(gap < 1e-9, "{gap:e}: {}", lines[0]);
     assert_eq!(lines[1]["error"]["kind"], "invalid_input", "{}", lines[1]);
 }
 

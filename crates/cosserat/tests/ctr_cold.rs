@@ -39,11 +39,14 @@ fn the_reported_failure_converges_on_a_stable_equilibrium_after_a_snap() {
     );
     let t = r.solution.snapped.expect("the path crosses a fold");
     assert!(t > 0.0 && t <= 1.0, "snapped at {t}: in the rotations");
-    // A saved solution's unknowns give the same equilibrium warm, without iterations.
+    // A saved solution's unknowns give the same equilibrium warm, without a path. (At most one
+    // iteration: the compute's pass carries the sensitivities in its adaptive error norm, so a
+    // plain pass at the same unknowns takes other steps and its residual differs by the
+    // integration error, which may exceed the 1e-12 Newton tolerance.)
     let mut again = CtrSolver::new(&model, options()).unwrap();
     again.set_unknowns(&r.solution.unknowns).unwrap();
     let w = again.solve(&q, &down()).unwrap();
-    assert_eq!(w.report.iterations, 0);
+    assert!(w.report.iterations <= 1, "{:?}", w.report);
     assert!(w.snapped.is_none());
     let d =
         (w.world_from_tip.translation.vector - r.solution.world_from_tip.translation.vector).norm();

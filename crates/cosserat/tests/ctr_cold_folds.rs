@@ -340,3 +340,80 @@ fn a_path_that_cannot_go_on_says_where_and_why() {
     let text = e.to_string();
     assert!(text.contains("t = ") && text.contains("rejected"), "{text}");
 }
+
+/// Random Table I configurations under 0.2 N in random directions on which the stability test's
+/// former cut robot (the robot truncated at s, its tubes torsion-free there) counted two interior
+/// conjugate points on equilibria of a branch whose `det B_u(ℓ)` never changed sign: the cold
+/// path halved its steps to the fold limit, "landed" again and again, and failed after 8
+/// snap-throughs (the first two, `bench ctr-cold --seed 202`) or returned after 3.2–3.5 s on an
+/// equilibrium it called unstable (the last two, `--seed 101`). With the cut robot that keeps its
+/// distal part rigid, each converges on a stable equilibrium (the second across one fold, in the
+/// wrench), and that it is a minimum of the energy is checked in `ctr_stability_energy.rs`.
+#[test]
+fn loads_that_read_falsely_unstable_converge_on_stable_equilibria() {
+    let cases: [([f64; 6], [f64; 3]); 4] = [
+        (
+            [
+                0.7222091152868662,
+                -2.277904952472893,
+                3.1399386416440582,
+                -0.18264791071055583,
+                -0.10092127154437254,
+                -0.015584611897173278,
+            ],
+            [
+                0.014104956121925258,
+                0.008598349125234094,
+                0.1993166290230676,
+            ],
+        ),
+        (
+            [
+                2.1398039621358267,
+                -1.3200437908409848,
+                -1.5212765918963607,
+                -0.21191568443612332,
+                -0.14351211949107195,
+                -0.03144353413156448,
+            ],
+            [
+                0.11669061318630801,
+                -0.0997772642811115,
+                0.12817097302736166,
+            ],
+        ),
+        (
+            [
+                -2.4730095914443915,
+                -0.53202434212941,
+                -0.6799849112182175,
+                -0.2625371615871874,
+                -0.20193453321843174,
+                -0.09771420622778954,
+            ],
+            [0.11312403736462154, 0.1190908015636376, 0.11410667444658094],
+        ),
+        (
+            [
+                -2.614651077921059,
+                1.5557691359934736,
+                -1.3658747978232428,
+                -0.1386113478120221,
+                -0.07233024155210876,
+                -0.010009945199023915,
+            ],
+            [
+                0.060751850638891006,
+                -0.07799150720092604,
+                0.17385780813204157,
+            ],
+        ),
+    ];
+    for (k, (q, f)) in cases.iter().enumerate() {
+        let (_, snapped) = check(q, Vector3::from_column_slice(f));
+        match snapped {
+            Some(t) => assert!(k == 1 && t > 1.0, "q = {q:?}: snapped at {t}"),
+            None => assert!(k != 1, "q = {q:?}: the path crosses a fold in the wrench"),
+        }
+    }
+}

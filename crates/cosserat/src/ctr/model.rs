@@ -68,6 +68,22 @@
 //! — the torsion-free tips `u_iz(ℓ_i) = 0` of tubes 2…n (tube 1 takes the axial tip moment).
 //!
 //! Partials use spatial pose perturbations (`δ(Rᵀ a) = Rᵀ â δω`), as [`RobotModel`] requires.
+//!
+//! # The stability test's cut robot
+//! The conjugate-point test ([`crate::jacobian::Stability`]) cuts the robot at s and keeps its
+//! distal part `[s, ℓ]` rigid, tubes included: the perturbations that leave the distal strains
+//! unchanged hold the relative angles of the tubes that go on beyond s (`ℓ_i > s`) and let the
+//! distal body turn and move as a whole. Their natural conditions at s, with `a = Rᵀ l` and the
+//! tip force's lever arm added by the test, are ([`RobotModel::cut_partials`])
+//!
+//! ```text
+//! u₁ₓ − (Σ k_i c_i + aₓ)/K_b,   u₁ᵧ − (Σ k_i s_i + aᵧ)/K_b,   (G₁J₁ u₁z + Σ_{ℓ_i > s} G_iJ_i u_iz − a_z)/G₁J₁,
+//! (θ_i − θ_{i−1}) / (s − β_i − β_{i−1})   (ℓ_i > s; θ₁ ≡ 0),       u_iz   (ℓ_i ≤ s)
+//! ```
+//!
+//! — at `s = ℓ` the distal conditions `b`. A tube's end is a jump in the family (its end angle
+//! becomes free). The scaling of the angle rows keeps `det B(0)` positive for every insertion;
+//! where `β_i = β_{i−1} = 0` the row takes its limit `u_iz − u_{i−1,z}` at `s = 0`.
 
 use super::CtrRobot;
 use crate::jacobian::{BasePartials, Partials, Point, RobotModel};
@@ -78,6 +94,10 @@ use std::cell::{Cell, RefCell};
 
 /// Merged breakpoints closer than this (m).
 const MERGE_TOLERANCE: f64 = 1e-12;
+
+/// Below this `λ_i` (m) the stability test's cut condition on a relative angle takes its limit
+/// at the base of tubes without transmission ([`CtrModel`]'s `cut_partials`).
+const CUT_ANGLE_LENGTH: f64 = 1e-12;
 
 /// No actuator moves this breakpoint.
 const FIXED: usize = usize::MAX;
@@ -518,9 +538,40 @@ impl RobotModel for CtrModel {
         }
     }
 
-    /// The cut robot ends its tubes at s, torsion-free ([`RobotModel::cut_keeps_distal_part`]).
-    fn cut_keeps_distal_part(&self) -> bool {
-        false
+    /// The cut robot at s keeps its distal part rigid, tubes included (module docs, *The
+    /// stability test's cut robot*): rows 1–2 the bending-moment balance (the residual's),
+    /// row 3 the total torsion `(G₁J₁ u₁z + Σ G_iJ_i u_iz − a_z) / G₁J₁` over the tubes that go on
+    /// beyond s, and per tube i ≥ 2 the relative angle to the next inner tube held fixed,
+    /// `(θ_i − θ_{i−1}) / λ_i` with `λ_i = s − β_i − β_{i−1} > 0`, while it goes on beyond s,
+    /// its torsion-free tip `u_iz` once it has ended.
+    fn cut_partials(&self, at: &Point<'_>, out: &mut Partials) {
+        self.residual_partials(at, out);
+        let t = self.tubes();
+        let b = self.bending_index();
+        let q = at.actuators;
+        let tubes = self.robot.tubes();
+        let beta = |j: usize| q.get(t + j).copied().unwrap_or(0.0);
+        let beyond = |j: usize| beta(j) + tubes[j].length() > at.s + MERGE_TOLERANCE;
+        for j in 1..t {
+            if !beyond(j) {
+                continue;
+            }
+            out.wrt_state[(2, b + 2 + j)] = self.gj[j] / self.gj[0];
+            out.wrt_state[(2 + j, b + 2 + j)] = 0.0;
+            let lambda = at.s - beta(j) - beta(j - 1);
+            if lambda > CUT_ANGLE_LENGTH {
+                // θ_i − θ_{i−1} (θ₁ ≡ 0), per unit λ.
+                out.wrt_state[(2 + j, j - 1)] = 1.0 / lambda;
+                if j >= 2 {
+                    out.wrt_state[(2 + j, j - 2)] = -1.0 / lambda;
+                }
+            } else {
+                // At the base of tubes without transmission: the limit of (θ_i − θ_{i−1}) / s,
+                // u_iz − u_{i−1,z} (θ_i′ = u_iz − u₁z).
+                out.wrt_state[(2 + j, b + 2 + j)] = 1.0;
+                out.wrt_state[(2 + j, b + 1 + j)] = -1.0;
+            }
+        }
     }
 
     fn residual_partials(&self, at: &Point<'_>, out: &mut Partials) {

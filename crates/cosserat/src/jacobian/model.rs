@@ -216,14 +216,19 @@ pub trait RobotModel {
     /// Partials of `b` (m rows, zeroed first).
     fn residual_partials(&self, at: &Point<'_>, out: &mut Partials);
 
-    /// Whether the stability test's cut robot at s keeps the distal part `[s, ℓ]` as a rigid
-    /// body with the distal loads where they act (default; [`crate::jacobian::Stability`]).
-    /// A model whose distal conditions at a cut are not those of such a body says false, and
-    /// its cut robot is the robot truncated at s under the tip wrench: the concentric-tube
-    /// robot, whose cut ends its tubes at s torsion-free (Gilbert et al.), which a rigid distal
-    /// part would contradict (its tubes' torsion at s is the distal part's energy gradient).
-    fn cut_keeps_distal_part(&self) -> bool {
-        true
+    /// Partials of the distal conditions of the stability test's cut robot at `at.s`
+    /// (m rows, zeroed first; [`crate::jacobian::Stability`]): the robot on `[s₀, s]` carrying
+    /// its distal part `[s, ℓ]` as a rigid body with the distal loads where they act. The
+    /// conditions are the natural ones of the perturbations that leave the distal part's strains
+    /// unchanged, with the tip wrench taken at s (the test adds the turning of the loads' lever
+    /// arms through the `wrt_wrench` rows). The default is [`Self::residual_partials`]: a rod's
+    /// distal conditions, the moment (and force) balance, are those of such a body. A model whose
+    /// distal part has further degrees of freedom at a cut says which it holds fixed and which
+    /// balance: the concentric-tube robot fixes the tubes' relative angles at s and balances the
+    /// total torsion there ([`crate::ctr::CtrModel`]). At `s = ℓ` the conditions must be the
+    /// residual's (the whole robot), so that the test's last `B(ℓ)` is the solve's `B_u`.
+    fn cut_partials(&self, at: &Point<'_>, out: &mut Partials) {
+        self.residual_partials(at, out);
     }
 
     /// The external distributed force per unit length at `at` (world frame, a dead load: N/m),

@@ -176,9 +176,8 @@ fn observe_cut<M: RobotModel + ?Sized>(
     track: &mut StabilityTrack,
 ) {
     let (n, m) = (layout.n, layout.m);
-    let rigid_distal = model.cut_keeps_distal_part();
     bp.clear();
-    model.residual_partials(at, bp);
+    model.cut_partials(at, bp);
     for r in 0..m {
         for u in 0..m {
             let j = layout.unknown_column(u);
@@ -192,11 +191,7 @@ fn observe_cut<M: RobotModel + ?Sized>(
             track.bu[r * m + u] = acc;
         }
         for c in 0..6 {
-            track.load[6 * r + c] = if rigid_distal {
-                bp.wrt_wrench[(r, c)]
-            } else {
-                0.0
-            };
+            track.load[6 * r + c] = bp.wrt_wrench[(r, c)];
         }
     }
     for a in 0..3 {

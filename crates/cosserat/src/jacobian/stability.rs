@@ -17,8 +17,9 @@
 //!
 //! with the IVP sensitivities `V_u`, `E_u` that derivative propagation integrates anyway (`E_ω`:
 //! their rotation rows, world frame), `F` the tip force and `f` the distributed force
-//! ([`super::RobotModel::distributed_force`]). The first two terms are the model's own distal
-//! conditions `b` evaluated at s, which hold the tip wrench fixed in the world at s; the last
+//! ([`super::RobotModel::distributed_force`]). The first two terms are the cut robot's distal
+//! conditions `b` at s ([`super::RobotModel::cut_partials`]: a rod's own, the moment balance),
+//! which hold the tip wrench fixed in the world at s; the last
 //! adds the distal force beyond the tip's and the turning of the lever arms `d = p(σ) − p(s)`
 //! with the frame at s (`δ(d × φ) = (d φᵀ − (d·φ) I) δθ`, with the turning of the moment
 //! `d × φ` itself in the body frame). Models take the wrench into `b` through `Rᵀ w`, so
@@ -28,20 +29,30 @@
 //! Why this family: the cut robot's second variation of the energy is the robot's own,
 //! restricted to perturbations whose strains vanish on `[s, ℓ]`. Those subspaces grow with s, so
 //! the restricted second variation loses positive definiteness first where `B(s)` becomes
-//! singular: a *conjugate point*. A very short robot is stable (`B(s₀)` has only positive
-//! eigenvalues: the identity for the rod, unit-triangular for a CTR); growing it to its full
+//! singular: a *conjugate point*. A very short robot is stable (`B(s₀)` is the identity for
+//! the rod and has a positive determinant for a CTR); growing it to its full
 //! length, the second variation can only lose positive definiteness where an eigenvalue of
 //! `B(s)` passes through zero. So the equilibrium is stable when no real eigenvalue of `B(s)`
 //! reaches zero on `[s₀, ℓ]`, and unstable past the first one that does. (The robot *truncated*
 //! at s under the same tip wrench is not such a restriction: under a tip force its family loses
 //! definiteness in the interior of stable robots — the tendon robot of issue 16 at 22 N under
-//! 1.4 N, whose energy Hessian is positive definite, read unstable.) A concentric-tube robot's
-//! cut ends its tubes at s, torsion-free (Gilbert et al.), which a rigid distal part would
-//! contradict — the tubes' torsion at s would be the distal part's energy gradient — so its cut
-//! robot stays the robot truncated at s under the tip wrench
-//! ([`super::RobotModel::cut_keeps_distal_part`]), exact without a tip force. (With the lever
-//! term in that family, 24 of 2,000 random Table I configurations under 0.2 N in random
-//! directions failed their cold path on spurious losses of stability.)
+//! 1.4 N, whose energy Hessian is positive definite, read unstable.)
+//!
+//! A concentric-tube robot's distal part holds more than a rod's: its tubes' relative angles,
+//! which a rigid distal part holds fixed. Its cut conditions at s are the bending-moment
+//! balance, the balance of the total torsion of the tubes that go on beyond s, and those tubes'
+//! relative angles (fixed, not balanced); once the cut has passed a tube's end, the tube's row is
+//! its torsion-free tip ([`crate::ctr::CtrModel`]). At a tube's end the subspace gains one
+//! degree of freedom (the end's angle), so `det B` may change sign there once: a conjugate point
+//! at the tube's end, found like any other (the straight matrix path between the steps on
+//! either side is a torsional spring between the tube and the distal part, from rigid to
+//! free). `B(s₀)` is positive for every insertion (the angle rows are scaled by the tubes' base
+//! offsets, `1/(s − β_i − β_{i−1})`, with their limit at the base of tubes without
+//! transmission). The robot *truncated* at s with its tubes torsion-free there (Gilbert et al.'s
+//! cut, this test's until issue 17) is exact without a tip force only: under 0.2 N in random
+//! directions it read 8 of 1,000 random Table I equilibria unstable (two interior conjugate
+//! points, `det B_u(ℓ)` of one sign all along the load path — a branch of a conservative load
+//! cannot lose stability there) and sent the cold path round 8 false snap-throughs on 2.
 //!
 //! The pass evaluates `det B(s)` at every accepted integration step and counts the conjugate
 //! points: a sign change of the determinant between two steps is one of odd multiplicity. An

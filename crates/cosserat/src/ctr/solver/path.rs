@@ -271,6 +271,8 @@ impl CtrSolver<'_> {
             if t < phase_end && next > phase_end {
                 next = phase_end;
             }
+            // A step cut short at the end of a phase is the step that a rejection halves.
+            h = next - t;
             // The secant prediction within a phase.
             pred.copy_from_slice(&last.x);
             let mut predicted_move = 0.0f64;
