@@ -166,3 +166,81 @@ pub fn with_settings<T: Serialize>(
     }
     serde_json::to_string(&v)
 }
+
+/// What a solved line tells the batch loop besides its output object.
+pub struct Solved<T> {
+    /// The output object (the line number and the settings are added by the loop).
+    pub output: T,
+    /// All the line's work (s).
+    pub solve_seconds: f64,
+    /// Whether the line needed a continuation or snapped on its path
+    /// ([`BatchSummary::continued`]).
+    pub continued: bool,
+    /// The stability verdict, where the test ran.
+    pub stable: Option<bool>,
+    /// The stderr warning of an unstable equilibrium.
+    pub warning: Option<String>,
+}
+
+/// The batch loop every robot shares: reads `cases` (one JSON object of type `L` per line; blank
+/// lines skipped), hands each parsed line to `solve` with its 1-based number, and writes one
+/// output line per input line — the solved object with `line` and `settings`, or an
+/// [`ErrorLine`] — counting both in the returned summary. `what` names the file in errors.
+pub fn run_batch<L, T>(
+    cases: &std::path::Path,
+    what: &str,
+    settings: &serde_json::Value,
+    out: &mut dyn std::io::Write,
+    mut solve: impl FnMut(usize, L) -> Result<Solved<T>, ErrorJson>,
+) -> anyhow::Result<BatchSummary>
+where
+    L: serde::de::DeserializeOwned,
+    T: Serialize,
+{
+    use anyhow::Context;
+    use std::io::BufRead;
+    let file = std::fs::File::open(cases)
+        .with_context(|| format!("cannot read {what} {}", cases.display()))?;
+    let mut summary = BatchSummary::default();
+    for (index, text) in std::io::BufReader::new(file).lines().enumerate() {
+        let line = index + 1;
+        let text =
+            text.with_context(|| format!("cannot read line {line} of {}", cases.display()))?;
+        if text.trim().is_empty() {
+            continue;
+        }
+        summary.lines += 1;
+        let result = serde_json::from_str::<L>(&text)
+            .map_err(|e| ErrorJson::input(ErrorKind::Malformed, line, e))
+            .and_then(|parsed| solve(line, parsed));
+        let json = match result {
+            Ok(solved) => {
+                summary.converged += 1;
+                summary.solve_seconds.push(solved.solve_seconds);
+                summary.continued += usize::from(solved.continued);
+                if solved.stable == Some(false) {
+                    summary.unstable += 1;
+                    if let Some(w) = &solved.warning {
+                        eprintln!("{w}");
+                    }
+                }
+                let mut v = serde_json::to_value(&solved.output)?;
+                if let Some(map) = v.as_object_mut() {
+                    map.insert("line".into(), line.into());
+                }
+                with_settings(&v, settings)?
+            }
+            Err(error) => {
+                summary.count(error.kind);
+                serde_json::to_string(&ErrorLine {
+                    line,
+                    converged: false,
+                    error,
+                })?
+            }
+        };
+        writeln!(out, "{json}")?;
+    }
+    out.flush()?;
+    Ok(summary)
+}

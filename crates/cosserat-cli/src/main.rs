@@ -101,7 +101,7 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
             stdout.lock().write_all(text.as_bytes())?;
         }
         Command::Ctr(CtrCommand::Servo(a)) => {
-            let text = commands::ctr::servo(&a)?;
+            let text = commands::ctr_servo::servo(&a)?;
             stdout.lock().write_all(text.as_bytes())?;
         }
         Command::Reproduce(a) => {

@@ -2,15 +2,15 @@
 //! (the control-loop case), one JSON object out per line in.
 
 use crate::args::BatchArgs;
-use crate::lines::{BatchSummary, ErrorJson, ErrorKind, ErrorLine};
+use crate::lines::{BatchSummary, ErrorJson, ErrorKind, Solved, run_batch};
 use crate::output::{self, RodSettingsJson, StabilityJson, StatsJson};
 use crate::scenario::{Scenario, WrenchSpec};
 use crate::{compliance, solvers};
-use anyhow::{Context, Result};
+use anyhow::Result;
 use cosserat::RodSolver;
 use cosserat::jacobian::{RodModel, RodStability};
 use serde::{Deserialize, Serialize};
-use std::io::{BufRead, Write};
+use std::io::Write;
 use std::time::Instant;
 
 /// One input line.
@@ -29,7 +29,6 @@ struct LoadLine {
 /// One output line for a solved input line.
 #[derive(Serialize)]
 struct SolvedLine {
-    line: usize,
     #[serde(flatten)]
     stats: StatsJson,
     /// All the work of the line: solve, stability test and compliance.
@@ -72,39 +71,15 @@ pub fn run(args: &BatchArgs, out: &mut dyn Write) -> Result<(BatchSummary, Strin
     } else {
         None
     };
-    let file = std::fs::File::open(&args.loads)
-        .with_context(|| format!("cannot read loads {}", args.loads.display()))?;
-    let reader = std::io::BufReader::new(file);
-    let mut summary = BatchSummary::default();
-    for (index, text) in reader.lines().enumerate() {
-        let line = index + 1;
-        let text =
-            text.with_context(|| format!("cannot read line {line} of {}", args.loads.display()))?;
-        if text.trim().is_empty() {
-            continue;
-        }
-        summary.lines += 1;
-        let json = match solve_line(
+    let summary = run_batch(&args.loads, "loads", &settings_value, out, |line, load| {
+        solve_line(
             solver.as_mut(),
             engine.as_mut(),
             stability.as_mut(),
-            &text,
+            load,
             line,
-            &mut summary,
-        ) {
-            Ok(solved) => crate::lines::with_settings(&solved, &settings_value)?,
-            Err(error) => {
-                summary.count(error.kind);
-                serde_json::to_string(&ErrorLine {
-                    line,
-                    converged: false,
-                    error,
-                })?
-            }
-        };
-        writeln!(out, "{json}")?;
-    }
-    out.flush()?;
+        )
+    })?;
     Ok((summary, settings_json))
 }
 
@@ -112,12 +87,9 @@ fn solve_line(
     solver: &mut dyn RodSolver,
     compliance: Option<&mut compliance::Engine<'_>>,
     stability: Option<&mut RodStability<'_>>,
-    text: &str,
+    load: LoadLine,
     line: usize,
-    summary: &mut BatchSummary,
-) -> Result<SolvedLine, ErrorJson> {
-    let load: LoadLine =
-        serde_json::from_str(text).map_err(|e| ErrorJson::input(ErrorKind::Malformed, line, e))?;
+) -> Result<Solved<SolvedLine>, ErrorJson> {
     let wrench = WrenchSpec {
         force: load.force,
         moment: load.moment,
@@ -181,28 +153,22 @@ fn solve_line(
     };
     let solve_seconds = start.elapsed().as_secs_f64();
     let stability: StabilityJson = test.into();
-    if stability.stable == Some(false) {
-        summary.unstable += 1;
-        if let Some(w) = stability.warning(&format!("line {line}")) {
-            eprintln!("{w}");
-        }
-    }
-    summary.converged += 1;
-    if stats.continuation_steps > 0 {
-        summary.continued += 1;
-    }
-    summary.solve_seconds.push(solve_seconds);
     let (tip_position, tip_rotation) = output::tip_parts(&solver.world_from_tip());
-    Ok(SolvedLine {
-        line,
-        stats: (&stats).into(),
+    Ok(Solved {
         solve_seconds,
-        seconds,
-        tip_position,
-        tip_rotation,
-        force: load.force,
-        moment: load.moment,
-        tip_compliance,
-        stability,
+        continued: stats.continuation_steps > 0,
+        stable: stability.stable,
+        warning: stability.warning(&format!("line {line}")),
+        output: SolvedLine {
+            stats: (&stats).into(),
+            solve_seconds,
+            seconds,
+            tip_position,
+            tip_rotation,
+            force: load.force,
+            moment: load.moment,
+            tip_compliance,
+            stability,
+        },
     })
 }

@@ -5,6 +5,8 @@ pub mod bench;
 pub mod bench_cold;
 pub mod bench_tdcr;
 pub mod ctr;
+pub mod ctr_servo;
 pub mod demo;
+pub mod robot_args;
 pub mod solve;
 pub mod tdcr;

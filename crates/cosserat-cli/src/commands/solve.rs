@@ -35,7 +35,7 @@ pub fn run(args: &SolveArgs) -> Result<String> {
     let rod = &scenario.rod;
     let at = arc_lengths(args.samples, args.at.as_deref(), rod.length())?;
     let (settings, mut solver) = solvers::from_args(&args.solver, rod)?;
-    let load = crate::commands::ctr::load_of(&args.load, None, scenario.tip_load)?;
+    let load = crate::commands::robot_args::load_of(&args.load, None, scenario.tip_load)?;
     let start = Instant::now();
     let stats = solver.solve_from_straight(&load)?;
     let mut seconds = SecondsJson {

@@ -7,8 +7,10 @@ use crate::args::{
     ActuationArgs, CtrIntegratorArg, Format, LoadArgs, TdcrBatchArgs, TdcrFigureArgs,
     TdcrMethodArg, TdcrSolveArgs, TdcrSolverArgs,
 };
-use crate::commands::ctr::{SensitivityJson, integrator_of, jacobian_method, load_of, positive};
-use crate::lines::{BatchSummary, ErrorJson, ErrorKind, ErrorLine};
+use crate::commands::robot_args::{
+    SensitivityJson, integrator_of, jacobian_method, load_of, positive,
+};
+use crate::lines::{BatchSummary, ErrorJson, ErrorKind, Solved, run_batch};
 use crate::output::{StabilityJson, arr, rows, tip_parts};
 use crate::robot::TdcrScenario;
 use anyhow::{Context, Result, bail};
@@ -22,7 +24,7 @@ use cosserat::tdcr::{
 };
 use serde::{Deserialize, Serialize};
 use std::fmt::Write as _;
-use std::io::{BufRead, Write};
+use std::io::Write;
 use std::time::Instant;
 
 /// The validated settings, as the flags spell them.
@@ -225,8 +227,6 @@ struct DisplacementJson {
 /// The result of one actuation.
 #[derive(Serialize)]
 struct TdcrSolveJson {
-    #[serde(skip_serializing_if = "Option::is_none")]
-    line: Option<usize>,
     converged: bool,
     termination: String,
     iterations: usize,
@@ -357,7 +357,6 @@ fn solve_tensions(
         .as_ref()
         .map(|s| SensitivityJson::from(&s.tip));
     Ok(TdcrSolveJson {
-        line: None,
         converged: solution.report.termination.converged(),
         termination: solution.report.termination.to_string(),
         iterations: solution.iterations,
@@ -552,68 +551,60 @@ pub fn batch(args: &TdcrBatchArgs, out: &mut dyn Write) -> Result<(BatchSummary,
     let model = TdcrModel::new(file.robot.clone(), file.kind);
     let mut solver = TdcrSolver::new(&model, options)?;
     let mut coll = collocation_solver(&args.solver, &settings, &model, &file)?;
-    let cases = std::fs::File::open(&args.cases)
-        .with_context(|| format!("cannot read cases {}", args.cases.display()))?;
-    let mut summary = BatchSummary::default();
-    for (index, text) in std::io::BufReader::new(cases).lines().enumerate() {
-        let line = index + 1;
-        let text = text.with_context(|| format!("cannot read line {line}"))?;
-        if text.trim().is_empty() {
-            continue;
-        }
-        summary.lines += 1;
-        let result = serde_json::from_str::<CaseLine>(&text)
-            .map_err(|e| ErrorJson::input(ErrorKind::Malformed, line, e))
-            .and_then(|case| {
-                let load = LoadArgs {
-                    force: case.force.clone(),
-                    moment: case.moment.clone(),
-                };
-                let w = load_of(&load, None, Wrench::zero()).map_err(|e| {
-                    ErrorJson::input(ErrorKind::InvalidInput, line, format!("{e:#}"))
-                })?;
-                let actuation = match (&case.tensions, &case.displacements) {
-                    (Some(t), None) => {
-                        file.robot
-                            .check_tensions(t)
-                            .map_err(|e| ErrorJson::input(ErrorKind::InvalidInput, line, e))?;
-                        Actuation::Tensions(t.clone())
-                    }
-                    (None, Some(d)) => {
-                        if d.len() != file.robot.tendon_count() || d.iter().any(|x| !x.is_finite())
-                        {
-                            return Err(ErrorJson::input(
-                                ErrorKind::InvalidInput,
-                                line,
-                                format!(
-                                    "displacements must be {} finite values (m), got {d:?}",
-                                    file.robot.tendon_count()
-                                ),
-                            ));
-                        }
-                        Actuation::Displacements(d.clone())
-                    }
-                    _ => {
+    let summary = run_batch(
+        &args.cases,
+        "cases",
+        &settings_value,
+        out,
+        |line, case: CaseLine| {
+            let load = LoadArgs {
+                force: case.force.clone(),
+                moment: case.moment.clone(),
+            };
+            let w = load_of(&load, None, Wrench::zero())
+                .map_err(|e| ErrorJson::input(ErrorKind::InvalidInput, line, format!("{e:#}")))?;
+            let actuation = match (&case.tensions, &case.displacements) {
+                (Some(t), None) => {
+                    file.robot
+                        .check_tensions(t)
+                        .map_err(|e| ErrorJson::input(ErrorKind::InvalidInput, line, e))?;
+                    Actuation::Tensions(t.clone())
+                }
+                (None, Some(d)) => {
+                    if d.len() != file.robot.tendon_count() || d.iter().any(|x| !x.is_finite()) {
                         return Err(ErrorJson::input(
-                            ErrorKind::Malformed,
+                            ErrorKind::InvalidInput,
                             line,
-                            "a line has exactly one of \"tensions\" and \"displacements\"",
+                            format!(
+                                "displacements must be {} finite values (m), got {d:?}",
+                                file.robot.tendon_count()
+                            ),
                         ));
                     }
-                };
-                if case.reset {
-                    solver.reset();
-                    if let Some(c) = coll.as_mut() {
-                        c.reset();
-                    }
+                    Actuation::Displacements(d.clone())
                 }
-                if let Some(u) = &case.unknowns {
-                    start_from(&mut solver, coll.is_some(), &actuation, u, &w).map_err(|e| {
-                        ErrorJson::input(ErrorKind::InvalidInput, line, format!("unknowns: {e:#}"))
-                    })?;
+                _ => {
+                    return Err(ErrorJson::input(
+                        ErrorKind::Malformed,
+                        line,
+                        "a line has exactly one of \"tensions\" and \"displacements\"",
+                    ));
                 }
-                let start = Instant::now();
-                solve_one(&mut solver, coll.as_mut(), method, &actuation, &w, None).map_err(|e| {
+            };
+            if case.reset {
+                solver.reset();
+                if let Some(c) = coll.as_mut() {
+                    c.reset();
+                }
+            }
+            if let Some(u) = &case.unknowns {
+                start_from(&mut solver, coll.is_some(), &actuation, u, &w).map_err(|e| {
+                    ErrorJson::input(ErrorKind::InvalidInput, line, format!("unknowns: {e:#}"))
+                })?;
+            }
+            let start = Instant::now();
+            let r = solve_one(&mut solver, coll.as_mut(), method, &actuation, &w, None).map_err(
+                |e| {
                     solver.reset();
                     if let Some(c) = coll.as_mut() {
                         c.reset();
@@ -624,34 +615,17 @@ pub fn batch(args: &TdcrBatchArgs, out: &mut dyn Write) -> Result<(BatchSummary,
                         &e,
                         start.elapsed().as_secs_f64(),
                     )
-                })
-            });
-        let json = match result {
-            Ok(mut r) => {
-                r.line = Some(line);
-                summary.converged += 1;
-                summary.solve_seconds.push(r.solve_seconds);
-                if r.continuation_steps > 0 {
-                    summary.continued += 1;
-                }
-                if r.stability.stable == Some(false) {
-                    summary.unstable += 1;
-                    warn_if_unstable(&r);
-                }
-                crate::lines::with_settings(&r, &settings_value)?
-            }
-            Err(error) => {
-                summary.count(error.kind);
-                serde_json::to_string(&ErrorLine {
-                    line,
-                    converged: false,
-                    error,
-                })?
-            }
-        };
-        writeln!(out, "{json}")?;
-    }
-    out.flush()?;
+                },
+            )?;
+            Ok(Solved {
+                solve_seconds: r.solve_seconds,
+                continued: r.continuation_steps > 0,
+                stable: r.stability.stable,
+                warning: r.stability.warning(&format!("tensions {:?}", r.tensions)),
+                output: r,
+            })
+        },
+    )?;
     Ok((summary, settings_value.to_string()))
 }
 
