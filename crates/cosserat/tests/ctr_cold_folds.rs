@@ -417,3 +417,55 @@ fn loads_that_read_falsely_unstable_converge_on_stable_equilibria() {
         }
     }
 }
+
+/// A random Table I configuration under 0.2 N (`bench ctr-cold --seed 404`, dp45) whose path in
+/// the usual order (rotations, then the wrench) meets a fold at t = 1.78 that no landing gets
+/// past; the wrench on the aligned robot first, then the rotations, reaches a stable
+/// equilibrium (after a snap near the end of the rotations).
+#[test]
+fn a_fold_no_landing_passes_is_avoided_by_the_other_order() {
+    let q = [
+        2.3896549579276964,
+        3.0209764787123192,
+        -0.20462190144864278,
+        -0.1415507068559,
+        -0.138828117052426,
+        -0.007689599344301398,
+    ];
+    let f = Vector3::new(
+        -0.04021057729447633,
+        0.10472405922317447,
+        0.16557771858999024,
+    );
+    let (_, snapped) = check(&q, f);
+    let t = snapped.expect("the other order snaps in its rotations");
+    assert!(t > 1.0 && t <= 2.0, "snapped at {t}");
+}
+
+/// Where both orders stop, the error says where and why for each.
+#[test]
+fn a_loaded_path_that_cannot_go_on_says_where_and_why_in_both_orders() {
+    let model = CtrModel::new(CtrRobot::table1());
+    let mut options = CtrOptions::default();
+    options.newton.max_iterations = 1;
+    let mut solver = CtrSolver::new(&model, options).unwrap();
+    let w = Wrench::new(Vector3::new(0.0, 0.0, -0.2), Vector3::zeros());
+    let e = solver.solve(&CASES[0], &w).unwrap_err();
+    match &e {
+        CtrError::PathFailed(stop) => {
+            assert_eq!(stop.phase, "rotations", "{e}");
+            let other = stop
+                .other_order
+                .as_ref()
+                .expect("the other order was tried");
+            assert!(other.other_order.is_none());
+            assert!((0.0..=2.0).contains(&other.t), "{e}");
+        }
+        other => panic!("expected PathFailed, got {other:?}"),
+    }
+    let text = e.to_string();
+    assert!(
+        text.contains("in the other order (the wrench first)"),
+        "{text}"
+    );
+}

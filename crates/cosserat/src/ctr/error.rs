@@ -80,16 +80,12 @@ pub enum CtrError {
 }
 
 /// Where and why a quasi-static path stopped ([`CtrError::PathFailed`]).
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error(
-    "the quasi-static path stopped at t = {t:.6} ({phase}) after {steps} steps and {snaps} \
-     snap-throughs: {failure}; the last step was rejected because {rejection}"
-)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct PathStop {
-    /// The path parameter where it stopped (a cold path: rotations for `t ≤ 1`, then the
-    /// wrench; a warm path: the fraction of the move).
+    /// The path parameter where it stopped (a cold path: the first phase for `t ≤ 1`, then the
+    /// second; a warm path: the fraction of the move).
     pub t: f64,
-    /// `"rotations"`, `"wrench"` or `"warm move"`.
+    /// `"rotations"`, `"wrench"` (a cold path's phases, in the order taken), or `"warm move"`.
     pub phase: &'static str,
     /// What failed there.
     pub failure: PathFailure,
@@ -101,7 +97,27 @@ pub struct PathStop {
     pub snaps: usize,
     /// The unknowns of the last path point.
     pub last_iterate: Vec<f64>,
+    /// A loaded cold solve whose path (rotations, then the wrench) stopped tries the other
+    /// order (the wrench on the aligned robot, then the rotations): where that one stopped.
+    pub other_order: Option<Box<PathStop>>,
 }
+
+impl std::fmt::Display for PathStop {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "the quasi-static path stopped at t = {:.6} ({}) after {} steps and {} \
+             snap-throughs: {}; the last step was rejected because {}",
+            self.t, self.phase, self.steps, self.snaps, self.failure, self.rejection
+        )?;
+        if let Some(o) = &self.other_order {
+            write!(f, "; in the other order (the wrench first), {o}")?;
+        }
+        Ok(())
+    }
+}
+
+impl std::error::Error for PathStop {}
 
 /// Why a quasi-static path stopped ([`CtrError::PathFailed`]).
 #[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]

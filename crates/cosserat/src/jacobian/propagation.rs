@@ -530,6 +530,9 @@ pub(crate) struct Propagator<'m, M: RobotModel + ?Sized> {
     pub(crate) augmented_passes: usize,
     /// Whether passes with the unknowns' sensitivities also run the stability test.
     pub(crate) track_stability: bool,
+    /// With [`Self::track_stability`]: record the cut robot along each pass but decide only on
+    /// request ([`Self::last_stability`]), for the last pass of a Newton solve.
+    pub(crate) defer_stability: bool,
     track: StabilityTrack,
     /// The error norm's scales: the robot's length for p (set per pass), the model's state
     /// scales for y.
@@ -537,6 +540,19 @@ pub(crate) struct Propagator<'m, M: RobotModel + ?Sized> {
 }
 
 impl<'m, M: RobotModel + ?Sized> Propagator<'m, M> {
+    /// The stability test's verdict on the last pass that recorded the cut robot with
+    /// [`Self::defer_stability`] (`None` if none did since the last [`Self::forget_stability`]),
+    /// for the tip wrench `w` of that pass.
+    pub(crate) fn last_stability(&mut self, w: &Wrench) -> Option<Stability> {
+        (self.track.points() > 0).then(|| self.track.finish(w))
+    }
+
+    /// Forgets the recorded cut robot (before a solve whose last pass [`Self::last_stability`]
+    /// is to judge).
+    pub(crate) fn forget_stability(&mut self) {
+        self.track.begin(0);
+    }
+
     pub(crate) fn new(model: &'m M, integrator: Integrator) -> Result<Self, ModelError> {
         integrator.validate()?;
         let (n, m, nq) = (model.state_dim(), model.unknown_dim(), model.actuator_dim());
@@ -567,6 +583,7 @@ impl<'m, M: RobotModel + ?Sized> Propagator<'m, M> {
             plain_passes: 0,
             augmented_passes: 0,
             track_stability: false,
+            defer_stability: false,
             track: StabilityTrack::default(),
             norm_scales: {
                 let mut v = vec![1.0; 3 + n];
@@ -871,7 +888,7 @@ impl<'m, M: RobotModel + ?Sized> Propagator<'m, M> {
                     out.b[(r, k)] = acc;
                 }
             }
-            if tracking {
+            if tracking && !self.defer_stability {
                 out.stability = Some(self.track.finish(w));
             }
         }

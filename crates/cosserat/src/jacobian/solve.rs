@@ -334,6 +334,28 @@ impl<'m, M: RobotModel + ?Sized> JacobianSolver<'m, M> {
         r
     }
 
+    /// [`Self::solve_once`] with the stability test ([`super::stability`]) in every Newton pass:
+    /// on convergence also the verdict of the equilibrium found, from the last pass (which is
+    /// at the accepted iterate), without a pass of its own; `None` where the passes carry no
+    /// unknowns' sensitivities (a finite-difference `B_u`).
+    pub(crate) fn solve_once_with_stability(
+        &mut self,
+        q: &[f64],
+        w: &Wrench,
+        newton: &NewtonOptions,
+    ) -> Result<(NewtonReport, Option<super::Stability>), SolveError> {
+        // Every pass records the cut robot; only the last (the equilibrium's) is decided.
+        self.prop.track_stability = true;
+        self.prop.defer_stability = true;
+        self.prop.forget_stability();
+        let r = self.solve_once(q, w, newton);
+        self.prop.track_stability = false;
+        self.prop.defer_stability = false;
+        let report = r?;
+        let stability = self.prop.last_stability(w);
+        Ok((report, stability))
+    }
+
     /// The residual `b(x)` and `B_u(x)` (row-major m × m, by [`JacobianOptions::shooting_jacobian`])
     /// at `x` by one pass, as a Newton iteration evaluates them; `Ok(false)` when the pass fails
     /// to integrate or either is not finite. The current unknowns are left as they were.

@@ -33,8 +33,16 @@
 //!    torsions pushed either way.
 //!
 //! If no stable equilibrium is found there, the path continues on the first unstable one, and
-//! the solution says so; if none at all, the path stops with [`CtrError::PathFailed`] (the path
-//! parameter, the phase, what failed and the test the last step failed).
+//! the solution says so; if none at all, the path stops. A loaded cold solve whose path stopped
+//! then takes the phases in the other order — the wrench on the aligned robot (`t ∈ [0, 1]`),
+//! then the rotations (`t ∈ [1, 2]`; `snapped` is then on this path's parameter): a fold of the
+//! loaded rotations that no landing gets past need not be on that path (1 of 10,000 random
+//! Table I configurations under 0.2 N, seed 404, which this order solves). Where both stop, the
+//! error is [`CtrError::PathFailed`]: for each order the path parameter, the phase, what failed
+//! and the test the last step failed.
+//!
+//! The path's Newton solves record the stability test's cut robot in every pass and decide it
+//! on the last (the equilibrium's), so a path step costs no pass of its own for the verdict.
 //!
 //! A warm solve (along a trajectory) starts Newton from the last solution. Where that fails, or
 //! comes back on an unstable equilibrium from a stable last one under conservative loads, the
@@ -61,7 +69,11 @@ const MAX_STEPS: usize = 400;
 const MAX_SNAPS: usize = 8;
 
 /// At most this many passes each way of one release of the holding load
-/// ([`CtrSolver::release`]).
+/// ([`CtrSolver::release`]). On 2,000 random Table I configurations, unloaded and under 0.2 N
+/// (seed 505), the 288 releases that landed took 57 passes (median), 85 (90 %), 105 (99 %) and
+/// 136 at most one way; the 15 that did not land spent both ways' budget. A budget of 150 cut
+/// those solves' time but lost landings that need more (seed 606: a fold at t = 0.926 whose
+/// release lands after 150–300 passes one way, 98 ms → 510 ms through the other starts).
 const RELEASE_PASSES: usize = 300;
 /// Corrector iterations per release step.
 const RELEASE_CORRECTIONS: usize = 5;
@@ -90,12 +102,13 @@ struct PathPoint {
 /// A quasi-static path: the configuration and wrench at each path parameter t.
 enum Path<'a> {
     /// A cold solve's: the relative rotations the short way (`t ∈ [0, 1]`), then the wrench
-    /// (`t ∈ [1, 2]`).
+    /// (`t ∈ [1, 2]`); or, with `wrench_first`, the other way round.
     Cold {
         target: &'a [f64],
         wrench: &'a Wrench,
         delta: Vec<f64>,
         n: usize,
+        wrench_first: bool,
     },
     /// A warm solve's, after the solve from the last solution failed or came back unstable:
     /// the straight line `t ∈ [0, 1]` from the last solved `(q, w)` to the target.
@@ -113,13 +126,18 @@ impl Path<'_> {
                 wrench,
                 delta,
                 n,
+                wrench_first,
             } => {
+                let (r, load) = if *wrench_first {
+                    ((t - 1.0).clamp(0.0, 1.0), t.min(1.0))
+                } else {
+                    (t.min(1.0), (t - 1.0).clamp(0.0, 1.0))
+                };
                 q.copy_from_slice(target);
-                let r = t.min(1.0);
                 for i in 1..*n {
                     q[i] = target[0] + r * delta[i];
                 }
-                wrench.scaled((t - 1.0).clamp(0.0, 1.0))
+                wrench.scaled(load)
             }
             Path::Warm { from, to } => {
                 for (qi, (a, b)) in q.iter_mut().zip(from.0.iter().zip(to.0)) {
@@ -136,7 +154,7 @@ impl Path<'_> {
     /// The phase of the path at `t` (for errors).
     fn phase(&self, t: f64) -> &'static str {
         match self {
-            Path::Cold { .. } if t < 1.0 => "rotations",
+            Path::Cold { wrench_first, .. } if (t < 1.0) != *wrench_first => "rotations",
             Path::Cold { .. } => "wrench",
             Path::Warm { .. } => "warm move",
         }
@@ -171,19 +189,51 @@ impl CtrSolver<'_> {
     /// equilibrium of `(q, w)` up to 2π in the rotations) and returns where it first snapped.
     pub(super) fn cold_path(&mut self, q: &[f64], w: &Wrench) -> Result<Option<f64>, CtrError> {
         let n = self.model.tubes();
+        let rotates = (1..n).any(|i| wrap(q[i] - q[0]) != 0.0);
+        let loads = w.force != nalgebra::Vector3::zeros() || w.moment != nalgebra::Vector3::zeros();
+        match self.cold_path_in_order(q, w, false) {
+            // The other order, where it is another path.
+            Err(CtrError::PathFailed(mut stop)) if rotates && loads => {
+                match self.cold_path_in_order(q, w, true) {
+                    Err(CtrError::PathFailed(other)) => {
+                        stop.other_order = Some(other);
+                        Err(CtrError::PathFailed(stop))
+                    }
+                    done => done,
+                }
+            }
+            done => done,
+        }
+    }
+
+    /// The cold path in one order of its phases.
+    fn cold_path_in_order(
+        &mut self,
+        q: &[f64],
+        w: &Wrench,
+        wrench_first: bool,
+    ) -> Result<Option<f64>, CtrError> {
+        let n = self.model.tubes();
         let m = self.model.unknown_dim();
         let path = Path::Cold {
             target: q,
             wrench: w,
             delta: (0..n).map(|i| wrap(q[i] - q[0])).collect(),
             n,
+            wrench_first,
         };
         let rotates = (1..n).any(|i| wrap(q[i] - q[0]) != 0.0);
         let loads = w.force != nalgebra::Vector3::zeros() || w.moment != nalgebra::Vector3::zeros();
-        let t_end = if loads { 2.0 } else { 1.0 };
+        // A phase with nothing to do is skipped.
+        let (skip_first, skip_second) = if wrench_first {
+            (!loads, !rotates)
+        } else {
+            (!rotates, !loads)
+        };
+        let t_end = if skip_second { 1.0 } else { 2.0 };
         let mut qt = q.to_vec();
         // The aligned, unloaded robot.
-        let t: f64 = if rotates { 0.0 } else { 1.0 };
+        let t: f64 = if skip_first { 1.0 } else { 0.0 };
         let w0 = path.at(t, &mut qt);
         let step_newton = step_options(&self.options.newton, self.path_scales().1);
         self.path_js.set_unknowns(&vec![0.0; m])?;
@@ -257,6 +307,7 @@ impl CtrSolver<'_> {
                 steps,
                 snaps,
                 last_iterate: x.to_vec(),
+                other_order: None,
             }))
         };
         while t < t_end {
@@ -294,12 +345,12 @@ impl CtrSolver<'_> {
             // stable (a conjugate point between two steps).
             rejection = match self.path_step(&qt, &wt, &pred, &step_newton)? {
                 None => StepRejection::NewtonFailed { step },
-                Some(correction) if correction > limit => StepRejection::TooFar {
+                Some((correction, _)) if correction > limit => StepRejection::TooFar {
                     correction,
                     limit,
                     step,
                 },
-                Some(_) => match self.path_stability(&qt, &wt)? {
+                Some((_, stability)) => match stability {
                     Some(s) if s.fold_sign() != Some(sign) => StepRejection::FoldCrossed {
                         distal_ratio: s.distal_ratio,
                         step,
@@ -373,23 +424,31 @@ impl CtrSolver<'_> {
         Ok(snapped)
     }
 
-    /// One Newton solve from `start`; the correction's ∞-norm if it converged.
+    /// One Newton solve from `start`; if it converged, the correction's ∞-norm and the
+    /// stability test of the equilibrium (from the Newton's last pass; `None` when that pass
+    /// could not decide).
     fn path_step(
         &mut self,
         q: &[f64],
         w: &Wrench,
         start: &[f64],
         newton: &NewtonOptions,
-    ) -> Result<Option<f64>, CtrError> {
+    ) -> Result<Option<(f64, Option<Stability>)>, CtrError> {
         self.path_js.set_unknowns(start)?;
-        match self.path_js.solve_once(q, w, newton) {
-            Ok(_) => Ok(Some(
-                self.path_js
+        match self.path_js.solve_once_with_stability(q, w, newton) {
+            Ok((_, tracked)) => {
+                let correction = self
+                    .path_js
                     .unknowns()
                     .iter()
                     .zip(start)
-                    .fold(0.0f64, |a, (x, s)| a.max((x - s).abs())),
-            )),
+                    .fold(0.0f64, |a, (x, s)| a.max((x - s).abs()));
+                let stability = match tracked {
+                    Some(s) => Some(s),
+                    None => self.path_stability(q, w)?,
+                };
+                Ok(Some((correction, stability)))
+            }
             Err(crate::SolveError::Model(e)) => Err(e.into()),
             Err(_) => Ok(None),
         }
@@ -468,10 +527,10 @@ impl CtrSolver<'_> {
         newton: &NewtonOptions,
         fallback: &mut Option<Vec<f64>>,
     ) -> Result<bool, CtrError> {
-        if self.path_step(q, w, start, newton)?.is_none() {
+        let Some((_, stability)) = self.path_step(q, w, start, newton)? else {
             return Ok(false);
-        }
-        if self.path_stability(q, w)?.is_some_and(|s| s.stable) {
+        };
+        if stability.is_some_and(|s| s.stable) {
             return Ok(true);
         }
         fallback.get_or_insert_with(|| self.path_js.unknowns().to_vec());
