@@ -68,13 +68,15 @@ const MAX_STEPS: usize = 400;
 /// the cost of a path through a wild region (a real robot's move snaps once or twice).
 const MAX_SNAPS: usize = 8;
 
-/// At most this many passes each way of one release of the holding load
-/// ([`CtrSolver::release`]). On 2,000 random Table I configurations, unloaded and under 0.2 N
+/// At most this many passes of one release of the holding load ([`CtrSolver::release`]) the
+/// way μ starts to decrease. On 2,000 random Table I configurations, unloaded and under 0.2 N
 /// (seed 505), the 288 releases that landed took 57 passes (median), 85 (90 %), 105 (99 %) and
-/// 136 at most one way; the 15 that did not land spent both ways' budget. A budget of 150 cut
-/// those solves' time but lost landings that need more (seed 606: a fold at t = 0.926 whose
-/// release lands after 150–300 passes one way, 98 ms → 510 ms through the other starts).
+/// 136 at most that way, but a budget of 150 lost landings that need more (seed 606: a fold at
+/// t = 0.926 whose release lands after 150–300 passes, 98 ms → 510 ms through the other starts).
 const RELEASE_PASSES: usize = 300;
+/// At most this many passes the other way: one of those 288 landed that way (after 6 passes);
+/// the 15 that did not land spent both budgets, most of those solves' time at 300 each way.
+const RELEASE_PASSES_BACK: usize = 100;
 /// Corrector iterations per release step.
 const RELEASE_CORRECTIONS: usize = 5;
 /// The release gives up where an unknown exceeds this many times the unknowns' scale.
@@ -544,7 +546,8 @@ impl CtrSolver<'_> {
     /// round the turning points of μ, where the robot would snap again), and each crossing of
     /// `μ = 0` is polished by Newton: the first stable equilibrium is the landing, the first
     /// unstable one goes to `fallback`. The curve is followed from `from` first the way μ
-    /// starts to decrease, then the other way, at most [`RELEASE_PASSES`] passes each.
+    /// starts to decrease, then the other way, at most [`RELEASE_PASSES`] and
+    /// [`RELEASE_PASSES_BACK`] passes.
     fn release(
         &mut self,
         q: &[f64],
@@ -613,7 +616,12 @@ impl CtrSolver<'_> {
             if !tangent_at(&b0, &orient, &mut tangent, &mut a, &mut lu, &mut piv) {
                 return Ok(out);
             }
-            let budget = out.passes + RELEASE_PASSES;
+            let budget = out.passes
+                + if way < 0.0 {
+                    RELEASE_PASSES
+                } else {
+                    RELEASE_PASSES_BACK
+                };
             let mut h = 0.05 * kmax;
             while out.passes < budget {
                 for i in 0..n1 {
