@@ -79,6 +79,10 @@ const RELEASE_PASSES: usize = 300;
 const RELEASE_PASSES_BACK: usize = 100;
 /// Corrector iterations per release step.
 const RELEASE_CORRECTIONS: usize = 5;
+/// Newton iterations per landing start. On 2,000 random Table I configurations, unloaded and
+/// under 0.2 N (seed 707), the starts that landed took 6–7 iterations and almost every start
+/// that failed ran to the former limit of 20, most of a slow landing's time.
+const LANDING_ITERATIONS: usize = 12;
 /// The release gives up where an unknown exceeds this many times the unknowns' scale.
 const RELEASE_BOUND: f64 = 50.0;
 
@@ -479,8 +483,9 @@ impl CtrSolver<'_> {
         newton: &NewtonOptions,
     ) -> Result<Result<Vec<f64>, PathFailure>, CtrError> {
         let m = from.len();
+        // At most LANDING_ITERATIONS per Newton start (a start that lands does so in a few).
         let free = NewtonOptions {
-            max_iterations: self.options.newton.max_iterations.min(20),
+            max_iterations: self.options.newton.max_iterations.min(LANDING_ITERATIONS),
             max_damping_steps: 8,
             max_step: f64::INFINITY,
             ..*newton
@@ -545,7 +550,9 @@ impl CtrSolver<'_> {
     /// from `μ = ‖r₀‖` towards 0, by pseudo-arclength continuation in `(x, μ)` (which goes on
     /// round the turning points of μ, where the robot would snap again), and each crossing of
     /// `μ = 0` is polished by Newton: the first stable equilibrium is the landing, the first
-    /// unstable one goes to `fallback`. The curve is followed from `from` first the way μ
+    /// unstable one goes to `fallback`. A curve that comes back to `from` is a closed loop
+    /// without a crossing (2 of 315 releases on 2,000 random configurations, seed 707), and the
+    /// release stops there. The curve is followed from `from` first the way μ
     /// starts to decrease, then the other way, at most [`RELEASE_PASSES`] and
     /// [`RELEASE_PASSES_BACK`] passes.
     fn release(
@@ -577,6 +584,7 @@ impl CtrSolver<'_> {
             return Ok(out);
         }
         let e0: Vec<f64> = r.iter().map(|v| v / r0).collect();
+        let from_z = |i: usize| if i < m { from[i] } else { r0 };
         let b0 = b.clone();
         let mut tangent = vec![0.0; n1];
         let mut a = vec![0.0; n1 * n1];
@@ -622,7 +630,10 @@ impl CtrSolver<'_> {
                 } else {
                     RELEASE_PASSES_BACK
                 };
-            let mut h = 0.05 * kmax;
+            let h0 = 0.05 * kmax;
+            let mut h = h0;
+            // How far the curve has gone from the branch's end.
+            let mut far = 0.0f64;
             while out.passes < budget {
                 for i in 0..n1 {
                     pred[i] = z[i] + h * tangent[i];
@@ -673,6 +684,14 @@ impl CtrSolver<'_> {
                         out.landed = Some(self.path_js.unknowns().to_vec());
                         return Ok(out);
                     }
+                }
+                // Back at the branch's end after going away: the curve through it is a closed
+                // loop without a crossing of μ = 0, and the other way is the same loop.
+                let back = (0..n1).fold(0.0f64, |acc, i| acc.max((zt[i] - from_z(i)).abs()));
+                far = far.max(back);
+                if far >= 2.0 * h0 && back <= h0.min(0.25 * far) {
+                    out.holding_load = zt[m];
+                    return Ok(out);
                 }
                 z.copy_from_slice(&zt);
                 std::mem::swap(&mut tangent, &mut t_new);
