@@ -35,8 +35,9 @@
 //! If no stable equilibrium is found there, the path continues on the first unstable one, and
 //! the solution says so; if none at all, the path stops. A loaded cold solve whose path stopped
 //! then takes the phases in the other order — the wrench on the aligned robot (`t ∈ [0, 1]`),
-//! then the rotations (`t ∈ [1, 2]`; `snapped` is then on this path's parameter): a fold of the
-//! loaded rotations that no landing gets past need not be on that path (1 of 10,000 random
+//! then the rotations (`t ∈ [1, 2]`; `snapped` is then on this path's parameter), where the first
+//! met a fold it could not land past (not the snap or step limit): such a fold need not be on
+//! that path (1 of 10,000 random
 //! Table I configurations under 0.2 N, seed 404, which this order solves). Where both stop, the
 //! error is [`CtrError::PathFailed`]: for each order the path parameter, the phase, what failed
 //! and the test the last step failed.
@@ -198,8 +199,12 @@ impl CtrSolver<'_> {
         let rotates = (1..n).any(|i| wrap(q[i] - q[0]) != 0.0);
         let loads = w.force != nalgebra::Vector3::zeros() || w.moment != nalgebra::Vector3::zeros();
         match self.cold_path_in_order(q, w, false) {
-            // The other order, where it is another path.
-            Err(CtrError::PathFailed(mut stop)) if rotates && loads => {
+            // The other order, where it is another path and this one met a fold it could not
+            // land past (not the snap or step limit: a path that wild is not rescued by the
+            // order, and a second one would double the cost of a failure).
+            Err(CtrError::PathFailed(mut stop))
+                if rotates && loads && matches!(stop.failure, PathFailure::NoLanding { .. }) =>
+            {
                 match self.cold_path_in_order(q, w, true) {
                     Err(CtrError::PathFailed(other)) => {
                         stop.other_order = Some(other);
