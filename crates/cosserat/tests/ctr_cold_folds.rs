@@ -442,18 +442,23 @@ fn a_fold_no_landing_passes_is_avoided_by_the_other_order() {
     assert!(t > 1.0 && t <= 2.0, "snapped at {t}");
 }
 
-/// Where both orders stop, the error says where and why for each.
+/// Where both orders stop, the error says where and why for each: under a 1 N·m tip moment
+/// (far beyond the Table I robot's bending capacity) each path meets a fold no landing gets past.
 #[test]
 fn a_loaded_path_that_cannot_go_on_says_where_and_why_in_both_orders() {
     let model = CtrModel::new(CtrRobot::table1());
-    let mut options = CtrOptions::default();
-    options.newton.max_iterations = 1;
+    let options = CtrOptions {
+        integrator: cosserat::jacobian::Integrator::Rk4 { step: 0.02 },
+        ..CtrOptions::default()
+    };
     let mut solver = CtrSolver::new(&model, options).unwrap();
-    let w = Wrench::new(Vector3::new(0.0, 0.0, -0.2), Vector3::zeros());
-    let e = solver.solve(&CASES[0], &w).unwrap_err();
+    let w = Wrench::new(Vector3::new(0.0, 0.0, -0.2), Vector3::new(-1.0, 0.0, 0.0));
+    let q = [0.3, -0.2, 0.1, -0.25, -0.15, -0.05];
+    let e = solver.solve(&q, &w).unwrap_err();
     match &e {
         CtrError::PathFailed(stop) => {
-            assert_eq!(stop.phase, "rotations", "{e}");
+            assert_eq!(stop.phase, "wrench", "{e}");
+            assert!(matches!(stop.failure, PathFailure::NoLanding { .. }), "{e}");
             let other = stop
                 .other_order
                 .as_ref()
