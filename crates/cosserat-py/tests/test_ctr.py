@@ -242,9 +242,12 @@ def test_cold_solves_follow_the_path_and_report_snaps_and_margins():
                                                                     threads=1)
     assert np.all(out["snapped"] == r.snapped) and np.all(out["stability_margin"] > 0.0)
     np.testing.assert_allclose(out["tip_pose"][0], r.tip_pose, rtol=0, atol=1e-9)
-    # Warm from its unknowns: no snap, the same equilibrium.
+    # Warm from its unknowns: no snap, the same equilibrium (at most one iteration: the cold
+    # solve's last pass carried the unknowns' sensitivities in its adaptive error norm, so a
+    # plain pass at the same unknowns takes other steps and its residual may exceed 1e-12).
     again = fresh.solve(q, PUSH)
-    assert again.snapped is None and again.iterations == 0
+    assert again.snapped is None and again.iterations <= 1
+    np.testing.assert_allclose(again.tip_pose, r.tip_pose, rtol=0, atol=1e-9)
 
 
 def test_force_and_moment_are_the_wrench(solver):
