@@ -155,18 +155,6 @@ impl BatchSummary {
     }
 }
 
-/// A solved line as JSON with the batch's `settings` (every output carries them).
-pub fn with_settings<T: Serialize>(
-    line: &T,
-    settings: &serde_json::Value,
-) -> serde_json::Result<String> {
-    let mut v = serde_json::to_value(line)?;
-    if let Some(map) = v.as_object_mut() {
-        map.insert("settings".into(), settings.clone());
-    }
-    serde_json::to_string(&v)
-}
-
 /// What a solved line tells the batch loop besides its output object.
 pub struct Solved<T> {
     /// The output object (the line number and the settings are added by the loop).
@@ -184,7 +172,8 @@ pub struct Solved<T> {
 
 /// The batch loop every robot shares: reads `cases` (one JSON object of type `L` per line; blank
 /// lines skipped), hands each parsed line to `solve` with its 1-based number, and writes one
-/// output line per input line — the solved object with `line` and `settings`, or an
+/// output line per input line — the solved object with `line` and `settings` (every output
+/// carries them), or an
 /// [`ErrorLine`] — counting both in the returned summary. `what` names the file in errors.
 pub fn run_batch<L, T>(
     cases: &std::path::Path,
@@ -227,8 +216,9 @@ where
                 let mut v = serde_json::to_value(&solved.output)?;
                 if let Some(map) = v.as_object_mut() {
                     map.insert("line".into(), line.into());
+                    map.insert("settings".into(), settings.clone());
                 }
-                with_settings(&v, settings)?
+                serde_json::to_string(&v)?
             }
             Err(error) => {
                 summary.count(error.kind);

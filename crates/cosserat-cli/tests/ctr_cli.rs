@@ -6,6 +6,16 @@ use common::{matrix, relative_frobenius as relative, run, scratch, stdout_json a
 use serde_json::Value;
 use std::path::{Path, PathBuf};
 
+/// An output's `tip_position`.
+fn tip_position(v: &Value) -> Vec<f64> {
+    v["tip_position"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .collect()
+}
+
 fn robot() -> String {
     Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("../../scenarios/ctr-table1.toml")
@@ -107,17 +117,9 @@ fn solve_reports_shape_jacobian_compliance_and_stability() {
         "--step",
         "0.01",
     ]));
-    let tip = |v: &Value| -> Vec<f64> {
-        v["tip_position"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .map(|x| x.as_f64().unwrap())
-            .collect()
-    };
-    let d: f64 = tip(&ab4)
+    let d: f64 = tip_position(&ab4)
         .iter()
-        .zip(tip(&dp))
+        .zip(tip_position(&dp))
         .map(|(a, b)| (a - b).powi(2))
         .sum::<f64>()
         .sqrt();
@@ -312,17 +314,9 @@ fn unknowns_round_trip_through_solve_and_batch() {
     // At most one iteration (the cold solve's last residual came from a pass with the unknowns'
     // sensitivities, whose adaptive steps differ), so the tips agree to the Newton tolerance.
     assert!(warm["iterations"].as_u64().unwrap() <= 1, "{warm}");
-    let tip = |v: &Value| -> Vec<f64> {
-        v["tip_position"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .map(|x| x.as_f64().unwrap())
-            .collect()
-    };
-    let gap = tip(&warm)
+    let gap = tip_position(&warm)
         .iter()
-        .zip(tip(&cold))
+        .zip(tip_position(&cold))
         .fold(0.0f64, |a, (x, y)| a.max((x - y).abs()));
     assert!(gap < 1e-9, "{gap:e}: {warm} {cold}");
     // The same from a batch line; unknowns of the wrong length are invalid input.
@@ -347,9 +341,9 @@ fn unknowns_round_trip_through_solve_and_batch() {
         "none",
     ]);
     let lines = common::stdout_lines(&out);
-    let gap = tip(&lines[0])
+    let gap = tip_position(&lines[0])
         .iter()
-        .zip(tip(&cold))
+        .zip(tip_position(&cold))
         .fold(0.0f64, |a, (x, y)| a.max((x - y).abs()));
     assert!(gap < 1e-9, "{gap:e}: {}", lines[0]);
     assert_eq!(lines[1]["error"]["kind"], "invalid_input", "{}", lines[1]);

@@ -2,10 +2,10 @@
 //! tip wrench — shape, tip pose, spatial Jacobian (columns α₁…α_n, β₁…β_n), compliance, point
 //! Jacobian and the stability test.
 
-use super::robot_args::{SensitivityJson, integrator_of, jacobian_method, load_of, positive};
-use crate::args::{
-    CtrBatchArgs, CtrIntegrationArgs, CtrSolveArgs, CtrSolverArgs, Format, LoadArgs,
+use super::robot_args::{
+    SensitivityJson, integrator_of, jacobian_method, line_load, load_of, positive,
 };
+use crate::args::{CtrBatchArgs, CtrIntegrationArgs, CtrSolveArgs, CtrSolverArgs, Format};
 use crate::lines::{BatchSummary, ErrorJson, ErrorKind, Solved, run_batch};
 use crate::output::{StabilityJson, arr, rows, tip_parts};
 use crate::robot::RobotScenario;
@@ -369,12 +369,7 @@ pub fn batch(args: &CtrBatchArgs, out: &mut dyn Write) -> Result<(BatchSummary, 
         &settings_value,
         out,
         |line, case: CaseLine| {
-            let load = LoadArgs {
-                force: case.force.clone(),
-                moment: case.moment.clone(),
-            };
-            let w = load_of(&load, case.wrench.as_deref(), Wrench::zero())
-                .map_err(|e| ErrorJson::input(ErrorKind::InvalidInput, line, format!("{e:#}")))?;
+            let w = line_load(&case.force, &case.moment, case.wrench.as_deref(), line)?;
             robot
                 .robot
                 .validate_configuration(&case.q)

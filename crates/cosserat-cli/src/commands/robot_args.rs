@@ -2,6 +2,7 @@
 //! as library values, and the sensitivities' output object.
 
 use crate::args::{CtrIntegratorArg, JacobianArg, LoadArgs};
+use crate::lines::{ErrorJson, ErrorKind};
 use anyhow::{Result, bail};
 use cosserat::Wrench;
 use cosserat::jacobian::{Integrator, JacobianMethod, PointSensitivity};
@@ -61,6 +62,23 @@ pub fn integrator_of(
             (integrator, name, Some(step), None)
         }
     })
+}
+
+/// The tip load of batch line `line` from its `force`, `moment` (and, for the CTR, the
+/// deprecated six-vector `wrench`) fields, zero where absent; an invalid one is the line's
+/// `invalid_input` error.
+pub fn line_load(
+    force: &Option<Vec<f64>>,
+    moment: &Option<Vec<f64>>,
+    wrench: Option<&[f64]>,
+    line: usize,
+) -> Result<Wrench, ErrorJson> {
+    let load = LoadArgs {
+        force: force.clone(),
+        moment: moment.clone(),
+    };
+    load_of(&load, wrench, Wrench::zero())
+        .map_err(|e| ErrorJson::input(ErrorKind::InvalidInput, line, format!("{e:#}")))
 }
 
 /// Rows of a dynamic matrix.

@@ -4,11 +4,11 @@
 //! vocabulary, output and error conventions.
 
 use crate::args::{
-    ActuationArgs, CtrIntegratorArg, Format, LoadArgs, TdcrBatchArgs, TdcrFigureArgs,
-    TdcrMethodArg, TdcrSolveArgs, TdcrSolverArgs,
+    ActuationArgs, CtrIntegratorArg, Format, TdcrBatchArgs, TdcrFigureArgs, TdcrMethodArg,
+    TdcrSolveArgs, TdcrSolverArgs,
 };
 use crate::commands::robot_args::{
-    SensitivityJson, integrator_of, jacobian_method, load_of, positive,
+    SensitivityJson, integrator_of, jacobian_method, line_load, load_of, positive,
 };
 use crate::lines::{BatchSummary, ErrorJson, ErrorKind, Solved, run_batch};
 use crate::output::{StabilityJson, arr, rows, tip_parts};
@@ -557,12 +557,7 @@ pub fn batch(args: &TdcrBatchArgs, out: &mut dyn Write) -> Result<(BatchSummary,
         &settings_value,
         out,
         |line, case: CaseLine| {
-            let load = LoadArgs {
-                force: case.force.clone(),
-                moment: case.moment.clone(),
-            };
-            let w = load_of(&load, None, Wrench::zero())
-                .map_err(|e| ErrorJson::input(ErrorKind::InvalidInput, line, format!("{e:#}")))?;
+            let w = line_load(&case.force, &case.moment, None, line)?;
             let actuation = match (&case.tensions, &case.displacements) {
                 (Some(t), None) => {
                     file.robot

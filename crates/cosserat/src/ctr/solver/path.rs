@@ -198,14 +198,14 @@ impl CtrSolver<'_> {
         let n = self.model.tubes();
         let rotates = (1..n).any(|i| wrap(q[i] - q[0]) != 0.0);
         let loads = w.force != nalgebra::Vector3::zeros() || w.moment != nalgebra::Vector3::zeros();
-        match self.cold_path_in_order(q, w, false) {
+        match self.cold_path_in_order(q, w, false, rotates, loads) {
             // The other order, where it is another path and this one met a fold it could not
             // land past (not the snap or step limit: a path that wild is not rescued by the
             // order, and a second one would double the cost of a failure).
             Err(CtrError::PathFailed(mut stop))
                 if rotates && loads && matches!(stop.failure, PathFailure::NoLanding { .. }) =>
             {
-                match self.cold_path_in_order(q, w, true) {
+                match self.cold_path_in_order(q, w, true, rotates, loads) {
                     Err(CtrError::PathFailed(other)) => {
                         stop.other_order = Some(other);
                         Err(CtrError::PathFailed(stop))
@@ -217,12 +217,15 @@ impl CtrSolver<'_> {
         }
     }
 
-    /// The cold path in one order of its phases.
+    /// The cold path in one order of its phases (`rotates`: some relative rotation is not zero;
+    /// `loads`: the wrench is not zero).
     fn cold_path_in_order(
         &mut self,
         q: &[f64],
         w: &Wrench,
         wrench_first: bool,
+        rotates: bool,
+        loads: bool,
     ) -> Result<Option<f64>, CtrError> {
         let n = self.model.tubes();
         let m = self.model.unknown_dim();
@@ -233,8 +236,6 @@ impl CtrSolver<'_> {
             n,
             wrench_first,
         };
-        let rotates = (1..n).any(|i| wrap(q[i] - q[0]) != 0.0);
-        let loads = w.force != nalgebra::Vector3::zeros() || w.moment != nalgebra::Vector3::zeros();
         // A phase with nothing to do is skipped.
         let (skip_first, skip_second) = if wrench_first {
             (!loads, !rotates)
