@@ -6,12 +6,14 @@
 
 use cosserat::ctr::CtrError;
 use cosserat::solver::collocation::ComplianceError;
+use cosserat::tdcr::TdcrError;
 use cosserat::{ModelError, SolveError as CoreSolveError};
 use nalgebra::IsometryMatrix3;
-use numpy::{PyArray1, PyArrayMethods, PyReadonlyArrayDyn};
+use numpy::{Element, PyArray1, PyArrayMethods, PyReadonlyArrayDyn};
 use pyo3::create_exception;
 use pyo3::exceptions::{PyOSError, PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyTuple};
 
 create_exception!(
     cosserat,
@@ -39,8 +41,7 @@ impl Array {
     /// Converts `obj` with `numpy.asarray(obj, dtype=float64)` and checks that every entry is
     /// finite; `name` is the parameter's name in the error messages.
     pub fn extract(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<Self> {
-        let py = obj.py();
-        let np = py.import("numpy")?;
+        let np = obj.py().import("numpy")?;
         let converted = np.call_method1("asarray", (obj, "float64")).map_err(|e| {
             PyValueError::new_err(format!("{name} must be an array of numbers: {e}"))
         })?;
@@ -103,15 +104,13 @@ impl Array {
 pub fn shape_text(shape: &[usize]) -> String {
     match shape {
         [n] => format!("({n},)"),
-        _ => format!(
-            "({})",
-            shape
-                .iter()
-                .map(|n| n.to_string())
-                .collect::<Vec<_>>()
-                .join(", ")
-        ),
+        _ => format!("({})", join(shape)),
     }
+}
+
+fn join(values: &[usize]) -> String {
+    let text: Vec<String> = values.iter().map(|n| n.to_string()).collect();
+    text.join(", ")
 }
 
 /// `[1, 2]`: the multi-index of flat (row-major) index `i` in `shape` (empty for a scalar).
@@ -124,36 +123,18 @@ fn index_text(mut i: usize, shape: &[usize]) -> String {
         index[k] = i % n.max(&1);
         i /= n.max(&1);
     }
-    format!(
-        "[{}]",
-        index
-            .iter()
-            .map(|n| n.to_string())
-            .collect::<Vec<_>>()
-            .join(", ")
-    )
+    format!("[{}]", join(&index))
 }
 
-/// A numpy array of `shape` from row-major `data`.
-pub fn to_numpy<'py>(py: Python<'py>, data: Vec<f64>, shape: &[usize]) -> PyResult<Py<PyAny>> {
+/// A numpy array (float64, bool or int64) of `shape` from row-major `data`.
+pub fn to_numpy<T: Element>(py: Python<'_>, data: Vec<T>, shape: &[usize]) -> PyResult<Py<PyAny>> {
     let a = PyArray1::from_vec(py, data);
     Ok(a.reshape(shape.to_vec())?.into_any().unbind())
 }
 
-/// A numpy bool array of `shape`.
-pub fn bools_to_numpy<'py>(
-    py: Python<'py>,
-    data: Vec<bool>,
-    shape: &[usize],
-) -> PyResult<Py<PyAny>> {
-    let a = PyArray1::from_vec(py, data);
-    Ok(a.reshape(shape.to_vec())?.into_any().unbind())
-}
-
-/// A numpy int64 array of `shape`.
-pub fn ints_to_numpy<'py>(py: Python<'py>, data: Vec<i64>, shape: &[usize]) -> PyResult<Py<PyAny>> {
-    let a = PyArray1::from_vec(py, data);
-    Ok(a.reshape(shape.to_vec())?.into_any().unbind())
+/// A numpy vector of `data`.
+pub fn vector_to_numpy(py: Python<'_>, data: &[f64]) -> PyResult<Py<PyAny>> {
+    to_numpy(py, data.to_vec(), &[data.len()])
 }
 
 /// The 4 × 4 homogeneous matrix `[[R, p], [0, 1]]` of a pose, row-major, appended to `out`.
@@ -178,6 +159,48 @@ pub fn push_rows<R: nalgebra::Dim, C: nalgebra::Dim, S: nalgebra::RawStorage<f64
     }
 }
 
+/// A matrix as a numpy array of its shape.
+pub fn matrix_to_numpy<R: nalgebra::Dim, C: nalgebra::Dim, S: nalgebra::RawStorage<f64, R, C>>(
+    py: Python<'_>,
+    m: &nalgebra::Matrix<f64, R, C, S>,
+) -> PyResult<Py<PyAny>> {
+    let mut v = Vec::with_capacity(m.len());
+    push_rows(&mut v, m);
+    to_numpy(py, v, &[m.nrows(), m.ncols()])
+}
+
+/// `value` if it is one of `allowed`, else a `ValueError`: `name must be 'a' or 'b', got "c"`.
+pub fn one_of(name: &str, value: &str, allowed: &[&'static str]) -> PyResult<&'static str> {
+    allowed
+        .iter()
+        .find(|&&a| a == value)
+        .copied()
+        .ok_or_else(|| {
+            let quoted: Vec<String> = allowed.iter().map(|a| format!("'{a}'")).collect();
+            let (last, rest) = quoted.split_last().expect("at least one allowed value");
+            PyValueError::new_err(format!(
+                "{name} must be {}{last}, got {value:?}",
+                if rest.is_empty() {
+                    String::new()
+                } else {
+                    format!("{} or ", rest.join(", "))
+                }
+            ))
+        })
+}
+
+/// `(cosserat._core._construct, (cls, args, kwargs))`: a `__reduce__` value that calls
+/// `cls(*args, **kwargs)` when unpickled.
+pub fn construct<'py>(
+    cls: Bound<'py, PyAny>,
+    args: Bound<'py, PyTuple>,
+    kwargs: Bound<'py, PyDict>,
+) -> PyResult<Bound<'py, PyTuple>> {
+    let py = cls.py();
+    let f = py.import("cosserat._core")?.getattr("_construct")?;
+    PyTuple::new(py, [f, (cls, args, kwargs).into_pyobject(py)?.into_any()])
+}
+
 /// An error and its causes on one line: `scenario x.toml: radius must be …`.
 pub fn chain(e: &dyn std::error::Error) -> String {
     let mut text = e.to_string();
@@ -188,6 +211,11 @@ pub fn chain(e: &dyn std::error::Error) -> String {
         source = s.source();
     }
     text
+}
+
+/// A `ValueError` with `e`'s message.
+pub fn value_error(e: impl std::fmt::Display) -> PyErr {
+    PyValueError::new_err(e.to_string())
 }
 
 /// A file error: `OSError` when the file cannot be read, `ValueError` when its contents are
@@ -202,7 +230,31 @@ pub fn file_error(e: cosserat_files::FileError) -> PyErr {
 
 /// An invalid model, option or query.
 pub fn model_error(e: &ModelError) -> PyErr {
-    PyValueError::new_err(e.to_string())
+    value_error(e)
+}
+
+/// `err` with the attributes of a failed solve (`termination`, `iterations`, `residual_norm`,
+/// `last_iterate`; None where not known).
+fn with_statistics(
+    py: Python<'_>,
+    err: PyErr,
+    termination: &str,
+    iterations: Option<usize>,
+    residual_norm: Option<f64>,
+    last_iterate: Option<&[f64]>,
+) -> PyErr {
+    let set = || -> PyResult<()> {
+        let v = err.value(py);
+        v.setattr("termination", termination)?;
+        v.setattr("iterations", iterations)?;
+        v.setattr("residual_norm", residual_norm)?;
+        let last = last_iterate.map(|x| vector_to_numpy(py, x)).transpose()?;
+        v.setattr("last_iterate", last)
+    };
+    match set() {
+        Ok(()) => err,
+        Err(e) => e,
+    }
 }
 
 /// A failed solve: `ConvergenceError` (with the statistics and the last iterate as attributes)
@@ -215,73 +267,53 @@ pub fn solve_error(py: Python<'_>, e: &CoreSolveError) -> PyErr {
             residual_norm,
             last_iterate,
             ..
-        } => {
-            let err = ConvergenceError::new_err(e.to_string());
-            let set = || -> PyResult<()> {
-                let v = err.value(py);
-                v.setattr("termination", reason.to_string())?;
-                v.setattr("iterations", *iterations)?;
-                v.setattr("residual_norm", *residual_norm)?;
-                v.setattr(
-                    "last_iterate",
-                    to_numpy(py, last_iterate.clone(), &[last_iterate.len()])?,
-                )?;
-                Ok(())
-            };
-            match set() {
-                Ok(()) => err,
-                Err(e) => e,
-            }
-        }
+        } => with_statistics(
+            py,
+            ConvergenceError::new_err(e.to_string()),
+            &reason.to_string(),
+            Some(*iterations),
+            Some(*residual_norm),
+            Some(last_iterate),
+        ),
         CoreSolveError::SingularShootingJacobian { .. }
         | CoreSolveError::IntegrationFailed { .. } => {
-            let err = SolveError::new_err(e.to_string());
-            let v = err.value(py);
-            let set = || -> PyResult<()> {
-                let termination = match e {
-                    CoreSolveError::IntegrationFailed { .. } => "integration failed",
-                    _ => "singular shooting Jacobian",
-                };
-                v.setattr("termination", termination)?;
-                v.setattr("iterations", py.None())?;
-                v.setattr("residual_norm", py.None())?;
-                v.setattr("last_iterate", py.None())?;
-                Ok(())
+            let termination = match e {
+                CoreSolveError::IntegrationFailed { .. } => "integration failed",
+                _ => "singular shooting Jacobian",
             };
-            match set() {
-                Ok(()) => err,
-                Err(e) => e,
-            }
+            let err = SolveError::new_err(e.to_string());
+            with_statistics(py, err, termination, None, None, None)
         }
         CoreSolveError::Model(m) => model_error(m),
     }
 }
 
 /// A CTR error: invalid robots and configurations are `ValueError`s, failed solves as
-/// [`solve_error`].
+/// [`solve_error`], a quasi-static path that found no equilibrium a `ConvergenceError` whose
+/// `iterations` are the path steps taken.
 pub fn ctr_error(py: Python<'_>, e: &CtrError) -> PyErr {
     match e {
         CtrError::Solve(s) => solve_error(py, s),
         CtrError::Model(m) => model_error(m),
-        CtrError::PathFailed(stop) => {
-            let err = ConvergenceError::new_err(e.to_string());
-            let set = || -> PyResult<()> {
-                let v = err.value(py);
-                v.setattr("termination", "quasi-static path")?;
-                v.setattr("iterations", stop.steps)?;
-                v.setattr("residual_norm", f64::NAN)?;
-                v.setattr(
-                    "last_iterate",
-                    to_numpy(py, stop.last_iterate.clone(), &[stop.last_iterate.len()])?,
-                )?;
-                Ok(())
-            };
-            match set() {
-                Ok(()) => err,
-                Err(e) => e,
-            }
-        }
-        other => PyValueError::new_err(other.to_string()),
+        CtrError::PathFailed(stop) => with_statistics(
+            py,
+            ConvergenceError::new_err(e.to_string()),
+            "quasi-static path",
+            Some(stop.steps),
+            Some(f64::NAN),
+            Some(&stop.last_iterate),
+        ),
+        other => value_error(other),
+    }
+}
+
+/// A TDCR error: invalid robots and actuations are `ValueError`s, failed solves as
+/// [`solve_error`].
+pub fn tdcr_error(py: Python<'_>, e: &TdcrError) -> PyErr {
+    match e {
+        TdcrError::Solve(s) => solve_error(py, s),
+        TdcrError::Model(m) => model_error(m),
+        other => value_error(other),
     }
 }
 
@@ -291,39 +323,6 @@ pub fn compliance_error(e: &ComplianceError) -> PyErr {
         ComplianceError::Model(m) => model_error(m),
         other => SolveError::new_err(other.to_string()),
     }
-}
-
-/// `threads=None` → all cores; otherwise at least 1.
-pub fn thread_count(threads: Option<usize>) -> PyResult<usize> {
-    match threads {
-        None => Ok(std::thread::available_parallelism().map_or(1, |n| n.get())),
-        Some(0) => Err(PyValueError::new_err(
-            "threads must be at least 1 (or None for all cores), got 0",
-        )),
-        Some(t) => Ok(t),
-    }
-}
-
-/// Runs `f` on `threads` contiguous chunks of `rows` rows (fewer when there are fewer rows) in a
-/// rayon pool made for this call, results in chunk order; one thread runs inline.
-pub fn run_chunks<T, F>(rows: usize, threads: usize, f: F) -> PyResult<Vec<T>>
-where
-    T: Send,
-    F: Fn(std::ops::Range<usize>) -> T + Sync,
-{
-    use rayon::prelude::*;
-    let k = threads.min(rows).max(1);
-    if k == 1 {
-        return Ok(vec![f(0..rows)]);
-    }
-    let ranges: Vec<_> = (0..k)
-        .map(|i| (i * rows / k)..((i + 1) * rows / k))
-        .collect();
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(k)
-        .build()
-        .map_err(|e| PyRuntimeError::new_err(format!("cannot start {k} threads: {e}")))?;
-    Ok(pool.install(|| ranges.into_par_iter().map(&f).collect()))
 }
 
 /// `True` / `False`, for `__repr__`s.

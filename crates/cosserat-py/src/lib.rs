@@ -1,9 +1,11 @@
 //! `cosserat._core`: the Python bindings of `cosserat` (the package around them is in
 //! `python/cosserat`).
 //!
-//! A thin layer: numpy arrays in and out (`convert`), the core's models, solvers and errors as
-//! Python classes and exceptions (`rod`, `ctr`, `tdcr`), and batches in chunks on a rayon pool made per
-//! call, with the GIL released while they run. No physics lives here: every number comes from
+//! A thin layer: numpy arrays in and out and the core's errors as Python exceptions
+//! (`convert`), the keywords every robot shares (`vocabulary`), one batch path (`batch`: chunks
+//! on a rayon pool made per call with the GIL released, warm rows, a cold retry, failed rows as
+//! data, the dict of arrays) and one result base (`result`), and each robot's own model, solver
+//! and result classes (`rod`, `ctr`, `tdcr`). No physics lives here: every number comes from
 //! the `cosserat` crate, and the TOML files are parsed by `cosserat-files`.
 //!
 //! Invariants: nothing panics on user input (shapes, values and options are checked into
@@ -11,10 +13,13 @@
 //! `ConvergenceError` (or `SolveError`) carrying the statistics; a failed row of a batch is
 //! data (NaN, `converged` False, `reason`).
 
+mod batch;
 mod convert;
 mod ctr;
+mod result;
 mod rod;
 mod tdcr;
+mod vocabulary;
 
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyTuple};
@@ -33,6 +38,7 @@ fn _construct<'py>(
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     let py = m.py();
+    m.add_class::<result::PySolveResult>()?;
     m.add_class::<rod::PyRod>()?;
     m.add_class::<rod::PyScenario>()?;
     m.add_class::<rod::PyRodSolver>()?;

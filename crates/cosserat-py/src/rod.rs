@@ -1,13 +1,14 @@
 //! Single rods: the model (`Rod`), scenario files (`Scenario`), the solver (`RodSolver`) and its
 //! results.
 
+use crate::batch::{self, RowError, Rows, Table};
 use crate::convert::{
-    Array, bools_to_numpy, chain, compliance_error, file_error, ints_to_numpy, model_error,
-    push_pose, push_rows, py_bool, run_chunks, solve_error, thread_count, to_numpy,
+    Array, chain, compliance_error, construct, file_error, model_error, one_of, push_pose,
+    solve_error, to_numpy,
 };
-use cosserat::jacobian::{
-    JacobianMethod, JacobianOptions, JacobianSolver, RodModel, RodStability, Stability,
-};
+use crate::result::{PySolveResult, Solved};
+use crate::vocabulary::{Method, arc_lengths, load, load_rows, loads, method};
+use cosserat::jacobian::{JacobianOptions, JacobianSolver, RodModel, RodStability, Stability};
 use cosserat::solver::NewtonOptions;
 use cosserat::solver::collocation::{
     CollocationOptions, CollocationSolver, ComplianceError, MagnusOrder, OmittedEquation,
@@ -312,16 +313,6 @@ struct Settings {
     stability_check: bool,
 }
 
-/// The stability verdict as a number (1.0 stable, 0.0 unstable, NaN where the test did not
-/// run), as the CTR's `stability_value`.
-fn verdict(st: Option<&Stability>) -> f64 {
-    match st.map(|s| s.stable) {
-        Some(true) => 1.0,
-        Some(false) => 0.0,
-        None => f64::NAN,
-    }
-}
-
 /// The stateful solver of one method.
 enum Engine {
     Collocation(Box<CollocationSolver>),
@@ -379,37 +370,6 @@ impl Engine {
     }
 }
 
-/// Where the compliance comes from.
-#[derive(Clone, Copy, Debug, PartialEq)]
-enum ComplianceKind {
-    /// The collocation solution's own, by the implicit-function theorem.
-    Ift,
-    /// One of the Jacobian paper's methods on the general model form, seeded with u(0).
-    Method(JacobianMethod),
-}
-
-fn compliance_kind(name: Option<&str>, settings: &Settings) -> PyResult<Option<ComplianceKind>> {
-    Ok(match name {
-        None => None,
-        Some("ift") if settings.method == "collocation" => Some(ComplianceKind::Ift),
-        Some("ift") => {
-            return Err(PyValueError::new_err(
-                "compliance='ift' needs method='collocation'",
-            ));
-        }
-        Some("dp") => Some(ComplianceKind::Method(
-            JacobianMethod::DerivativePropagation,
-        )),
-        Some("ivp-fd") => Some(ComplianceKind::Method(JacobianMethod::IvpFiniteDifferences)),
-        Some("bvp-fd") => Some(ComplianceKind::Method(JacobianMethod::BvpFiniteDifferences)),
-        Some(other) => {
-            return Err(PyValueError::new_err(format!(
-                "compliance must be 'ift', 'dp', 'ivp-fd', 'bvp-fd' or None, got {other:?}"
-            )));
-        }
-    })
-}
-
 /// Why a solve (or its compliance) failed.
 enum Failure {
     Solve(CoreSolveError),
@@ -418,14 +378,6 @@ enum Failure {
 }
 
 impl Failure {
-    fn message(&self) -> String {
-        match self {
-            Failure::Solve(e) => chain(e),
-            Failure::Compliance(e) => format!("compliance: {}", chain(e)),
-            Failure::Model(e) => e.to_string(),
-        }
-    }
-
     fn to_py(&self, py: Python<'_>) -> PyErr {
         match self {
             Failure::Solve(e) => solve_error(py, e),
@@ -433,40 +385,100 @@ impl Failure {
             Failure::Model(e) => model_error(e),
         }
     }
+
+    fn row(self) -> RowError {
+        match self {
+            Failure::Solve(e) => RowError::new(chain(&e), Some(&e)),
+            Failure::Compliance(e) => RowError::new(format!("compliance: {}", chain(&e)), None),
+            Failure::Model(e) => RowError::new(e.to_string(), None),
+        }
+    }
 }
 
-/// The compliance of `engine`'s current solution for `w`, and the stability verdict when
-/// derivative propagation ran it in the same pass.
-fn compliance(
-    engine: &mut Engine,
-    kind: ComplianceKind,
-    js: Option<&mut JacobianSolver<'_, RodModel>>,
-    w: &Wrench,
-) -> Result<(Matrix6<f64>, Option<Stability>), Failure> {
-    match (kind, engine, js) {
-        (ComplianceKind::Ift, Engine::Collocation(c), _) => {
-            Ok((c.compliance().map_err(Failure::Compliance)?, None))
+/// A solve's passes after the rod solver's: the compliance by `method` (the model form's
+/// solver seeded with the rod's u(0) for the Jacobian paper's methods) and the stability test
+/// where that did not run it.
+struct Passes<'m> {
+    method: Option<Method>,
+    js: Option<JacobianSolver<'m, RodModel>>,
+    test: Option<RodStability<'m>>,
+}
+
+/// A solved rod: statistics, compliance, stability.
+type Outcome = (SolveStats, Option<Matrix6<f64>>, Option<Stability>);
+
+impl<'m> Passes<'m> {
+    fn new(
+        model: &'m RodModel,
+        method: Option<Method>,
+        stability: bool,
+    ) -> Result<Self, ModelError> {
+        let js = match method {
+            Some(Method::Core(_)) => {
+                let mut js = JacobianSolver::new(model, JacobianOptions::default())?;
+                js.set_stability_test(stability);
+                Some(js)
+            }
+            _ => None,
+        };
+        let test = stability.then(|| RodStability::new(model)).transpose()?;
+        Ok(Self { method, js, test })
+    }
+
+    /// Solves `w` warm from `engine`'s state, then the passes.
+    fn solve(&mut self, engine: &mut Engine, w: &Wrench) -> Result<Outcome, Failure> {
+        let stats = engine.solver().solve(w).map_err(Failure::Solve)?;
+        let (c, mut stability) = match (self.method, &mut *engine, self.js.as_mut()) {
+            (None, _, _) => (None, None),
+            (Some(Method::Ift), Engine::Collocation(c), _) => {
+                (Some(c.compliance().map_err(Failure::Compliance)?), None)
+            }
+            (Some(Method::Core(m)), engine, Some(js)) => {
+                // The rod solution's base curvature seeds the model form's shooting unknowns,
+                // so its BVP solve is a short polish (as the CLI's --compliance).
+                let u0 = engine.solver().sample(0.0).map_err(Failure::Model)?;
+                js.set_unknowns(u0.curvature.as_slice())
+                    .map_err(Failure::Model)?;
+                js.solve(&[0.0; 6], w).map_err(Failure::Solve)?;
+                let r = js
+                    .jacobian_at_solution(m, &[0.0; 6], w)
+                    .map_err(Failure::Solve)?;
+                (Some(r.tip.compliance), r.stability)
+            }
+            _ => {
+                return Err(Failure::Model(ModelError::InvalidOption {
+                    name: "compliance",
+                    value: f64::NAN,
+                    requirement: "ift with collocation, or dp / ivp-fd / bvp-fd",
+                }));
+            }
+        };
+        if let (Some(test), None) = (self.test.as_mut(), stability) {
+            stability = Some(test.test(engine.solver(), w).map_err(Failure::Solve)?);
         }
-        (ComplianceKind::Method(m), engine, Some(js)) => {
-            // The rod solution's base curvature seeds the model form's shooting unknowns, so
-            // its BVP solve is a short polish (as the CLI's --compliance).
-            let u0 = engine
-                .solver()
-                .sample(0.0)
-                .map_err(Failure::Model)?
-                .curvature;
-            js.set_unknowns(u0.as_slice()).map_err(Failure::Model)?;
-            js.solve(&[0.0; 6], w).map_err(Failure::Solve)?;
-            let r = js
-                .jacobian_at_solution(m, &[0.0; 6], w)
-                .map_err(Failure::Solve)?;
-            Ok((r.tip.compliance, r.stability))
-        }
-        _ => Err(Failure::Model(ModelError::InvalidOption {
-            name: "compliance",
-            value: f64::NAN,
-            requirement: "ift with collocation, or dp / ivp-fd / bvp-fd",
-        })),
+        Ok((stats, c, stability))
+    }
+}
+
+/// The current unknowns of `engine` (solver-specific layout).
+fn unknowns(engine: &Engine) -> &[f64] {
+    match engine {
+        Engine::Collocation(c) => c.unknowns(),
+        Engine::Shooting(s) => s.unknowns(),
+    }
+}
+
+/// `new` if given, else `old` (the older spelling of the keyword), not both.
+fn renamed<'a, 'py>(
+    new: Option<&'a Bound<'py, PyAny>>,
+    old: Option<&'a Bound<'py, PyAny>>,
+    (new_name, old_name): (&str, &str),
+) -> PyResult<Option<&'a Bound<'py, PyAny>>> {
+    match (new, old) {
+        (Some(_), Some(_)) => Err(PyValueError::new_err(format!(
+            "give {new_name} (or its older spelling {old_name}), not both"
+        ))),
+        (n, o) => Ok(n.or(o)),
     }
 }
 
@@ -477,6 +489,19 @@ pub struct PyRodSolver {
     rod: PyRod,
     settings: Settings,
     engine: Engine,
+}
+
+impl PyRodSolver {
+    /// The `compliance` keyword ('ift' needs collocation).
+    fn method(&self, name: Option<&str>) -> PyResult<Option<Method>> {
+        let m = method("compliance", name, true)?;
+        if m == Some(Method::Ift) && self.settings.method != "collocation" {
+            return Err(PyValueError::new_err(
+                "compliance='ift' needs method='collocation'",
+            ));
+        }
+        Ok(m)
+    }
 }
 
 #[pymethods]
@@ -499,37 +524,13 @@ impl PyRodSolver {
         stability_check: bool,
     ) -> PyResult<Self> {
         let err = |m: String| Err(PyValueError::new_err(m));
-        let method = match method {
-            "collocation" => "collocation",
-            "shooting" => "shooting",
-            other => {
-                return err(format!(
-                    "method must be 'collocation' or 'shooting', got {other:?}"
-                ));
-            }
-        };
+        let method = one_of("method", method, &["collocation", "shooting"])?;
         if !matches!(magnus_order, 4 | 6) {
             return err(format!("magnus_order must be 4 or 6, got {magnus_order}"));
         }
-        let omitted_equation = match omitted_equation {
-            "nearest-base" => "nearest-base",
-            "nearest-tip" => "nearest-tip",
-            other => {
-                return err(format!(
-                    "omitted_equation must be 'nearest-base' or 'nearest-tip', got {other:?}"
-                ));
-            }
-        };
-        let integrator = match integrator {
-            "dp45" => "dp45",
-            "rk4" => "rk4",
-            "ab4" => "ab4",
-            other => {
-                return err(format!(
-                    "integrator must be 'dp45', 'rk4' or 'ab4', got {other:?}"
-                ));
-            }
-        };
+        let omitted = ["nearest-base", "nearest-tip"];
+        let omitted_equation = one_of("omitted_equation", omitted_equation, &omitted)?;
+        let integrator = one_of("integrator", integrator, &["dp45", "rk4", "ab4"])?;
         if max_iterations == 0 {
             return err("max_iterations must be at least 1, got 0".into());
         }
@@ -542,17 +543,14 @@ impl PyRodSolver {
         if integrator != "dp45" && tolerance.is_some() {
             return err(format!("tolerance={tolerance:?} applies to dp45 only"));
         }
-        if let Some(h) = step {
-            if !(h.is_finite() && h > 0.0) || rod.rod.length() / h > 1e7 {
-                return err(format!(
-                    "step must be finite, > 0 and give at most 1e7 steps, got {h}"
-                ));
-            }
+        if let Some(h) = step.filter(|&h| !(h.is_finite() && h > 0.0) || rod.rod.length() / h > 1e7)
+        {
+            return err(format!(
+                "step must be finite, > 0 and give at most 1e7 steps, got {h}"
+            ));
         }
-        if let Some(t) = tolerance {
-            if !(t.is_finite() && t > 0.0) {
-                return err(format!("tolerance must be finite and > 0, got {t}"));
-            }
+        if let Some(t) = tolerance.filter(|t| !(t.is_finite() && *t > 0.0)) {
+            return err(format!("tolerance must be finite and > 0, got {t}"));
         }
         let settings = Settings {
             method,
@@ -582,12 +580,8 @@ impl PyRodSolver {
     /// The current unknowns (solver-specific layout), a copy.
     #[getter]
     fn unknowns(&self, py: Python<'_>) -> PyResult<Py<PyAny>> {
-        let u = match &self.engine {
-            Engine::Collocation(c) => c.unknowns().to_vec(),
-            Engine::Shooting(s) => s.unknowns().to_vec(),
-        };
-        let n = u.len();
-        to_numpy(py, u, &[n])
+        let u = unknowns(&self.engine);
+        to_numpy(py, u.to_vec(), &[u.len()])
     }
 
     /// Makes the straight (unloaded) rod the current state.
@@ -595,210 +589,128 @@ impl PyRodSolver {
         self.engine.solver().reset();
     }
 
-    /// Solves for the world-frame tip `force` (N) and `moment` (N m), warm-started from the
-    /// current state; samples the solution at the arc lengths `at` and computes the tip
-    /// compliance when `compliance` names a method. Raises `ConvergenceError` if it fails.
-    #[pyo3(signature = (force=None, moment=None, *, at=None, compliance=None))]
+    /// Solves for the world-frame tip `force` (N) and `moment` (N m) (or the six-vector
+    /// `wrench`), from the current state (`warm`) or the straight rod; samples the solution at
+    /// the arc lengths `at` and computes the tip compliance when `compliance` names a method.
+    /// Raises `ConvergenceError` if it fails.
+    #[pyo3(signature = (force=None, moment=None, *, wrench=None, compliance=None, at=None,
+        warm=true))]
+    #[allow(clippy::too_many_arguments)]
     fn solve(
         &mut self,
         py: Python<'_>,
         force: Option<&Bound<'_, PyAny>>,
         moment: Option<&Bound<'_, PyAny>>,
-        at: Option<&Bound<'_, PyAny>>,
+        wrench: Option<&Bound<'_, PyAny>>,
         compliance: Option<&str>,
-    ) -> PyResult<PyRodResult> {
-        let f = vec3(force, "force")?.unwrap_or_else(Vector3::zeros);
-        let l = vec3(moment, "moment")?.unwrap_or_else(Vector3::zeros);
-        let w = Wrench::new(f, l);
-        let at = match at {
-            Some(a) => {
-                let a = Array::extract(a, "at")?;
-                if a.shape.len() != 1 {
-                    return Err(PyValueError::new_err(
-                        "at must be a 1-D array of arc lengths",
-                    ));
-                }
-                for &s in &a.data {
-                    self.rod
-                        .rod
-                        .check_arc_length(s)
-                        .map_err(|e| model_error(&e))?;
-                }
-                Some(a.data)
-            }
-            None => None,
-        };
-        let kind = compliance_kind(compliance, &self.settings)?;
-        let engine = &mut self.engine;
+        at: Option<&Bound<'_, PyAny>>,
+        warm: bool,
+    ) -> PyResult<Py<PyRodResult>> {
+        let w = load(force, moment, wrench)?;
         let rod = &self.rod.rod;
-        let stability_check = self.settings.stability_check;
+        let at = arc_lengths(at, |s| rod.check_arc_length(s).map_err(|e| model_error(&e)))?;
+        let method = self.method(compliance)?;
+        let (engine, stability) = (&mut self.engine, self.settings.stability_check);
+        if !warm {
+            engine.solver().reset();
+        }
         let outcome = py.detach(|| -> Result<_, Failure> {
-            let stats = engine.solver().solve(&w).map_err(Failure::Solve)?;
             let model = RodModel::new(rod.clone());
-            let (c, mut stability) = match kind {
-                None => (None, None),
-                Some(kind) => {
-                    let mut js = match kind {
-                        ComplianceKind::Method(_) => {
-                            let mut js = JacobianSolver::new(&model, JacobianOptions::default())
-                                .map_err(Failure::Model)?;
-                            js.set_stability_test(stability_check);
-                            Some(js)
-                        }
-                        ComplianceKind::Ift => None,
-                    };
-                    let (c, st) = self::compliance(engine, kind, js.as_mut(), &w)?;
-                    (Some(c), st)
-                }
-            };
-            if stability_check && stability.is_none() {
-                let mut test = RodStability::new(&model).map_err(Failure::Model)?;
-                stability = Some(test.test(engine.solver(), &w).map_err(Failure::Solve)?);
-            }
-            let samples = match &at {
-                Some(s) => Some(engine.solver().samples(s).map_err(Failure::Model)?),
-                None => None,
-            };
-            Ok((stats, c, stability, samples))
+            let mut passes = Passes::new(&model, method, stability).map_err(Failure::Model)?;
+            let outcome = passes.solve(engine, &w)?;
+            let samples = engine.solver().samples(&at).map_err(Failure::Model)?;
+            Ok((outcome, samples))
         });
-        let (stats, c, stability, samples) = outcome.map_err(|e| {
+        let ((stats, c, stability), samples) = outcome.map_err(|e| {
             // A failed solve leaves the last iterate; start the next one from the straight rod.
             self.engine.solver().reset();
             e.to_py(py)
         })?;
-        let mut pose = Vec::with_capacity(16);
-        push_pose(&mut pose, &self.engine.solver().world_from_tip());
-        let samples = match samples {
-            None => None,
-            Some(samples) => {
-                let k = samples.len();
-                let (mut s, mut p, mut u, mut m, mut n) =
-                    (Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new());
-                for x in &samples {
-                    s.push(x.s);
-                    push_pose(&mut p, &x.world_from_body);
-                    u.extend_from_slice(x.curvature.as_slice());
-                    m.extend_from_slice(x.internal_moment.as_slice());
-                    n.extend_from_slice(x.internal_force.as_slice());
-                }
-                let d = PyDict::new(py);
-                d.set_item("s", to_numpy(py, s, &[k])?)?;
-                d.set_item("pose", to_numpy(py, p, &[k, 4, 4])?)?;
-                d.set_item("curvature", to_numpy(py, u, &[k, 3])?)?;
-                d.set_item("internal_moment", to_numpy(py, m, &[k, 3])?)?;
-                d.set_item("internal_force", to_numpy(py, n, &[k, 3])?)?;
-                Some(d.into_any().unbind())
+        let samples = (!samples.is_empty()).then(|| {
+            let mut t = Table::default()
+                .f64("s", &[])
+                .f64("pose", &[4, 4])
+                .f64("curvature", &[3])
+                .f64("internal_moment", &[3])
+                .f64("internal_force", &[3]);
+            for x in &samples {
+                t.put("s", &[x.s]);
+                t.put_pose("pose", &x.world_from_body);
+                t.put("curvature", x.curvature.as_slice());
+                t.put("internal_moment", x.internal_moment.as_slice());
+                t.put("internal_force", x.internal_force.as_slice());
+                t.end_row(String::new());
             }
+            t
+        });
+        let sub = PyRodResult {
+            residual_evaluations: stats.residual_evaluations,
+            jacobian_evaluations: stats.jacobian_evaluations,
+            load_steps: stats.load_steps,
+            continuation_steps: stats.continuation_steps,
+            magnus_bound_warning: stats.magnus_bound.is_some(),
         };
-        let compliance = match c {
-            Some(c) => {
-                let mut v = Vec::with_capacity(36);
-                push_rows(&mut v, &c);
-                Some(to_numpy(py, v, &[6, 6])?)
-            }
-            None => None,
-        };
-        PyRodResult::new(py, &stats, pose, samples, compliance, stability.as_ref())
+        let world_from_tip = self.engine.solver().world_from_tip();
+        Solved {
+            world_from_tip: &world_from_tip,
+            termination: (stats.termination.converged(), stats.termination.to_string()),
+            iterations: stats.iterations,
+            residual_norm: stats.residual_norm,
+            stability: stability.as_ref(),
+            unknowns: unknowns(&self.engine),
+            compliance: c.as_ref(),
+            samples,
+        }
+        .into_py(py, sub)
     }
 
-    /// Solves the loads `forces` (B, 3) and `moments` (B, 3) (either may be (3,) or None,
-    /// broadcast), each warm-started from the previous row's solution as `rod batch` does.
+    /// Solves the loads `force` (B, 3) and `moment` (B, 3) (either may be (3,) or None,
+    /// broadcast; or the six-vector `wrench` (B, 6)), with the compliance by `compliance`, each
+    /// row warm-started from the previous row's solution (`warm`) as `rod batch` does, or from
+    /// the straight rod; a row that fails warm is retried once from the straight rod.
     /// `threads` contiguous chunks run in parallel, each starting from the straight rod (so
-    /// results depend on the thread count only through where the warm starts restart).
-    /// A failed row is data: NaN, `converged` False, its `reason`, and the next row starts from
-    /// the straight rod. Returns a dict of numpy arrays (batch axis first).
-    #[pyo3(signature = (forces=None, moments=None, *, compliance=None, threads=None))]
+    /// results depend on the thread count only through where the warm starts restart). A row
+    /// that still fails is data: NaN, `converged` False, its `reason`, and the next row starts
+    /// from the straight rod. Returns a dict of numpy arrays (batch axis first). `forces` and
+    /// `moments` are the older spellings of `force` and `moment`.
+    #[pyo3(signature = (force=None, moment=None, *, wrench=None, compliance=None, warm=true,
+        threads=None, forces=None, moments=None))]
+    #[allow(clippy::too_many_arguments)]
     fn solve_many(
         &self,
         py: Python<'_>,
+        force: Option<&Bound<'_, PyAny>>,
+        moment: Option<&Bound<'_, PyAny>>,
+        wrench: Option<&Bound<'_, PyAny>>,
+        compliance: Option<&str>,
+        warm: bool,
+        threads: Option<usize>,
         forces: Option<&Bound<'_, PyAny>>,
         moments: Option<&Bound<'_, PyAny>>,
-        compliance: Option<&str>,
-        threads: Option<usize>,
     ) -> PyResult<Py<PyDict>> {
-        let kind = compliance_kind(compliance, &self.settings)?;
-        let threads = thread_count(threads)?;
-        let batch = |o: Option<&Bound<'_, PyAny>>| -> PyResult<Option<usize>> {
-            Ok(match o {
-                Some(o) => {
-                    let a = Array::extract(o, "forces/moments")?;
-                    (a.shape.len() == 2).then(|| a.shape[0])
-                }
-                None => None,
-            })
+        let force = renamed(force, forces, ("force", "forces"))?;
+        let moment = renamed(moment, moments, ("moment", "moments"))?;
+        let method = self.method(compliance)?;
+        let rows = load_rows(force, moment, wrench)?;
+        let w = loads(force, moment, wrench, Some(rows))?;
+        let (settings, rod) = (&self.settings, &self.rod.rod);
+        let width = unknowns(&self.engine).len();
+        let columns = Table::batch(None, method.is_some(), width).i64("continuation_steps");
+        let chunk = |range, out: &mut Table| -> Result<(), ModelError> {
+            let model = RodModel::new(rod.clone());
+            let mut rows = RodRows {
+                engine: Engine::build(settings, rod)?,
+                passes: Passes::new(&model, method, settings.stability_check)?,
+                w: &w,
+            };
+            batch::solve_rows(&mut rows, range, warm, out);
+            Ok(())
         };
-        let rows = match (batch(forces)?, batch(moments)?) {
-            (Some(a), Some(b)) if a != b => {
-                return Err(PyValueError::new_err(format!(
-                    "forces has {a} rows but moments has {b}"
-                )));
-            }
-            (Some(a), _) | (None, Some(a)) => a,
-            (None, None) => {
-                return Err(PyValueError::new_err(
-                    "solve_many needs forces or moments of shape (B, 3)",
-                ));
-            }
-        };
-        let f = match forces {
-            Some(o) => Array::rows(o, "forces", 3, Some(rows))?,
-            None => vec![0.0; 3 * rows],
-        };
-        let l = match moments {
-            Some(o) => Array::rows(o, "moments", 3, Some(rows))?,
-            None => vec![0.0; 3 * rows],
-        };
-        let loads: Vec<Wrench> = (0..rows)
-            .map(|i| {
-                Wrench::new(
-                    Vector3::from_column_slice(&f[3 * i..3 * i + 3]),
-                    Vector3::from_column_slice(&l[3 * i..3 * i + 3]),
-                )
-            })
-            .collect();
-        let settings = &self.settings;
-        let rod = &self.rod.rod;
-        let chunks = py.detach(|| {
-            run_chunks(rows, threads, |range| {
-                solve_rod_chunk(settings, rod, kind, &loads[range])
-            })
-        })?;
-        let mut all = RodChunk::default();
-        for c in chunks {
-            let c = c.map_err(|e| model_error(&e))?;
-            all.pose.extend(c.pose);
-            all.compliance.extend(c.compliance);
-            all.converged.extend(c.converged);
-            all.iterations.extend(c.iterations);
-            all.residual.extend(c.residual);
-            all.continuation.extend(c.continuation);
-            all.reason.extend(c.reason);
-            all.stable.extend(c.stable);
-            all.margin.extend(c.margin);
-        }
-        let d = PyDict::new(py);
-        d.set_item("tip_pose", to_numpy(py, all.pose, &[rows, 4, 4])?)?;
-        if kind.is_some() {
-            d.set_item("compliance", to_numpy(py, all.compliance, &[rows, 6, 6])?)?;
-        }
-        d.set_item("converged", bools_to_numpy(py, all.converged, &[rows])?)?;
-        d.set_item("iterations", ints_to_numpy(py, all.iterations, &[rows])?)?;
-        d.set_item("residual", to_numpy(py, all.residual, &[rows])?)?;
-        d.set_item(
-            "continuation_steps",
-            ints_to_numpy(py, all.continuation, &[rows])?,
-        )?;
-        d.set_item("reason", all.reason)?;
-        if self.settings.stability_check {
-            d.set_item("stable", to_numpy(py, all.stable, &[rows])?)?;
-            d.set_item("stability_margin", to_numpy(py, all.margin, &[rows])?)?;
-        }
-        Ok(d.unbind())
+        batch::run(py, columns, rows, threads, chunk, |_, e| model_error(e))
     }
 
     fn __reduce__<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyTuple>> {
         let s = &self.settings;
-        let cls = py.get_type::<PyRodSolver>();
         let args = (self.rod.clone(), s.method).into_pyobject(py)?;
         let kwargs = PyDict::new(py);
         kwargs.set_item("nodes", s.nodes)?;
@@ -809,14 +721,7 @@ impl PyRodSolver {
         kwargs.set_item("tolerance", s.tolerance)?;
         kwargs.set_item("max_iterations", s.max_iterations)?;
         kwargs.set_item("stability_check", s.stability_check)?;
-        let f = py.import("cosserat._core")?.getattr("_construct")?;
-        PyTuple::new(
-            py,
-            [
-                f.into_any(),
-                (cls, args, kwargs).into_pyobject(py)?.into_any(),
-            ],
-        )
+        construct(py.get_type::<PyRodSolver>().into_any(), args, kwargs)
     }
 
     fn __repr__(&self) -> String {
@@ -837,121 +742,42 @@ impl PyRodSolver {
     }
 }
 
-/// One chunk of a rod batch.
-#[derive(Default)]
-struct RodChunk {
-    pose: Vec<f64>,
-    compliance: Vec<f64>,
-    converged: Vec<bool>,
-    iterations: Vec<i64>,
-    residual: Vec<f64>,
-    continuation: Vec<i64>,
-    reason: Vec<String>,
-    /// 1.0 stable, 0.0 unstable, NaN: not tested (or failed).
-    stable: Vec<f64>,
-    margin: Vec<f64>,
+/// A chunk of a rod batch: its solver, passes and the rows' loads.
+struct RodRows<'a, 'm> {
+    engine: Engine,
+    passes: Passes<'m>,
+    w: &'a [Wrench],
 }
 
-fn solve_rod_chunk(
-    settings: &Settings,
-    rod: &CoreRod,
-    kind: Option<ComplianceKind>,
-    loads: &[Wrench],
-) -> Result<RodChunk, ModelError> {
-    let mut engine = Engine::build(settings, rod)?;
-    let model = RodModel::new(rod.clone());
-    let mut js = match kind {
-        Some(ComplianceKind::Method(_)) => {
-            let mut js = JacobianSolver::new(&model, JacobianOptions::default())?;
-            js.set_stability_test(settings.stability_check);
-            Some(js)
-        }
-        _ => None,
-    };
-    let mut test = if settings.stability_check {
-        Some(RodStability::new(&model)?)
-    } else {
-        None
-    };
-    let mut out = RodChunk::default();
-    for w in loads {
-        let result = engine
-            .solver()
-            .solve(w)
-            .map_err(Failure::Solve)
-            .and_then(|stats| {
-                let (c, mut st) = match kind {
-                    Some(k) => {
-                        let (c, st) = compliance(&mut engine, k, js.as_mut(), w)?;
-                        (Some(c), st)
-                    }
-                    None => (None, None),
-                };
-                if let (Some(test), None) = (test.as_mut(), st) {
-                    st = Some(test.test(engine.solver(), w).map_err(Failure::Solve)?);
-                }
-                Ok((stats, c, st))
-            });
-        match result {
-            Ok((stats, c, st)) => {
-                out.stable.push(verdict(st.as_ref()));
-                out.margin.push(st.map_or(f64::NAN, |st| st.margin));
-                push_pose(&mut out.pose, &engine.solver().world_from_tip());
-                if let Some(c) = c {
-                    push_rows(&mut out.compliance, &c);
-                }
-                out.converged.push(true);
-                out.iterations.push(stats.iterations as i64);
-                out.residual.push(stats.residual_norm);
-                out.continuation.push(stats.continuation_steps as i64);
-                out.reason.push(String::new());
-            }
-            Err(e) => {
-                out.pose.extend_from_slice(&[f64::NAN; 16]);
-                if kind.is_some() {
-                    out.compliance.extend_from_slice(&[f64::NAN; 36]);
-                }
-                let (iterations, residual) = match &e {
-                    Failure::Solve(CoreSolveError::DidNotConverge {
-                        iterations,
-                        residual_norm,
-                        ..
-                    }) => (*iterations as i64, *residual_norm),
-                    _ => (0, f64::NAN),
-                };
-                out.converged.push(false);
-                out.stable.push(f64::NAN);
-                out.margin.push(f64::NAN);
-                out.iterations.push(iterations);
-                out.residual.push(residual);
-                out.continuation.push(0);
-                out.reason.push(e.message());
-                // As `rod batch`: the next row starts from the straight rod.
-                engine.solver().reset();
-            }
-        }
+impl Rows for RodRows<'_, '_> {
+    fn reset(&mut self) {
+        self.engine.solver().reset();
     }
-    Ok(out)
+
+    fn solve(&mut self, i: usize, table: &mut Table) -> Result<(), RowError> {
+        let (stats, c, stability) = self
+            .passes
+            .solve(&mut self.engine, &self.w[i])
+            .map_err(Failure::row)?;
+        table.put_solution(
+            &self.engine.solver().world_from_tip(),
+            stats.iterations,
+            stats.residual_norm,
+            stability.as_ref(),
+            unknowns(&self.engine),
+        );
+        table.put_int("continuation_steps", stats.continuation_steps);
+        if let Some(c) = c {
+            table.put_matrix("compliance", &c);
+        }
+        Ok(())
+    }
 }
 
-/// The result of one rod solve.
-#[pyclass(module = "cosserat", name = "RodResult", frozen)]
+/// The result of one rod solve (a `SolveResult`; `unknowns` in the solver's layout, `samples`
+/// with `curvature`, `internal_moment` and `internal_force` (K, 3)).
+#[pyclass(module = "cosserat", name = "RodResult", extends = PySolveResult, frozen)]
 pub struct PyRodResult {
-    /// The tip frame `world_from_tip` as a 4 × 4 matrix.
-    #[pyo3(get)]
-    tip_pose: Py<PyAny>,
-    /// Whether the residual tolerance was met.
-    #[pyo3(get)]
-    converged: bool,
-    /// Why the iteration stopped.
-    #[pyo3(get)]
-    termination: String,
-    /// Newton/LM iterations, over all attempts.
-    #[pyo3(get)]
-    iterations: usize,
-    /// Scaled residual norm at the solution.
-    #[pyo3(get)]
-    residual_norm: f64,
     /// Residual evaluations.
     #[pyo3(get)]
     residual_evaluations: usize,
@@ -967,61 +793,4 @@ pub struct PyRodResult {
     /// Collocation only: whether a Magnus step exceeded the convergence bound.
     #[pyo3(get)]
     magnus_bound_warning: bool,
-    /// At the requested arc lengths: dict of `s` (K,), `pose` (K, 4, 4), `curvature` (K, 3),
-    /// `internal_moment` (K, 3), `internal_force` (K, 3); None when no `at` was given.
-    #[pyo3(get)]
-    samples: Option<Py<PyAny>>,
-    /// The tip compliance (6, 6), rows `[v; ω]`, columns `[f; l]`; None unless asked for.
-    #[pyo3(get)]
-    compliance: Option<Py<PyAny>>,
-    /// The elastic-stability test (conjugate points along s): False means unstable (under a
-    /// tip moment, which is not conservative: past a divergence); None with
-    /// `stability_check=False`.
-    #[pyo3(get)]
-    stable: Option<bool>,
-    /// `min_s det B_u(s) / det B_u(0)`, negative past a conjugate point (positive ⟺ stable);
-    /// None with `stability_check=False`.
-    #[pyo3(get)]
-    stability_margin: Option<f64>,
-}
-
-impl PyRodResult {
-    fn new(
-        py: Python<'_>,
-        stats: &SolveStats,
-        pose: Vec<f64>,
-        samples: Option<Py<PyAny>>,
-        compliance: Option<Py<PyAny>>,
-        stability: Option<&Stability>,
-    ) -> PyResult<Self> {
-        Ok(Self {
-            tip_pose: to_numpy(py, pose, &[4, 4])?,
-            converged: stats.termination.converged(),
-            termination: stats.termination.to_string(),
-            iterations: stats.iterations,
-            residual_norm: stats.residual_norm,
-            residual_evaluations: stats.residual_evaluations,
-            jacobian_evaluations: stats.jacobian_evaluations,
-            load_steps: stats.load_steps,
-            continuation_steps: stats.continuation_steps,
-            magnus_bound_warning: stats.magnus_bound.is_some(),
-            samples,
-            compliance,
-            stable: stability.map(|s| s.stable),
-            stability_margin: stability.map(|s| s.margin),
-        })
-    }
-}
-
-#[pymethods]
-impl PyRodResult {
-    fn __repr__(&self) -> String {
-        format!(
-            "RodResult(converged={}, iterations={}, residual_norm={:.3e}, stable={})",
-            py_bool(self.converged),
-            self.iterations,
-            self.residual_norm,
-            self.stable.map_or("None", py_bool)
-        )
-    }
 }

@@ -115,7 +115,7 @@ def test_invalid_input_raises_value_error_naming_it():
         solver.solve([0.0, np.nan, 0.0])
     with pytest.raises(ValueError, match=r"force must have shape \(3,\), got \(2,\)"):
         solver.solve([0.0, 1.0])
-    with pytest.raises(ValueError, match=r"forces must have shape"):
+    with pytest.raises(ValueError, match=r"force must have shape \(4, 3\) or \(3,\), got \(4, 2\)"):
         solver.solve_many(np.zeros((4, 2)))
     with pytest.raises(ValueError, match="radius must be .*-0.001"):
         cosserat.Rod(0.2, radius=-1e-3, youngs_modulus=70e9, poisson_ratio=0.3)
@@ -189,5 +189,6 @@ def test_euler_buckling_is_flagged_on_both_sides():
     off = cosserat.RodSolver(rod, stability_check=False)
     r = off.solve([0.0, 0.0, -1.02 * p_c])
     assert r.stable is None and r.stability_margin is None
-    assert "stable" not in off.solve_many(np.zeros((2, 3)), threads=1)
+    # Every robot's batch has `stable`: NaN where the test did not run.
+    assert np.isnan(off.solve_many(np.zeros((2, 3)), threads=1)["stable"]).all()
     assert pickle.loads(pickle.dumps(off)).solve([0.0, 0.0, -1.02 * p_c]).stable is None

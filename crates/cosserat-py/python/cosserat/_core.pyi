@@ -2,9 +2,9 @@
 ``crates/cosserat-py/src``). Units are SI, arrays float64 with the batch axis first."""
 
 from os import PathLike
-from typing import Literal, Optional, TypedDict, Union, final
+from typing import Literal, Mapping, Optional, TypedDict, Union, final
 
-from typing_extensions import Self
+from typing_extensions import Self, disjoint_base
 
 import numpy as np
 import numpy.typing as npt
@@ -30,6 +30,44 @@ class ConvergenceError(SolveError):
     "quasi-static path"``) a CTR solve's quasi-static path found no equilibrium to go on with:
     the message says where (the path parameter and phase) and why; ``iterations`` is then the
     path steps taken, ``last_iterate`` the unknowns of the last path point."""
+
+@disjoint_base
+class SolveResult:
+    """The result of one solve, any robot (the base of ``RodResult``, ``CtrResult`` and
+    ``TdcrResult``)."""
+
+    @property
+    def tip_pose(self) -> F64:
+        """``world_from_tip``, 4 x 4."""
+    @property
+    def converged(self) -> bool:
+        """Whether the residual tolerance was met."""
+    @property
+    def termination(self) -> str:
+        """Why the iteration stopped."""
+    @property
+    def iterations(self) -> int:
+        """Newton iterations, over every attempt and continuation step."""
+    @property
+    def residual_norm(self) -> float:
+        """The residual norm reached."""
+    @property
+    def stable(self) -> Optional[bool]:
+        """The conjugate-point stability test: False means unstable (under a tip moment: past a divergence); None where it did not run."""
+    @property
+    def stability_margin(self) -> Optional[float]:
+        """min over s of det B_u(s) / det B_u(0), negative past a conjugate point (positive means stable); None where the test did not run."""
+    @property
+    def unknowns(self) -> F64:
+        """The solved unknowns (the robot's layout), the batch's ``unknowns`` row."""
+    @property
+    def compliance(self) -> Optional[F64]:
+        """Tip compliance C^s (6, 6), rows ``[v; ω]``, columns ``[f; l]``; None unless computed."""
+    @property
+    def samples(self) -> Optional[Mapping[str, object]]:
+        """The solution at ``at``: a dict of arrays, K first (None without ``at``)."""
+
+JacobianName = Literal["dp", "ivp-fd", "bvp-fd"]
 
 @final
 class Rod:
@@ -112,24 +150,9 @@ class RodSamples(TypedDict):
     internal_force: F64
 
 @final
-class RodResult:
-    """The result of one rod solve."""
+class RodResult(SolveResult):
+    """The result of one rod solve (``unknowns`` in the solver's layout)."""
 
-    @property
-    def tip_pose(self) -> F64:
-        """``world_from_tip``, 4 x 4."""
-    @property
-    def converged(self) -> bool:
-        """Whether the residual tolerance was met."""
-    @property
-    def termination(self) -> str:
-        """Why the iteration stopped."""
-    @property
-    def iterations(self) -> int:
-        """Newton/LM iterations over all attempts."""
-    @property
-    def residual_norm(self) -> float:
-        """Scaled residual norm."""
     @property
     def residual_evaluations(self) -> int:
         """Residual evaluations."""
@@ -148,15 +171,6 @@ class RodResult:
     @property
     def samples(self) -> Optional[RodSamples]:
         """The solution at ``at`` (None without ``at``)."""
-    @property
-    def compliance(self) -> Optional[F64]:
-        """Tip compliance (6, 6), rows ``[v; ω]``, columns ``[f; l]``."""
-    @property
-    def stable(self) -> Optional[bool]:
-        """The conjugate-point stability test: False means unstable (under a tip moment: past a divergence); None with ``stability_check=False``."""
-    @property
-    def stability_margin(self) -> Optional[float]:
-        """min over s of det B_u(s) / det B_u(0), negative past a conjugate point (positive means stable); None with ``stability_check=False``."""
 
 class RodBatch(TypedDict, total=False):
     """``RodSolver.solve_many``'s arrays (B rows)."""
@@ -170,6 +184,7 @@ class RodBatch(TypedDict, total=False):
     reason: list[str]
     stable: F64
     stability_margin: F64
+    unknowns: F64
 
 @final
 class RodSolver:
@@ -204,20 +219,29 @@ class RodSolver:
         force: Optional[ArrayLike] = None,
         moment: Optional[ArrayLike] = None,
         *,
-        at: Optional[ArrayLike] = None,
+        wrench: Optional[ArrayLike] = None,
         compliance: Optional[Literal["ift", "dp", "ivp-fd", "bvp-fd"]] = None,
+        at: Optional[ArrayLike] = None,
+        warm: bool = True,
     ) -> RodResult:
-        """Solves for a world-frame tip ``force`` (N) and ``moment`` (N m), warm-started;
-        raises ConvergenceError if it fails."""
+        """Solves for a world-frame tip ``force`` (N) and ``moment`` (N m) (or ``wrench``),
+        from the current state (``warm``) or the straight rod; raises ConvergenceError if it
+        fails."""
     def solve_many(
         self,
+        force: Optional[ArrayLike] = None,
+        moment: Optional[ArrayLike] = None,
+        *,
+        wrench: Optional[ArrayLike] = None,
+        compliance: Optional[Literal["ift", "dp", "ivp-fd", "bvp-fd"]] = None,
+        warm: bool = True,
+        threads: Optional[int] = None,
         forces: Optional[ArrayLike] = None,
         moments: Optional[ArrayLike] = None,
-        *,
-        compliance: Optional[Literal["ift", "dp", "ivp-fd", "bvp-fd"]] = None,
-        threads: Optional[int] = None,
     ) -> RodBatch:
-        """Solves loads (B, 3) each warm-started from the previous row; failures are data."""
+        """Solves loads (B, 3) (or ``wrench`` (B, 6)) each warm-started from the previous row,
+        a row that fails warm retried cold; failures are data. ``forces`` / ``moments``: the
+        older spellings of ``force`` / ``moment``."""
 
 @final
 class Tube:
@@ -307,12 +331,9 @@ class CtrSamples(TypedDict, total=False):
     compliance: F64
 
 @final
-class CtrResult:
-    """The result of one CTR solve."""
+class CtrResult(SolveResult):
+    """The result of one CTR solve (``unknowns``: y_u = (u₁ₓ, u₁ᵧ, u₁z, u₂z … u_nz)(0), (n + 2,))."""
 
-    @property
-    def tip_pose(self) -> F64:
-        """``world_from_tip``, 4 x 4."""
     @property
     def tip_arc_length(self) -> float:
         """β₁ + L₁ (m)."""
@@ -320,35 +341,11 @@ class CtrResult:
     def jacobian(self) -> Optional[F64]:
         """J^s (6, 2n): rows ``[v; ω]``, columns α₁…α_n, β₁…β_n."""
     @property
-    def compliance(self) -> Optional[F64]:
-        """C^s (6, 6): rows ``[v; ω]``, columns ``[f; l]``."""
-    @property
     def position_jacobian(self) -> Optional[F64]:
         """∂p/∂q (3, 2n)."""
     @property
-    def converged(self) -> bool:
-        """Whether the residual tolerance was met."""
-    @property
-    def termination(self) -> str:
-        """Why Newton stopped."""
-    @property
-    def iterations(self) -> int:
-        """Newton iterations."""
-    @property
-    def residual_norm(self) -> float:
-        """Residual norm (1/m)."""
-    @property
-    def stable(self) -> Optional[bool]:
-        """The conjugate-point stability test: False means unstable (under a tip moment: past a divergence); None where it did not run."""
-    @property
-    def stability_margin(self) -> Optional[float]:
-        """min over s of det B_u(s) / det B_u(0), negative past a conjugate point (positive means stable); None where the test did not run."""
-    @property
     def snapped(self) -> Optional[float]:
         """Path parameter where a cold solve's quasi-static path first snapped (rotations in (0, 1], then the wrench in (1, 2]); None if it did not."""
-    @property
-    def unknowns(self) -> F64:
-        """y_u = (u₁ₓ, u₁ᵧ, u₁z, u₂z … u_nz)(0), (n + 2,)."""
     @property
     def samples(self) -> Optional[CtrSamples]:
         """The robot at ``at`` (None without ``at``)."""
@@ -368,8 +365,6 @@ class CtrBatch(TypedDict, total=False):
     residual: F64
     iterations: npt.NDArray[np.int64]
     reason: list[str]
-
-JacobianName = Literal["dp", "ivp-fd", "bvp-fd"]
 
 @final
 class CtrSolver:
@@ -403,9 +398,11 @@ class CtrSolver:
         moment: Optional[ArrayLike] = None,
         jacobian: Optional[JacobianName] = "dp",
         at: Optional[ArrayLike] = None,
+        warm: bool = True,
     ) -> CtrResult:
         """Solves ``q`` (2n,) under the tip ``force`` and ``moment`` (3,) (or the six-vector
-        ``wrench`` ``[f; l]``); raises ConvergenceError if it fails."""
+        ``wrench`` ``[f; l]``) from the last solution (``warm``) or the straight robot; raises
+        ConvergenceError if it fails."""
     def solve_many(
         self,
         q: ArrayLike,
@@ -418,7 +415,7 @@ class CtrSolver:
         threads: Optional[int] = None,
     ) -> CtrBatch:
         """Solves ``q`` (B, 2n) under ``force``/``moment`` (B, 3) or (3,) (or ``wrench`` (B, 6)
-        or (6,)); failures are data."""
+        or (6,)), a row that fails warm retried cold; failures are data."""
 
 @final
 class TdcrRobot:
@@ -457,12 +454,10 @@ class TdcrSamples(TypedDict):
     tendon_points: F64
 
 @final
-class TdcrResult:
-    """The result of one TDCR solve."""
+class TdcrResult(SolveResult):
+    """The result of one TDCR solve (``unknowns`` (6,): (v(0), u(0)) Cosserat, (n(0), u(0))
+    Kirchhoff)."""
 
-    @property
-    def tip_pose(self) -> F64:
-        """``world_from_tip``, 4 x 4."""
     @property
     def tensions(self) -> F64:
         """Tensions (m,), N: the given ones or those displacement control found."""
@@ -473,32 +468,8 @@ class TdcrResult:
     def jacobian(self) -> Optional[F64]:
         """``J^s`` (6, m), rows ``[v; ω]``, columns the tendons (per N)."""
     @property
-    def compliance(self) -> Optional[F64]:
-        """``C^s`` (6, 6), rows ``[v; ω]``, columns ``[f; l]``."""
-    @property
     def position_jacobian(self) -> Optional[F64]:
         """``∂p/∂τ`` (3, m)."""
-    @property
-    def converged(self) -> bool:
-        """Whether the residual tolerance was met."""
-    @property
-    def termination(self) -> str:
-        """Why the iteration stopped."""
-    @property
-    def iterations(self) -> int:
-        """Newton iterations over every continuation step."""
-    @property
-    def residual_norm(self) -> float:
-        """The residual norm reached."""
-    @property
-    def stable(self) -> Optional[bool]:
-        """The stability test (False: unstable); None with ``stability_check=False``."""
-    @property
-    def stability_margin(self) -> Optional[float]:
-        """min over s of det B_u(s) / det B_u(0), negative past a conjugate point."""
-    @property
-    def unknowns(self) -> F64:
-        """The base unknowns (6,): (v(0), u(0)) Cosserat, (n(0), u(0)) Kirchhoff."""
     @property
     def tendon_lengths(self) -> F64:
         """Each tendon's length from the base to its end (m,), m."""
@@ -550,18 +521,25 @@ class TdcrSolver:
         displacements: Optional[ArrayLike] = None,
         force: Optional[ArrayLike] = None,
         moment: Optional[ArrayLike] = None,
+        wrench: Optional[ArrayLike] = None,
         jacobian: Optional[JacobianName] = "dp",
         at: Optional[ArrayLike] = None,
+        warm: bool = True,
     ) -> TdcrResult:
         """Solves ``tensions`` (m,) or tendon ``displacements`` (m,) under the tip ``force`` and
-        ``moment``; raises ConvergenceError if it fails."""
+        ``moment`` (or ``wrench``) from the last solution (``warm``) or the straight robot;
+        raises ConvergenceError if it fails."""
     def solve_many(
         self,
         tensions: ArrayLike,
         force: Optional[ArrayLike] = None,
         moment: Optional[ArrayLike] = None,
         *,
+        wrench: Optional[ArrayLike] = None,
         jacobian: Optional[JacobianName] = "dp",
+        warm: bool = True,
         threads: Optional[int] = None,
     ) -> TdcrBatch:
-        """Solves tensions (B, m) each warm-started from the previous row; failures are data."""
+        """Solves tensions (B, m) under ``force``/``moment`` (B, 3) or (3,) (or ``wrench``),
+        each warm-started from the previous row, a row that fails warm retried cold; failures
+        are data."""

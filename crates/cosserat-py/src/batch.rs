@@ -1,0 +1,366 @@
+//! The one batch path of every robot's `solve_many`: rows in contiguous chunks on a rayon
+//! pool made per call (the GIL released), each chunk one core solver warm-started along its
+//! rows, a failed warm row retried once cold, a row that still fails written as data (NaN,
+//! `converged` False, its `reason`), and the columns returned as a dict of numpy arrays.
+//!
+//! A robot supplies [`Rows`] (reset and solve one row into a [`Table`]) and the table's
+//! columns; [`run`] does the rest.
+
+use crate::convert::{push_pose, push_rows, to_numpy};
+use cosserat::SolveError as CoreSolveError;
+use cosserat::jacobian::Stability;
+use nalgebra::IsometryMatrix3;
+use pyo3::exceptions::{PyRuntimeError, PyValueError};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+use std::ops::Range;
+
+/// The values of one column, row after row.
+#[derive(Clone)]
+enum Data {
+    F64(Vec<f64>),
+    Bool(Vec<bool>),
+    I64(Vec<i64>),
+}
+
+/// A named column: each row an array of `shape`.
+#[derive(Clone)]
+struct Column {
+    name: &'static str,
+    shape: Vec<usize>,
+    data: Data,
+}
+
+impl Column {
+    fn width(&self) -> usize {
+        self.shape.iter().product()
+    }
+
+    fn len(&self) -> usize {
+        match &self.data {
+            Data::F64(v) => v.len(),
+            Data::Bool(v) => v.len(),
+            Data::I64(v) => v.len(),
+        }
+    }
+}
+
+/// Named columns of rows (a batch's outputs, or a solve's samples along s): a row gives each
+/// column its values; [`Table::end_row`] gives the columns it left out NaN (False, 0), so a
+/// failed row writes only what it knows.
+#[derive(Clone, Default)]
+pub struct Table {
+    columns: Vec<Column>,
+    reason: Vec<String>,
+    rows: usize,
+}
+
+impl Table {
+    /// A float64 column whose rows have `shape`.
+    pub fn f64(self, name: &'static str, shape: &[usize]) -> Self {
+        self.add(name, shape, Data::F64(Vec::new()))
+    }
+
+    /// A bool column whose rows have `shape`.
+    pub fn bool(self, name: &'static str, shape: &[usize]) -> Self {
+        self.add(name, shape, Data::Bool(Vec::new()))
+    }
+
+    /// An int64 column of one number a row.
+    pub fn i64(self, name: &'static str) -> Self {
+        self.add(name, &[], Data::I64(Vec::new()))
+    }
+
+    fn add(mut self, name: &'static str, shape: &[usize], data: Data) -> Self {
+        let shape = shape.to_vec();
+        self.columns.push(Column { name, shape, data });
+        self
+    }
+
+    /// The batch columns every robot returns: `tip_pose` (4, 4), `jacobian` (6, m) with
+    /// `jacobian_columns = Some(m)`, `compliance` (6, 6) with `compliance`, `converged`,
+    /// `stable` (1.0 / 0.0 / NaN where the test did not run), `stability_margin`, `unknowns`
+    /// (`unknowns`,), `residual` and `iterations`.
+    pub fn batch(jacobian_columns: Option<usize>, compliance: bool, unknowns: usize) -> Self {
+        let mut t = Table::default().f64("tip_pose", &[4, 4]);
+        if let Some(m) = jacobian_columns {
+            t = t.f64("jacobian", &[6, m]);
+        }
+        if compliance {
+            t = t.f64("compliance", &[6, 6]);
+        }
+        t.bool("converged", &[])
+            .f64("stable", &[])
+            .f64("stability_margin", &[])
+            .f64("unknowns", &[unknowns])
+            .f64("residual", &[])
+            .i64("iterations")
+    }
+
+    fn data(&mut self, name: &str) -> &mut Data {
+        let c = self.columns.iter_mut().find(|c| c.name == name);
+        &mut c
+            .unwrap_or_else(|| panic!("no column {name:?} in this table"))
+            .data
+    }
+
+    fn floats(&mut self, name: &str) -> &mut Vec<f64> {
+        match self.data(name) {
+            Data::F64(v) => v,
+            _ => panic!("column {name:?} is not float64"),
+        }
+    }
+
+    /// Row values of float64 column `name`.
+    pub fn put(&mut self, name: &str, values: &[f64]) {
+        self.floats(name).extend_from_slice(values);
+    }
+
+    /// Row values of bool column `name`.
+    pub fn put_bools(&mut self, name: &str, values: &[bool]) {
+        match self.data(name) {
+            Data::Bool(v) => v.extend_from_slice(values),
+            _ => panic!("column {name:?} is not bool"),
+        }
+    }
+
+    /// A row value of int64 column `name`.
+    pub fn put_int(&mut self, name: &str, value: usize) {
+        match self.data(name) {
+            Data::I64(v) => v.push(value as i64),
+            _ => panic!("column {name:?} is not int64"),
+        }
+    }
+
+    /// A pose (4 × 4) into column `name`.
+    pub fn put_pose(&mut self, name: &str, pose: &IsometryMatrix3<f64>) {
+        push_pose(self.floats(name), pose);
+    }
+
+    /// A matrix, row by row, into column `name`.
+    pub fn put_matrix<R: nalgebra::Dim, C: nalgebra::Dim, S: nalgebra::RawStorage<f64, R, C>>(
+        &mut self,
+        name: &str,
+        m: &nalgebra::Matrix<f64, R, C, S>,
+    ) {
+        push_rows(self.floats(name), m);
+    }
+
+    /// The columns of [`Table::batch`] a converged row gives besides its sensitivities.
+    pub fn put_solution(
+        &mut self,
+        world_from_tip: &IsometryMatrix3<f64>,
+        iterations: usize,
+        residual_norm: f64,
+        stability: Option<&Stability>,
+        unknowns: &[f64],
+    ) {
+        self.put_pose("tip_pose", world_from_tip);
+        self.put_bools("converged", &[true]);
+        self.put("stable", &[stable_value(stability)]);
+        self.put(
+            "stability_margin",
+            &[stability.map_or(f64::NAN, |s| s.margin)],
+        );
+        self.put("unknowns", unknowns);
+        self.put("residual", &[residual_norm]);
+        self.put_int("iterations", iterations);
+    }
+
+    /// Ends a row: columns it gave no value get NaN (False, 0); `reason` is "" for a row that
+    /// converged.
+    pub fn end_row(&mut self, reason: String) {
+        self.rows += 1;
+        for c in &mut self.columns {
+            let missing = c.width() * self.rows - c.len();
+            match &mut c.data {
+                Data::F64(v) => v.extend(std::iter::repeat_n(f64::NAN, missing)),
+                Data::Bool(v) => v.extend(std::iter::repeat_n(false, missing)),
+                Data::I64(v) => v.extend(std::iter::repeat_n(0, missing)),
+            }
+        }
+        self.reason.push(reason);
+    }
+
+    /// A failed row: its `iterations` and `residual` where the solve ran, and its `reason`.
+    pub fn fail_row(&mut self, e: RowError) {
+        self.put_int("iterations", e.iterations);
+        self.put("residual", &[e.residual_norm]);
+        self.end_row(e.reason);
+    }
+
+    /// `other`'s rows after this table's (the same columns).
+    fn append(&mut self, other: Table) {
+        for (c, o) in self.columns.iter_mut().zip(other.columns) {
+            match (&mut c.data, o.data) {
+                (Data::F64(a), Data::F64(b)) => a.extend(b),
+                (Data::Bool(a), Data::Bool(b)) => a.extend(b),
+                (Data::I64(a), Data::I64(b)) => a.extend(b),
+                _ => unreachable!("tables of one batch have the same columns"),
+            }
+        }
+        self.reason.extend(other.reason);
+        self.rows += other.rows;
+    }
+
+    /// The columns as a dict of numpy arrays, the row axis first, and with `reason` the rows'
+    /// reasons as a list of str.
+    pub fn into_dict(self, py: Python<'_>, reason: bool) -> PyResult<Py<PyDict>> {
+        let d = PyDict::new(py);
+        for c in self.columns {
+            let shape: Vec<usize> = std::iter::once(self.rows).chain(c.shape).collect();
+            let a = match c.data {
+                Data::F64(v) => to_numpy(py, v, &shape)?,
+                Data::Bool(v) => to_numpy(py, v, &shape)?,
+                Data::I64(v) => to_numpy(py, v, &shape)?,
+            };
+            d.set_item(c.name, a)?;
+        }
+        if reason {
+            d.set_item("reason", self.reason)?;
+        }
+        Ok(d.unbind())
+    }
+}
+
+/// The stability verdict as a number: 1.0 stable (no conjugate point along s), 0.0 unstable,
+/// NaN where the test did not run. Under a tip moment the loads are not conservative and the
+/// verdict is the divergence test only (`cosserat::jacobian::stability`).
+pub fn stable_value(stability: Option<&Stability>) -> f64 {
+    match stability.map(|s| s.stable) {
+        Some(true) => 1.0,
+        Some(false) => 0.0,
+        None => f64::NAN,
+    }
+}
+
+/// Why a row failed: its message, and the iterations and residual norm where a solve ran.
+pub struct RowError {
+    /// The error and its causes on one line.
+    pub reason: String,
+    /// Iterations spent (0 where no Newton iteration ran to its end).
+    pub iterations: usize,
+    /// The residual norm reached (NaN where unknown).
+    pub residual_norm: f64,
+}
+
+impl RowError {
+    /// `reason` with the statistics of `solve` where it did not converge.
+    pub fn new(reason: String, solve: Option<&CoreSolveError>) -> Self {
+        let (iterations, residual_norm) = match solve {
+            Some(CoreSolveError::DidNotConverge {
+                iterations,
+                residual_norm,
+                ..
+            }) => (*iterations, *residual_norm),
+            _ => (0, f64::NAN),
+        };
+        Self {
+            reason,
+            iterations,
+            residual_norm,
+        }
+    }
+}
+
+/// A robot's core solver as the batch loop drives it.
+pub trait Rows {
+    /// Forgets the warm state: the next row is solved cold, from the straight robot.
+    fn reset(&mut self);
+
+    /// Solves row `i` (warm from the last row's solution unless reset) and, if it converges,
+    /// gives `out` the row's values (without ending the row).
+    fn solve(&mut self, i: usize, out: &mut Table) -> Result<(), RowError>;
+
+    /// What a failed row `i` knows anyway (e.g. the CTR's tip arc length); nothing by default.
+    fn failed(&self, _i: usize, _out: &mut Table) {}
+}
+
+/// Solves the rows `range` in order into `out`: each warm from the last (cold after
+/// [`Rows::reset`], which `warm = false` does before every row); a row that fails warm is
+/// retried once cold; a row that still fails is data and the next row starts cold.
+pub fn solve_rows(rows: &mut dyn Rows, range: Range<usize>, warm: bool, out: &mut Table) {
+    let mut cold = true;
+    for i in range {
+        if !warm && !cold {
+            rows.reset();
+            cold = true;
+        }
+        let mut result = rows.solve(i, out);
+        if result.is_err() && !cold {
+            rows.reset();
+            result = rows.solve(i, out);
+        }
+        match result {
+            Ok(()) => {
+                cold = false;
+                out.end_row(String::new());
+            }
+            Err(e) => {
+                rows.failed(i, out);
+                out.fail_row(e);
+                rows.reset();
+                cold = true;
+            }
+        }
+    }
+}
+
+/// `threads=None` → all cores; otherwise at least 1.
+fn thread_count(threads: Option<usize>) -> PyResult<usize> {
+    match threads {
+        None => Ok(std::thread::available_parallelism().map_or(1, |n| n.get())),
+        Some(0) => Err(PyValueError::new_err(
+            "threads must be at least 1 (or None for all cores), got 0",
+        )),
+        Some(t) => Ok(t),
+    }
+}
+
+/// Runs `f` on `threads` contiguous chunks of `rows` rows (fewer when there are fewer rows) in a
+/// rayon pool made for this call, results in chunk order; one thread runs inline.
+fn run_chunks<T, F>(rows: usize, threads: usize, f: F) -> PyResult<Vec<T>>
+where
+    T: Send,
+    F: Fn(Range<usize>) -> T + Sync,
+{
+    use rayon::prelude::*;
+    let k = threads.min(rows).max(1);
+    if k == 1 {
+        return Ok(vec![f(0..rows)]);
+    }
+    let ranges: Vec<_> = (0..k)
+        .map(|i| (i * rows / k)..((i + 1) * rows / k))
+        .collect();
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(k)
+        .build()
+        .map_err(|e| PyRuntimeError::new_err(format!("cannot start {k} threads: {e}")))?;
+    Ok(pool.install(|| ranges.into_par_iter().map(&f).collect()))
+}
+
+/// A batch of `rows` rows with the GIL released: `chunk` builds a chunk's core solver and
+/// solves its rows into a copy of `columns` (normally by [`solve_rows`]); an error building it
+/// becomes Python's by `to_py`. Returns the columns of all rows as a dict of numpy arrays with
+/// `reason`.
+pub fn run<E: Send>(
+    py: Python<'_>,
+    columns: Table,
+    rows: usize,
+    threads: Option<usize>,
+    chunk: impl Fn(Range<usize>, &mut Table) -> Result<(), E> + Sync,
+    to_py: impl Fn(Python<'_>, &E) -> PyErr,
+) -> PyResult<Py<PyDict>> {
+    let threads = thread_count(threads)?;
+    let chunks = py.detach(|| {
+        run_chunks(rows, threads, |range| {
+            let mut t = columns.clone();
+            chunk(range, &mut t).map(|()| t)
+        })
+    })?;
+    let mut all = columns;
+    for c in chunks {
+        all.append(c.map_err(|e| to_py(py, &e))?);
+    }
+    all.into_dict(py, true)
+}
