@@ -15,34 +15,22 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use std::ops::Range;
 
-/// The values of one column, row after row.
-#[derive(Clone)]
-enum Data {
-    F64(Vec<f64>),
-    Bool(Vec<bool>),
-    I64(Vec<i64>),
+/// The dtype a column becomes in numpy.
+#[derive(Clone, Copy, PartialEq)]
+enum Kind {
+    F64,
+    Bool,
+    I64,
 }
 
-/// A named column: each row an array of `shape`.
+/// A named column: each row an array of `shape`, kept as float64 (exact for bools and for
+/// counts below 2⁵³) and given its `kind` when it becomes a numpy array.
 #[derive(Clone)]
 struct Column {
     name: &'static str,
     shape: Vec<usize>,
-    data: Data,
-}
-
-impl Column {
-    fn width(&self) -> usize {
-        self.shape.iter().product()
-    }
-
-    fn len(&self) -> usize {
-        match &self.data {
-            Data::F64(v) => v.len(),
-            Data::Bool(v) => v.len(),
-            Data::I64(v) => v.len(),
-        }
-    }
+    kind: Kind,
+    data: Vec<f64>,
 }
 
 /// Named columns of rows (a batch's outputs, or a solve's samples along s): a row gives each
@@ -58,22 +46,27 @@ pub struct Table {
 impl Table {
     /// A float64 column whose rows have `shape`.
     pub fn f64(self, name: &'static str, shape: &[usize]) -> Self {
-        self.add(name, shape, Data::F64(Vec::new()))
+        self.add(name, shape, Kind::F64)
     }
 
     /// A bool column whose rows have `shape`.
     pub fn bool(self, name: &'static str, shape: &[usize]) -> Self {
-        self.add(name, shape, Data::Bool(Vec::new()))
+        self.add(name, shape, Kind::Bool)
     }
 
     /// An int64 column of one number a row.
     pub fn i64(self, name: &'static str) -> Self {
-        self.add(name, &[], Data::I64(Vec::new()))
+        self.add(name, &[], Kind::I64)
     }
 
-    fn add(mut self, name: &'static str, shape: &[usize], data: Data) -> Self {
-        let shape = shape.to_vec();
-        self.columns.push(Column { name, shape, data });
+    fn add(mut self, name: &'static str, shape: &[usize], kind: Kind) -> Self {
+        let (shape, data) = (shape.to_vec(), Vec::new());
+        self.columns.push(Column {
+            name,
+            shape,
+            kind,
+            data,
+        });
         self
     }
 
@@ -97,44 +90,32 @@ impl Table {
             .i64("iterations")
     }
 
-    fn data(&mut self, name: &str) -> &mut Data {
+    fn column(&mut self, name: &str, kind: Kind) -> &mut Vec<f64> {
         let c = self.columns.iter_mut().find(|c| c.name == name);
-        &mut c
-            .unwrap_or_else(|| panic!("no column {name:?} in this table"))
-            .data
-    }
-
-    fn floats(&mut self, name: &str) -> &mut Vec<f64> {
-        match self.data(name) {
-            Data::F64(v) => v,
-            _ => panic!("column {name:?} is not float64"),
-        }
+        let c = c.unwrap_or_else(|| panic!("no column {name:?} in this table"));
+        assert!(c.kind == kind, "column {name:?} has another dtype");
+        &mut c.data
     }
 
     /// Row values of float64 column `name`.
     pub fn put(&mut self, name: &str, values: &[f64]) {
-        self.floats(name).extend_from_slice(values);
+        self.column(name, Kind::F64).extend_from_slice(values);
     }
 
     /// Row values of bool column `name`.
     pub fn put_bools(&mut self, name: &str, values: &[bool]) {
-        match self.data(name) {
-            Data::Bool(v) => v.extend_from_slice(values),
-            _ => panic!("column {name:?} is not bool"),
-        }
+        let c = self.column(name, Kind::Bool);
+        c.extend(values.iter().map(|&b| f64::from(u8::from(b))));
     }
 
     /// A row value of int64 column `name`.
     pub fn put_int(&mut self, name: &str, value: usize) {
-        match self.data(name) {
-            Data::I64(v) => v.push(value as i64),
-            _ => panic!("column {name:?} is not int64"),
-        }
+        self.column(name, Kind::I64).push(value as f64);
     }
 
     /// A pose (4 × 4) into column `name`.
     pub fn put_pose(&mut self, name: &str, pose: &IsometryMatrix3<f64>) {
-        push_pose(self.floats(name), pose);
+        push_pose(self.column(name, Kind::F64), pose);
     }
 
     /// A matrix, row by row, into column `name`.
@@ -143,7 +124,7 @@ impl Table {
         name: &str,
         m: &nalgebra::Matrix<f64, R, C, S>,
     ) {
-        push_rows(self.floats(name), m);
+        push_rows(self.column(name, Kind::F64), m);
     }
 
     /// The columns of [`Table::batch`] a converged row gives besides its sensitivities.
@@ -172,12 +153,9 @@ impl Table {
     pub fn end_row(&mut self, reason: String) {
         self.rows += 1;
         for c in &mut self.columns {
-            let missing = c.width() * self.rows - c.len();
-            match &mut c.data {
-                Data::F64(v) => v.extend(std::iter::repeat_n(f64::NAN, missing)),
-                Data::Bool(v) => v.extend(std::iter::repeat_n(false, missing)),
-                Data::I64(v) => v.extend(std::iter::repeat_n(0, missing)),
-            }
+            let fill = if c.kind == Kind::F64 { f64::NAN } else { 0.0 };
+            let width: usize = c.shape.iter().product();
+            c.data.resize(width * self.rows, fill);
         }
         self.reason.push(reason);
     }
@@ -192,12 +170,7 @@ impl Table {
     /// `other`'s rows after this table's (the same columns).
     fn append(&mut self, other: Table) {
         for (c, o) in self.columns.iter_mut().zip(other.columns) {
-            match (&mut c.data, o.data) {
-                (Data::F64(a), Data::F64(b)) => a.extend(b),
-                (Data::Bool(a), Data::Bool(b)) => a.extend(b),
-                (Data::I64(a), Data::I64(b)) => a.extend(b),
-                _ => unreachable!("tables of one batch have the same columns"),
-            }
+            c.data.extend(o.data);
         }
         self.reason.extend(other.reason);
         self.rows += other.rows;
@@ -209,10 +182,10 @@ impl Table {
         let d = PyDict::new(py);
         for c in self.columns {
             let shape: Vec<usize> = std::iter::once(self.rows).chain(c.shape).collect();
-            let a = match c.data {
-                Data::F64(v) => to_numpy(py, v, &shape)?,
-                Data::Bool(v) => to_numpy(py, v, &shape)?,
-                Data::I64(v) => to_numpy(py, v, &shape)?,
+            let a = match c.kind {
+                Kind::F64 => to_numpy(py, c.data, &shape)?,
+                Kind::Bool => to_numpy(py, c.data.iter().map(|&x| x != 0.0).collect(), &shape)?,
+                Kind::I64 => to_numpy(py, c.data.iter().map(|&x| x as i64).collect(), &shape)?,
             };
             d.set_item(c.name, a)?;
         }

@@ -93,35 +93,36 @@ impl PyTube {
     }
 
     fn __reduce__<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyTuple>> {
-        let t = &self.tube;
         let kwargs = PyDict::new(py);
-        kwargs.set_item("inner_diameter", t.inner_diameter)?;
-        kwargs.set_item("outer_diameter", t.outer_diameter)?;
-        kwargs.set_item("straight_length", t.straight_length)?;
-        kwargs.set_item("curved_length", t.curved_length)?;
-        kwargs.set_item("curvature", t.curvature)?;
-        kwargs.set_item("youngs_modulus", t.youngs_modulus)?;
-        kwargs.set_item("shear_modulus", t.shear_modulus)?;
-        construct(
-            py.get_type::<PyTube>().into_any(),
-            PyTuple::empty(py),
-            kwargs,
-        )
+        for (k, v) in self.fields() {
+            kwargs.set_item(k, v)?;
+        }
+        construct(py.get_type::<Self>().into_any(), PyTuple::empty(py), kwargs)
     }
 
     fn __repr__(&self) -> String {
+        let fields: Vec<String> = self
+            .fields()
+            .iter()
+            .map(|(k, v)| format!("{k}={v}"))
+            .collect();
+        format!("Tube({})", fields.join(", "))
+    }
+}
+
+impl PyTube {
+    /// The constructor's keywords and their values.
+    fn fields(&self) -> [(&'static str, f64); 7] {
         let t = &self.tube;
-        format!(
-            "Tube(inner_diameter={}, outer_diameter={}, straight_length={}, curved_length={}, \
-             curvature={}, youngs_modulus={}, shear_modulus={})",
-            t.inner_diameter,
-            t.outer_diameter,
-            t.straight_length,
-            t.curved_length,
-            t.curvature,
-            t.youngs_modulus,
-            t.shear_modulus
-        )
+        [
+            ("inner_diameter", t.inner_diameter),
+            ("outer_diameter", t.outer_diameter),
+            ("straight_length", t.straight_length),
+            ("curved_length", t.curved_length),
+            ("curvature", t.curvature),
+            ("youngs_modulus", t.youngs_modulus),
+            ("shear_modulus", t.shear_modulus),
+        ]
     }
 }
 
