@@ -583,7 +583,7 @@ pub struct TdcrSolverArgs {
     pub integrator: Option<CtrIntegratorArg>,
     /// Fixed-step integrators: maximum step length (m); each interval between segment ends,
     /// tendon ends and routing kinks is split into equal steps no longer than this
-    /// [default: 0.02].
+    /// [default: 0.04].
     #[arg(long, conflicts_with = "tolerance")]
     pub step: Option<f64>,
     /// dp45: the local error tolerance per step (relative and absolute) [default: 1e-10].
@@ -592,7 +592,7 @@ pub struct TdcrSolverArgs {
     /// Newton iterations per solve [default: 30].
     #[arg(long)]
     pub max_iterations: Option<usize>,
-    /// Newton's residual tolerance (strains and 1/m) [default: 1e-10].
+    /// Newton's residual tolerance (strains and 1/m) [default: 1e-8].
     #[arg(long)]
     pub newton_tolerance: Option<f64>,
     /// The elastic-stability test (conjugate points along s): `stable`, `stability_margin`.

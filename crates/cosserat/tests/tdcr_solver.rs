@@ -156,7 +156,8 @@ fn cold_solves_on_the_benchmark_robot_converge() {
         let sol = solver
             .solve_from_straight(&tau, &w)
             .unwrap_or_else(|e| panic!("case {case} τ = {tau:?}, f = {f:?}: {e}"));
-        assert!(sol.cold && sol.report.residual_norm <= 1e-10);
+        let tol = TdcrOptions::default().newton.residual_tolerance;
+        assert!(sol.cold && sol.report.residual_norm <= tol);
         max_steps = max_steps.max(sol.continuation_steps);
     }
     assert!(max_steps >= 1);

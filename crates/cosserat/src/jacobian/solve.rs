@@ -10,7 +10,7 @@ use crate::solver::continuation::{self, StepCost};
 use crate::solver::newton::{self, NewtonReport, NewtonWorkspace, NonlinearSystem};
 use crate::solver::{CONTINUATION_SCHEDULE, NewtonOptions, Termination};
 use crate::{ModelError, SolveError, Wrench};
-use nalgebra::{DMatrix, IsometryMatrix3};
+use nalgebra::{DMatrix, IsometryMatrix3, Vector3};
 
 /// Forward-difference step (relative to the unknowns' scales) of the finite-difference shooting
 /// Jacobian.
@@ -552,6 +552,24 @@ impl<'m, M: RobotModel + ?Sized> JacobianSolver<'m, M> {
                 out[r * m + c] = self.full.b[(r, nq + 6 + c)];
             }
         }
+    }
+
+    /// The tip position `p(ℓ)` of the last derivative-propagation pass, and `∂p(ℓ)/∂y_u`
+    /// (3 × m, row-major) into `out`.
+    pub(crate) fn propagated_tip_position(&self, out: &mut [f64]) -> Vector3<f64> {
+        let (nq, m) = (self.prop.nq, self.prop.m);
+        let p = self.full.tip.translation.vector;
+        let e = &self.full.tip_e;
+        for k in 0..m {
+            let c = nq + 6 + k;
+            let v = Vector3::new(e[(0, c)], e[(1, c)], e[(2, c)]);
+            let w = Vector3::new(e[(3, c)], e[(4, c)], e[(5, c)]);
+            let dp = v + w.cross(&p);
+            for i in 0..3 {
+                out[i * m + k] = dp[i];
+            }
+        }
+        p
     }
 
     /// `X = B_u⁻¹ [B_q B_w]` of the last derivative-propagation pass (m × (n_q + 6)): the

@@ -25,13 +25,22 @@ use crate::solver::Termination;
 use crate::solver::dense;
 use crate::solver::newton::NewtonReport;
 use crate::{ModelError, SolveError, Wrench};
-use nalgebra::{DMatrix, IsometryMatrix3};
+use nalgebra::{DMatrix, IsometryMatrix3, Vector3};
 
 /// Converged solutions the predictor keeps.
 pub(crate) const HISTORY: usize = 4;
 
 /// Quasi-Newton steps before a warm solve gives up (and the caller's full solve runs).
 pub(crate) const MAX_STEPS: usize = 12;
+
+/// Solves after the last exact `B_u` (a refresh or a derivative-propagation pass) beyond
+/// which a prediction that misses the tolerance refreshes `B_u` (and `T`) exactly before its
+/// step. Broyden's updates keep `B_u` right only along the steps taken; the history's
+/// refinement (and the tip of [`Warm::refined_tip`]) needs it right in every direction, and
+/// along a trajectory whose predictions rarely need a step it drifts: on the TDCR under a
+/// turning 0.2 N tip force the predictions' residuals grew from 1e-10 to 1e-8 within ~70
+/// solves of an exact refresh.
+const STALE_AFTER: usize = 16;
 
 /// A robot's plain IVP pass: the distal residual at the unknowns `x` into `r`, the tip pose
 /// back; `Ok(None)` when the pass fails to integrate or the residual is not finite (a rejected
@@ -121,6 +130,20 @@ pub(crate) struct Quasi {
     last_solution: Vec<f64>,
     /// Scratch: the scaled `(q, w)` of a prediction.
     z: Vec<f64>,
+    /// The tip positions of the passes at `x` and at `xt`.
+    tip_x: Vector3<f64>,
+    tip_xt: Vector3<f64>,
+    /// `T ≈ ∂p(ℓ)/∂y_u` (3 × m, row-major) and whether it is set: exact after an exact refresh
+    /// of `B_u` or a derivative-propagation pass, then updated by Broyden's formula along the
+    /// quasi-Newton steps as `B_u` is.
+    tip_sens: Vec<f64>,
+    have_tip_sens: bool,
+    /// Solves since `B_u` was last exact.
+    b_age: usize,
+    /// The newest solution's tip refined by the same step as its unknowns in the history
+    /// (`p + T dx`): what a robot's guess may take from the last solution (see
+    /// [`Warm::refined_tip`]).
+    refined_tip: Option<Vector3<f64>>,
 }
 
 /// The solution branch at the last two derivative-propagation computes: the predictor of the
@@ -342,6 +365,12 @@ impl Quasi {
             guess: vec![0.0; m],
             last_solution: Vec::with_capacity(m),
             z: Vec::new(),
+            tip_x: Vector3::zeros(),
+            tip_xt: Vector3::zeros(),
+            tip_sens: vec![0.0; 3 * m],
+            have_tip_sens: false,
+            b_age: 0,
+            refined_tip: None,
         }
     }
 
@@ -380,7 +409,34 @@ impl Quasi {
                     self.b[i * m + j] += k * self.dx[j];
                 }
             }
+            if self.have_tip_sens {
+                let dp = self.tip_xt - self.tip_x;
+                for i in 0..3 {
+                    let row = &mut self.tip_sens[i * m..(i + 1) * m];
+                    let tdx: f64 = row.iter().zip(&self.dx).map(|(t, d)| t * d).sum();
+                    let k = (dp[i] - tdx) / dd;
+                    for (t, d) in row.iter_mut().zip(&self.dx) {
+                        *t += k * d;
+                    }
+                }
+            }
         }
+    }
+}
+
+impl Quasi {
+    /// The newest solution's tip `p + T dx` with the step `dx` that refined its unknowns (`p`
+    /// alone without `T`).
+    fn refine_tip(&mut self) {
+        let mut p = self.tip_x;
+        if self.have_tip_sens {
+            let m = self.m;
+            for (i, pi) in p.iter_mut().enumerate() {
+                let row = &self.tip_sens[i * m..(i + 1) * m];
+                *pi += row.iter().zip(&self.dx).map(|(t, d)| t * d).sum::<f64>();
+            }
+        }
+        self.refined_tip = Some(p);
     }
 }
 
@@ -434,6 +490,7 @@ impl Warm {
     /// Forgets the trajectory (the history and the tangent); keeps `B_u` as a first estimate.
     pub(crate) fn forget_trajectory(&mut self) {
         self.quasi.history.clear();
+        self.quasi.refined_tip = None;
         self.tangent.clear();
     }
 
@@ -441,12 +498,28 @@ impl Warm {
     pub(crate) fn clear(&mut self) {
         self.forget_trajectory();
         self.quasi.have_b = false;
+        self.quasi.have_tip_sens = false;
     }
 
     /// After a failed quasi-Newton solve: forgets `B_u` and the history of solutions.
     pub(crate) fn forget_after_failure(&mut self) {
         self.quasi.have_b = false;
+        self.quasi.have_tip_sens = false;
         self.quasi.history.clear();
+        self.quasi.refined_tip = None;
+    }
+
+    /// The newest solution's tip position refined by the step that refined its unknowns for
+    /// the predictor (`p + T dx`, `T ≈ ∂p(ℓ)/∂y_u` exact after a derivative-propagation pass or
+    /// an exact refresh, then Broyden-updated along the steps); `None` without a history.
+    ///
+    /// A robot's guess that uses the last solution's outputs (the TDCR's statics guess takes
+    /// the tip force's lever arm from the last tip) must take them refined: the solution meets
+    /// the tolerance, not zero, and its error would enter every defect of the history, which
+    /// the fourth-order extrapolation amplifies ~15 times (under a 0.2 N tip force the TDCR's
+    /// predictions then missed the tolerance by ~3× whatever the tolerance).
+    pub(crate) fn refined_tip(&self) -> Option<Vector3<f64>> {
+        self.quasi.refined_tip
     }
 
     /// Swaps the last warm compute's J and C into `out`.
@@ -494,7 +567,8 @@ impl Warm {
             if iterations >= MAX_STEPS {
                 return Ok(None);
             }
-            if !self.quasi.have_b {
+            let stale = iterations == 0 && self.quasi.b_age > STALE_AFTER;
+            if !self.quasi.have_b || stale {
                 if !self.refresh_jacobian(pass, q, w)? {
                     return Ok(None);
                 }
@@ -520,6 +594,7 @@ impl Warm {
                     qn.broyden_update();
                     qn.x.copy_from_slice(&qn.xt);
                     qn.r.copy_from_slice(&qn.rt);
+                    qn.tip_x = qn.tip_xt;
                     rn = rtn;
                     tip = t;
                     refreshed = false;
@@ -622,6 +697,7 @@ impl Warm {
             qn.contraction = Some(rtn / rn);
             qn.x.copy_from_slice(&qn.xt);
             qn.r.copy_from_slice(&qn.rt);
+            qn.tip_x = qn.tip_xt;
             rn = rtn;
             last_augmented = matches!(trial, Evaluation::Augmented);
         }
@@ -651,9 +727,26 @@ impl Warm {
         let qn = &mut self.quasi;
         js.propagated_shooting_jacobian(&mut qn.b);
         qn.have_b = true;
+        qn.tip_x = js.propagated_tip_position(&mut qn.tip_sens);
+        qn.have_tip_sens = true;
+        qn.b_age = 0;
         qn.r.copy_from_slice(js.propagated_residual());
         if !qn.newton_step() {
             qn.dx.fill(0.0);
+        }
+        // The newest history entry and tip again, refined by the exact step.
+        if qn.last_solution.as_slice() == js.unknowns() {
+            if let Some((_, entry)) = qn.history.first_mut() {
+                for (((e, x), d), g) in entry
+                    .iter_mut()
+                    .zip(js.unknowns())
+                    .zip(&qn.dx)
+                    .zip(&qn.guess)
+                {
+                    *e = x + d - g;
+                }
+            }
+            qn.refine_tip();
         }
         self.tangent.record(
             q,
@@ -721,6 +814,14 @@ impl Warm {
                 }
                 js.propagated_shooting_jacobian(&mut qn.b);
                 qn.have_b = true;
+                let tip = js.propagated_tip_position(&mut qn.tip_sens);
+                qn.have_tip_sens = true;
+                qn.b_age = 0;
+                if trial {
+                    qn.tip_xt = tip;
+                } else {
+                    qn.tip_x = tip;
+                }
                 Ok(Evaluation::Augmented)
             }
             Err(SolveError::Model(e)) => Err(e.into()),
@@ -738,12 +839,16 @@ impl Warm {
         w: &Wrench,
     ) -> Result<Option<IsometryMatrix3<f64>>, P::Error> {
         let qn = &mut self.quasi;
-        let (x, r) = if x_is_trial {
-            (&qn.xt, &mut qn.rt)
+        let (x, r, tip) = if x_is_trial {
+            (&qn.xt, &mut qn.rt, &mut qn.tip_xt)
         } else {
-            (&qn.x, &mut qn.r)
+            (&qn.x, &mut qn.r, &mut qn.tip_x)
         };
-        pass.residual(x, q, w, r)
+        let pose = pass.residual(x, q, w, r)?;
+        if let Some(g) = &pose {
+            *tip = g.translation.vector;
+        }
+        Ok(pose)
     }
 
     /// The exact refresh: `B_u` by forward differences at `quasi.x` (residual `quasi.r`);
@@ -762,11 +867,18 @@ impl Warm {
             if self.residual_at(pass, true, q, w)?.is_none() {
                 return Ok(false);
             }
+            let qn = &mut self.quasi;
             for i in 0..m {
-                self.quasi.b[i * m + c] = (self.quasi.rt[i] - self.quasi.r[i]) / h;
+                qn.b[i * m + c] = (qn.rt[i] - qn.r[i]) / h;
+            }
+            let dp = (qn.tip_xt - qn.tip_x) / h;
+            for i in 0..3 {
+                qn.tip_sens[i * m + c] = dp[i];
             }
         }
         self.quasi.have_b = true;
+        self.quasi.have_tip_sens = true;
+        self.quasi.b_age = 0;
         Ok(true)
     }
 
@@ -852,6 +964,8 @@ impl Warm {
         qn.last_solution.clear();
         qn.last_solution.extend_from_slice(&qn.x);
         qn.history.insert(0, entry);
+        qn.refine_tip();
+        qn.b_age += 1;
     }
 }
 

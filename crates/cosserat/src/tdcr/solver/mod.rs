@@ -69,14 +69,17 @@ use nalgebra::{IsometryMatrix3, Vector3};
 /// Options of [`TdcrSolver`]; [`TdcrOptions::default`] is the one place the defaults live.
 #[derive(Clone, Debug, PartialEq)]
 pub struct TdcrOptions {
-    /// The integrator (default: Dormand–Prince 5 at a fixed 20 mm step: on the benchmark robot
-    /// along `cosserat bench tdcr-warm`'s trajectories, tensions up to 4.5 N under a turning
-    /// 0.2 N tip force, the tip is within ~2e-9 m of a dp45 1e-12 solve, and under 1 N with a
-    /// tip moment (`tests/tdcr_independent.rs`) within 1 µm and 1 µrad, which 40 mm misses;
-    /// see the `tdcr_bench` example for the work–precision of the others).
+    /// The integrator (default: Dormand–Prince 5 at a fixed 40 mm step, ten steps on the
+    /// benchmark robot: along `cosserat bench tdcr-warm`'s trajectories, tensions up to 4.5 N
+    /// under a turning 0.2 N tip force, the tip is within ~2e-7 m of a dp45 1e-12 solve; under
+    /// 0.94 N with a 0.05 N·m tip moment (`tests/tdcr_independent.rs`) within 1.2 µm and
+    /// 12 µrad, where 20 mm gives 1e-7 m and 1 µrad at half the rate; see the `tdcr_bench`
+    /// example for the work–precision of the others).
     pub integrator: Integrator,
-    /// Newton options of each shooting solve (default: residual tolerance 1e-10 in the scaled
-    /// units of the residual, strains and 1/m; step cap 2 in those units).
+    /// Newton options of each shooting solve (default: residual tolerance 1e-8 in the scaled
+    /// units of the residual, strains and 1/m — a tip-curvature residual of 1e-8 /m moves the
+    /// benchmark robot's tip by ~1e-9 m, below the integration error —; step cap 2 in those
+    /// units).
     pub newton: NewtonOptions,
     /// Source of `B_u` in the Newton step (default: derivative propagation).
     pub shooting_jacobian: ShootingJacobian,
@@ -103,9 +106,9 @@ pub struct TdcrOptions {
 impl Default for TdcrOptions {
     fn default() -> Self {
         Self {
-            integrator: Integrator::Rk45 { step: 0.02 },
+            integrator: Integrator::Rk45 { step: 0.04 },
             newton: NewtonOptions {
-                residual_tolerance: 1e-10,
+                residual_tolerance: 1e-8,
                 max_iterations: 30,
                 max_step: 2.0,
                 ..NewtonOptions::default()
@@ -730,12 +733,12 @@ impl<'m> TdcrSolver<'m> {
     }
 
     /// The robot's guess of the shared warm path: the statics guess
-    /// ([`TdcrModel::base_guess`]) at the last solution's tip, exact without loads; the warm
-    /// path extrapolates its defect along the trajectory.
+    /// ([`TdcrModel::base_guess`]) with the tip force's lever arm at the last solution's tip
+    /// (refined as its unknowns are for the predictor, [`Warm::refined_tip`]), exact without
+    /// loads; the warm path extrapolates its defect along the trajectory.
     fn statics_guess(&self, q: &[f64], w: &Wrench) -> [f64; 6] {
-        self.model
-            .base_guess(q, w, &self.anchor.tip)
-            .unwrap_or(self.anchor.y)
+        let tip = self.warm.refined_tip().unwrap_or(self.anchor.tip);
+        self.model.base_guess(q, w, &tip).unwrap_or(self.anchor.y)
     }
 
     /// The starting guess for `(q, w)` from the anchor: the statics guess
