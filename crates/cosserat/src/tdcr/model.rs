@@ -180,6 +180,21 @@ struct RateCache {
     tau: Vec<f64>,
     x: Vector6<f64>,
     lu: LU<f64, U6, U6>,
+    /// The active tendons' quantities there, in the order of [`TdcrModel::active`] (the
+    /// partials at the same point reuse them).
+    tendons: Vec<TendonPoint>,
+}
+
+impl RateCache {
+    /// Whether the cache holds the rate at `at`.
+    fn holds(&self, at: &Point<'_>) -> bool {
+        self.valid
+            && self.segment == at.segment
+            && self.s == at.s
+            && self.state[..] == at.state[..]
+            && self.rotation == *at.world_from_body.rotation.matrix()
+            && self.tau[..] == at.actuators[..]
+    }
 }
 
 fn v3(s: &[f64]) -> Vector3<f64> {
@@ -251,6 +266,7 @@ impl TdcrModel {
                 tau: Vec::new(),
                 x: Vector6::zeros(),
                 lu: Matrix6::identity().lu(),
+                tendons: Vec::new(),
             }),
             robot,
         }
@@ -435,18 +451,12 @@ impl TdcrModel {
     fn cached_rate(&self, at: &Point<'_>) -> (Vector6<f64>, LU<f64, U6, U6>) {
         let rotation = at.world_from_body.rotation.matrix();
         if let Ok(c) = self.cache.try_borrow() {
-            if c.valid
-                && c.segment == at.segment
-                && c.s == at.s
-                && c.state[..] == at.state[..]
-                && c.rotation == *rotation
-                && c.tau[..] == at.actuators[..]
-            {
+            if c.holds(at) {
                 return (c.x, c.lu);
             }
         }
-        let (x, lu) = self.rate(at);
         if let Ok(mut c) = self.cache.try_borrow_mut() {
+            let (x, lu) = self.rate(at, &mut c.tendons);
             c.valid = true;
             c.segment = at.segment;
             c.s = at.s;
@@ -456,11 +466,18 @@ impl TdcrModel {
             c.tau.extend_from_slice(at.actuators);
             c.x = x;
             c.lu = lu;
+            return (x, lu);
         }
-        (x, lu)
+        self.rate(at, &mut Vec::new())
     }
 
-    fn rate(&self, at: &Point<'_>) -> (Vector6<f64>, LU<f64, U6, U6>) {
+    /// `x′` and `M` at a point, the active tendons' quantities into `tendons`.
+    fn rate(
+        &self,
+        at: &Point<'_>,
+        tendons: &mut Vec<TendonPoint>,
+    ) -> (Vector6<f64>, LU<f64, U6, U6>) {
+        tendons.clear();
         // One pass over the tendons assembles M and Φ₀ together.
         let y = at.state;
         let tau = at.actuators;
@@ -492,6 +509,7 @@ impl TdcrModel {
             let aw = a * w0;
             phi_f += aw;
             phi_m += tp.off.r.cross(&aw);
+            tendons.push(tp);
         }
         let rhs = -six(&phi_f, &phi_m);
         let lu = mm.lu();
@@ -614,8 +632,14 @@ impl RobotModel for TdcrModel {
             3,
             &(uh * Matrix3::from_diagonal(&self.k_bt) - so3::hat(&m)),
         );
-        for &(i, p) in self.active(at.segment) {
-            let tp = self.tendon(i, p, at.s, &v, &u);
+        let cache = self.cache.try_borrow().ok().filter(|c| c.holds(at));
+        for (k, &(i, p)) in self.active(at.segment).iter().enumerate() {
+            // The rate's tendon quantities at this point (the cache holds this point: the
+            // rate was just evaluated here), else computed again.
+            let tp = match cache.as_ref().and_then(|c| c.tendons.get(k)) {
+                Some(tp) => *tp,
+                None => self.tendon(i, p, at.s, &v, &u),
+            };
             let rh = so3::hat(&tp.off.r);
             let w = u.cross(&tp.pd)
                 + u.cross(&tp.off.dr)
