@@ -51,7 +51,7 @@ mod fd;
 pub mod model;
 pub(crate) mod propagation;
 pub mod rod;
-mod rod_pass;
+pub(crate) mod rod_pass;
 mod solve;
 pub mod stability;
 

@@ -271,6 +271,16 @@ impl<'m> RodStability<'m> {
         rod_solver: &dyn RodSolver,
         wrench: &Wrench,
     ) -> Result<super::Stability, SolveError> {
+        if let Some(record) = rod_solver.stability_record()
+            && let Some(u0) = record.0.unknowns_for(wrench)
+            && rod_solver.rod() == self.model.rod()
+        {
+            wrench.validate()?;
+            return self
+                .pass
+                .test_recorded(self.model.rod(), wrench, record.0)
+                .map_err(|e| SolveError::integration(e, u0.as_slice()));
+        }
         let u0 = rod_solver.sample(0.0)?.curvature;
         self.test_unknowns(&u0, wrench)
     }

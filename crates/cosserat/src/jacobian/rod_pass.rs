@@ -194,17 +194,9 @@ impl RodConjugatePass {
             track: &mut self.track,
         };
         pass.cut(0.0, &rotation, &x);
-        let k_min = eq.stiffness.min();
-        let resolved = |s: f64, rotation: &Matrix3<f64>, x: &[f64]| {
-            let u = Vector3::new(x[0], x[1], x[2]);
-            let m = eq.stiffness.component_mul(&(u - eq.precurvature));
-            let n = rotation.tr_mul(&eq.internal_force(s));
-            let omega = u.norm() + m.norm() / k_min + (n.norm() / k_min).sqrt();
-            h * omega <= RESOLUTION
-        };
         for k in 0..COARSE_STEPS {
             let s = k as f64 * h;
-            if !resolved(s, &rotation, &x) {
+            if !resolved(eq, h, s, &rotation, &x) {
                 return None;
             }
             let (r_new, _) = self
@@ -215,11 +207,76 @@ impl RodConjugatePass {
             let end = if k + 1 == COARSE_STEPS { l } else { s + h };
             pass.cut(end, &rotation, &x);
         }
-        if !resolved(l, &rotation, &x) {
+        if !resolved(eq, h, l, &rotation, &x) {
             return None;
         }
+        self.clear_verdict(eq)
+    }
+
+    /// The track's verdict if it is clear: no conjugate point, every ratio at or above
+    /// [`CLEAR_RATIO`].
+    fn clear_verdict(&mut self, eq: &RodEquations) -> Option<Stability> {
         let verdict = self.track.finish(&base_frame(eq));
         (verdict.stable && verdict.margin >= CLEAR_RATIO).then_some(verdict)
+    }
+
+    /// The verdict for the equilibrium whose variational pass `record` holds (the shooting
+    /// solver's Newton pass at its solution, under `wrench`): from the record where it is clear
+    /// — no conjugate point, every point's ratio at or above [`CLEAR_RATIO`], every interval
+    /// between points resolved —; where an interval is not resolved (an adaptive pass's long
+    /// step on a nearly straight rod), as [`Self::test`] decides; else from the fine pass.
+    pub(crate) fn test_recorded(
+        &mut self,
+        rod: &Rod,
+        wrench: &Wrench,
+        record: &PassRecord,
+    ) -> Result<Stability, IntegrationFailure> {
+        let eq = RodEquations::new(rod, wrench);
+        match self.recorded(&eq, record) {
+            Recorded::Clear(verdict) => Ok(verdict),
+            Recorded::Unresolved => {
+                if let Some(clear) = self.coarse(&eq, &record.unknowns) {
+                    return Ok(clear);
+                }
+                self.fine_passes += 1;
+                self.fine(&eq, &record.unknowns)
+            }
+            Recorded::Unclear => {
+                self.fine_passes += 1;
+                self.fine(&eq, &record.unknowns)
+            }
+        }
+    }
+
+    /// The recorded pass through the stability track: its verdict if it is clear.
+    fn recorded(&mut self, eq: &RodEquations, record: &PassRecord) -> Recorded {
+        let points = record.points();
+        if points < 2 {
+            return Recorded::Unresolved;
+        }
+        self.track.begin(3);
+        let mut pass = Pass {
+            eq,
+            k_inv: eq.stiffness.map(|v| 1.0 / v),
+            track: &mut self.track,
+        };
+        for k in 0..points {
+            let (s, rotation, x) = record.point(k);
+            // The interval after the point (before it, at the last one).
+            let h = if k + 1 < points {
+                record.point(k + 1).0 - s
+            } else {
+                s - record.point(k - 1).0
+            };
+            if !resolved(eq, h, s, &rotation, x) {
+                return Recorded::Unresolved;
+            }
+            pass.cut(s, &rotation, x);
+        }
+        match self.clear_verdict(eq) {
+            Some(verdict) => Recorded::Clear(verdict),
+            None => Recorded::Unclear,
+        }
     }
 
     /// The fine pass (RKMK4 at `L /` [`FINE_STEPS`]) through the stability track.
@@ -244,6 +301,112 @@ impl RodConjugatePass {
         self.ws
             .advance(&method, &mut pass, 0.0, l, &mut rotation, &mut x)?;
         Ok(self.track.finish(&base_frame(eq)))
+    }
+}
+
+/// What a recorded pass says ([`RodConjugatePass::test_recorded`]).
+enum Recorded {
+    /// A clear verdict.
+    Clear(Stability),
+    /// An interval between its points does not resolve the Jacobi fields.
+    Unresolved,
+    /// Resolved but not clear (a ratio below [`CLEAR_RATIO`], a conjugate point, a non-finite
+    /// value).
+    Unclear,
+}
+
+/// Whether a step of length h from the point `(s, R, x)` resolves the Jacobi fields:
+/// `h ω ≤` [`RESOLUTION`], `ω = |u| + |K (u − u*)| / k_min + √(|n| / k_min)`.
+fn resolved(eq: &RodEquations, h: f64, s: f64, rotation: &Matrix3<f64>, x: &[f64]) -> bool {
+    let k_min = eq.stiffness.min();
+    let u = Vector3::new(x[0], x[1], x[2]);
+    let m = eq.stiffness.component_mul(&(u - eq.precurvature));
+    let n = rotation.tr_mul(&eq.internal_force(s));
+    let omega = u.norm() + m.norm() / k_min + (n.norm() / k_min).sqrt();
+    h * omega <= RESOLUTION
+}
+
+/// Recorded points are at least `L /` this apart (the last, at the tip, excepted).
+pub(crate) const RECORD_INTERVALS: usize = 16;
+
+/// Floats per recorded point: `[s, R (9, column-major), x (the pass's layout, 24)]`.
+const RECORD_STRIDE: usize = 1 + 9 + DIM;
+
+/// A variational pass recorded by the shooting solver along its Newton's passes
+/// (`solver/shooting`): the rotation, curvature, position and the sensitivities `Θ`, `U` at the
+/// pass's start, at the tip, and after every step that ends at least `L /`
+/// [`RECORD_INTERVALS`] past the last recorded point — what [`RodConjugatePass::test_recorded`]
+/// needs for the conjugate-point test without a pass of its own. Allocation-free once it has
+/// held as many points.
+#[derive(Clone, Debug, Default)]
+pub(crate) struct PassRecord {
+    data: Vec<f64>,
+    length: f64,
+    last_s: f64,
+    /// `u(0)` of the pass.
+    unknowns: Vector3<f64>,
+    /// The wrench of a pass that reached the tip (`None` while one is being recorded, or after
+    /// one failed).
+    complete: Option<Wrench>,
+}
+
+impl PassRecord {
+    /// A record with room for `points` points.
+    pub(crate) fn with_capacity(points: usize) -> Self {
+        Self {
+            data: Vec::with_capacity(points * RECORD_STRIDE),
+            ..Self::default()
+        }
+    }
+
+    /// Starts recording the pass from `u(0) = unknowns` over a rod of `length`.
+    pub(crate) fn begin(&mut self, length: f64, unknowns: &Vector3<f64>) {
+        self.data.clear();
+        self.length = length;
+        self.last_s = f64::NEG_INFINITY;
+        self.unknowns = *unknowns;
+        self.complete = None;
+    }
+
+    /// Offers the pass's point `(s, R, y)` (the shooting state, `y` with its sensitivity
+    /// blocks, [`crate::solver::shooting::variational`]): kept at the start, at the tip, and
+    /// where it lies at least `L /` [`RECORD_INTERVALS`] past the last point kept.
+    #[inline]
+    pub(crate) fn offer(&mut self, s: f64, rotation: &Matrix3<f64>, y: &[f64]) {
+        use crate::solver::shooting::variational as v;
+        let tip = s >= self.length * (1.0 - 1e-12);
+        if !tip && s - self.last_s < self.length / RECORD_INTERVALS as f64 {
+            return;
+        }
+        self.last_s = s;
+        self.data.push(s);
+        self.data.extend_from_slice(rotation.as_slice());
+        self.data.extend_from_slice(&y[v::U..v::U + 3]);
+        self.data
+            .extend_from_slice(&y[v::THETA_SENS..v::THETA_SENS + 9]);
+        self.data.extend_from_slice(&y[v::U_SENS..v::U_SENS + 9]);
+        self.data.extend_from_slice(&y[v::P..v::P + 3]);
+    }
+
+    /// Marks the pass complete (it reached the tip) under `wrench`.
+    pub(crate) fn finish(&mut self, wrench: &Wrench) {
+        self.complete = Some(*wrench);
+    }
+
+    /// `u(0)` of a complete pass under `wrench`, the pass of the equilibrium with those
+    /// unknowns; `None` if the record holds no such pass.
+    pub(crate) fn unknowns_for(&self, wrench: &Wrench) -> Option<Vector3<f64>> {
+        (self.complete.as_ref() == Some(wrench)).then_some(self.unknowns)
+    }
+
+    fn points(&self) -> usize {
+        self.data.len() / RECORD_STRIDE
+    }
+
+    /// Point k: `(s, R, x)` with x in the pass's layout.
+    fn point(&self, k: usize) -> (f64, Matrix3<f64>, &[f64]) {
+        let p = &self.data[k * RECORD_STRIDE..(k + 1) * RECORD_STRIDE];
+        (p[0], Matrix3::from_column_slice(&p[1..10]), &p[10..])
     }
 }
 

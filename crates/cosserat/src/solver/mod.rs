@@ -164,6 +164,11 @@ fn interpolate(from: &Wrench, to: &Wrench, k: usize, steps: usize) -> Wrench {
     )
 }
 
+/// A rod solver's record of a pass along its current state for the stability test
+/// ([`RodSolver::stability_record`]); opaque.
+#[derive(Clone, Copy, Debug)]
+pub struct StabilityRecord<'a>(pub(crate) &'a crate::jacobian::rod_pass::PassRecord);
+
 /// A solver of the single-rod boundary-value problem under a world-frame tip wrench.
 pub trait RodSolver {
     /// The rod this solver was built for.
@@ -238,6 +243,13 @@ pub trait RodSolver {
     fn solve_from_straight(&mut self, tip_wrench: &Wrench) -> Result<SolveStats, SolveError> {
         self.reset();
         self.solve(tip_wrench)
+    }
+
+    /// What the solver's own passes left for the stability test of the current state
+    /// ([`crate::jacobian::RodStability::test`]), if anything: the shooting solver's record of
+    /// its Newton's last variational pass. Default: `None` (the test runs a pass of its own).
+    fn stability_record(&self) -> Option<StabilityRecord<'_>> {
+        None
     }
 
     /// Samples the current state at each arc length.

@@ -20,6 +20,7 @@ use super::variational::{RodEquations, STATE_DIM, U, VECTOR_DIM, Vector};
 use crate::integrate::{
     IntegrationFailure, Integrator, IntegratorWorkspace, LieSystem, RK4, StepError,
 };
+use crate::jacobian::rod_pass::PassRecord;
 use nalgebra::{Matrix3, Vector3};
 
 /// Which integrator the shooting solver uses, with its resolution.
@@ -57,8 +58,9 @@ pub(crate) struct State {
 const MAX_ADAPTIVE_STEPS: usize = 200_000;
 
 /// The rod's equations as a [`LieSystem`]; the dimension of `x` says whether the sensitivities
-/// are integrated.
-struct Rhs<'a>(&'a RodEquations);
+/// are integrated. With a record, the accepted steps of a pass with the sensitivities are
+/// offered to it.
+struct Rhs<'a>(&'a RodEquations, Option<&'a mut PassRecord>);
 
 impl LieSystem for Rhs<'_> {
     #[inline]
@@ -74,6 +76,12 @@ impl LieSystem for Rhs<'_> {
         self.0.rhs(s, rotation, x, dx);
     }
 
+    fn accepted(&mut self, s: f64, rotation: &Matrix3<f64>, x: &[f64]) {
+        if let Some(record) = self.1.as_deref_mut() {
+            record.offer(s, rotation, x);
+        }
+    }
+
     fn error_norm(&self, e: &StepError<'_>) -> f64 {
         // Positions on the rod's length, curvatures on its inverse: tol (L + |p|), tol (1/L + |u|).
         let (l, il) = (self.0.length, 1.0 / self.0.length);
@@ -82,7 +90,10 @@ impl LieSystem for Rhs<'_> {
 }
 
 /// Integrates from `init` through the ascending arc lengths `targets` (each in `[init.s, L]`),
-/// calling `visit(i, state)` at each (see the module docs for the grids).
+/// calling `visit(i, state)` at each (see the module docs for the grids). With `record` and
+/// `variations`, the pass from `init` (the base) is recorded for the stability test
+/// ([`PassRecord`]: its start and its steps' ends, thinned; the caller marks it complete).
+#[allow(clippy::too_many_arguments)]
 pub(crate) fn integrate(
     ws: &mut IntegratorWorkspace,
     kind: &IntegratorKind,
@@ -90,11 +101,20 @@ pub(crate) fn integrate(
     init: &State,
     targets: &[f64],
     variations: bool,
+    record: Option<&mut PassRecord>,
     mut visit: impl FnMut(usize, &State),
 ) -> Result<(), IntegrationFailure> {
     let dim = if variations { VECTOR_DIM } else { STATE_DIM };
     ws.resize(dim);
-    let mut sys = Rhs(eq);
+    let record = if variations { record } else { None };
+    let mut sys = Rhs(eq, record);
+    if let Some(record) = sys.1.as_deref_mut() {
+        record.begin(
+            eq.length,
+            &Vector3::new(init.y[U], init.y[U + 1], init.y[U + 2]),
+        );
+        record.offer(init.s, &init.r, &init.y);
+    }
     let slack = 1e-12 * eq.length;
     let mut cur = *init;
     match *kind {
@@ -125,6 +145,7 @@ pub(crate) fn integrate(
                     }
                     cur.s = s_next;
                     crate::integrate::finite_frame(cur.s, &cur.r, &cur.y[..dim])?;
+                    sys.accepted(cur.s, &cur.r, &cur.y[..dim]);
                     k += 1;
                 }
                 if t - cur.s > slack {

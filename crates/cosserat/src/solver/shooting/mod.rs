@@ -57,7 +57,8 @@ use integrators::{State, integrate};
 use variational::{RodEquations, U, VECTOR_DIM, vec3};
 
 use super::newton::{self, NewtonOptions, NewtonWorkspace, NonlinearSystem};
-use super::{RodSample, RodSolver, SolveStats};
+use super::{RodSample, RodSolver, SolveStats, StabilityRecord};
+use crate::jacobian::rod_pass::{PassRecord, RECORD_INTERVALS};
 use crate::{ModelError, Rod, SolveError, Wrench};
 use nalgebra::{IsometryMatrix3, Matrix3, Rotation3, Translation3, Vector3};
 
@@ -171,6 +172,8 @@ pub struct ShootingSolver {
     base_from_tip: (Matrix3<f64>, Vector3<f64>),
     newton: NewtonWorkspace,
     integration: IntegratorWorkspace,
+    /// The last Newton pass with the sensitivities, for the stability test.
+    record: PassRecord,
 }
 
 /// Derivatives of the tip state with respect to the unknowns `u(0)` (columns `u₀ₓ, u₀ᵧ, u₀𝓏`),
@@ -197,6 +200,10 @@ struct BoundaryResidual<'a> {
     last: Option<([f64; 3], Matrix3<f64>, Vector3<f64>)>,
     /// The unknowns and the failure of the last evaluation that failed to integrate.
     failure: Option<([f64; 3], IntegrationFailure)>,
+    /// Where every pass with the sensitivities is recorded, and the world-frame wrench it is
+    /// recorded under.
+    record: &'a mut PassRecord,
+    wrench: Wrench,
 }
 
 impl NonlinearSystem for BoundaryResidual<'_> {
@@ -211,9 +218,13 @@ impl NonlinearSystem for BoundaryResidual<'_> {
             .stiffness
             .component_mul(&(u0 - self.eq.precurvature));
         let tip = if m0.norm() <= self.moment_bound {
-            let tip = tip_state(self.ws, &self.eq, self.integrator, &u0, jacobian.is_some());
-            if let Err(e) = tip {
-                self.failure = Some(([x[0], x[1], x[2]], e));
+            let variations = jacobian.is_some();
+            let record = variations.then_some(&mut *self.record);
+            let tip = tip_state(self.ws, &self.eq, self.integrator, &u0, variations, record);
+            match tip {
+                Err(e) => self.failure = Some(([x[0], x[1], x[2]], e)),
+                Ok(_) if variations => self.record.finish(&self.wrench),
+                Ok(_) => {}
             }
             tip.ok()
         } else {
@@ -249,6 +260,7 @@ fn tip_state(
     integrator: &IntegratorKind,
     u0: &Vector3<f64>,
     variations: bool,
+    record: Option<&mut PassRecord>,
 ) -> Result<State, IntegrationFailure> {
     let init = State {
         s: 0.0,
@@ -263,6 +275,7 @@ fn tip_state(
         &init,
         &[eq.length],
         variations,
+        record,
         |_, st| tip = Some(*st),
     )?;
     // `integrate` visits its one target (the tip) whenever it returns Ok.
@@ -282,6 +295,7 @@ impl ShootingSolver {
             base_from_tip: (Matrix3::identity(), Vector3::zeros()),
             newton: NewtonWorkspace::new(3),
             integration: IntegratorWorkspace::new(VECTOR_DIM),
+            record: PassRecord::with_capacity(4 * RECORD_INTERVALS),
         };
         solver.reset();
         Ok(solver)
@@ -313,6 +327,7 @@ impl ShootingSolver {
             &self.options.integrator,
             u0,
             true,
+            None,
         )
         .map_err(|e| SolveError::integration(e, u0.as_slice()))?;
         Ok(eq.residual(&tip.r, &tip.y))
@@ -329,6 +344,7 @@ impl ShootingSolver {
             &self.options.integrator,
             &Vector3::from(self.unknowns),
             true,
+            None,
         )
         .ok()?;
         let rb = self.rod.world_from_base().rotation.matrix();
@@ -349,6 +365,7 @@ impl ShootingSolver {
             &self.options.integrator,
             &u0,
             false,
+            None,
         ) {
             Ok(tip) => (tip.r, vec3(&tip.y, 0)),
             Err(_) => (
@@ -405,6 +422,8 @@ impl RodSolver for ShootingSolver {
             moment_bound: (2.0 * eq.base_moment_bound()).max(1.5 * start),
             last: None,
             failure: None,
+            record: &mut self.record,
+            wrench: *tip_wrench,
         };
         let report = newton::solve(&mut system, &mut x, &self.options.newton, &mut self.newton);
         let last = system.last;
@@ -472,6 +491,14 @@ impl RodSolver for ShootingSolver {
         self.world_from_local(r, p)
     }
 
+    /// The Newton's last pass with the sensitivities, where it was the current state's (after a
+    /// converged solve; not after [`RodSolver::reset`] or [`RodSolver::set_unknowns`] to other
+    /// unknowns).
+    fn stability_record(&self) -> Option<StabilityRecord<'_>> {
+        let u0 = self.record.unknowns_for(&self.wrench)?;
+        (u0.as_slice() == self.unknowns.as_slice()).then_some(StabilityRecord(&self.record))
+    }
+
     fn sample(&self, s: f64) -> Result<RodSample, ModelError> {
         let mut out = self.samples(&[s])?;
         Ok(out.pop().expect("one sample per arc length"))
@@ -501,6 +528,7 @@ impl RodSolver for ShootingSolver {
             &init,
             &sorted,
             false,
+            None,
             |k, st| {
                 out[order[k].0] = Some(self.sample_of(st));
             },
