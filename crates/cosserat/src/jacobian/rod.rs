@@ -226,11 +226,14 @@ pub fn rod_compliance(
 
 /// The elastic-stability test ([`super::stability`]) of any rod solver's solution: the rod's
 /// shooting unknowns `u(0)` seeded with the solution's base curvature, and the rod's own pass
-/// with their sensitivities along s (`jacobian/rod_pass.rs`): a coarse pass (RKMK4, `L / 16`)
-/// whose verdict stands when it is clear (no conjugate point, `det B_u(s) / det B_u(0) ≥ 0.5`
-/// all along), else a fine pass (RKMK4 at `L / 64`, the general pass's grid, its margin within
-/// ~1e-7 of that pass's). So the margin is resolved to ~1e-7 wherever it is below 0.55,
-/// and to ~1e-4 above. Allocation-free.
+/// with their sensitivities along s (`jacobian/rod_pass.rs`): a coarse pass (RKMK4, `L / 8`)
+/// whose verdict stands when it is clear (no conjugate point, `det B_u(s) / det B_u(0) ≥ 0.55`
+/// all along, its steps resolving the Jacobi fields), else a fine pass (RKMK4 at `L / 64`, the
+/// general pass's grid, its margin within ~1e-7 of that pass's). After a shooting solve the
+/// Newton's last pass, which integrated the same sensitivities, takes the coarse pass's place
+/// ([`RodSolver::stability_record`]; by the same rule, and the coarse pass where its steps do
+/// not resolve the fields). So the margin is resolved to ~1e-7 wherever it is below 0.55, and
+/// to ~1e-2 above. Allocation-free.
 ///
 /// ```
 /// use cosserat::jacobian::{RodModel, RodStability};
@@ -265,7 +268,9 @@ impl<'m> RodStability<'m> {
 
     /// The stability of `rod_solver`'s current solution under `wrench` (the load it was solved
     /// for; a world-frame tip moment makes the loads non-conservative, see
-    /// [`super::Stability::conservative`]).
+    /// [`super::Stability::conservative`]). From the solver's record of its last pass where it
+    /// has one for this state, this load and this model's rod ([`RodSolver::stability_record`]),
+    /// else from [`Self::test_unknowns`] at the solution's base curvature.
     pub fn test(
         &mut self,
         rod_solver: &dyn RodSolver,

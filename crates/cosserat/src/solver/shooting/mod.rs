@@ -22,6 +22,9 @@
 //! `∂r/∂u(0)` comes from the variational equations (the `variational` module) integrated with
 //! the same method on the same steps; no finite differences are used. It is the Jacobian of the
 //! continuous problem, equal to that of the discrete residual up to the integrator's error.
+//! Every pass with the sensitivities is recorded (thinned to at most 18 points) for the
+//! stability test, which decides from the Newton's last pass, the solution's, without a pass of
+//! its own ([`RodSolver::stability_record`], `jacobian/rod_pass.rs`).
 //!
 //! # Example
 //! ```
