@@ -337,3 +337,49 @@ fn displacement_control_with_slack_on_the_benchmark_robot() {
             < 1e-12
     );
 }
+
+/// Along a smooth trajectory under a turning 0.2 N tip force (every tendon moving; a phase the
+/// defaults were not tuned on), the warm path's prediction meets the Newton tolerance after its
+/// one plain pass for most solves, forward and with J + C (the compute's one derivative-
+/// propagation pass). Before the statics guess took the last tip refined (and the fit carried
+/// its own error forward), every loaded prediction missed by ~3× the tolerance: one more
+/// quasi-Newton iteration each. Every solve still meets the tolerance.
+#[test]
+fn warm_predictions_under_a_turning_force_meet_the_tolerance_in_one_pass() {
+    let model = TdcrModel::new(TendonRobot::benchmark(), RodKind::Cosserat);
+    let options = TdcrOptions::default();
+    let tol = options.newton.residual_tolerance;
+    let dp = JacobianMethod::DerivativePropagation;
+    let (mut forward, mut full) = (
+        TdcrSolver::new(&model, options.clone()).unwrap(),
+        TdcrSolver::new(&model, options).unwrap(),
+    );
+    let mut tau = [0.0; 6];
+    let n = 400;
+    let (mut forward_direct, mut full_direct) = (0, 0);
+    for k in 0..n {
+        let w = cosserat::fixtures::tdcr_trajectory(0.005, 1.7, 0.2, k, &mut tau);
+        let s = forward.solve(&tau, &w).unwrap();
+        assert!(
+            s.report.residual_norm <= tol,
+            "forward {k}: {:e}",
+            s.report.residual_norm
+        );
+        let r = full.compute(dp, &tau, &w).unwrap();
+        let rn = r.solution.report.residual_norm;
+        assert!(rn <= tol, "J + C {k}: {rn:e}");
+        if k >= 10 {
+            forward_direct += usize::from(s.iterations == 0 && !s.warm_fallback);
+            full_direct += usize::from(r.solution.iterations == 0 && !r.solution.warm_fallback);
+        }
+    }
+    let m = n - 10;
+    assert!(
+        forward_direct * 10 >= m * 7,
+        "forward: {forward_direct} of {m} in one pass"
+    );
+    assert!(
+        full_direct * 10 >= m * 9,
+        "J + C: {full_direct} of {m} in one pass"
+    );
+}

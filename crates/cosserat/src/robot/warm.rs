@@ -140,10 +140,105 @@ pub(crate) struct Quasi {
     have_tip_sens: bool,
     /// Solves since `B_u` was last exact.
     b_age: usize,
+    /// The fit's own errors along the trajectory ([`Warm::predict`]).
+    fit: FitErrors,
     /// The newest solution's tip refined by the same step as its unknowns in the history
     /// (`p + T dx`): what a robot's guess may take from the last solution (see
     /// [`Warm::refined_tip`]).
     refined_tip: Option<Vector3<f64>>,
+}
+
+/// The errors of the Lagrange fit at the last two solutions it predicted, carried forward
+/// (see [`Warm::predict`]): on a smooth trajectory the fit misses by an error that itself
+/// varies smoothly.
+#[derive(Clone, Debug)]
+struct FitErrors {
+    /// The raw fit at the point being solved, its step `‖ζ − ζ₁‖` and order (points used),
+    /// if the solve started from one.
+    pending: Option<(f64, usize)>,
+    prediction: Vec<f64>,
+    /// The error (refined solution − raw fit) at the newest solution, its step and order;
+    /// the same at the one before.
+    last: Option<(f64, usize)>,
+    error: Vec<f64>,
+    before: Option<(f64, usize)>,
+    error_before: Vec<f64>,
+    /// Whether `error` was recorded by the newest solve (so an exact refinement may redo it).
+    fresh: bool,
+}
+
+impl FitErrors {
+    fn new(m: usize) -> Self {
+        Self {
+            pending: None,
+            prediction: vec![0.0; m],
+            last: None,
+            error: vec![0.0; m],
+            before: None,
+            error_before: vec![0.0; m],
+            fresh: false,
+        }
+    }
+
+    fn clear(&mut self) {
+        self.pending = None;
+        self.last = None;
+        self.before = None;
+        self.fresh = false;
+    }
+
+    /// After a converged solve whose refined solution is `refined`: its fit's error becomes
+    /// the newest, or the chain breaks when the solve did not start from a fit.
+    fn record(&mut self, refined: impl Iterator<Item = f64>) {
+        match self.pending.take() {
+            Some(step) => {
+                std::mem::swap(&mut self.error, &mut self.error_before);
+                self.before = self.last;
+                for ((e, r), p) in self.error.iter_mut().zip(refined).zip(&self.prediction) {
+                    *e = r - p;
+                }
+                self.last = Some(step);
+                self.fresh = true;
+            }
+            None => self.clear(),
+        }
+    }
+
+    /// The newest error again, from a better refinement of the same solution.
+    fn redo(&mut self, refined: impl Iterator<Item = f64>) {
+        if self.fresh {
+            for ((e, r), p) in self.error.iter_mut().zip(refined).zip(&self.prediction) {
+                *e = r - p;
+            }
+        }
+    }
+
+    /// Adds to the raw fit `x` (step `step`, order `order`) the last errors carried forward,
+    /// as the error per `step^order` extrapolated linearly, when the last two errors are of
+    /// the same order and agree within their size (a smooth trend, not noise, which is left
+    /// alone).
+    fn correct(&self, step: f64, order: usize, x: &mut [f64]) {
+        let (Some((l1, o1)), Some((l0, o0))) = (self.last, self.before) else {
+            return;
+        };
+        if o1 != order || o0 != order || l1 <= 0.0 || l0 <= 0.0 {
+            return;
+        }
+        let p = i32::try_from(order).unwrap_or(4);
+        let (f1, f0) = ((step / l1).powi(p), (step / l0).powi(p));
+        let change: f64 = self
+            .error
+            .iter()
+            .zip(&self.error_before)
+            .map(|(a, b)| (f1 * a - f0 * b).powi(2))
+            .sum();
+        let size: f64 = self.error.iter().map(|a| (f1 * a).powi(2)).sum();
+        if change < size {
+            for ((xr, e1), e0) in x.iter_mut().zip(&self.error).zip(&self.error_before) {
+                *xr += 2.0 * f1 * e1 - f0 * e0;
+            }
+        }
+    }
 }
 
 /// The solution branch at the last two derivative-propagation computes: the predictor of the
@@ -370,6 +465,7 @@ impl Quasi {
             tip_sens: vec![0.0; 3 * m],
             have_tip_sens: false,
             b_age: 0,
+            fit: FitErrors::new(m),
             refined_tip: None,
         }
     }
@@ -491,6 +587,7 @@ impl Warm {
     pub(crate) fn forget_trajectory(&mut self) {
         self.quasi.history.clear();
         self.quasi.refined_tip = None;
+        self.quasi.fit.clear();
         self.tangent.clear();
     }
 
@@ -507,6 +604,7 @@ impl Warm {
         self.quasi.have_tip_sens = false;
         self.quasi.history.clear();
         self.quasi.refined_tip = None;
+        self.quasi.fit.clear();
     }
 
     /// The newest solution's tip position refined by the step that refined its unknowns for
@@ -746,6 +844,8 @@ impl Warm {
                     *e = x + d - g;
                 }
             }
+            qn.fit
+                .redo(js.unknowns().iter().zip(&qn.dx).map(|(x, d)| x + d));
             qn.refine_tip();
         }
         self.tangent.record(
@@ -899,6 +999,8 @@ impl Warm {
         self.tangent.scaled(q, w, &mut z);
         let qn = &mut self.quasi;
         let mut predicted = false;
+        qn.fit.pending = None;
+        qn.fit.fresh = false;
         if qn.history.first().is_some_and(|(z1, _)| *z1 == z) && qn.last_solution == qn.x {
             // The point of the last solution again: that solution is the prediction.
             predicted = true;
@@ -933,6 +1035,16 @@ impl Warm {
                         *x += weight * v;
                     }
                 }
+                // The fit's own error, carried forward from the last solutions.
+                let step = z
+                    .iter()
+                    .zip(z1)
+                    .map(|(a, b)| (a - b) * (a - b))
+                    .sum::<f64>()
+                    .sqrt();
+                qn.fit.prediction.copy_from_slice(&qn.x);
+                qn.fit.pending = Some((step, used));
+                qn.fit.correct(step, used, &mut qn.x);
                 predicted = true;
             }
         }
@@ -961,6 +1073,7 @@ impl Warm {
                 .zip(&qn.guess)
                 .map(|((x, d), g)| x + d - g),
         );
+        qn.fit.record(qn.x.iter().zip(&qn.dx).map(|(x, d)| x + d));
         qn.last_solution.clear();
         qn.last_solution.extend_from_slice(&qn.x);
         qn.history.insert(0, entry);
@@ -1052,6 +1165,54 @@ mod tests {
         let mut r = vec![0.0; m];
         pass.residual(js.unknowns(), &tau, &w, &mut r).unwrap();
         assert!(norm(&r) <= tol);
+    }
+
+    /// After a warm compute and [`Warm::learn`] (exact `B_u` and `T`), the refined tip is the
+    /// tip of a pass at the refined unknowns to second order in the step: for a solution off by
+    /// 1e-6 of its unknowns, `p + T dx` lands within a thousandth of the tip's move.
+    #[test]
+    fn the_refined_tip_is_the_tip_at_the_refined_unknowns() {
+        let model = TdcrModel::new(TendonRobot::benchmark(), RodKind::Cosserat);
+        let integrator = Integrator::Rk45 { step: 0.04 };
+        let options = JacobianOptions {
+            integrator,
+            ..JacobianOptions::default()
+        };
+        let mut js = JacobianSolver::new(&model, options).unwrap();
+        let mut pass = ModelPass::new(&model, integrator).unwrap();
+        let tau = [3.0, 1.0, 0.5, 2.0, 0.0, 1.5];
+        let w = Wrench::new(Vector3::new(0.15, -0.1, 0.05), Vector3::zeros());
+        js.solve(&tau, &w).unwrap();
+        let off: Vec<f64> = js.unknowns().iter().map(|x| x * (1.0 + 1e-6)).collect();
+        js.set_unknowns(&off).unwrap();
+        let mut warm = Warm::new(&model);
+        // A loose tolerance: the compute accepts the perturbed unknowns as they are.
+        warm.compute(&mut js, &mut pass, 1.0, &tau, &w, None)
+            .unwrap()
+            .expect("accepted");
+        warm.learn(&js, &tau, &w);
+        let refined_tip = warm.refined_tip().expect("a history");
+        let m = model.unknown_dim();
+        let refined: Vec<f64> = off.iter().zip(&warm.quasi.dx).map(|(x, d)| x + d).collect();
+        let mut r = vec![0.0; m];
+        let at_off = pass.residual(&off, &tau, &w, &mut r).unwrap().unwrap();
+        let r_off = norm(&r);
+        let at_refined = pass.residual(&refined, &tau, &w, &mut r).unwrap().unwrap();
+        assert!(
+            norm(&r) < 1e-3 * r_off,
+            "refined: {:e} from {r_off:e}",
+            norm(&r)
+        );
+        let moved = (at_refined.translation.vector - at_off.translation.vector).norm();
+        let miss = (refined_tip - at_refined.translation.vector).norm();
+        assert!(
+            moved > 1e-9,
+            "the perturbation must move the tip: {moved:e}"
+        );
+        assert!(
+            miss <= 1e-3 * moved,
+            "refined tip off by {miss:e} (tip moved {moved:e})"
+        );
     }
 
     /// A residual that no step can reduce (a pass blind to the unknowns): after the exact
