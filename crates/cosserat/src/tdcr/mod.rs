@@ -48,4 +48,7 @@ pub use model::{RodKind, TdcrModel};
 pub use robot::{
     Routing, Segment, Tendon, TendonEnd, TendonOffset, TendonRobot, TendonRobotBuilder,
 };
-pub use solver::{DisplacementSolution, TdcrOptions, TdcrSample, TdcrSolution, TdcrSolver};
+pub use solver::{
+    DisplacementSolution, TdcrJacobians, TdcrOptions, TdcrSample, TdcrShape, TdcrSolution,
+    TdcrSolver,
+};
