@@ -10,7 +10,7 @@ use crate::convert::{
 use crate::result::{PySolveResult, Solved};
 use crate::vocabulary::{Shooting, arc_lengths, check_rows, jacobian_method, load, loads, within};
 use cosserat::Wrench;
-use cosserat::jacobian::JacobianMethod;
+use cosserat::jacobian::{Integrator, JacobianMethod};
 use cosserat::tdcr::solver::TdcrJacobians;
 use cosserat::tdcr::{RodKind, TdcrError, TdcrModel, TdcrOptions, TdcrSolver, TendonRobot};
 use cosserat_files::TdcrScenario;
@@ -169,24 +169,33 @@ pub struct PyTdcrSolver {
 impl PyTdcrSolver {
     #[new]
     #[pyo3(signature = (robot, *, integrator="rk45", step=None, tolerance=None,
-        residual_tolerance=1e-10, max_iterations=30, stability_check=true))]
+        residual_tolerance=None, max_iterations=30, stability_check=true))]
     fn new(
         robot: PyTdcrRobot,
         integrator: &str,
         step: Option<f64>,
         tolerance: Option<f64>,
-        residual_tolerance: f64,
+        residual_tolerance: Option<f64>,
         max_iterations: usize,
         stability_check: bool,
     ) -> PyResult<Self> {
+        // The library's defaults (the CLI's too), not a copy of them.
+        let defaults = TdcrOptions::default();
+        let default_step = match defaults.integrator {
+            Integrator::Rk45 { step }
+            | Integrator::Rk23 { step }
+            | Integrator::Rk4 { step }
+            | Integrator::AdamsBashforth4 { step } => step,
+            Integrator::AdaptiveDormandPrince { .. } => 5e-3,
+        };
         let settings = Shooting::new(
             integrator,
             step,
             tolerance,
-            residual_tolerance,
+            residual_tolerance.unwrap_or(defaults.newton.residual_tolerance),
             max_iterations,
             stability_check,
-            (0.02, 1e-10),
+            (default_step, 1e-10),
         )?;
         let options = options(&settings);
         options.integrator.validate().map_err(|e| model_error(&e))?;

@@ -505,7 +505,7 @@ class TdcrSolver:
         integrator: Literal["dp45", "rk45", "rk23", "ab4", "rk4"] = "rk45",
         step: Optional[float] = None,
         tolerance: Optional[float] = None,
-        residual_tolerance: float = 1e-10,
+        residual_tolerance: Optional[float] = None,
         max_iterations: int = 30,
         stability_check: bool = True,
     ) -> Self: ...
