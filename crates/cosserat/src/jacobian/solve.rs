@@ -554,6 +554,43 @@ impl<'m, M: RobotModel + ?Sized> JacobianSolver<'m, M> {
         }
     }
 
+    /// `B_u` (row-major m × m) and `∂p(ℓ)/∂y_u` (3 × m) at the unknowns `x` by one pass with
+    /// the unknowns' sensitivity columns only (what a quasi-Newton path refreshes); false if
+    /// the pass fails or they are not finite. Leaves the solver's unknowns alone.
+    pub(crate) fn unknown_sensitivities(
+        &mut self,
+        x: &[f64],
+        q: &[f64],
+        w: &Wrench,
+        b: &mut [f64],
+        tip: &mut [f64],
+    ) -> Result<bool, SolveError> {
+        self.check_inputs(q, w)?;
+        let m = self.prop.m;
+        match self
+            .prop
+            .shoot(x, q, w, Columns::Unknowns, &[], &mut self.shot)
+        {
+            Ok(()) => {}
+            Err(ShotFailure::Model(e)) => return Err(SolveError::Model(e)),
+            Err(ShotFailure::Integration(_)) => return Ok(false),
+        }
+        let p = self.shot.tip.translation.vector;
+        for c in 0..m {
+            for r in 0..m {
+                b[r * m + c] = self.shot.b[(r, c)];
+            }
+            let e = &self.shot.tip_e;
+            let v = Vector3::new(e[(0, c)], e[(1, c)], e[(2, c)]);
+            let om = Vector3::new(e[(3, c)], e[(4, c)], e[(5, c)]);
+            let dp = v + om.cross(&p);
+            for i in 0..3 {
+                tip[i * m + c] = dp[i];
+            }
+        }
+        Ok(b.iter().chain(tip.iter()).all(|v| v.is_finite()))
+    }
+
     /// The tip position `p(ℓ)` of the last derivative-propagation pass, and `∂p(ℓ)/∂y_u`
     /// (3 × m, row-major) into `out`.
     pub(crate) fn propagated_tip_position(&self, out: &mut [f64]) -> Vector3<f64> {

@@ -665,8 +665,22 @@ impl Warm {
             if iterations >= MAX_STEPS {
                 return Ok(None);
             }
-            let stale = iterations == 0 && self.quasi.b_age > STALE_AFTER;
-            if !self.quasi.have_b || stale {
+            if iterations == 0 && self.quasi.have_b && self.quasi.b_age > STALE_AFTER {
+                // A stale B_u (and T): exact again by one pass with the unknowns' columns.
+                let qn = &mut self.quasi;
+                match js.unknown_sensitivities(&qn.x, q, w, &mut qn.b, &mut qn.tip_sens) {
+                    Ok(true) => {
+                        qn.b_age = 0;
+                        evals += 1;
+                        jac_evals += 1;
+                        refreshed = true;
+                    }
+                    Ok(false) => qn.have_b = false,
+                    Err(SolveError::Model(e)) => return Err(e.into()),
+                    Err(_) => qn.have_b = false,
+                }
+            }
+            if !self.quasi.have_b {
                 if !self.refresh_jacobian(pass, q, w)? {
                     return Ok(None);
                 }
