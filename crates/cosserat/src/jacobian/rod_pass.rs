@@ -4,8 +4,10 @@
 //! The rod's `B(s)` needs only the curvature, the rotation and the position (for the lever arms
 //! of the distal loads), so the pass integrates `(R, u, p)` with the sensitivities
 //! `Θ = ∂δθ/∂u(0)` (body-frame rotation perturbation, `R → R exp(δθ^)`) and `U = ∂u/∂u(0)`
-//! (the shooting solver's variational equations, [`crate::solver::shooting`], without the
-//! position blocks) on SO(3) × ℝ²⁴, in fixed-size arithmetic, and after every step records
+//! on SO(3) × ℝ²⁴, in fixed-size arithmetic — the shooting solver's own pass
+//! ([`crate::solver::shooting`]: the same equations, [`RodEquations::rhs`], on the same vector
+//! part without the position's sensitivities, which its Newton passes do not integrate either)
+//! — and after every step records
 //!
 //! ```text
 //! B_u(s) = U(s) − K⁻¹ l̂_b(s) Θ(s),   l_b = R(s)ᵀ l
@@ -47,7 +49,9 @@
 
 use super::stability::{Stability, StabilityTrack};
 use crate::integrate::{IntegrationFailure, Integrator, IntegratorWorkspace, LieSystem, RK4};
-use crate::solver::shooting::variational::{RodEquations, block};
+use crate::solver::shooting::variational::{
+    JACOBI_DIM, P, RodEquations, THETA_SENS, U, U_SENS, block,
+};
 use crate::{Rod, Wrench};
 use cosserat_lie::so3::hat;
 use nalgebra::{Matrix3, Vector3};
@@ -70,11 +74,13 @@ pub(crate) const CLEAR_RATIO: f64 = super::stability::DIP + 0.05;
 /// the rates of the variational equations.
 pub(crate) const RESOLUTION: f64 = 1.5;
 
-/// Length of the vector part `(u, Θ, U, p)`, 3 × 3 blocks column-major.
-const DIM: usize = 24;
-const THETA: usize = 3;
-const USENS: usize = 12;
-const POSITION: usize = 21;
+/// The pass's vector part is the shooting solver's with the sensitivities of the rotation and
+/// the curvature, `(u, p, Θ, U)` ([`crate::solver::shooting::variational`]), 3 × 3 blocks
+/// column-major: one set of equations, [`RodEquations::rhs`], for both.
+const DIM: usize = JACOBI_DIM;
+const THETA: usize = THETA_SENS;
+const USENS: usize = U_SENS;
+const POSITION: usize = P;
 
 /// The pass's equations and the track it feeds.
 struct Pass<'a> {
@@ -128,16 +134,8 @@ impl LieSystem for Pass<'_> {
         omega: &mut Vector3<f64>,
         dx: &mut [f64],
     ) {
-        let u = Vector3::new(x[0], x[1], x[2]);
-        *omega = u;
-        let (du, m_b, n_b) = self.eq.curvature_rate(s, rotation, &u);
-        dx[..3].copy_from_slice(du.as_slice());
-        let (dtheta, du_sens) =
-            self.eq
-                .sensitivity_rates(&u, &m_b, &n_b, &block(x, THETA), &block(x, USENS));
-        dx[THETA..THETA + 9].copy_from_slice(dtheta.as_slice());
-        dx[USENS..USENS + 9].copy_from_slice(du_sens.as_slice());
-        dx[POSITION..POSITION + 3].copy_from_slice(rotation.column(2).as_slice());
+        *omega = Vector3::new(x[U], x[U + 1], x[U + 2]);
+        self.eq.rhs(s, rotation, x, dx);
     }
 
     fn accepted(&mut self, s: f64, rotation: &Matrix3<f64>, x: &[f64]) {
@@ -185,7 +183,7 @@ impl RodConjugatePass {
     /// The start of a pass: `u(0) = u0`, `Θ = 0`, `U = I`, `R = I` (base frame).
     fn start(u0: &Vector3<f64>) -> (Matrix3<f64>, [f64; DIM]) {
         let mut x = [0.0; DIM];
-        x[..3].copy_from_slice(u0.as_slice());
+        x[U..U + 3].copy_from_slice(u0.as_slice());
         for i in 0..3 {
             x[USENS + 4 * i] = 1.0;
         }
@@ -332,7 +330,7 @@ enum Recorded {
 /// `h ω ≤` [`RESOLUTION`], `ω = |u| + |K (u − u*)| / k_min + √(|n| / k_min)`.
 fn resolved(eq: &RodEquations, h: f64, s: f64, rotation: &Matrix3<f64>, x: &[f64]) -> bool {
     let k_min = eq.stiffness.min();
-    let u = Vector3::new(x[0], x[1], x[2]);
+    let u = Vector3::new(x[U], x[U + 1], x[U + 2]);
     let m = eq.stiffness.component_mul(&(u - eq.precurvature));
     let n = rotation.tr_mul(&eq.internal_force(s));
     let omega = u.norm() + m.norm() / k_min + (n.norm() / k_min).sqrt();
@@ -381,12 +379,11 @@ impl PassRecord {
         self.complete = None;
     }
 
-    /// Offers the pass's point `(s, R, y)` (the shooting state, `y` with its sensitivity
-    /// blocks, [`crate::solver::shooting::variational`]): kept at the start, at the tip, and
+    /// Offers the pass's point `(s, R, y)` (the shooting state, `y` with at least the
+    /// sensitivities `Θ`, `U`, [`crate::solver::shooting::variational`]): kept at the start, at the tip, and
     /// where it lies at least `L /` [`RECORD_INTERVALS`] past the last point kept.
     #[inline]
     pub(crate) fn offer(&mut self, s: f64, rotation: &Matrix3<f64>, y: &[f64]) {
-        use crate::solver::shooting::variational as v;
         let tip = s >= self.length * (1.0 - 1e-12);
         if !tip && s - self.last_s < self.length / RECORD_INTERVALS as f64 {
             return;
@@ -394,11 +391,8 @@ impl PassRecord {
         self.last_s = s;
         self.data.push(s);
         self.data.extend_from_slice(rotation.as_slice());
-        self.data.extend_from_slice(&y[v::U..v::U + 3]);
-        self.data
-            .extend_from_slice(&y[v::THETA_SENS..v::THETA_SENS + 9]);
-        self.data.extend_from_slice(&y[v::U_SENS..v::U_SENS + 9]);
-        self.data.extend_from_slice(&y[v::P..v::P + 3]);
+        // The pass's layout is the prefix of the shooting state's.
+        self.data.extend_from_slice(&y[..DIM]);
     }
 
     /// Marks the pass complete (it reached the tip) under `wrench`.

@@ -1,8 +1,10 @@
 //! The shooting solver's integrators: which of the shared Lie-group methods
 //! ([`crate::integrate`]) it runs, on which grid, and with which error norm.
 //!
-//! The state is `(R, y) ∈ SO(3) × ℝ⁶` (`y = (p, u)`), or `SO(3) × ℝ³³` with the sensitivity
-//! blocks when the Newton Jacobian is wanted ([`super::variational`]).
+//! The state is `(R, y) ∈ SO(3) × ℝ⁶` (`y = (u, p)`), `SO(3) × ℝ²⁴` with the sensitivities
+//! of the rotation and the curvature when the Newton Jacobian is wanted, or `SO(3) × ℝ³³` with
+//! those of the position too ([`super::variational`]). Every pass is one
+//! [`IntegratorWorkspace::advance_sampled`] over `[0, L]`:
 //!
 //! * RKMK4 and the Lie-group Adams–Bashforth 4 march the uniform grid `s_k = k L / N` over the
 //!   whole rod; an arc length between grid points (a sample) is reached by one RKMK4 partial
@@ -16,10 +18,8 @@
 //!   are integrated on the same accepted steps but are *not* part of the norm (so the Newton
 //!   Jacobian's step sequence is the residual's).
 
-use super::variational::{RodEquations, STATE_DIM, U, VECTOR_DIM, Vector};
-use crate::integrate::{
-    IntegrationFailure, Integrator, IntegratorWorkspace, LieSystem, RK4, StepError,
-};
+use super::variational::{JACOBI_DIM, RodEquations, STATE_DIM, U, VECTOR_DIM, Vector};
+use crate::integrate::{IntegrationFailure, Integrator, IntegratorWorkspace, LieSystem, StepError};
 use crate::jacobian::rod_pass::PassRecord;
 use nalgebra::{Matrix3, Vector3};
 
@@ -45,8 +45,9 @@ pub enum IntegratorKind {
     },
 }
 
-/// A point of the integration: arc length, rotation (base frame) and vector part (the first 6
-/// components without sensitivities, all 33 with).
+/// A point of the integration: arc length, rotation (base frame) and vector part (its first
+/// [`STATE_DIM`], [`JACOBI_DIM`] or [`VECTOR_DIM`] components, by the pass's
+/// [`Sensitivities`]).
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct State {
     pub s: f64,
@@ -83,16 +84,62 @@ impl LieSystem for Rhs<'_> {
     }
 
     fn error_norm(&self, e: &StepError<'_>) -> f64 {
-        // Positions on the rod's length, curvatures on its inverse: tol (L + |p|), tol (1/L + |u|).
+        // Curvatures on the rod's inverse length, positions on its length: tol (1/L + |u|),
+        // tol (L + |p|).
         let (l, il) = (self.0.length, 1.0 / self.0.length);
-        e.scaled_max(&[l, l, l, il, il, il])
+        e.scaled_max(&[il, il, il, l, l, l])
     }
 }
 
-/// Integrates from `init` through the ascending arc lengths `targets` (each in `[init.s, L]`),
-/// calling `visit(i, state)` at each (see the module docs for the grids). With `record` and
-/// `variations`, the pass from `init` (the base) is recorded for the stability test
-/// ([`PassRecord`]: its start and its steps' ends, thinned; the caller marks it complete).
+/// Which sensitivities a pass integrates with the state: a prefix of the vector part
+/// ([`super::variational`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum Sensitivities {
+    /// None: `(u, p)`.
+    None,
+    /// `Θ`, `U`: the Newton Jacobian's and the conjugate-point test's (recorded with a record).
+    Jacobi,
+    /// `Θ`, `U` and `P` ([`super::ShootingSolver::tip_sensitivities`]).
+    All,
+}
+
+impl Sensitivities {
+    /// The length of the vector part.
+    fn dim(self) -> usize {
+        match self {
+            Self::None => STATE_DIM,
+            Self::Jacobi => JACOBI_DIM,
+            Self::All => VECTOR_DIM,
+        }
+    }
+}
+
+impl IntegratorKind {
+    /// The shared integrator ([`crate::integrate`]) this kind runs over a rod of `length`: the
+    /// fixed-step methods at the step `L / N` (exactly N equal steps), Dormand–Prince with this
+    /// tolerance as both the relative and the absolute one and at most 200,000 steps.
+    pub fn integrator(&self, length: f64) -> Integrator {
+        match *self {
+            IntegratorKind::Rk4 { steps } => Integrator::Rk4 {
+                step: length / steps.max(1) as f64,
+            },
+            IntegratorKind::AdamsBashforth4 { steps } => Integrator::AdamsBashforth4 {
+                step: length / steps.max(1) as f64,
+            },
+            IntegratorKind::DormandPrince45 { tolerance } => Integrator::AdaptiveDormandPrince {
+                relative_tolerance: tolerance,
+                absolute_tolerance: tolerance,
+                max_steps: MAX_ADAPTIVE_STEPS,
+            },
+        }
+    }
+}
+
+/// Integrates from `init` (the base) through the ascending arc lengths `targets` (each in
+/// `[init.s, L]`), calling `visit(i, state)` at each: one [`IntegratorWorkspace::advance_sampled`]
+/// over `[0, L]` (see the module docs for where the steps and the samples fall). With `record`
+/// and the sensitivities `Θ`, `U`, the pass is recorded for the stability test ([`PassRecord`]:
+/// its start and its steps' ends, thinned; the caller marks it complete).
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn integrate(
     ws: &mut IntegratorWorkspace,
@@ -100,13 +147,17 @@ pub(crate) fn integrate(
     eq: &RodEquations,
     init: &State,
     targets: &[f64],
-    variations: bool,
+    sensitivities: Sensitivities,
     record: Option<&mut PassRecord>,
     mut visit: impl FnMut(usize, &State),
 ) -> Result<(), IntegrationFailure> {
-    let dim = if variations { VECTOR_DIM } else { STATE_DIM };
+    let dim = sensitivities.dim();
     ws.resize(dim);
-    let record = if variations { record } else { None };
+    let record = if sensitivities == Sensitivities::None {
+        None
+    } else {
+        record
+    };
     let mut sys = Rhs(eq, record);
     if let Some(record) = sys.1.as_deref_mut() {
         record.begin(
@@ -115,109 +166,48 @@ pub(crate) fn integrate(
         );
         record.offer(init.s, &init.r, &init.y);
     }
+    if matches!(kind, IntegratorKind::DormandPrince45 { .. }) {
+        ws.reset_adaptive_step();
+    }
     let slack = 1e-12 * eq.length;
     let mut cur = *init;
-    match *kind {
-        IntegratorKind::Rk4 { steps } | IntegratorKind::AdamsBashforth4 { steps } => {
-            let adams_bashforth = matches!(kind, IntegratorKind::AdamsBashforth4 { .. });
-            let n = steps.max(1);
-            let grid = |k: usize| {
-                if k == n {
-                    eq.length
-                } else {
-                    eq.length * k as f64 / n as f64
-                }
-            };
-            ws.ab4_restart();
-            let mut k = 0;
-            for (i, &t) in targets.iter().enumerate() {
-                while k < n && grid(k + 1) <= t + slack {
-                    let s_next = grid(k + 1);
-                    let x = &mut cur.y[..dim];
-                    // L/N up to rounding (the grid's points are exact multiples).
-                    let h = s_next - cur.s;
-                    if adams_bashforth {
-                        ws.ab4_step(&mut sys, cur.s, h, &mut cur.r, x);
-                    } else {
-                        let (r, _) = ws.rk_step(&mut sys, &RK4, 4, false, cur.s, h, &cur.r, x);
-                        cur.r = r;
-                        x.copy_from_slice(ws.new_state());
-                    }
-                    cur.s = s_next;
-                    crate::integrate::finite_frame(cur.s, &cur.r, &cur.y[..dim])?;
-                    sys.accepted(cur.s, &cur.r, &cur.y[..dim]);
-                    k += 1;
-                }
-                if t - cur.s > slack {
-                    let (r, _) = ws.rk_step(
-                        &mut sys,
-                        &RK4,
-                        4,
-                        false,
-                        cur.s,
-                        t - cur.s,
-                        &cur.r,
-                        &cur.y[..dim],
-                    );
-                    let mut part = State { s: t, r, y: cur.y };
-                    part.y[..dim].copy_from_slice(ws.new_state());
-                    finite(&part, dim)?;
-                    visit(i, &part);
-                } else {
-                    finite(&cur, dim)?;
-                    visit(i, &cur);
-                }
-            }
-        }
-        IntegratorKind::DormandPrince45 { tolerance } => {
-            let method = Integrator::AdaptiveDormandPrince {
-                relative_tolerance: tolerance,
-                absolute_tolerance: tolerance,
-                max_steps: MAX_ADAPTIVE_STEPS,
-            };
-            ws.reset_adaptive_step();
-            let at = |st: &State, t: f64| State { s: t, ..*st };
-            // Targets at the start, inside (from the dense output), at the tip.
-            let mut i = 0;
-            while i < targets.len() && targets[i] - cur.s <= slack {
-                visit(i, &at(&cur, targets[i]));
-                i += 1;
-            }
-            let inside = targets[i..]
-                .iter()
-                .take_while(|&&t| t < eq.length - slack)
-                .count();
-            if i < targets.len() {
-                let start = cur;
-                ws.advance_sampled(
-                    &method,
-                    &mut sys,
-                    cur.s,
-                    eq.length,
-                    &mut cur.r,
-                    &mut cur.y[..dim],
-                    &targets[i..i + inside],
-                )?;
-                cur.s = eq.length;
-                for k in 0..inside {
-                    let (r, x) = ws.sampled(k);
-                    let mut st = State {
-                        s: targets[i + k],
-                        r: *r,
-                        y: start.y,
-                    };
-                    st.y[..dim].copy_from_slice(x);
-                    visit(i + k, &st);
-                }
-                for (j, &t) in targets.iter().enumerate().skip(i + inside) {
-                    visit(j, &at(&cur, t));
-                }
-            }
-        }
+    let at = |st: &State, t: f64| State { s: t, ..*st };
+    // Targets at the start, inside (partial steps or the dense output), at the tip.
+    let mut i = 0;
+    while i < targets.len() && targets[i] - cur.s <= slack {
+        visit(i, &at(&cur, targets[i]));
+        i += 1;
+    }
+    if i == targets.len() {
+        return Ok(());
+    }
+    let inside = targets[i..]
+        .iter()
+        .take_while(|&&t| t < eq.length - slack)
+        .count();
+    let start = cur;
+    ws.advance_sampled(
+        &kind.integrator(eq.length),
+        &mut sys,
+        cur.s,
+        eq.length,
+        &mut cur.r,
+        &mut cur.y[..dim],
+        &targets[i..i + inside],
+    )?;
+    cur.s = eq.length;
+    for k in 0..inside {
+        let (r, x) = ws.sampled(k);
+        let mut st = State {
+            s: targets[i + k],
+            r: *r,
+            y: start.y,
+        };
+        st.y[..dim].copy_from_slice(x);
+        visit(i + k, &st);
+    }
+    for (j, &t) in targets.iter().enumerate().skip(i + inside) {
+        visit(j, &at(&cur, t));
     }
     Ok(())
-}
-
-fn finite(st: &State, dim: usize) -> Result<(), IntegrationFailure> {
-    crate::integrate::finite(st.s, &st.r, &st.y[..dim])
 }

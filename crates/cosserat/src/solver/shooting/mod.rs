@@ -56,8 +56,8 @@ mod tests;
 pub use integrators::IntegratorKind;
 
 use crate::integrate::{IntegrationFailure, IntegratorWorkspace};
-use integrators::{State, integrate};
-use variational::{RodEquations, U, VECTOR_DIM, vec3};
+use integrators::{Sensitivities, State, integrate};
+use variational::{P, RodEquations, U, VECTOR_DIM, vec3};
 
 use super::newton::{self, NewtonOptions, NewtonWorkspace, NonlinearSystem};
 use super::{RodSample, RodSolver, SolveStats, StabilityRecord};
@@ -222,8 +222,19 @@ impl NonlinearSystem for BoundaryResidual<'_> {
             .component_mul(&(u0 - self.eq.precurvature));
         let tip = if m0.norm() <= self.moment_bound {
             let variations = jacobian.is_some();
-            let record = variations.then_some(&mut *self.record);
-            let tip = tip_state(self.ws, &self.eq, self.integrator, &u0, variations, record);
+            let (sensitivities, record) = if variations {
+                (Sensitivities::Jacobi, Some(&mut *self.record))
+            } else {
+                (Sensitivities::None, None)
+            };
+            let tip = tip_state(
+                self.ws,
+                &self.eq,
+                self.integrator,
+                &u0,
+                sensitivities,
+                record,
+            );
             match tip {
                 Err(e) => self.failure = Some(([x[0], x[1], x[2]], e)),
                 Ok(_) if variations => self.record.finish(&self.wrench),
@@ -244,7 +255,7 @@ impl NonlinearSystem for BoundaryResidual<'_> {
                         }
                     }
                 }
-                self.last = Some(([x[0], x[1], x[2]], tip.r, vec3(&tip.y, 0)));
+                self.last = Some(([x[0], x[1], x[2]], tip.r, vec3(&tip.y, P)));
             }
             None => {
                 residual.fill(f64::NAN);
@@ -262,7 +273,7 @@ fn tip_state(
     eq: &RodEquations,
     integrator: &IntegratorKind,
     u0: &Vector3<f64>,
-    variations: bool,
+    sensitivities: Sensitivities,
     record: Option<&mut PassRecord>,
 ) -> Result<State, IntegrationFailure> {
     let init = State {
@@ -277,7 +288,7 @@ fn tip_state(
         eq,
         &init,
         &[eq.length],
-        variations,
+        sensitivities,
         record,
         |_, st| tip = Some(*st),
     )?;
@@ -329,7 +340,7 @@ impl ShootingSolver {
             &eq,
             &self.options.integrator,
             u0,
-            true,
+            Sensitivities::Jacobi,
             None,
         )
         .map_err(|e| SolveError::integration(e, u0.as_slice()))?;
@@ -346,7 +357,7 @@ impl ShootingSolver {
             &eq,
             &self.options.integrator,
             &Vector3::from(self.unknowns),
-            true,
+            Sensitivities::All,
             None,
         )
         .ok()?;
@@ -367,10 +378,10 @@ impl ShootingSolver {
             &eq,
             &self.options.integrator,
             &u0,
-            false,
+            Sensitivities::None,
             None,
         ) {
-            Ok(tip) => (tip.r, vec3(&tip.y, 0)),
+            Ok(tip) => (tip.r, vec3(&tip.y, P)),
             Err(_) => (
                 Matrix3::from_element(f64::NAN),
                 Vector3::from_element(f64::NAN),
@@ -387,7 +398,7 @@ impl ShootingSolver {
     }
 
     fn sample_of(&self, st: &State) -> RodSample {
-        let world_from_body = self.world_from_local(&st.r, &vec3(&st.y, 0));
+        let world_from_body = self.world_from_local(&st.r, &vec3(&st.y, P));
         let u = vec3(&st.y, U);
         RodSample {
             s: st.s,
@@ -530,7 +541,7 @@ impl RodSolver for ShootingSolver {
             &eq,
             &init,
             &sorted,
-            false,
+            Sensitivities::None,
             None,
             |k, st| {
                 out[order[k].0] = Some(self.sample_of(st));

@@ -2,12 +2,19 @@
 //!
 //! # State
 //! The integrated state is the rotation `R(s) ∈ SO(3)` (kept on the group by the integrators) and
-//! the vector part [`Vector`] `y = (p, u, Θ, P, U)`:
+//! the vector part [`Vector`] `y = (u, p, Θ, U, P)`:
 //!
-//! * `p` (m), `u` (1/m): position and body-frame curvature, **base frame** (the solver integrates
+//! * `u` (1/m), `p` (m): body-frame curvature and position, **base frame** (the solver integrates
 //!   in the rod's base frame, `R(0) = I`, `p(0) = 0`, and maps the result by `world_from_base`);
-//! * `Θ, P, U` (3 × 3 each, column j for unknown `u_j(0)`): the sensitivities of the body-frame
-//!   rotation perturbation δθ (`R → R exp(δθ^)`), of `p` and of `u` with respect to `u(0)`.
+//! * `Θ, U, P` (3 × 3 each, column j for unknown `u_j(0)`): the sensitivities of the body-frame
+//!   rotation perturbation δθ (`R → R exp(δθ^)`), of `u` and of `p` with respect to `u(0)`.
+//!
+//! One pass, three lengths of the vector part, each a prefix of the next: [`STATE_DIM`] = 6
+//! `(u, p)` for a plain pass; [`JACOBI_DIM`] = 24 `(u, p, Θ, U)` for the Newton Jacobian (which
+//! needs `Θ(L)`, `U(L)` only) and the conjugate-point test (`jacobian/rod_pass.rs`, whose
+//! `B_u(s)` needs `Θ`, `U` and, for the distal loads' lever arms, `p`); [`VECTOR_DIM`] = 33 with
+//! `P` for [`super::ShootingSolver::tip_sensitivities`]. The sensitivities never feed back into
+//! `(u, p)`, so the three passes take the same steps and give the same `(R, u, p)`.
 //!
 //! # Equations
 //! With the base-frame internal force `n(s) = F + f_d (L − s)` (closed form, since tip force and
@@ -29,22 +36,26 @@
 use cosserat_lie::so3::hat;
 use nalgebra::{Matrix3, Vector3};
 
-/// Length of the vector part `y = (p, u, Θ, P, U)`.
+/// Length of the vector part `y = (u, p, Θ, U, P)`.
 pub(crate) const VECTOR_DIM: usize = 33;
 
-/// Length of the vector part without sensitivities, `(p, u)`.
+/// Length of the vector part without sensitivities, `(u, p)`.
 pub(crate) const STATE_DIM: usize = 6;
 
-/// The vector part of the state: `[p (0..3), u (3..6), Θ (6..15), P (15..24), U (24..33)]`, each
+/// Length of the vector part with the sensitivities of the rotation and the curvature,
+/// `(u, p, Θ, U)`: the Newton passes' and the conjugate-point test's.
+pub(crate) const JACOBI_DIM: usize = 24;
+
+/// The vector part of the state: `[u (0..3), p (3..6), Θ (6..15), U (15..24), P (24..33)]`, each
 /// 3 × 3 block column-major (column j = derivative with respect to `u_j(0)`).
 pub(crate) type Vector = [f64; VECTOR_DIM];
 
 /// Offsets of the blocks in [`Vector`].
-pub(crate) const P: usize = 0;
-pub(crate) const U: usize = 3;
+pub(crate) const U: usize = 0;
+pub(crate) const P: usize = 3;
 pub(crate) const THETA_SENS: usize = 6;
-pub(crate) const P_SENS: usize = 15;
-pub(crate) const U_SENS: usize = 24;
+pub(crate) const U_SENS: usize = 15;
+pub(crate) const P_SENS: usize = 24;
 
 /// The right-hand side of the shooting ODE for one rod and one load, in the base frame.
 #[derive(Clone, Copy, Debug)]
@@ -171,29 +182,32 @@ impl RodEquations {
         (us - u_hat * theta, du_rhs)
     }
 
-    /// `dy = y' = f(s, R, y)` for `y = (p, u)` (6 components) or, with the sensitivity
-    /// blocks, all 33.
+    /// `dy = y' = f(s, R, y)` for `y = (u, p)` ([`STATE_DIM`] components), `(u, p, Θ, U)`
+    /// ([`JACOBI_DIM`]) or all [`VECTOR_DIM`].
     #[inline]
     pub fn rhs(&self, s: f64, r: &Matrix3<f64>, y: &[f64], dy: &mut [f64]) {
         let u = vec3(y, U);
         let (du, m_b, n_b) = self.curvature_rate(s, r, &u);
+        dy[U..U + 3].copy_from_slice(du.as_slice());
         for i in 0..3 {
             dy[P + i] = r[(i, 2)];
         }
-        dy[U..U + 3].copy_from_slice(du.as_slice());
-        if y.len() == VECTOR_DIM {
+        if y.len() >= JACOBI_DIM {
             let theta = block(y, THETA_SENS);
             let (dtheta, du_rhs) =
                 self.sensitivity_rates(&u, &m_b, &n_b, &theta, &block(y, U_SENS));
+            set_block(dy, THETA_SENS, &dtheta);
+            set_block(dy, U_SENS, &du_rhs);
+        }
+        if y.len() == VECTOR_DIM {
+            let theta = block(y, THETA_SENS);
             // −R ê₃ Θ: ê₃ v = (−v_y, v_x, 0).
             let mut e3_theta = Matrix3::zeros();
             for j in 0..3 {
                 e3_theta[(0, j)] = -theta[(1, j)];
                 e3_theta[(1, j)] = theta[(0, j)];
             }
-            set_block(dy, THETA_SENS, &dtheta);
             set_block(dy, P_SENS, &(-(r * e3_theta)));
-            set_block(dy, U_SENS, &du_rhs);
         }
     }
 
