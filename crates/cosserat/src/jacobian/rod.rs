@@ -3,8 +3,7 @@
 //!
 //! * states `y = u` (body-frame curvature, 3), all unknown at the base: `y_u = u(0)`;
 //! * body twist `ξ = [v; ω] = [e₃; u]`;
-//! * `f = u′ = −K⁻¹ ( û K (u − u*) + ê₃ Rᵀ n(s) )`, `n(s) = F + f_d (L − s)` (the rod's
-//!   [`Rod::curvature_rate`]);
+//! * `f = u′ = −K⁻¹ ( û K (u − u*) + ê₃ Rᵀ n(s) )`, `n(s) = F + f_d (L − s)`;
 //! * actuators `q = [v; ω]` (6), a world-frame twist that moves the base:
 //!   `H(q) = (exp(ω̂) R_b, exp(ω̂) p_b + v)` — rotate about the world origin, then translate — so
 //!   at `q = 0` the columns of `J^s` are the spatial twists produced by a world-frame base twist,
@@ -14,10 +13,19 @@
 //! Partials (spatial pose perturbation `R ↦ (I + δω̂) R`, so `δ(Rᵀ a) = Rᵀ â δω`):
 //! `∂f/∂u = −K⁻¹ (û K − (K(u − u*))^)`, `∂f/∂g = [0 | −K⁻¹ ê₃ Rᵀ n̂]`,
 //! `∂f/∂F = −K⁻¹ ê₃ Rᵀ`, `∂b/∂u = I`, `∂b/∂g = [0 | −K⁻¹ Rᵀ l̂]`, `∂b/∂l = −K⁻¹ Rᵀ`.
+//!
+//! `f`, `b` and `∂f/∂u` are the shooting solver's equations
+//! ([`crate::solver::shooting`]'s `RodEquations`, taken in the world frame): one set of rod
+//! equations for the shooting pass, the stability pass and this model form. The shooting
+//! solver's own pass (fixed-size, with the unknowns' sensitivities only) is the rod's forward
+//! engine — 1.5–2.7 times the rate of this form's general pass on the collocation paper's set —;
+//! this form is what derivative propagation and the finite-difference methods need for `J`
+//! and `C` (the actuator and wrench columns).
 
 use super::model::{BasePartials, Partials, Point, RobotModel};
 use super::{JacobianMethod, JacobianOptions, JacobianResult, JacobianSolver};
 use crate::solver::RodSolver;
+use crate::solver::shooting::variational::RodEquations;
 use crate::solver::shooting::{ShootingOptions, ShootingSolver};
 use crate::{ModelError, Rod, SolveError, Wrench};
 use cosserat_lie::{Twist, so3};
@@ -119,24 +127,23 @@ impl RobotModel for RodModel {
     }
 
     fn derivative(&self, at: &Point<'_>, out: &mut [f64]) {
-        let u = vec3(at.state);
-        let n = self.rod.internal_force(at.s, &at.wrench.force);
-        let du = self
-            .rod
-            .curvature_rate(&u, at.world_from_body.rotation.matrix(), &n);
+        let eq = RodEquations::in_world(&self.rod, at.wrench);
+        let (du, _, _) =
+            eq.curvature_rate(at.s, at.world_from_body.rotation.matrix(), &vec3(at.state));
         out.copy_from_slice(du.as_slice());
     }
 
     fn derivative_partials(&self, at: &Point<'_>, out: &mut Partials) {
         // Written out entry by entry (K diagonal, ê₃ a row swap) — this runs at every stage of
         // derivative propagation.
+        let eq = RodEquations::in_world(&self.rod, at.wrench);
         let u = vec3(at.state);
-        let k = self.rod.stiffness();
+        let k = eq.stiffness;
         let r = at.world_from_body.rotation.matrix();
-        let m = k.component_mul(&(u - self.rod.precurvature()));
-        let n = self.rod.internal_force(at.s, &at.wrench.force);
+        let m = k.component_mul(&(u - eq.precurvature));
+        let n = eq.internal_force(at.s);
         // ∂f/∂u = −K⁻¹ (û K − m̂)
-        let uk = so3::hat(&u) * Matrix3::from_diagonal(&k) - so3::hat(&m);
+        let uk = eq.stiffness_coupling(&u, &m);
         for i in 0..3 {
             for j in 0..3 {
                 out.wrt_state[(i, j)] = -uk[(i, j)] / k[i];
@@ -157,11 +164,9 @@ impl RobotModel for RodModel {
     }
 
     fn residual(&self, at: &Point<'_>, out: &mut [f64]) {
-        let u = vec3(at.state);
-        let u_tip = self
-            .rod
-            .tip_curvature(at.world_from_body.rotation.matrix(), &at.wrench.moment);
-        out.copy_from_slice((u - u_tip).as_slice());
+        let eq = RodEquations::in_world(&self.rod, at.wrench);
+        let u_tip = eq.tip_curvature(at.world_from_body.rotation.matrix());
+        out.copy_from_slice((vec3(at.state) - u_tip).as_slice());
     }
 
     fn residual_partials(&self, at: &Point<'_>, out: &mut Partials) {

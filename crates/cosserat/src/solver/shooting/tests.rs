@@ -3,6 +3,7 @@
 
 use super::*;
 use crate::{CrossSection, Material};
+use variational::{JACOBI_DIM, STATE_DIM};
 
 /// A small deterministic generator (64-bit LCG) for reproducible "random" test states.
 struct Lcg(u64);
@@ -123,5 +124,34 @@ fn tip_sensitivities_match_central_differences() {
         let ep = (dp - sens.position_in_world.column(k)).norm() / sens.position_in_world.norm();
         let et = (dtheta - sens.rotation_in_body.column(k)).norm() / sens.rotation_in_body.norm();
         assert!(ep < 1e-6 && et < 1e-6, "column {k}: {ep:e} {et:e}");
+    }
+}
+
+/// The passes' vector parts are prefixes of one state (`variational`): a plain pass, a Newton
+/// pass (`Θ`, `U`) and a full one (`P` too) take the same steps and agree bit for bit on what
+/// they share — the sensitivities never feed back into `(u, p)`, nor `P` into `Θ`, `U`.
+#[test]
+fn the_three_passes_agree_bit_for_bit_on_their_common_prefix() {
+    let mut rng = Lcg(5);
+    let rod = paper_rod(rng.vector(6.0), rng.vector(3.0));
+    let w = Wrench::new(rng.vector(1.0), rng.vector(0.3));
+    let u0 = rng.vector(10.0);
+    for kind in [
+        IntegratorKind::DormandPrince45 { tolerance: 1e-8 },
+        IntegratorKind::Rk4 { steps: 50 },
+        IntegratorKind::AdamsBashforth4 { steps: 50 },
+    ] {
+        let eq = RodEquations::new(&rod, &w);
+        let mut ws = IntegratorWorkspace::new(VECTOR_DIM);
+        let mut tip = |sens| tip_state(&mut ws, &eq, &kind, &u0, sens, None).unwrap();
+        let (plain, jacobi, all) = (
+            tip(Sensitivities::None),
+            tip(Sensitivities::Jacobi),
+            tip(Sensitivities::All),
+        );
+        assert_eq!(plain.r, jacobi.r, "{kind:?}");
+        assert_eq!(jacobi.r, all.r, "{kind:?}");
+        assert_eq!(plain.y[..STATE_DIM], all.y[..STATE_DIM], "{kind:?}");
+        assert_eq!(jacobi.y[..JACOBI_DIM], all.y[..JACOBI_DIM], "{kind:?}");
     }
 }

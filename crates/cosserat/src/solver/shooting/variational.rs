@@ -106,7 +106,22 @@ impl RodEquations {
         }
     }
 
-    /// Base-frame internal force `n(s) = F + f_d (L − s)`.
+    /// The equations of `rod` under the world-frame `wrench` in the world frame, loads as they
+    /// are: the general model form's ([`crate::jacobian::RodModel`], whose pass integrates the
+    /// world-frame pose).
+    pub fn in_world(rod: &crate::Rod, wrench: &crate::Wrench) -> Self {
+        Self {
+            length: rod.length(),
+            stiffness: rod.stiffness(),
+            precurvature: rod.precurvature(),
+            tip_force: wrench.force,
+            tip_moment: wrench.moment,
+            distributed_force: rod.distributed_force(),
+        }
+    }
+
+    /// Internal force `n(s) = F + f_d (L − s)` in the equations' frame (the base frame, or the
+    /// world frame for [`Self::in_world`]).
     #[inline]
     pub fn internal_force(&self, s: f64) -> Vector3<f64> {
         self.tip_force + self.distributed_force * (self.length - s)
@@ -144,6 +159,32 @@ impl RodEquations {
         (du, m_b, n_b)
     }
 
+    /// `û K − m̂_b`, so that `∂u′/∂u = −K⁻¹ (û K − m̂_b)` (from `δ(u × m_b) = u × K δu + δu ×
+    /// m_b`): shared by [`Self::sensitivity_rates`] and the general model form's
+    /// `∂f/∂y`.
+    #[inline]
+    pub(crate) fn stiffness_coupling(&self, u: &Vector3<f64>, m_b: &Vector3<f64>) -> Matrix3<f64> {
+        let k = &self.stiffness;
+        // Scale the columns of û by K.
+        let mut uk = hat(u);
+        for j in 0..3 {
+            for i in 0..3 {
+                uk[(i, j)] *= k[j];
+            }
+        }
+        uk - hat(m_b)
+    }
+
+    /// The curvature the tip condition asks for at the tip rotation `r_tip`:
+    /// `u* + K⁻¹ R(L)ᵀ l` (collocation paper eq. 5 with precurvature).
+    #[inline]
+    pub(crate) fn tip_curvature(&self, r_tip: &Matrix3<f64>) -> Vector3<f64> {
+        self.precurvature
+            + r_tip
+                .tr_mul(&self.tip_moment)
+                .component_div(&self.stiffness)
+    }
+
     /// The rates of the sensitivities `Θ = ∂θ/∂u(0)` (body-frame rotation) and
     /// `U = ∂u/∂u(0)` at the point of [`Self::curvature_rate`]: `Θ′ = U − û Θ` and
     /// `U′ = −K⁻¹ ((û K − m̂_b) U + ê₃ n̂_b Θ)`.
@@ -158,14 +199,8 @@ impl RodEquations {
     ) -> (Matrix3<f64>, Matrix3<f64>) {
         let k = &self.stiffness;
         let u_hat = hat(u);
-        // −K⁻¹ (û K − m̂_b): scale the columns of û by K, then the rows by −K⁻¹.
-        let mut dg_du = u_hat;
-        for j in 0..3 {
-            for i in 0..3 {
-                dg_du[(i, j)] *= k[j];
-            }
-        }
-        dg_du -= hat(m_b);
+        // −K⁻¹ (û K − m̂_b): the coupling, then its rows (times U) scaled by −K⁻¹ below.
+        let dg_du = self.stiffness_coupling(u, m_b);
         // ê₃ n̂_b = n_b e₃ᵀ − (e₃ · n_b) I (the BAC–CAB rule for e₃ × (n_b × ·)).
         let mut e3_nb = Matrix3::zeros();
         e3_nb.set_column(2, n_b);
@@ -217,8 +252,7 @@ impl RodEquations {
     /// `δ(Rᵀ l) = −δθ × l_b = l̂_b δθ`).
     pub fn residual(&self, r_tip: &Matrix3<f64>, y_tip: &[f64]) -> (Vector3<f64>, Matrix3<f64>) {
         let l_b = r_tip.tr_mul(&self.tip_moment);
-        let u_tip = self.precurvature + l_b.component_div(&self.stiffness);
-        let res = (vec3(y_tip, U) - u_tip) * self.length;
+        let res = (vec3(y_tip, U) - self.tip_curvature(r_tip)) * self.length;
         let k_inv = Matrix3::from_diagonal(&self.stiffness.map(|x| 1.0 / x));
         let jac =
             (block(y_tip, U_SENS) - k_inv * hat(&l_b) * block(y_tip, THETA_SENS)) * self.length;
