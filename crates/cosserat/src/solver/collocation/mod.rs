@@ -80,6 +80,7 @@
 
 mod chebyshev;
 mod magnus;
+pub(crate) mod piecewise;
 mod sensitivity;
 
 pub use chebyshev::{ChebyshevGrid, chebyshev_t};
@@ -89,8 +90,9 @@ pub use sensitivity::{CollocationCompliance, ComplianceError};
 use super::newton::{self, NewtonOptions, NewtonWorkspace, NonlinearSystem};
 use super::{MagnusBoundWarning, RodSample, RodSolver, SolveStats};
 use crate::{ModelError, Rod, SolveError, Wrench};
-use cosserat_lie::{Twist, se3, so3};
+use cosserat_lie::so3;
 use nalgebra::{IsometryMatrix3, Matrix3, Vector3};
+use piecewise::{MagnusFrames, NodeAt, Piecewise, SweepVisitor, add_block, combine, node_u};
 use std::f64::consts::PI;
 
 /// Fewest collocation degree n accepted (n + 1 = 3 nodes).
@@ -198,90 +200,83 @@ impl BaseLoad {
     }
 }
 
-/// Everything fixed once the grid and the Magnus order are chosen.
-#[derive(Clone, Debug)]
-struct Tables {
-    grid: ChebyshevGrid,
-    scheme: &'static MagnusScheme,
-    /// `h_j` of the n + 2 steps.
-    step_len: Vec<f64>,
-    /// `y_weights[(j ν + i) m + l]`: the angular part of `Y_i` of step j is `Σ_l · u(c_l)`
-    /// (interpolation to the Gauss points, times `h_j V⁻¹`).
-    y_weights: Vec<f64>,
-    /// `linear_y[j ν + i]`: the linear part of `Y_i` of step j is `· e₃` (`h_j Σ_k V⁻¹_{ik}`).
-    linear_y: Vec<f64>,
-    /// `quad_basis[(j ν + k) m + l]`: `u(q_jk) = Σ_l · u(c_l)` at Gauss point k of step j.
-    quad_basis: Vec<f64>,
-    /// `ℓ_l(L)`: `u(L) = Σ_l · u(c_l)`.
-    tip_basis: Vec<f64>,
-    /// The curvature equation is collocated at nodes `first_equation … first_equation + n − 1`.
-    first_equation: usize,
+/// The rows of eq. 13 (module docs), written during the Magnus sweep of the one interval
+/// `[0, L]`: the collocated curvature equations and the tip condition.
+struct RodRows<'a> {
+    rod: &'a Rod,
+    t: &'a Piecewise,
+    load: &'a BaseLoad,
+    x: &'a [f64],
+    r: &'a mut [f64],
+    jac: Option<&'a mut [f64]>,
+    kinv: Matrix3<f64>,
+    kmat: Matrix3<f64>,
 }
 
-impl Tables {
-    fn new(n: usize, length: f64, order: MagnusOrder, omitted: OmittedEquation) -> Self {
-        let grid = ChebyshevGrid::new(n, length);
-        let scheme = order.scheme();
-        let (m, nu, steps) = (n + 1, scheme.points(), grid.step_count());
-        let mut step_len = vec![0.0; steps];
-        let mut y_weights = vec![0.0; steps * nu * m];
-        let mut linear_y = vec![0.0; steps * nu];
-        let mut quad_basis = vec![0.0; steps * nu * m];
-        for j in 0..steps {
-            let a = grid.step_boundary(j);
-            let h = grid.step_boundary(j + 1) - a;
-            step_len[j] = h;
-            for k in 0..nu {
-                let row = (j * nu + k) * m;
-                grid.lagrange_basis(a + scheme.nodes[k] * h, &mut quad_basis[row..row + m]);
-            }
-            for i in 0..nu {
-                let vinv = &scheme.vandermonde_inverse[i * nu..(i + 1) * nu];
-                linear_y[j * nu + i] = h * vinv.iter().sum::<f64>();
-                for l in 0..m {
-                    y_weights[(j * nu + i) * m + l] = h
-                        * (0..nu)
-                            .map(|k| vinv[k] * quad_basis[(j * nu + k) * m + l])
-                            .sum::<f64>();
+impl SweepVisitor for RodRows<'_> {
+    fn node(&mut self, at: NodeAt, rot: &Matrix3<f64>, theta: Option<&[Matrix3<f64>]>) {
+        let (rod, t, x) = (self.rod, self.t, self.x);
+        let m = t.m;
+        let nn = t.dim();
+        let length = rod.length();
+        let l2 = length * length;
+        let iv = &t.intervals[0];
+        let d = iv.grid.differentiation_matrix();
+        let (j, row) = (at.node, at.row);
+        // Collocated curvature equation at c_j (step j ends at c_j).
+        let uj = node_u(x, j);
+        let s = iv.grid.nodes()[j];
+        let nb = self.load.internal_force(length, s);
+        let g = rod.curvature_rate(&uj, rot, &nb);
+        let du = combine(x, 0, &d[j * m..(j + 1) * m]);
+        let e = (du - g) * l2;
+        self.r[3 * row..3 * row + 3].copy_from_slice(e.as_slice());
+        if let (Some(jm), Some(theta)) = (self.jac.as_deref_mut(), theta) {
+            let k = rod.stiffness();
+            let u_star = rod.precurvature();
+            let mb = k.component_mul(&(uj - u_star));
+            let kinv = self.kinv;
+            let dg_du = -kinv * (so3::hat(&uj) * self.kmat - so3::hat(&mb));
+            let dg_dth = -kinv * so3::hat(&Vector3::z()) * so3::hat(&rot.tr_mul(&nb));
+            for l in 0..m {
+                let mut blk = -(dg_dth * theta[l]) * l2;
+                let dl = d[j * m + l] * l2;
+                for c in 0..3 {
+                    blk[(c, c)] += dl;
                 }
+                if l == j {
+                    blk -= dg_du * l2;
+                }
+                add_block(jm, nn, row, l, &blk);
             }
         }
-        let mut tip_basis = vec![0.0; m];
-        grid.lagrange_basis(length, &mut tip_basis);
-        Self {
-            grid,
-            scheme,
-            step_len,
-            y_weights,
-            linear_y,
-            quad_basis,
-            tip_basis,
-            first_equation: omitted.first_node(),
-        }
     }
 
-    fn nodes(&self) -> usize {
-        self.grid.degree() + 1
-    }
-
-    fn steps(&self) -> usize {
-        self.step_len.len()
-    }
-}
-
-#[inline]
-fn node_u(x: &[f64], l: usize) -> Vector3<f64> {
-    Vector3::new(x[3 * l], x[3 * l + 1], x[3 * l + 2])
-}
-
-/// Adds `m` into the 3×3 block at block row `bi`, block column `bj` of the row-major `nn × nn`
-/// matrix `jac`.
-#[inline]
-fn add_block(jac: &mut [f64], nn: usize, bi: usize, bj: usize, m: &Matrix3<f64>) {
-    for a in 0..3 {
-        let row = &mut jac[(3 * bi + a) * nn + 3 * bj..][..3];
-        for b in 0..3 {
-            row[b] += m[(a, b)];
+    fn interval_end(
+        &mut self,
+        _k: usize,
+        row: usize,
+        rot: &Matrix3<f64>,
+        theta: Option<&[Matrix3<f64>]>,
+    ) {
+        // Tip condition (eq. 5) with u(L) from the interpolant (eqs. 26–28); `rot` is R(L).
+        let (rod, t) = (self.rod, self.t);
+        let (m, nn) = (t.m, t.dim());
+        let length = rod.length();
+        let tip_basis = &t.intervals[0].end_basis;
+        let ul = t.end_value(self.x, 0);
+        let ut = rod.tip_curvature(rot, &self.load.moment);
+        let e = (ul - ut) * length;
+        self.r[3 * row..3 * row + 3].copy_from_slice(e.as_slice());
+        if let (Some(jm), Some(theta)) = (self.jac.as_deref_mut(), theta) {
+            let dut_dth = self.kinv * so3::hat(&rot.tr_mul(&self.load.moment));
+            for l in 0..m {
+                let mut blk = -(dut_dth * theta[l]) * length;
+                for c in 0..3 {
+                    blk[(c, c)] += tip_basis[l] * length;
+                }
+                add_block(jm, nn, row, l, &blk);
+            }
         }
     }
 }
@@ -290,119 +285,42 @@ fn add_block(jac: &mut [f64], nn: usize, bi: usize, bj: usize, m: &Matrix3<f64>)
 /// `theta` is scratch of n + 1 blocks.
 fn evaluate_residual(
     rod: &Rod,
-    t: &Tables,
+    t: &Piecewise,
     load: &BaseLoad,
     theta: &mut [Matrix3<f64>],
     x: &[f64],
     r: &mut [f64],
     mut jac: Option<&mut [f64]>,
 ) {
-    let n = t.grid.degree();
-    let m = n + 1;
-    let nn = 3 * m;
-    let nu = t.scheme.points();
-    let length = rod.length();
-    let l2 = length * length;
-    let d = t.grid.differentiation_matrix();
     let k = rod.stiffness();
-    let kinv = Matrix3::from_diagonal(&k.map(|v| 1.0 / v));
-    let kmat = Matrix3::from_diagonal(&k);
-    let u_star = rod.precurvature();
+    let with_jacobian = jac.is_some();
     if let Some(j) = jac.as_deref_mut() {
         j.fill(0.0);
-        theta.fill(Matrix3::zeros());
     }
-    let mut rot = Matrix3::identity();
-    for j in 0..t.steps() {
-        let mut a = [Vector3::zeros(); MAX_POINTS];
-        for (i, ai) in a.iter_mut().enumerate().take(nu) {
-            let w = &t.y_weights[(j * nu + i) * m..][..m];
-            for l in 0..m {
-                *ai += node_u(x, l) * w[l];
-            }
-        }
-        let mut dpsi = [Matrix3::zeros(); MAX_POINTS];
-        let psi = t.scheme.rotation_with_derivative(&a[..nu], &mut dpsi);
-        let q = so3::exp_matrix(&psi);
-        rot *= q;
-        if jac.is_some() {
-            let jr = so3::right_jacobian(&psi);
-            let mut b = [Matrix3::zeros(); MAX_POINTS];
-            for i in 0..nu {
-                b[i] = jr * dpsi[i];
-            }
-            let qt = q.transpose();
-            for l in 0..m {
-                let mut th = qt * theta[l];
-                for i in 0..nu {
-                    th += b[i] * t.y_weights[(j * nu + i) * m + l];
-                }
-                theta[l] = th;
-            }
-        }
-        let first = t.first_equation;
-        if (first..first + n).contains(&j) {
-            let row = j - first;
-            // Collocated curvature equation at c_j (step j ends at c_j).
-            let uj = node_u(x, j);
-            let s = t.grid.nodes()[j];
-            let nb = load.internal_force(length, s);
-            let g = rod.curvature_rate(&uj, &rot, &nb);
-            let mut du = Vector3::zeros();
-            for l in 0..m {
-                du += node_u(x, l) * d[j * m + l];
-            }
-            let e = (du - g) * l2;
-            r[3 * row..3 * row + 3].copy_from_slice(e.as_slice());
-            if let Some(jm) = jac.as_deref_mut() {
-                let mb = k.component_mul(&(uj - u_star));
-                let dg_du = -kinv * (so3::hat(&uj) * kmat - so3::hat(&mb));
-                let dg_dth = -kinv * so3::hat(&Vector3::z()) * so3::hat(&rot.tr_mul(&nb));
-                for l in 0..m {
-                    let mut blk = -(dg_dth * theta[l]) * l2;
-                    let dl = d[j * m + l] * l2;
-                    for c in 0..3 {
-                        blk[(c, c)] += dl;
-                    }
-                    if l == j {
-                        blk -= dg_du * l2;
-                    }
-                    add_block(jm, nn, row, l, &blk);
-                }
-            }
-        }
-    }
-    // Tip condition (eq. 5) with u(L) from the interpolant (eqs. 26–28); `rot` is R(L).
-    let mut ul = Vector3::zeros();
-    for l in 0..m {
-        ul += node_u(x, l) * t.tip_basis[l];
-    }
-    let ut = rod.tip_curvature(&rot, &load.moment);
-    let e = (ul - ut) * length;
-    r[3 * n..3 * n + 3].copy_from_slice(e.as_slice());
-    if let Some(jm) = jac {
-        let dut_dth = kinv * so3::hat(&rot.tr_mul(&load.moment));
-        for l in 0..m {
-            let mut blk = -(dut_dth * theta[l]) * length;
-            for c in 0..3 {
-                blk[(c, c)] += t.tip_basis[l] * length;
-            }
-            add_block(jm, nn, n, l, &blk);
-        }
-    }
+    let mut rows = RodRows {
+        rod,
+        t,
+        load,
+        x,
+        r,
+        jac,
+        kinv: Matrix3::from_diagonal(&k.map(|v| 1.0 / v)),
+        kmat: Matrix3::from_diagonal(&k),
+    };
+    t.sweep(x, with_jacobian.then_some(theta), &mut rows);
 }
 
 /// The residual system handed to the Newton kernel.
 struct System<'a> {
     rod: &'a Rod,
-    tables: &'a Tables,
+    tables: &'a Piecewise,
     load: BaseLoad,
     theta: &'a mut [Matrix3<f64>],
 }
 
 impl NonlinearSystem for System<'_> {
     fn dim(&self) -> usize {
-        3 * self.tables.nodes()
+        self.tables.dim()
     }
 
     fn evaluate(&mut self, x: &[f64], residual: &mut [f64], jacobian: Option<&mut [f64]>) {
@@ -423,15 +341,15 @@ impl NonlinearSystem for System<'_> {
 pub struct CollocationSolver {
     rod: Rod,
     options: CollocationOptions,
-    tables: Tables,
+    /// The one interval `[0, L]` and its Magnus tables.
+    tables: Piecewise,
     theta: Vec<Matrix3<f64>>,
     x: Vec<f64>,
     newton: NewtonWorkspace,
     wrench: Wrench,
-    /// Base-frame poses at the step boundaries `0, c_0, …, c_n, L` of the current state.
-    poses: Vec<IsometryMatrix3<f64>>,
-    /// `∫ ‖X‖_F ds` over each Magnus step of the current state.
-    step_integrals: Vec<f64>,
+    /// Base-frame poses at the step boundaries `0, c_0, …, c_n, L` and `∫ ‖X‖_F ds` over each
+    /// Magnus step, of the current state.
+    frames: MagnusFrames,
     /// Buffers of the implicit-function-theorem compliance.
     sensitivity: sensitivity::SensitivityWorkspace,
 }
@@ -458,24 +376,22 @@ impl CollocationSolver {
                 requirement: "finite and > 0",
             });
         }
-        let tables = Tables::new(
+        let tables = Piecewise::new(
+            &[0.0, rod.length()],
             options.nodes,
-            rod.length(),
             options.magnus_order,
-            options.omitted_equation,
+            options.omitted_equation.first_node(),
         );
         let m = tables.nodes();
-        let steps = tables.steps();
         let mut solver = Self {
             rod: rod.clone(),
             options,
-            tables,
             theta: vec![Matrix3::zeros(); m],
             x: vec![0.0; 3 * m],
             newton: NewtonWorkspace::new(3 * m),
             wrench: Wrench::zero(),
-            poses: vec![IsometryMatrix3::identity(); steps + 1],
-            step_integrals: vec![0.0; steps],
+            frames: MagnusFrames::new(&tables),
+            tables,
             sensitivity: sensitivity::SensitivityWorkspace::new(3 * m),
         };
         solver.reset();
@@ -489,7 +405,7 @@ impl CollocationSolver {
 
     /// The collocation grid (nodes, `D_n`, interpolation).
     pub fn grid(&self) -> &ChebyshevGrid {
-        &self.tables.grid
+        &self.tables.intervals[0].grid
     }
 
     /// The Magnus scheme of each step.
@@ -500,21 +416,13 @@ impl CollocationSolver {
     /// `∫ ‖X‖_F ds` over each of the n + 2 Magnus steps of the current state, by the step's
     /// Gauss–Legendre rule, `‖X‖_F = √(2‖u‖² + 1)` (eq. 31).
     pub fn step_integrals(&self) -> &[f64] {
-        &self.step_integrals
+        self.frames.step_integrals()
     }
 
     /// The convergence check of eqs. 29–32 on the current state: the first step whose
     /// `∫ ‖X‖_F ds` reaches π (the sufficient bound of Moan & Niesen), or `None`.
     pub fn magnus_bound(&self) -> Option<MagnusBoundWarning> {
-        let worst = self.step_integrals.iter().copied().fold(0.0, f64::max);
-        self.step_integrals
-            .iter()
-            .position(|&v| v >= PI || v.is_nan())
-            .map(|step| MagnusBoundWarning {
-                step,
-                integral: self.step_integrals[step],
-                worst_integral: worst,
-            })
+        self.frames.magnus_bound()
     }
 
     /// The dimensionless residual of eq. 13 (module docs) at the unknowns `x` for the world-frame
@@ -550,40 +458,9 @@ impl CollocationSolver {
         );
     }
 
-    /// The curvature `u(s)` of the current state (the interpolant; s is not range-checked).
-    fn curvature(&self, s: f64) -> Vector3<f64> {
-        self.tables
-            .grid
-            .interpolate_vector(s, |l| node_u(&self.x, l))
-    }
-
     /// Recomputes the step poses and the bound integrals of the current unknowns.
     fn refresh(&mut self) {
-        let t = &self.tables;
-        let (m, nu) = (t.nodes(), t.scheme.points());
-        let mut y = [Twist::default(); MAX_POINTS];
-        for j in 0..t.steps() {
-            for (i, yi) in y.iter_mut().enumerate().take(nu) {
-                let w = &t.y_weights[(j * nu + i) * m..][..m];
-                let mut a = Vector3::zeros();
-                for l in 0..m {
-                    a += node_u(&self.x, l) * w[l];
-                }
-                *yi = Twist::new(a, Vector3::z() * t.linear_y[j * nu + i]);
-            }
-            let psi = t.scheme.psi(&y[..nu]);
-            self.poses[j + 1] = self.poses[j] * se3::exp(&psi);
-            let mut integral = 0.0;
-            for k in 0..nu {
-                let w = &t.quad_basis[(j * nu + k) * m..][..m];
-                let mut u = Vector3::zeros();
-                for l in 0..m {
-                    u += node_u(&self.x, l) * w[l];
-                }
-                integral += t.scheme.weights[k] * (2.0 * u.norm_squared() + 1.0).sqrt();
-            }
-            self.step_integrals[j] = integral * t.step_len[j];
-        }
+        self.frames.refresh(&self.tables, &self.x);
     }
 
     fn stats(&self, report: &newton::NewtonReport) -> SolveStats {
@@ -663,28 +540,14 @@ impl RodSolver for CollocationSolver {
     }
 
     fn world_from_tip(&self) -> IsometryMatrix3<f64> {
-        self.rod.world_from_base() * self.poses[self.tables.steps()]
+        self.rod.world_from_base() * self.frames.tip()
     }
 
     fn sample(&self, s: f64) -> Result<RodSample, ModelError> {
         let s = self.rod.check_arc_length(s)?;
-        let t = &self.tables;
-        let steps = t.steps();
-        // The step containing s: the last boundary at or below s.
-        let j = (0..steps)
-            .rev()
-            .find(|&j| t.grid.step_boundary(j) <= s)
-            .unwrap_or(0);
-        let a = t.grid.step_boundary(j);
-        let local = if s == a {
-            self.poses[j]
-        } else if s == t.grid.step_boundary(j + 1) {
-            self.poses[j + 1]
-        } else {
-            self.poses[j] * se3::exp(&t.scheme.rod_step(a, s - a, |q| self.curvature(q)))
-        };
+        let local = self.frames.frame_at(&self.tables, &self.x, s);
         let world_from_body = self.rod.world_from_base() * local;
-        let curvature = self.curvature(s);
+        let curvature = self.tables.curvature(&self.x, s);
         Ok(RodSample {
             s,
             world_from_body,

@@ -36,7 +36,8 @@
 //! One Jacobian evaluation, one LU of size 3(n + 1), six triangular solves and one pass over the
 //! n + 2 Magnus steps with six tangent twists; allocation-free (buffers live in the solver).
 
-use super::{BaseLoad, CollocationSolver, MAX_POINTS, MagnusScheme, evaluate_residual, node_u};
+use super::{BaseLoad, CollocationSolver, MAX_POINTS, MagnusScheme, evaluate_residual};
+use super::piecewise::{combine, node_u};
 use crate::ModelError;
 use crate::solver::dense::{lu_factor, lu_solve};
 use cosserat_lie::{Twist, se3, so3};
@@ -220,7 +221,7 @@ impl CollocationSolver {
     /// `dx/dw = −(∂r/∂x)⁻¹ ∂r/∂w` into `self.sensitivity.dx` (module docs).
     fn solve_unknowns_sensitivity(&mut self) -> Result<(), ComplianceError> {
         let nn = self.x.len();
-        let n = self.tables.grid.degree();
+        let n = self.tables.degree();
         let length = self.rod.length();
         let load = BaseLoad::new(&self.rod, &self.wrench);
         let ws = &mut self.sensitivity;
@@ -254,7 +255,7 @@ impl CollocationSolver {
         let first = self.tables.first_equation;
         for row in 0..n {
             let node = first + row;
-            let r_world = base * self.poses[node + 1].rotation.matrix();
+            let r_world = base * self.frames.poses()[node + 1].rotation.matrix();
             let df = k_inv * e3 * r_world.transpose() * (length * length);
             for c in 0..3 {
                 for a in 0..3 {
@@ -262,7 +263,7 @@ impl CollocationSolver {
                 }
             }
         }
-        let r_tip = base * self.poses[self.tables.steps()].rotation.matrix();
+        let r_tip = base * self.frames.tip().rotation.matrix();
         let dl = -k_inv * r_tip.transpose() * length;
         for c in 0..3 {
             for a in 0..3 {
@@ -291,9 +292,9 @@ impl CollocationSolver {
     /// The compliance at `s`, advancing `cursor` over the full steps below s (restarting it from
     /// the base if it is already past them).
     fn point(&self, cursor: &mut Cursor, s: f64) -> CollocationCompliance {
-        let t = &self.tables;
-        let scheme = t.scheme;
-        let (m, nu, steps) = (t.nodes(), scheme.points(), t.steps());
+        let t = &self.tables.intervals[0];
+        let scheme = self.tables.scheme;
+        let (nu, steps) = (scheme.points(), t.steps());
         // The step containing s, as in `sample`: the last boundary at or below s.
         let j_end = (0..steps)
             .rev()
@@ -312,18 +313,13 @@ impl CollocationSolver {
         let mut y = [Twist::default(); MAX_POINTS];
         let mut dy = [[Twist::default(); MAX_POINTS]; 6];
         for j in cursor.steps_done..full_steps {
+            let nn = self.x.len();
             for i in 0..nu {
-                let w = &t.y_weights[(j * nu + i) * m..][..m];
-                let mut a = Vector3::zeros();
-                for l in 0..m {
-                    a += node_u(&self.x, l) * w[l];
-                }
+                let w = t.y_row(j, i, nu);
+                let a = combine(&self.x, 0, w);
                 y[i] = Twist::new(a, Vector3::z() * t.linear_y[j * nu + i]);
                 for (c, dyc) in dy.iter_mut().enumerate() {
-                    let mut da = Vector3::zeros();
-                    for l in 0..m {
-                        da += self.node_du(c, l) * w[l];
-                    }
+                    let da = combine(&self.sensitivity.dx[c * nn..(c + 1) * nn], 0, w);
                     dyc[i] = Twist::new(da, Vector3::zeros());
                 }
             }
@@ -331,7 +327,7 @@ impl CollocationSolver {
         }
         cursor.steps_done = full_steps;
         let mut eps = cursor.eps;
-        let mut local = self.poses[full_steps];
+        let mut local = self.frames.poses()[full_steps];
         if partial {
             // Partial step [a, s]: X_k = h (u(q_k), e₃), Y = V⁻¹ X, δX_k = h (δu(q_k), 0).
             let a = t.grid.step_boundary(full_steps);

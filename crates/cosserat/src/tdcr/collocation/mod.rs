@@ -98,13 +98,13 @@
 mod residual;
 
 use super::{RodKind, TdcrError, TdcrModel};
-use crate::solver::Termination;
-use crate::solver::collocation::{ChebyshevGrid, MAX_POINTS, MagnusOrder};
+use crate::solver::collocation::MagnusOrder;
+use crate::solver::collocation::piecewise::MagnusFrames;
 use crate::solver::newton::{self, NewtonOptions, NewtonReport, NewtonWorkspace};
+use crate::solver::{MagnusBoundWarning, Termination};
 use crate::{SolveError, Wrench};
-use cosserat_lie::{Twist, se3};
 use nalgebra::{IsometryMatrix3, Matrix3, Vector3};
-use residual::{System, Tables, node_u};
+use residual::{System, Tables};
 
 /// Fewest polynomial degree n per interval (3 nodes).
 pub const MIN_NODES: usize = 2;
@@ -256,6 +256,11 @@ pub struct TdcrCollocationSolution {
     pub continuation_steps: usize,
     /// Whether the solve started from the straight rod (no solution or the warm start failed).
     pub cold: bool,
+    /// The Magnus convergence check of the solution (as the rod's
+    /// [`crate::solver::SolveStats::magnus_bound`]): the first step, counted base to tip over
+    /// all intervals, whose `∫ ‖X‖_F ds` reaches π, or `None`
+    /// ([`TdcrCollocationSolver::magnus_bound`]).
+    pub magnus_bound: Option<MagnusBoundWarning>,
 }
 
 impl TdcrCollocationSolution {
@@ -275,6 +280,7 @@ impl TdcrCollocationSolution {
             iterations: 0,
             continuation_steps: 0,
             cold: false,
+            magnus_bound: None,
         }
     }
 }
@@ -300,8 +306,9 @@ pub struct TdcrCollocationSolver<'m> {
     tau: Vec<f64>,
     tau_scaled: Vec<f64>,
     newton: NewtonWorkspace,
-    /// Base-frame poses at the Magnus step boundaries, `n + 3` per interval.
-    poses: Vec<IsometryMatrix3<f64>>,
+    /// Base-frame poses at the Magnus step boundaries (`n + 3` per interval) and the
+    /// convergence integrals of the steps, of the current unknowns.
+    frames: MagnusFrames,
     solved: bool,
 }
 
@@ -338,7 +345,7 @@ impl<'m> TdcrCollocationSolver<'m> {
             tau: vec![0.0; tendons],
             tau_scaled: vec![0.0; tendons],
             newton: NewtonWorkspace::new(dim),
-            poses: vec![IsometryMatrix3::identity(); tables.intervals.len() * (tables.m + 2)],
+            frames: MagnusFrames::new(&tables.pw),
             tables,
             solved: false,
         };
@@ -364,6 +371,7 @@ impl<'m> TdcrCollocationSolver<'m> {
     /// The arc lengths of the collocation nodes (m), in the order of the unknowns.
     pub fn node_arc_lengths(&self) -> Vec<f64> {
         self.tables
+            .pw
             .intervals
             .iter()
             .flat_map(|iv| iv.grid.nodes().iter().map(move |c| iv.start + c))
@@ -546,6 +554,7 @@ impl<'m> TdcrCollocationSolver<'m> {
         out.iterations = iterations;
         out.continuation_steps = continuation_steps;
         out.cold = cold;
+        out.magnus_bound = self.magnus_bound();
         Ok(())
     }
 
@@ -610,43 +619,38 @@ impl<'m> TdcrCollocationSolver<'m> {
 
     /// `(n(0), u(0))` of the current unknowns for the tip wrench `w` and the last tensions.
     fn base_state(&self, w: &Wrench) -> [f64; 6] {
-        let iv = &self.tables.intervals[0];
-        let mut u = Vector3::zeros();
-        for l in 0..self.tables.m {
-            u += node_u(&self.x, l) * iv.start_basis[l];
-        }
+        let u = self.tables.pw.start_value(&self.x, 0);
         let (force, _) = self.base_load(w);
-        let n = residual::backbone_force(&iv.start_tendons, &self.tau, &u, &force);
+        let start = &self.tables.tendons[0].start_tendons;
+        let n = residual::backbone_force(start, &self.tau, &u, &force);
         [n.x, n.y, n.z, u.x, u.y, u.z]
     }
 
-    /// Recomputes the poses at the Magnus step boundaries from the unknowns.
+    /// Recomputes the poses at the Magnus step boundaries and the step integrals from the
+    /// unknowns.
     fn update_poses(&mut self) {
-        let t = &self.tables;
-        let (m, nu) = (t.m, t.scheme.points());
-        let mut pose = IsometryMatrix3::identity();
-        for (k, iv) in t.intervals.iter().enumerate() {
-            let g0 = k * m;
-            self.poses[k * (m + 2)] = pose;
-            for j in 0..iv.step_len.len() {
-                let mut y = [Twist::default(); MAX_POINTS];
-                for (i, yi) in y.iter_mut().enumerate().take(nu) {
-                    let wts = &iv.y_weights[(j * nu + i) * m..][..m];
-                    let mut a = Vector3::zeros();
-                    for l in 0..m {
-                        a += node_u(&self.x, g0 + l) * wts[l];
-                    }
-                    *yi = Twist::new(a, Vector3::z() * iv.linear_y[j * nu + i]);
-                }
-                pose *= se3::exp(&t.scheme.psi(&y[..nu]));
-                self.poses[k * (m + 2) + j + 1] = pose;
-            }
-        }
+        self.frames.refresh(&self.tables.pw, &self.x);
+    }
+
+    /// `∫ ‖X‖_F ds` over each Magnus step of the current unknowns, base to tip (n + 2 steps per
+    /// interval), by the step's Gauss–Legendre rule, `‖X‖_F = √(2‖u‖² + 1)` (collocation paper
+    /// eq. 31).
+    pub fn step_integrals(&self) -> &[f64] {
+        self.frames.step_integrals()
+    }
+
+    /// The convergence check of the collocation paper's eqs. 29–32 on the current unknowns: the
+    /// first Magnus step (base to tip over all intervals) whose `∫ ‖X‖_F ds` reaches π, the
+    /// sufficient bound of Moan & Niesen, or `None`. A warning, not an error: the bound is
+    /// sufficient, not necessary. Every solve stores it in
+    /// [`TdcrCollocationSolution::magnus_bound`].
+    pub fn magnus_bound(&self) -> Option<MagnusBoundWarning> {
+        self.frames.magnus_bound()
     }
 
     /// The world-frame tip pose of the current unknowns.
     pub fn world_from_tip(&self) -> IsometryMatrix3<f64> {
-        self.model.robot().backbone().world_from_base() * self.poses[self.poses.len() - 1]
+        self.model.robot().backbone().world_from_base() * self.frames.tip()
     }
 
     /// The world-frame backbone frame at arc length s of the current unknowns (a partial Magnus
@@ -660,29 +664,7 @@ impl<'m> TdcrCollocationSolver<'m> {
         if !(s.is_finite() && (0.0..=length).contains(&s)) {
             return Err(TdcrCollocationError::ArcLength { s, length });
         }
-        let t = &self.tables;
-        let k = t
-            .intervals
-            .iter()
-            .rposition(|iv| s >= iv.start)
-            .unwrap_or(0);
-        let iv = &t.intervals[k];
-        let grid: &ChebyshevGrid = &iv.grid;
-        let sl = (s - iv.start).clamp(0.0, grid.length());
-        let j = (0..iv.step_len.len())
-            .rev()
-            .find(|&j| sl >= grid.step_boundary(j))
-            .unwrap_or(0);
-        let a = grid.step_boundary(j);
-        let g0 = k * t.m;
-        let local = if sl > a {
-            let psi = t.scheme.rod_step(a, sl - a, |sig| {
-                grid.interpolate_vector(sig, |l| node_u(&self.x, g0 + l))
-            });
-            self.poses[k * (t.m + 2) + j] * se3::exp(&psi)
-        } else {
-            self.poses[k * (t.m + 2) + j]
-        };
+        let local = self.frames.frame_at(&self.tables.pw, &self.x, s);
         Ok(self.model.robot().backbone().world_from_base() * local)
     }
 
@@ -712,16 +694,6 @@ impl<'m> TdcrCollocationSolver<'m> {
         if !(s.is_finite() && (0.0..=length).contains(&s)) {
             return Err(TdcrCollocationError::ArcLength { s, length });
         }
-        let t = &self.tables;
-        let k = t
-            .intervals
-            .iter()
-            .rposition(|iv| s >= iv.start)
-            .unwrap_or(0);
-        let iv = &t.intervals[k];
-        let g0 = k * t.m;
-        Ok(iv
-            .grid
-            .interpolate_vector(s - iv.start, |l| node_u(&self.x, g0 + l)))
+        Ok(self.tables.pw.curvature(&self.x, s))
     }
 }

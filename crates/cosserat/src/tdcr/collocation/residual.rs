@@ -1,9 +1,15 @@
 //! The tables of the discretisation and the residual with its closed-form Jacobian (the
-//! equations are in the parent module's docs).
+//! equations are in the parent module's docs). The grid, the Magnus tables and the Magnus sweep
+//! with its rotation sensitivities are the shared collocation kernel
+//! ([`crate::solver::collocation::piecewise`]); what is here is the TDCR's: the tendons at the
+//! nodes and interval ends, and the rows of the residual.
 
 use super::super::TdcrModel;
 use super::super::robot::TendonOffset;
-use crate::solver::collocation::{ChebyshevGrid, MAX_POINTS, MagnusOrder, MagnusScheme};
+use crate::solver::collocation::MagnusOrder;
+use crate::solver::collocation::piecewise::{
+    NodeAt, Piecewise, SweepVisitor, add_block, combine, node_u,
+};
 use crate::solver::newton::NonlinearSystem;
 use cosserat_lie::so3;
 use nalgebra::{Matrix3, Vector3};
@@ -15,36 +21,20 @@ pub(super) struct TendonAt {
     pub(super) off: TendonOffset,
 }
 
-/// Everything about one interval between breakpoints that does not change between solves.
+/// The tendons of one interval between breakpoints, at its nodes and ends (fixed between
+/// solves); the interval's grid and Magnus tables are in [`Tables::pw`].
 #[derive(Clone, Debug)]
-pub(super) struct Interval {
-    /// Arc length of the interval's start (m).
-    pub(super) start: f64,
-    /// The grid on `[0, h]` (local arc length `s − start`).
-    pub(super) grid: ChebyshevGrid,
-    /// `h_j` of the n + 2 Magnus steps.
-    pub(super) step_len: Vec<f64>,
-    /// `y_weights[(j ν + i) m + l]`: angular part of `Y_i` of step j is `Σ_l · u_l`.
-    pub(super) y_weights: Vec<f64>,
-    /// `linear_y[j ν + i]`: linear part of `Y_i` of step j is `· e₃`.
-    pub(super) linear_y: Vec<f64>,
-    /// `ℓ_l(0)` and `ℓ_l(h)`: the interpolant at the interval's ends.
-    pub(super) start_basis: Vec<f64>,
-    pub(super) end_basis: Vec<f64>,
-    /// Tendons present on the interval, at each node (node-major, `tendons_per_node` each).
-    pub(super) node_tendons: Vec<TendonAt>,
+pub(super) struct IntervalTendons {
+    /// Tendons present on the interval, at each node (node-major, `tendon_count` each).
+    node_tendons: Vec<TendonAt>,
     /// The same at the interval's start and end (on this interval's routing piece).
     pub(super) start_tendons: Vec<TendonAt>,
-    pub(super) end_tendons: Vec<TendonAt>,
+    end_tendons: Vec<TendonAt>,
 }
 
-impl Interval {
-    pub(super) fn tendon_count(&self) -> usize {
-        self.start_tendons.len()
-    }
-
-    pub(super) fn at_node(&self, k: usize) -> &[TendonAt] {
-        let c = self.tendon_count();
+impl IntervalTendons {
+    fn at_node(&self, k: usize) -> &[TendonAt] {
+        let c = self.start_tendons.len();
         &self.node_tendons[k * c..(k + 1) * c]
     }
 }
@@ -52,10 +42,10 @@ impl Interval {
 /// The fixed tables of the whole robot.
 #[derive(Clone, Debug)]
 pub(super) struct Tables {
-    pub(super) intervals: Vec<Interval>,
-    pub(super) scheme: &'static MagnusScheme,
-    /// Nodes per interval, n + 1.
-    pub(super) m: usize,
+    /// The intervals between breakpoints and their Magnus tables (the shared kernel).
+    pub(super) pw: Piecewise,
+    /// The tendons of each interval.
+    pub(super) tendons: Vec<IntervalTendons>,
     /// `K_bt` (diagonal), `u*`.
     pub(super) k_bt: Vector3<f64>,
     pub(super) u_star: Vector3<f64>,
@@ -68,9 +58,9 @@ impl Tables {
     pub(super) fn new(model: &TdcrModel, n: usize, order: MagnusOrder) -> Self {
         let robot = model.robot();
         let paths = robot.tendon_paths();
-        let scheme = order.scheme();
-        let (m, nu) = (n + 1, scheme.points());
         let breaks = model.breakpoint_list();
+        // Node c_0 of each interval is left out (the rod's `OmittedEquation::NearestBase`).
+        let pw = Piecewise::new(breaks, n, order, 1);
         let at = |set: &[(usize, usize)], s: f64| -> Vec<TendonAt> {
             set.iter()
                 .map(|&(i, p)| TendonAt {
@@ -79,58 +69,30 @@ impl Tables {
                 })
                 .collect()
         };
-        let intervals = (0..breaks.len() - 1)
-            .map(|k| {
+        let tendons = pw
+            .intervals
+            .iter()
+            .enumerate()
+            .map(|(k, iv)| {
                 let (a0, a1) = (breaks[k], breaks[k + 1]);
-                let h = a1 - a0;
-                let grid = ChebyshevGrid::new(n, h);
-                let steps = grid.step_count();
-                let mut step_len = vec![0.0; steps];
-                let mut y_weights = vec![0.0; steps * nu * m];
-                let mut linear_y = vec![0.0; steps * nu];
-                let mut basis = vec![0.0; nu * m];
-                for j in 0..steps {
-                    let a = grid.step_boundary(j);
-                    let hj = grid.step_boundary(j + 1) - a;
-                    step_len[j] = hj;
-                    for q in 0..nu {
-                        grid.lagrange_basis(a + scheme.nodes[q] * hj, &mut basis[q * m..][..m]);
-                    }
-                    for i in 0..nu {
-                        let vinv = &scheme.vandermonde_inverse[i * nu..(i + 1) * nu];
-                        linear_y[j * nu + i] = hj * vinv.iter().sum::<f64>();
-                        for l in 0..m {
-                            y_weights[(j * nu + i) * m + l] =
-                                hj * (0..nu).map(|q| vinv[q] * basis[q * m + l]).sum::<f64>();
-                        }
-                    }
-                }
-                let mut start_basis = vec![0.0; m];
-                let mut end_basis = vec![0.0; m];
-                grid.lagrange_basis(0.0, &mut start_basis);
-                grid.lagrange_basis(h, &mut end_basis);
                 let set = model.active(k);
-                let node_tendons = grid.nodes().iter().flat_map(|&c| at(set, a0 + c)).collect();
-                Interval {
-                    start: a0,
-                    step_len,
-                    y_weights,
-                    linear_y,
-                    start_basis,
-                    end_basis,
-                    node_tendons,
+                IntervalTendons {
+                    node_tendons: iv
+                        .grid
+                        .nodes()
+                        .iter()
+                        .flat_map(|&c| at(set, a0 + c))
+                        .collect(),
                     start_tendons: at(set, a0),
                     end_tendons: at(set, a1),
-                    grid,
                 }
             })
             .collect();
         let (_, k_bt) = model.stiffness();
         let l = robot.length();
         Self {
-            intervals,
-            scheme,
-            m,
+            pw,
+            tendons,
             k_bt,
             u_star: robot.backbone().precurvature(),
             c_eq: l * l / k_bt.x,
@@ -140,22 +102,7 @@ impl Tables {
 
     /// Number of unknowns, 3 (n + 1) per interval.
     pub(super) fn dim(&self) -> usize {
-        3 * self.m * self.intervals.len()
-    }
-}
-
-#[inline]
-pub(super) fn node_u(x: &[f64], g: usize) -> Vector3<f64> {
-    Vector3::new(x[3 * g], x[3 * g + 1], x[3 * g + 2])
-}
-
-#[inline]
-fn add_block(jac: &mut [f64], nn: usize, row: usize, col: usize, b: &Matrix3<f64>) {
-    for a in 0..3 {
-        let r = &mut jac[(row + a) * nn + 3 * col..][..3];
-        for c in 0..3 {
-            r[c] += b[(a, c)];
-        }
+        self.pw.dim()
     }
 }
 
@@ -264,6 +211,98 @@ fn moment_equation(
     (e, p)
 }
 
+/// The TDCR's rows (parent module docs), written during the Magnus sweep: the moment equation
+/// at the collocated nodes, the jump conditions at the interior breakpoints, the tip condition.
+struct TdcrRows<'a> {
+    t: &'a Tables,
+    tau: &'a [f64],
+    force: &'a Vector3<f64>,
+    moment: &'a Vector3<f64>,
+    x: &'a [f64],
+    r: &'a mut [f64],
+    jac: Option<&'a mut [f64]>,
+}
+
+impl SweepVisitor for TdcrRows<'_> {
+    fn node(&mut self, at: NodeAt, rot: &Matrix3<f64>, theta: Option<&[Matrix3<f64>]>) {
+        let (t, x) = (self.t, self.x);
+        let m = t.pw.m;
+        let nn = t.dim();
+        let (ki, j, row) = (at.interval, at.node, at.row);
+        let g0 = ki * m;
+        let d = t.pw.intervals[ki].grid.differentiation_matrix();
+        let u = node_u(x, g0 + j);
+        let du = combine(x, g0, &d[j * m..(j + 1) * m]);
+        let fb = rot.tr_mul(self.force);
+        let set = t.tendons[ki].at_node(j);
+        let (e, p) = moment_equation(t, set, self.tau, &u, &du, &fb, theta.is_some());
+        let e = e * t.c_eq;
+        self.r[3 * row..3 * row + 3].copy_from_slice(e.as_slice());
+        if let (Some(jm), Some(theta), Some((e_u, e_du, e_th))) =
+            (self.jac.as_deref_mut(), theta, p)
+        {
+            let e_th = e_th * t.c_eq;
+            let e_du = e_du * t.c_eq;
+            for (l, th) in theta.iter().enumerate() {
+                let mut blk = e_th * th;
+                if l >= g0 {
+                    blk += e_du * d[j * m + (l - g0)];
+                    if l == g0 + j {
+                        blk += e_u * t.c_eq;
+                    }
+                }
+                add_block(jm, nn, row, l, &blk);
+            }
+        }
+    }
+
+    fn interval_end(
+        &mut self,
+        ki: usize,
+        row: usize,
+        rot: &Matrix3<f64>,
+        theta: Option<&[Matrix3<f64>]>,
+    ) {
+        // The condition at the interval's distal end: `rot` is R there.
+        let (t, x, tau) = (self.t, self.x, self.tau);
+        let m = t.pw.m;
+        let nn = t.dim();
+        let g0 = ki * m;
+        let u_end = t.pw.end_value(x, ki);
+        let (w_minus, dw_minus) = total_moment(t, &t.tendons[ki].end_tendons, tau, &u_end);
+        let last = ki + 1 == t.pw.intervals.len();
+        let (e, next) = if last {
+            (w_minus - rot.tr_mul(self.moment), None)
+        } else {
+            let u_start = t.pw.start_value(x, ki + 1);
+            let next_set = &t.tendons[ki + 1].start_tendons;
+            let (w_plus, dw_plus) = total_moment(t, next_set, tau, &u_start);
+            (w_minus - w_plus, Some((g0 + m, dw_plus)))
+        };
+        let e = e * t.c_bc;
+        self.r[3 * row..3 * row + 3].copy_from_slice(e.as_slice());
+        if let (Some(jm), Some(theta)) = (self.jac.as_deref_mut(), theta) {
+            let end_basis = &t.pw.intervals[ki].end_basis;
+            let dw_minus = dw_minus * t.c_bc;
+            for l in 0..m {
+                add_block(jm, nn, row, g0 + l, &(dw_minus * end_basis[l]));
+            }
+            if let Some((g1, dw_plus)) = next {
+                let start_basis = &t.pw.intervals[ki + 1].start_basis;
+                let dw_plus = dw_plus * t.c_bc;
+                for l in 0..m {
+                    add_block(jm, nn, row, g1 + l, &(-dw_plus * start_basis[l]));
+                }
+            } else {
+                let e_th = -so3::hat(&rot.tr_mul(self.moment)) * t.c_bc;
+                for (l, th) in theta.iter().enumerate() {
+                    add_block(jm, nn, row, l, &(e_th * th));
+                }
+            }
+        }
+    }
+}
+
 /// The dimensionless residual and, optionally, its Jacobian (row-major). `theta` is scratch of
 /// one 3 × 3 block per node of the robot. `force`, `moment`: the tip wrench in the base frame.
 #[allow(clippy::too_many_arguments)]
@@ -277,125 +316,20 @@ pub(super) fn evaluate(
     r: &mut [f64],
     mut jac: Option<&mut [f64]>,
 ) {
-    let m = t.m;
-    let n = m - 1;
-    let nn = t.dim();
-    let nu = t.scheme.points();
-    let k_count = t.intervals.len();
+    let with_jacobian = jac.is_some();
     if let Some(j) = jac.as_deref_mut() {
         j.fill(0.0);
-        theta.fill(Matrix3::zeros());
     }
-    let mut rot = Matrix3::identity();
-    for (ki, iv) in t.intervals.iter().enumerate() {
-        let g0 = ki * m;
-        let d = iv.grid.differentiation_matrix();
-        // Nodes up to the end of this interval carry a rotation sensitivity.
-        let live = g0 + m;
-        for j in 0..iv.step_len.len() {
-            let mut a = [Vector3::zeros(); MAX_POINTS];
-            for (i, ai) in a.iter_mut().enumerate().take(nu) {
-                let w = &iv.y_weights[(j * nu + i) * m..][..m];
-                for l in 0..m {
-                    *ai += node_u(x, g0 + l) * w[l];
-                }
-            }
-            let mut dpsi = [Matrix3::zeros(); MAX_POINTS];
-            let psi = t.scheme.rotation_with_derivative(&a[..nu], &mut dpsi);
-            let q = so3::exp_matrix(&psi);
-            rot *= q;
-            if jac.is_some() {
-                let jr = so3::right_jacobian(&psi);
-                let mut b = [Matrix3::zeros(); MAX_POINTS];
-                for i in 0..nu {
-                    b[i] = jr * dpsi[i];
-                }
-                let qt = q.transpose();
-                for th in theta[..g0].iter_mut() {
-                    *th = qt * *th;
-                }
-                for l in 0..m {
-                    let mut th = qt * theta[g0 + l];
-                    for i in 0..nu {
-                        th += b[i] * iv.y_weights[(j * nu + i) * m + l];
-                    }
-                    theta[g0 + l] = th;
-                }
-            }
-            // Step j ends at node j: collocate there, except at node 0 (left out).
-            if (1..=n).contains(&j) {
-                let row = 3 * (g0 + j - 1);
-                let u = node_u(x, g0 + j);
-                let mut du = Vector3::zeros();
-                for l in 0..m {
-                    du += node_u(x, g0 + l) * d[j * m + l];
-                }
-                let fb = rot.tr_mul(force);
-                let (e, p) = moment_equation(t, iv.at_node(j), tau, &u, &du, &fb, jac.is_some());
-                let e = e * t.c_eq;
-                r[row..row + 3].copy_from_slice(e.as_slice());
-                if let (Some(jm), Some((e_u, e_du, e_th))) = (jac.as_deref_mut(), p) {
-                    let e_th = e_th * t.c_eq;
-                    let e_du = e_du * t.c_eq;
-                    for (l, th) in theta[..live].iter().enumerate() {
-                        let mut blk = e_th * th;
-                        if l >= g0 {
-                            blk += e_du * d[j * m + (l - g0)];
-                            if l == g0 + j {
-                                blk += e_u * t.c_eq;
-                            }
-                        }
-                        add_block(jm, nn, row, l, &blk);
-                    }
-                }
-            }
-        }
-        // The condition at the interval's distal end: `rot` is R there.
-        let row = 3 * (g0 + n);
-        let mut u_end = Vector3::zeros();
-        for l in 0..m {
-            u_end += node_u(x, g0 + l) * iv.end_basis[l];
-        }
-        let (w_minus, dw_minus) = total_moment(t, &iv.end_tendons, tau, &u_end);
-        let last = ki + 1 == k_count;
-        let (e, next) = if last {
-            (w_minus - rot.tr_mul(moment), None)
-        } else {
-            let nx = &t.intervals[ki + 1];
-            let g1 = g0 + m;
-            let mut u_start = Vector3::zeros();
-            for l in 0..m {
-                u_start += node_u(x, g1 + l) * nx.start_basis[l];
-            }
-            let (w_plus, dw_plus) = total_moment(t, &nx.start_tendons, tau, &u_start);
-            (w_minus - w_plus, Some((g1, dw_plus)))
-        };
-        let e = e * t.c_bc;
-        r[row..row + 3].copy_from_slice(e.as_slice());
-        if let Some(jm) = jac.as_deref_mut() {
-            let dw_minus = dw_minus * t.c_bc;
-            for l in 0..m {
-                add_block(jm, nn, row, g0 + l, &(dw_minus * iv.end_basis[l]));
-            }
-            if let Some((g1, dw_plus)) = next {
-                let dw_plus = dw_plus * t.c_bc;
-                for l in 0..m {
-                    add_block(
-                        jm,
-                        nn,
-                        row,
-                        g1 + l,
-                        &(-dw_plus * t.intervals[ki + 1].start_basis[l]),
-                    );
-                }
-            } else {
-                let e_th = -so3::hat(&rot.tr_mul(moment)) * t.c_bc;
-                for (l, th) in theta[..live].iter().enumerate() {
-                    add_block(jm, nn, row, l, &(e_th * th));
-                }
-            }
-        }
-    }
+    let mut rows = TdcrRows {
+        t,
+        tau,
+        force,
+        moment,
+        x,
+        r,
+        jac,
+    };
+    t.pw.sweep(x, with_jacobian.then_some(theta), &mut rows);
 }
 
 /// The residual system handed to the Newton kernel.
