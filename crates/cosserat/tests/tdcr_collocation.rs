@@ -1,7 +1,8 @@
 //! The TDCR collocation + Magnus solver: its closed-form gradient against central differences,
 //! agreement with the shooting solver (Kirchhoff) on the benchmark robot with convergence in
 //! the node count, the bare rod at zero tension, the closed-form constant curvature of one
-//! straight tendon, warm and cold solves, typed errors.
+//! straight tendon, warm and cold solves, typed errors; one tendon-free interval against the
+//! rod at the same degree, the Magnus convergence bound.
 
 use cosserat::solver::collocation::{CollocationOptions, CollocationSolver, MagnusOrder};
 use cosserat::tdcr::collocation::{
@@ -230,6 +231,135 @@ fn zero_tension_is_the_bare_rod() {
     assert!(e < 1e-9, "bare rod: tip error {e:e} m");
     let rot = (rod.world_from_tip().rotation.matrix() - c.world_from_tip.rotation.matrix()).norm();
     assert!(rot < 1e-9, "bare rod: tip rotation error {rot:e} rad");
+}
+
+/// A one-segment robot whose only tendon is straight and ends at the tip.
+fn one_interval_robot() -> TendonRobot {
+    TendonRobot::builder(
+        CrossSection::solid(0.7e-3).unwrap(),
+        Material::from_poisson(54e9, 0.3).unwrap(),
+    )
+    .segment(Segment::new(0.25).with_disks(4))
+    .tendon(Tendon::straight(0.008, 0.0, TendonEnd::SegmentEnd(0)))
+    .build()
+    .unwrap()
+}
+
+/// One interval and no tension is the rod at the same degree: the breakpoints are {0, L}, and
+/// the TDCR's discretisation (nodes, the equation left out at c_0, the Magnus steps) is the
+/// rod's default one, so the two solve the same equations (scaled differently) through the
+/// same collocation kernel: frames, curvature and Magnus step integrals agree to the Newton
+/// tolerance, for both Magnus orders and two degrees.
+#[test]
+fn one_tendon_free_interval_is_the_rod_at_the_same_degree() {
+    let robot = one_interval_robot();
+    let model = TdcrModel::new(robot.clone(), RodKind::Kirchhoff);
+    assert_eq!(model.breakpoint_list(), &[0.0, 0.25]);
+    let w = Wrench::new(
+        Vector3::new(0.05, -0.03, 0.01),
+        Vector3::new(0.002, 0.0, 0.001),
+    );
+    let newton = cosserat::solver::newton::NewtonOptions {
+        residual_tolerance: 1e-12,
+        ..TdcrCollocationOptions::default().newton
+    };
+    for order in [MagnusOrder::Four, MagnusOrder::Six] {
+        for n in [6, 10] {
+            let options = TdcrCollocationOptions {
+                nodes: n,
+                magnus_order: order,
+                newton,
+                ..Default::default()
+            };
+            let mut coll = TdcrCollocationSolver::new(&model, options).unwrap();
+            let c = coll.solve(&[0.0], &w).unwrap();
+            let mut rod = CollocationSolver::new(
+                robot.backbone(),
+                CollocationOptions {
+                    nodes: n,
+                    magnus_order: order,
+                    newton,
+                    ..Default::default()
+                },
+            )
+            .unwrap();
+            let stats = rod.solve(&w).unwrap();
+            assert_eq!(c.magnus_bound, stats.magnus_bound);
+            let bent = rod.world_from_tip().translation.vector - Vector3::new(0.0, 0.0, 0.25);
+            assert!(bent.norm() > 0.02, "the load bends the rod: {bent:?}");
+            let e = tip_error(&rod.world_from_tip(), &c.world_from_tip);
+            assert!(e < 1e-12, "order {order:?}, n = {n}: tip error {e:e} m");
+            for s in [0.0, 0.013, 0.1, 0.2, 0.25] {
+                let a = rod.sample(s).unwrap();
+                let b = coll.frame_at(s).unwrap();
+                let rot = (a.world_from_body.rotation.matrix() - b.rotation.matrix()).norm();
+                assert!(tip_error(&a.world_from_body, &b) < 1e-12 && rot < 1e-11, "s = {s}");
+                let du = (a.curvature - coll.curvature_at(s).unwrap()).norm();
+                assert!(du < 1e-9, "s = {s}: curvature {du:e} 1/m");
+            }
+            let (ri, ci) = (rod.step_integrals(), coll.step_integrals());
+            assert_eq!(ri.len(), ci.len());
+            for (a, b) in ri.iter().zip(ci) {
+                assert!((a - b).abs() < 1e-12, "step integrals {ri:?} vs {ci:?}");
+            }
+        }
+    }
+}
+
+/// The Magnus convergence bound (collocation paper eqs. 29–32) is checked as for the rod: with
+/// n = 2 on one 0.25 m interval the middle step is ~108 mm, so the constant curvature κ = 30 /m
+/// of one straight tendon (`κ = τ d / EI`) gives `∫ ‖X‖_F = h √(2κ² + 1) > π` there; n = 10
+/// clears it. On a multi-interval robot the integrals cover every step of every interval, and
+/// in the straight state (`u ≡ u*`) they add up to `L √(2‖u*‖² + 1)`.
+#[test]
+fn magnus_bound_is_flagged_for_long_steps() {
+    let robot = one_interval_robot();
+    let ei = robot.backbone().stiffness().x;
+    let model = TdcrModel::new(robot, RodKind::Kirchhoff);
+    let kappa = 30.0;
+    let tau = [kappa * ei / 0.008];
+    let coarse_options = TdcrCollocationOptions {
+        nodes: 2,
+        ..Default::default()
+    };
+    let mut coarse = TdcrCollocationSolver::new(&model, coarse_options).unwrap();
+    let c = coarse.solve(&tau, &Wrench::zero()).unwrap();
+    let warning = c.magnus_bound.expect("bound exceeded");
+    assert_eq!(Some(warning), coarse.magnus_bound());
+    assert_eq!(warning.step, 1);
+    let grid = cosserat::solver::collocation::ChebyshevGrid::new(2, 0.25);
+    let expected = grid.max_step() * (2.0 * kappa * kappa + 1.0).sqrt();
+    assert!(expected > std::f64::consts::PI);
+    assert!((warning.integral - expected).abs() < 1e-9, "{warning:?}");
+    assert!((warning.worst_integral - expected).abs() < 1e-9);
+    let mut fine = TdcrCollocationSolver::new(&model, TdcrCollocationOptions::default()).unwrap();
+    let f = fine.solve(&tau, &Wrench::zero()).unwrap();
+    assert!(f.magnus_bound.is_none());
+    assert!(
+        fine.step_integrals()
+            .iter()
+            .all(|&v| v > 0.0 && v < std::f64::consts::PI)
+    );
+
+    let model = TdcrModel::new(general_robot(), RodKind::Kirchhoff);
+    let n = 5;
+    let options = TdcrCollocationOptions {
+        nodes: n,
+        ..Default::default()
+    };
+    let mut solver = TdcrCollocationSolver::new(&model, options).unwrap();
+    let intervals = model.breakpoint_list().len() - 1;
+    assert!(intervals > 2);
+    assert_eq!(solver.step_integrals().len(), intervals * (n + 2));
+    let straight = model.robot().length()
+        * (2.0 * model.robot().backbone().precurvature().norm_squared() + 1.0).sqrt();
+    let total: f64 = solver.step_integrals().iter().sum();
+    assert!((total - straight).abs() < 1e-14, "{total} vs {straight}");
+    assert!(solver.magnus_bound().is_none());
+    let c = solver.solve(&[3.0, 2.0, 1.5, 4.0], &Wrench::zero()).unwrap();
+    assert_eq!(c.magnus_bound, None);
+    let total: f64 = solver.step_integrals().iter().sum();
+    assert!((total - straight).abs() > 1e-6, "{total} vs {straight}");
 }
 
 /// One straight tendon at offset d on a Kirchhoff rod: `K u + τ r × t = 0` with `t = e₃` gives
