@@ -293,7 +293,10 @@ fn one_tendon_free_interval_is_the_rod_at_the_same_degree() {
                 let a = rod.sample(s).unwrap();
                 let b = coll.frame_at(s).unwrap();
                 let rot = (a.world_from_body.rotation.matrix() - b.rotation.matrix()).norm();
-                assert!(tip_error(&a.world_from_body, &b) < 1e-12 && rot < 1e-11, "s = {s}");
+                assert!(
+                    tip_error(&a.world_from_body, &b) < 1e-12 && rot < 1e-11,
+                    "s = {s}"
+                );
                 let du = (a.curvature - coll.curvature_at(s).unwrap()).norm();
                 assert!(du < 1e-9, "s = {s}: curvature {du:e} 1/m");
             }
@@ -356,7 +359,9 @@ fn magnus_bound_is_flagged_for_long_steps() {
     let total: f64 = solver.step_integrals().iter().sum();
     assert!((total - straight).abs() < 1e-14, "{total} vs {straight}");
     assert!(solver.magnus_bound().is_none());
-    let c = solver.solve(&[3.0, 2.0, 1.5, 4.0], &Wrench::zero()).unwrap();
+    let c = solver
+        .solve(&[3.0, 2.0, 1.5, 4.0], &Wrench::zero())
+        .unwrap();
     assert_eq!(c.magnus_bound, None);
     let total: f64 = solver.step_integrals().iter().sum();
     assert!((total - straight).abs() > 1e-6, "{total} vs {straight}");

@@ -50,6 +50,13 @@
 //! above, and carry `dx/dw` through the product of Magnus exponentials with the SE(3) right
 //! Jacobian (see `sensitivity.rs`).
 //!
+//! # Kernel
+//! The grid and Magnus tables, the Magnus sweep of the residual with its rotation
+//! sensitivities, the step poses, the bound integrals and the frame at any s are written once
+//! over piecewise intervals (`piecewise.rs`) and shared with the Kirchhoff TDCR's collocation
+//! ([`crate::tdcr::collocation`]); the rod is one interval `[0, L]` and keeps its rows of eq. 13,
+//! its loads and its compliance.
+//!
 //! # Convergence of the Magnus expansion (eqs. 29–33)
 //! The expansion converges on a step if `∫ ‖X‖₂ ds < π` (Moan & Niesen), which holds when
 //! `∫ ‖X‖_F ds < π` with `‖X‖_F = √(2‖u‖² + 1)` (eqs. 30–32). After every solve the solver

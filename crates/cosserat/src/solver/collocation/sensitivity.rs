@@ -36,8 +36,8 @@
 //! One Jacobian evaluation, one LU of size 3(n + 1), six triangular solves and one pass over the
 //! n + 2 Magnus steps with six tangent twists; allocation-free (buffers live in the solver).
 
-use super::{BaseLoad, CollocationSolver, MAX_POINTS, MagnusScheme, evaluate_residual};
 use super::piecewise::{combine, node_u};
+use super::{BaseLoad, CollocationSolver, MAX_POINTS, MagnusScheme, evaluate_residual};
 use crate::ModelError;
 use crate::solver::dense::{lu_factor, lu_solve};
 use cosserat_lie::{Twist, se3, so3};

@@ -50,9 +50,19 @@
 //! # Frames
 //! `T′ = T X`, `X = (u, e₃)`, by the product of 4th- or 6th-order Magnus exponentials over the
 //! n + 2 steps `b_k → c_{k0} → … → c_{kn} → b_{k+1}` of each interval
-//! ([`crate::solver::collocation::MagnusScheme::rotation_with_derivative`] for R in the residual, [`crate::solver::collocation::MagnusScheme::psi`] and
-//! the SE(3) exponential for the poses after a solve). The solve runs in the base frame; the
-//! world-frame tip wrench is rotated into it once.
+//! ([`crate::solver::collocation::MagnusScheme::rotation_with_derivative`] for R in the
+//! residual, [`crate::solver::collocation::MagnusScheme::psi`] and the SE(3) exponential for the
+//! poses after a solve). The solve runs in the base frame; the world-frame tip wrench is rotated
+//! into it once. The grid, the Magnus tables and sweep, the poses and the frame at any s are the
+//! rod's collocation kernel (`solver/collocation/piecewise.rs`), here over K intervals; the rod
+//! is its one-interval, tendon-free case.
+//!
+//! # Convergence of the Magnus expansion
+//! As for the rod (collocation paper eqs. 29–32): after every solve the solver evaluates
+//! `∫ ‖X‖_F ds`, `‖X‖_F = √(2‖u‖² + 1)`, on every step of every interval
+//! ([`TdcrCollocationSolver::step_integrals`]) and reports the first step at or above π in
+//! [`TdcrCollocationSolution::magnus_bound`] (steps counted base to tip, n + 2 per interval). The
+//! bound is sufficient, not necessary, so it is a warning, not an error.
 //!
 //! # Gradient (closed form)
 //! As in the rod solver: with `δR_k = R_k θ̂_k`, `θ_k = Q_kᵀ θ_{k−1} + J_r(ψ_k) δψ_k` over the
@@ -653,6 +663,16 @@ impl<'m> TdcrCollocationSolver<'m> {
         self.model.robot().backbone().world_from_base() * self.frames.tip()
     }
 
+    /// `Ok` for a finite s in `[0, L]`, else [`TdcrCollocationError::ArcLength`].
+    fn check_arc_length(&self, s: f64) -> Result<(), TdcrCollocationError> {
+        let length = self.model.robot().length();
+        if s.is_finite() && (0.0..=length).contains(&s) {
+            Ok(())
+        } else {
+            Err(TdcrCollocationError::ArcLength { s, length })
+        }
+    }
+
     /// The world-frame backbone frame at arc length s of the current unknowns (a partial Magnus
     /// step from the nearest step boundary, on the interval that holds s; the distal one at a
     /// breakpoint, which changes nothing: frames are continuous).
@@ -660,10 +680,7 @@ impl<'m> TdcrCollocationSolver<'m> {
     /// # Errors
     /// [`TdcrCollocationError::ArcLength`] if s is outside `[0, L]`.
     pub fn frame_at(&self, s: f64) -> Result<IsometryMatrix3<f64>, TdcrCollocationError> {
-        let length = self.model.robot().length();
-        if !(s.is_finite() && (0.0..=length).contains(&s)) {
-            return Err(TdcrCollocationError::ArcLength { s, length });
-        }
+        self.check_arc_length(s)?;
         let local = self.frames.frame_at(&self.tables.pw, &self.x, s);
         Ok(self.model.robot().backbone().world_from_base() * local)
     }
@@ -690,10 +707,7 @@ impl<'m> TdcrCollocationSolver<'m> {
     /// # Errors
     /// As [`Self::frame_at`].
     pub fn curvature_at(&self, s: f64) -> Result<Vector3<f64>, TdcrCollocationError> {
-        let length = self.model.robot().length();
-        if !(s.is_finite() && (0.0..=length).contains(&s)) {
-            return Err(TdcrCollocationError::ArcLength { s, length });
-        }
+        self.check_arc_length(s)?;
         Ok(self.tables.pw.curvature(&self.x, s))
     }
 }
