@@ -404,27 +404,62 @@ impl MagnusFrames {
     /// state of the last [`MagnusFrames::refresh`]): the stored pose at a step boundary, else a
     /// partial Magnus step from the last boundary below s, on the interval that holds s.
     pub(crate) fn frame_at(&self, t: &Piecewise, x: &[f64], s: f64) -> IsometryMatrix3<f64> {
-        let k = t.interval_of(s);
-        let iv = &t.intervals[k];
+        let at = t.locate(s);
+        let pose = self.poses[at.interval * (t.m + 2) + at.boundary];
+        if at.partial {
+            let iv = &t.intervals[at.interval];
+            let grid = &iv.grid;
+            let g0 = at.interval * t.m;
+            let a = grid.step_boundary(at.boundary);
+            let psi = t.scheme.rod_step(a, at.local - a, |q| {
+                grid.interpolate_vector(q, |l| node_u(x, g0 + l))
+            });
+            pose * se3::exp(&psi)
+        } else {
+            pose
+        }
+    }
+}
+
+/// Where an arc length falls on the Magnus steps ([`Piecewise::locate`]).
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct StepAt {
+    /// The interval that holds s (the distal one at a breakpoint).
+    pub(crate) interval: usize,
+    /// The step boundary (within the interval) at s, or the last one below s.
+    pub(crate) boundary: usize,
+    /// `s − start` of the interval, clamped to `[0, h]`.
+    pub(crate) local: f64,
+    /// Whether s lies strictly inside the step that starts at `boundary` (a partial step from
+    /// there reaches s); otherwise s is that boundary.
+    pub(crate) partial: bool,
+}
+
+impl Piecewise {
+    /// Where s (in `[0, L]`, not checked) falls: its interval, the step boundary at or below it
+    /// and whether a partial step remains.
+    pub(crate) fn locate(&self, s: f64) -> StepAt {
+        let k = self.interval_of(s);
+        let iv = &self.intervals[k];
         let grid = &iv.grid;
-        let sl = (s - iv.start).clamp(0.0, grid.length());
-        let p0 = k * (t.m + 2);
+        let local = (s - iv.start).clamp(0.0, grid.length());
         // The step containing s: the last boundary at or below s.
         let j = (0..iv.steps())
             .rev()
-            .find(|&j| grid.step_boundary(j) <= sl)
+            .find(|&j| grid.step_boundary(j) <= local)
             .unwrap_or(0);
-        let a = grid.step_boundary(j);
-        if sl == a {
-            self.poses[p0 + j]
-        } else if sl == grid.step_boundary(j + 1) {
-            self.poses[p0 + j + 1]
+        let (boundary, partial) = if local == grid.step_boundary(j) {
+            (j, false)
+        } else if local == grid.step_boundary(j + 1) {
+            (j + 1, false)
         } else {
-            let g0 = k * t.m;
-            let psi = t.scheme.rod_step(a, sl - a, |q| {
-                grid.interpolate_vector(q, |l| node_u(x, g0 + l))
-            });
-            self.poses[p0 + j] * se3::exp(&psi)
+            (j, true)
+        };
+        StepAt {
+            interval: k,
+            boundary,
+            local,
+            partial,
         }
     }
 }

@@ -294,19 +294,10 @@ impl CollocationSolver {
     fn point(&self, cursor: &mut Cursor, s: f64) -> CollocationCompliance {
         let t = &self.tables.intervals[0];
         let scheme = self.tables.scheme;
-        let (nu, steps) = (scheme.points(), t.steps());
-        // The step containing s, as in `sample`: the last boundary at or below s.
-        let j_end = (0..steps)
-            .rev()
-            .find(|&j| t.grid.step_boundary(j) <= s)
-            .unwrap_or(0);
-        let (full_steps, partial) = if s == t.grid.step_boundary(j_end) {
-            (j_end, false)
-        } else if s == t.grid.step_boundary(j_end + 1) {
-            (j_end + 1, false)
-        } else {
-            (j_end, true)
-        };
+        let nu = scheme.points();
+        // The full steps below s, as in `sample` (one interval: the local arc length is s).
+        let at = self.tables.locate(s);
+        let (full_steps, partial) = (at.boundary, at.partial);
         if cursor.steps_done > full_steps {
             *cursor = Cursor::default();
         }
