@@ -12,7 +12,7 @@
 //! product of Magnus exponentials over the n + 2 steps `0 → c_0 → … → c_n → L` (eq. 24),
 //! `T(c_k) = T(0) Π_{j≤k} exp(Ψ_j)`, each Ψ_j of order 4 or 6 ([`MagnusOrder`], eqs. 19–23) from
 //! ν = 2 or 3 Gauss–Legendre values of the interpolant in the step. The paper's body twist is
-//! `ξ = [u; e₃]` (angular first); here it is a [`Twist`] whose fields are named.
+//! `ξ = [u; e₃]` (angular first); here it is a [`Twist`](cosserat_lie::Twist) whose fields are named.
 //!
 //! The rod is solved in its base frame: the world-frame tip force `F`, tip moment `l` and
 //! distributed force `f_d` are rotated into the base frame once per solve, and the world frame is

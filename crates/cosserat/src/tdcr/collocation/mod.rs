@@ -29,9 +29,10 @@
 //! The breakpoints of the model ([`TdcrModel::breakpoint_list`]: 0, tendon ends, routing kinks,
 //! L) cut `[0, L]` into K intervals; the solution is smooth inside each and not across them. On
 //! interval k, `u(s)` is the degree-n polynomial through its values at the n + 1 zeros of
-//! `T_{n+1}` mapped to the interval ([`ChebyshevGrid`]). The unknowns are these nodal values,
-//! interval-major then node-major: `x[3 (k (n+1) + j) + a] = u_a(c_{kj})` (1/m), `3 K (n+1)`
-//! in all ([`TdcrCollocationSolver::unknowns`]).
+//! `T_{n+1}` mapped to the interval
+//! ([`ChebyshevGrid`](crate::solver::collocation::ChebyshevGrid)). The unknowns are these nodal
+//! values, interval-major then node-major: `x[3 (k (n+1) + j) + a] = u_a(c_{kj})` (1/m),
+//! `3 K (n+1)` in all ([`TdcrCollocationSolver::unknowns`]).
 //!
 //! # Residual
 //! Per interval, n + 1 vector equations (3 rows each, in the order of the unknowns):
