@@ -29,9 +29,10 @@
 //! The breakpoints of the model ([`TdcrModel::breakpoint_list`]: 0, tendon ends, routing kinks,
 //! L) cut `[0, L]` into K intervals; the solution is smooth inside each and not across them. On
 //! interval k, `u(s)` is the degree-n polynomial through its values at the n + 1 zeros of
-//! `T_{n+1}` mapped to the interval ([`ChebyshevGrid`]). The unknowns are these nodal values,
-//! interval-major then node-major: `x[3 (k (n+1) + j) + a] = u_a(c_{kj})` (1/m), `3 K (n+1)`
-//! in all ([`TdcrCollocationSolver::unknowns`]).
+//! `T_{n+1}` mapped to the interval
+//! ([`ChebyshevGrid`](crate::solver::collocation::ChebyshevGrid)). The unknowns are these nodal
+//! values, interval-major then node-major: `x[3 (k (n+1) + j) + a] = u_a(c_{kj})` (1/m),
+//! `3 K (n+1)` in all ([`TdcrCollocationSolver::unknowns`]).
 //!
 //! # Residual
 //! Per interval, n + 1 vector equations (3 rows each, in the order of the unknowns):
@@ -50,9 +51,19 @@
 //! # Frames
 //! `T′ = T X`, `X = (u, e₃)`, by the product of 4th- or 6th-order Magnus exponentials over the
 //! n + 2 steps `b_k → c_{k0} → … → c_{kn} → b_{k+1}` of each interval
-//! ([`crate::solver::collocation::MagnusScheme::rotation_with_derivative`] for R in the residual, [`crate::solver::collocation::MagnusScheme::psi`] and
-//! the SE(3) exponential for the poses after a solve). The solve runs in the base frame; the
-//! world-frame tip wrench is rotated into it once.
+//! ([`crate::solver::collocation::MagnusScheme::rotation_with_derivative`] for R in the
+//! residual, [`crate::solver::collocation::MagnusScheme::psi`] and the SE(3) exponential for the
+//! poses after a solve). The solve runs in the base frame; the world-frame tip wrench is rotated
+//! into it once. The grid, the Magnus tables and sweep, the poses and the frame at any s are the
+//! rod's collocation kernel (`solver/collocation/piecewise.rs`), here over K intervals; the rod
+//! is its one-interval, tendon-free case.
+//!
+//! # Convergence of the Magnus expansion
+//! As for the rod (collocation paper eqs. 29–32): after every solve the solver evaluates
+//! `∫ ‖X‖_F ds`, `‖X‖_F = √(2‖u‖² + 1)`, on every step of every interval
+//! ([`TdcrCollocationSolver::step_integrals`]) and reports the first step at or above π in
+//! [`TdcrCollocationSolution::magnus_bound`] (steps counted base to tip, n + 2 per interval). The
+//! bound is sufficient, not necessary, so it is a warning, not an error.
 //!
 //! # Gradient (closed form)
 //! As in the rod solver: with `δR_k = R_k θ̂_k`, `θ_k = Q_kᵀ θ_{k−1} + J_r(ψ_k) δψ_k` over the
@@ -98,13 +109,13 @@
 mod residual;
 
 use super::{RodKind, TdcrError, TdcrModel};
-use crate::solver::Termination;
-use crate::solver::collocation::{ChebyshevGrid, MAX_POINTS, MagnusOrder};
+use crate::solver::collocation::MagnusOrder;
+use crate::solver::collocation::piecewise::MagnusFrames;
 use crate::solver::newton::{self, NewtonOptions, NewtonReport, NewtonWorkspace};
+use crate::solver::{MagnusBoundWarning, Termination};
 use crate::{SolveError, Wrench};
-use cosserat_lie::{Twist, se3};
 use nalgebra::{IsometryMatrix3, Matrix3, Vector3};
-use residual::{System, Tables, node_u};
+use residual::{System, Tables};
 
 /// Fewest polynomial degree n per interval (3 nodes).
 pub const MIN_NODES: usize = 2;
@@ -256,6 +267,11 @@ pub struct TdcrCollocationSolution {
     pub continuation_steps: usize,
     /// Whether the solve started from the straight rod (no solution or the warm start failed).
     pub cold: bool,
+    /// The Magnus convergence check of the solution (as the rod's
+    /// [`crate::solver::SolveStats::magnus_bound`]): the first step, counted base to tip over
+    /// all intervals, whose `∫ ‖X‖_F ds` reaches π, or `None`
+    /// ([`TdcrCollocationSolver::magnus_bound`]).
+    pub magnus_bound: Option<MagnusBoundWarning>,
 }
 
 impl TdcrCollocationSolution {
@@ -275,6 +291,7 @@ impl TdcrCollocationSolution {
             iterations: 0,
             continuation_steps: 0,
             cold: false,
+            magnus_bound: None,
         }
     }
 }
@@ -300,8 +317,9 @@ pub struct TdcrCollocationSolver<'m> {
     tau: Vec<f64>,
     tau_scaled: Vec<f64>,
     newton: NewtonWorkspace,
-    /// Base-frame poses at the Magnus step boundaries, `n + 3` per interval.
-    poses: Vec<IsometryMatrix3<f64>>,
+    /// Base-frame poses at the Magnus step boundaries (`n + 3` per interval) and the
+    /// convergence integrals of the steps, of the current unknowns.
+    frames: MagnusFrames,
     solved: bool,
 }
 
@@ -338,7 +356,7 @@ impl<'m> TdcrCollocationSolver<'m> {
             tau: vec![0.0; tendons],
             tau_scaled: vec![0.0; tendons],
             newton: NewtonWorkspace::new(dim),
-            poses: vec![IsometryMatrix3::identity(); tables.intervals.len() * (tables.m + 2)],
+            frames: MagnusFrames::new(&tables.pw),
             tables,
             solved: false,
         };
@@ -364,6 +382,7 @@ impl<'m> TdcrCollocationSolver<'m> {
     /// The arc lengths of the collocation nodes (m), in the order of the unknowns.
     pub fn node_arc_lengths(&self) -> Vec<f64> {
         self.tables
+            .pw
             .intervals
             .iter()
             .flat_map(|iv| iv.grid.nodes().iter().map(move |c| iv.start + c))
@@ -546,6 +565,7 @@ impl<'m> TdcrCollocationSolver<'m> {
         out.iterations = iterations;
         out.continuation_steps = continuation_steps;
         out.cold = cold;
+        out.magnus_bound = self.magnus_bound();
         Ok(())
     }
 
@@ -610,43 +630,48 @@ impl<'m> TdcrCollocationSolver<'m> {
 
     /// `(n(0), u(0))` of the current unknowns for the tip wrench `w` and the last tensions.
     fn base_state(&self, w: &Wrench) -> [f64; 6] {
-        let iv = &self.tables.intervals[0];
-        let mut u = Vector3::zeros();
-        for l in 0..self.tables.m {
-            u += node_u(&self.x, l) * iv.start_basis[l];
-        }
+        let u = self.tables.pw.start_value(&self.x, 0);
         let (force, _) = self.base_load(w);
-        let n = residual::backbone_force(&iv.start_tendons, &self.tau, &u, &force);
+        let start = &self.tables.tendons[0].start_tendons;
+        let n = residual::backbone_force(start, &self.tau, &u, &force);
         [n.x, n.y, n.z, u.x, u.y, u.z]
     }
 
-    /// Recomputes the poses at the Magnus step boundaries from the unknowns.
+    /// Recomputes the poses at the Magnus step boundaries and the step integrals from the
+    /// unknowns.
     fn update_poses(&mut self) {
-        let t = &self.tables;
-        let (m, nu) = (t.m, t.scheme.points());
-        let mut pose = IsometryMatrix3::identity();
-        for (k, iv) in t.intervals.iter().enumerate() {
-            let g0 = k * m;
-            self.poses[k * (m + 2)] = pose;
-            for j in 0..iv.step_len.len() {
-                let mut y = [Twist::default(); MAX_POINTS];
-                for (i, yi) in y.iter_mut().enumerate().take(nu) {
-                    let wts = &iv.y_weights[(j * nu + i) * m..][..m];
-                    let mut a = Vector3::zeros();
-                    for l in 0..m {
-                        a += node_u(&self.x, g0 + l) * wts[l];
-                    }
-                    *yi = Twist::new(a, Vector3::z() * iv.linear_y[j * nu + i]);
-                }
-                pose *= se3::exp(&t.scheme.psi(&y[..nu]));
-                self.poses[k * (m + 2) + j + 1] = pose;
-            }
-        }
+        self.frames.refresh(&self.tables.pw, &self.x);
+    }
+
+    /// `∫ ‖X‖_F ds` over each Magnus step of the current unknowns, base to tip (n + 2 steps per
+    /// interval), by the step's Gauss–Legendre rule, `‖X‖_F = √(2‖u‖² + 1)` (collocation paper
+    /// eq. 31).
+    pub fn step_integrals(&self) -> &[f64] {
+        self.frames.step_integrals()
+    }
+
+    /// The convergence check of the collocation paper's eqs. 29–32 on the current unknowns: the
+    /// first Magnus step (base to tip over all intervals) whose `∫ ‖X‖_F ds` reaches π, the
+    /// sufficient bound of Moan & Niesen, or `None`. A warning, not an error: the bound is
+    /// sufficient, not necessary. Every solve stores it in
+    /// [`TdcrCollocationSolution::magnus_bound`].
+    pub fn magnus_bound(&self) -> Option<MagnusBoundWarning> {
+        self.frames.magnus_bound()
     }
 
     /// The world-frame tip pose of the current unknowns.
     pub fn world_from_tip(&self) -> IsometryMatrix3<f64> {
-        self.model.robot().backbone().world_from_base() * self.poses[self.poses.len() - 1]
+        self.model.robot().backbone().world_from_base() * self.frames.tip()
+    }
+
+    /// `Ok` for a finite s in `[0, L]`, else [`TdcrCollocationError::ArcLength`].
+    fn check_arc_length(&self, s: f64) -> Result<(), TdcrCollocationError> {
+        let length = self.model.robot().length();
+        if s.is_finite() && (0.0..=length).contains(&s) {
+            Ok(())
+        } else {
+            Err(TdcrCollocationError::ArcLength { s, length })
+        }
     }
 
     /// The world-frame backbone frame at arc length s of the current unknowns (a partial Magnus
@@ -656,33 +681,8 @@ impl<'m> TdcrCollocationSolver<'m> {
     /// # Errors
     /// [`TdcrCollocationError::ArcLength`] if s is outside `[0, L]`.
     pub fn frame_at(&self, s: f64) -> Result<IsometryMatrix3<f64>, TdcrCollocationError> {
-        let length = self.model.robot().length();
-        if !(s.is_finite() && (0.0..=length).contains(&s)) {
-            return Err(TdcrCollocationError::ArcLength { s, length });
-        }
-        let t = &self.tables;
-        let k = t
-            .intervals
-            .iter()
-            .rposition(|iv| s >= iv.start)
-            .unwrap_or(0);
-        let iv = &t.intervals[k];
-        let grid: &ChebyshevGrid = &iv.grid;
-        let sl = (s - iv.start).clamp(0.0, grid.length());
-        let j = (0..iv.step_len.len())
-            .rev()
-            .find(|&j| sl >= grid.step_boundary(j))
-            .unwrap_or(0);
-        let a = grid.step_boundary(j);
-        let g0 = k * t.m;
-        let local = if sl > a {
-            let psi = t.scheme.rod_step(a, sl - a, |sig| {
-                grid.interpolate_vector(sig, |l| node_u(&self.x, g0 + l))
-            });
-            self.poses[k * (t.m + 2) + j] * se3::exp(&psi)
-        } else {
-            self.poses[k * (t.m + 2) + j]
-        };
+        self.check_arc_length(s)?;
+        let local = self.frames.frame_at(&self.tables.pw, &self.x, s);
         Ok(self.model.robot().backbone().world_from_base() * local)
     }
 
@@ -708,20 +708,7 @@ impl<'m> TdcrCollocationSolver<'m> {
     /// # Errors
     /// As [`Self::frame_at`].
     pub fn curvature_at(&self, s: f64) -> Result<Vector3<f64>, TdcrCollocationError> {
-        let length = self.model.robot().length();
-        if !(s.is_finite() && (0.0..=length).contains(&s)) {
-            return Err(TdcrCollocationError::ArcLength { s, length });
-        }
-        let t = &self.tables;
-        let k = t
-            .intervals
-            .iter()
-            .rposition(|iv| s >= iv.start)
-            .unwrap_or(0);
-        let iv = &t.intervals[k];
-        let g0 = k * t.m;
-        Ok(iv
-            .grid
-            .interpolate_vector(s - iv.start, |l| node_u(&self.x, g0 + l)))
+        self.check_arc_length(s)?;
+        Ok(self.tables.pw.curvature(&self.x, s))
     }
 }
