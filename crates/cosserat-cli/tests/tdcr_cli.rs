@@ -225,6 +225,51 @@ fn collocation_agrees_with_shooting_on_a_kirchhoff_robot() {
     assert!(!bad.status.success());
 }
 
+/// `--method collocation` reports the Magnus convergence bound as the rod's collocation does:
+/// 40 N on one tendon curves the distal segment so that a Magnus step of n = 2 integrates
+/// `‖X‖` past π (a warning on stderr and `magnus_bound_warning` in the JSON); at n = 10 the
+/// steps are short enough and neither appears.
+#[test]
+fn collocation_reports_the_magnus_bound() {
+    let dir = scratch("tdcr-magnus");
+    let file = dir.join("k.toml");
+    let text = std::fs::read_to_string(robot()).unwrap();
+    std::fs::write(
+        &file,
+        text.replace("model = \"cosserat\"", "model = \"kirchhoff\""),
+    )
+    .unwrap();
+    let f = file.to_str().unwrap();
+    let solve = |nodes: &str| {
+        run(&[
+            "tdcr",
+            "solve",
+            f,
+            "--tensions",
+            "0,0,0,40,0,0",
+            "--method",
+            "collocation",
+            "--nodes",
+            nodes,
+            "--jacobian",
+            "none",
+        ])
+    };
+    let coarse = solve("2");
+    assert!(coarse.status.success());
+    assert!(String::from_utf8_lossy(&coarse.stderr).contains("convergence bound"));
+    let w = &json(&coarse)["magnus_bound_warning"];
+    assert!(
+        w["integral"].as_f64().unwrap() > std::f64::consts::PI,
+        "{w}"
+    );
+    assert!(w["step"].as_u64().is_some());
+    let fine = solve("10");
+    assert!(fine.status.success());
+    assert!(!String::from_utf8_lossy(&fine.stderr).contains("convergence bound"));
+    assert!(json(&fine).get("magnus_bound_warning").is_none());
+}
+
 /// `--unknowns` and a batch line's `"unknowns"` start Newton from a saved solution: the same
 /// equilibrium comes back at once (at most one Newton iteration: the Cosserat unknowns are
 /// saved as v(0), which holds the force K_se (v − e₃) with fewer digits), from a cold solver;

@@ -11,7 +11,7 @@ use crate::commands::robot_args::{
     SensitivityJson, integrator_of, jacobian_method, line_load, load_of, positive,
 };
 use crate::lines::{BatchSummary, ErrorJson, ErrorKind, Solved, run_batch};
-use crate::output::{StabilityJson, arr, rows, tip_parts};
+use crate::output::{MagnusWarningJson, StabilityJson, arr, rows, tip_parts};
 use crate::robot::TdcrScenario;
 use anyhow::{Context, Result, bail};
 use cosserat::Wrench;
@@ -264,6 +264,9 @@ struct TdcrSolveJson {
     disks: Option<Vec<[f64; 3]>>,
     #[serde(skip_serializing_if = "Vec::is_empty")]
     samples: Vec<SampleJson>,
+    /// `--method collocation`: the first Magnus step past the convergence bound, if any.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    magnus_bound_warning: Option<MagnusWarningJson>,
 }
 
 /// Solves one actuation; with `shape`, also the disks, tendon lengths and samples at `at`.
@@ -296,6 +299,7 @@ fn solve_one(
         r.tip_position = tip_position;
         r.tip_rotation = tip_rotation;
         r.unknowns = c.base_state.to_vec();
+        r.magnus_bound_warning = c.magnus_bound.map(Into::into);
         r.solve_seconds = start.elapsed().as_secs_f64();
         return Ok(r);
     }
@@ -378,12 +382,20 @@ fn solve_tensions(
         tendon_lengths,
         disks,
         samples,
+        magnus_bound_warning: None,
     })
 }
 
 fn warn_if_unstable(r: &TdcrSolveJson) {
     if let Some(w) = r.stability.warning(&format!("tensions {:?}", r.tensions)) {
         eprintln!("{w}");
+    }
+    if let Some(w) = &r.magnus_bound_warning {
+        eprintln!(
+            "warning: Magnus step {} exceeds the convergence bound (∫‖X‖ds = {:.3} > π); \
+             use more nodes",
+            w.step, w.integral
+        );
     }
 }
 
@@ -509,6 +521,13 @@ fn table(name: &str, settings: &TdcrSettings, r: &TdcrSolveJson) -> String {
             None => "not tested (--stability off)",
         }
     );
+    if let Some(w) = &r.magnus_bound_warning {
+        let _ = writeln!(
+            out,
+            "warning      Magnus step {} exceeds the convergence bound: ∫‖X‖ds = {:.3} > π",
+            w.step, w.integral
+        );
+    }
     let [x, y, z] = r.tip_position;
     let _ = writeln!(out, "tip          p = [{x:.9}, {y:.9}, {z:.9}] m");
     if let Some(l) = &r.tendon_lengths {
