@@ -257,10 +257,9 @@ impl PyCtrRobot {
     }
 }
 
-/// Default fixed step (m): the Jacobian paper's Table II setting (and the CLI's).
-const DEFAULT_STEP: f64 = 0.01;
-/// Default tolerance of the adaptive integrator (the CLI's).
-const DEFAULT_TOLERANCE: f64 = 1e-10;
+/// Default fixed step (m) and adaptive tolerance: the library's (the CLI's too), not copies.
+const DEFAULT_STEP: f64 = CtrOptions::DEFAULT_STEP;
+const DEFAULT_TOLERANCE: f64 = CtrOptions::DEFAULT_TOLERANCE;
 
 /// The core's options of the solver keywords.
 fn options(s: &Shooting) -> CtrOptions {
@@ -305,13 +304,13 @@ pub struct PyCtrSolver {
 impl PyCtrSolver {
     #[new]
     #[pyo3(signature = (robot, *, integrator="dp45", step=None, tolerance=None,
-        residual_tolerance=1e-12, max_iterations=50, stability_check=true))]
+        residual_tolerance=None, max_iterations=50, stability_check=true))]
     fn new(
         robot: PyCtrRobot,
         integrator: &str,
         step: Option<f64>,
         tolerance: Option<f64>,
-        residual_tolerance: f64,
+        residual_tolerance: Option<f64>,
         max_iterations: usize,
         stability_check: bool,
     ) -> PyResult<Self> {
@@ -319,7 +318,7 @@ impl PyCtrSolver {
             integrator,
             step,
             tolerance,
-            residual_tolerance,
+            residual_tolerance.unwrap_or(CtrOptions::default().newton.residual_tolerance),
             max_iterations,
             stability_check,
             (DEFAULT_STEP, DEFAULT_TOLERANCE),

@@ -377,7 +377,7 @@ class CtrSolver:
         integrator: Literal["dp45", "rk45", "rk23", "ab4", "rk4"] = "dp45",
         step: Optional[float] = None,
         tolerance: Optional[float] = None,
-        residual_tolerance: float = 1e-12,
+        residual_tolerance: Optional[float] = None,
         max_iterations: int = 50,
         stability_check: bool = True,
     ) -> Self: ...
