@@ -157,19 +157,24 @@ fn figure_draws_backbone_disks_and_tendons() {
     assert!(svg.contains("backbone") && svg.contains("tendon 6") && svg.contains("disks"));
 }
 
-/// `--method collocation` (Kirchhoff backbones) agrees with shooting; J and C come from the
-/// model form seeded with its solution; a Cosserat file or a collocation option with shooting
-/// is a one-line error.
-#[test]
-fn collocation_agrees_with_shooting_on_a_kirchhoff_robot() {
-    let dir = scratch("tdcr-kirchhoff");
-    let file = dir.join("k.toml");
+/// The benchmark robot with a Kirchhoff backbone, written into a scratch folder `name`.
+fn kirchhoff_robot(name: &str) -> std::path::PathBuf {
+    let file = scratch(name).join("k.toml");
     let text = std::fs::read_to_string(robot()).unwrap();
     std::fs::write(
         &file,
         text.replace("model = \"cosserat\"", "model = \"kirchhoff\""),
     )
     .unwrap();
+    file
+}
+
+/// `--method collocation` (Kirchhoff backbones) agrees with shooting; J and C come from the
+/// model form seeded with its solution; a Cosserat file or a collocation option with shooting
+/// is a one-line error.
+#[test]
+fn collocation_agrees_with_shooting_on_a_kirchhoff_robot() {
+    let file = kirchhoff_robot("tdcr-kirchhoff");
     let f = file.to_str().unwrap();
     let base = [
         "tdcr",
@@ -231,14 +236,7 @@ fn collocation_agrees_with_shooting_on_a_kirchhoff_robot() {
 /// steps are short enough and neither appears.
 #[test]
 fn collocation_reports_the_magnus_bound() {
-    let dir = scratch("tdcr-magnus");
-    let file = dir.join("k.toml");
-    let text = std::fs::read_to_string(robot()).unwrap();
-    std::fs::write(
-        &file,
-        text.replace("model = \"cosserat\"", "model = \"kirchhoff\""),
-    )
-    .unwrap();
+    let file = kirchhoff_robot("tdcr-magnus");
     let f = file.to_str().unwrap();
     let solve = |nodes: &str| {
         run(&[

@@ -10,7 +10,7 @@ use crate::convert::{
 use crate::result::{PySolveResult, Solved};
 use crate::vocabulary::{Shooting, arc_lengths, check_rows, jacobian_method, load, loads, within};
 use cosserat::Wrench;
-use cosserat::jacobian::{Integrator, JacobianMethod};
+use cosserat::jacobian::JacobianMethod;
 use cosserat::tdcr::solver::TdcrJacobians;
 use cosserat::tdcr::{RodKind, TdcrError, TdcrModel, TdcrOptions, TdcrSolver, TendonRobot};
 use cosserat_files::TdcrScenario;
@@ -181,13 +181,6 @@ impl PyTdcrSolver {
     ) -> PyResult<Self> {
         // The library's defaults (the CLI's too), not a copy of them.
         let defaults = TdcrOptions::default();
-        let default_step = match defaults.integrator {
-            Integrator::Rk45 { step }
-            | Integrator::Rk23 { step }
-            | Integrator::Rk4 { step }
-            | Integrator::AdamsBashforth4 { step } => step,
-            Integrator::AdaptiveDormandPrince { .. } => 5e-3,
-        };
         let settings = Shooting::new(
             integrator,
             step,
@@ -195,7 +188,7 @@ impl PyTdcrSolver {
             residual_tolerance.unwrap_or(defaults.newton.residual_tolerance),
             max_iterations,
             stability_check,
-            (default_step, 1e-10),
+            (TdcrOptions::DEFAULT_STEP, 1e-10),
         )?;
         let options = options(&settings);
         options.integrator.validate().map_err(|e| model_error(&e))?;

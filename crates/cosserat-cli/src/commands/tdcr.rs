@@ -15,7 +15,7 @@ use crate::output::{MagnusWarningJson, StabilityJson, arr, rows, tip_parts};
 use crate::robot::TdcrScenario;
 use anyhow::{Context, Result, bail};
 use cosserat::Wrench;
-use cosserat::jacobian::{Integrator, JacobianMethod};
+use cosserat::jacobian::JacobianMethod;
 use cosserat::solver::NewtonOptions;
 use cosserat::solver::collocation::MagnusOrder;
 use cosserat::tdcr::{
@@ -93,18 +93,11 @@ pub fn options(
     args: &TdcrSolverArgs,
 ) -> Result<(TdcrOptions, TdcrSettings, Option<JacobianMethod>)> {
     let defaults = TdcrOptions::default();
-    let default_step = match defaults.integrator {
-        Integrator::Rk45 { step }
-        | Integrator::Rk23 { step }
-        | Integrator::Rk4 { step }
-        | Integrator::AdamsBashforth4 { step } => step,
-        Integrator::AdaptiveDormandPrince { .. } => 5e-3,
-    };
     let (integrator, name, step, tolerance) = integrator_of(
         args.integrator.unwrap_or(CtrIntegratorArg::Rk45),
         args.step,
         args.tolerance,
-        default_step,
+        TdcrOptions::DEFAULT_STEP,
         1e-10,
     )?;
     integrator.validate()?;

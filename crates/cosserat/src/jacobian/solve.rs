@@ -183,6 +183,21 @@ impl<M: RobotModel + ?Sized> continuation::Path for WrenchPath<'_, '_, M> {
     }
 }
 
+/// `∂p(ℓ)/∂y_u` (3 × m, row-major) into `out` from a pass whose unknowns' columns start at
+/// `first`: each column's tip twist `[v; ω]` moves the tip point by `v + ω × p(ℓ)`.
+fn tip_position_jacobian(shot: &Shot, first: usize, m: usize, out: &mut [f64]) {
+    let (p, e) = (shot.tip.translation.vector, &shot.tip_e);
+    for k in 0..m {
+        let c = first + k;
+        let v = Vector3::new(e[(0, c)], e[(1, c)], e[(2, c)]);
+        let w = Vector3::new(e[(3, c)], e[(4, c)], e[(5, c)]);
+        let dp = v + w.cross(&p);
+        for i in 0..3 {
+            out[i * m + k] = dp[i];
+        }
+    }
+}
+
 fn shot_error(e: ShotFailure, last: &[f64]) -> SolveError {
     match e {
         ShotFailure::Model(e) => SolveError::Model(e),
@@ -575,19 +590,12 @@ impl<'m, M: RobotModel + ?Sized> JacobianSolver<'m, M> {
             Err(ShotFailure::Model(e)) => return Err(SolveError::Model(e)),
             Err(ShotFailure::Integration(_)) => return Ok(false),
         }
-        let p = self.shot.tip.translation.vector;
         for c in 0..m {
             for r in 0..m {
                 b[r * m + c] = self.shot.b[(r, c)];
             }
-            let e = &self.shot.tip_e;
-            let v = Vector3::new(e[(0, c)], e[(1, c)], e[(2, c)]);
-            let om = Vector3::new(e[(3, c)], e[(4, c)], e[(5, c)]);
-            let dp = v + om.cross(&p);
-            for i in 0..3 {
-                tip[i * m + c] = dp[i];
-            }
         }
+        tip_position_jacobian(&self.shot, 0, m, tip);
         Ok(b.iter().chain(tip.iter()).all(|v| v.is_finite()))
     }
 
@@ -595,18 +603,8 @@ impl<'m, M: RobotModel + ?Sized> JacobianSolver<'m, M> {
     /// (3 × m, row-major) into `out`.
     pub(crate) fn propagated_tip_position(&self, out: &mut [f64]) -> Vector3<f64> {
         let (nq, m) = (self.prop.nq, self.prop.m);
-        let p = self.full.tip.translation.vector;
-        let e = &self.full.tip_e;
-        for k in 0..m {
-            let c = nq + 6 + k;
-            let v = Vector3::new(e[(0, c)], e[(1, c)], e[(2, c)]);
-            let w = Vector3::new(e[(3, c)], e[(4, c)], e[(5, c)]);
-            let dp = v + w.cross(&p);
-            for i in 0..3 {
-                out[i * m + k] = dp[i];
-            }
-        }
-        p
+        tip_position_jacobian(&self.full, nq + 6, m, out);
+        self.full.tip.translation.vector
     }
 
     /// `X = B_u⁻¹ [B_q B_w]` of the last derivative-propagation pass (m × (n_q + 6)): the

@@ -106,7 +106,9 @@ pub struct TdcrOptions {
 impl Default for TdcrOptions {
     fn default() -> Self {
         Self {
-            integrator: Integrator::Rk45 { step: 0.04 },
+            integrator: Integrator::Rk45 {
+                step: Self::DEFAULT_STEP,
+            },
             newton: NewtonOptions {
                 residual_tolerance: 1e-8,
                 max_iterations: 30,
@@ -124,6 +126,9 @@ impl Default for TdcrOptions {
 }
 
 impl TdcrOptions {
+    /// The default fixed step (m) of the fixed-step integrators (see [`Self::integrator`]).
+    pub const DEFAULT_STEP: f64 = 0.04;
+
     /// A tight reference: adaptive Dormand–Prince 5(4) at tolerances 1e-12 and Newton to 1e-11
     /// (the integration error of the residual is ~1e-12).
     pub fn reference() -> Self {
