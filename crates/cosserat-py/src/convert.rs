@@ -5,6 +5,7 @@
 //! parameter's name and the offending value in the `ValueError`.
 
 use cosserat::ctr::CtrError;
+use cosserat::error::PathStop;
 use cosserat::solver::collocation::ComplianceError;
 use cosserat::tdcr::TdcrError;
 use cosserat::{ModelError, SolveError as CoreSolveError};
@@ -289,32 +290,38 @@ pub fn solve_error(py: Python<'_>, e: &CoreSolveError) -> PyErr {
 }
 
 /// A CTR error: invalid robots and configurations are `ValueError`s, failed solves as
-/// [`solve_error`], a quasi-static path that found no equilibrium a `ConvergenceError` whose
-/// `iterations` are the path steps taken.
+/// [`solve_error`], a quasi-static path that found no equilibrium as [`path_error`].
 pub fn ctr_error(py: Python<'_>, e: &CtrError) -> PyErr {
     match e {
         CtrError::Solve(s) => solve_error(py, s),
         CtrError::Model(m) => model_error(m),
-        CtrError::PathFailed(stop) => with_statistics(
-            py,
-            ConvergenceError::new_err(e.to_string()),
-            "quasi-static path",
-            Some(stop.steps),
-            Some(f64::NAN),
-            Some(&stop.last_iterate),
-        ),
+        CtrError::PathFailed(stop) => path_error(py, e, stop),
         other => value_error(other),
     }
 }
 
 /// A TDCR error: invalid robots and actuations are `ValueError`s, failed solves as
-/// [`solve_error`].
+/// [`solve_error`], a quasi-static path that found no equilibrium as [`path_error`].
 pub fn tdcr_error(py: Python<'_>, e: &TdcrError) -> PyErr {
     match e {
         TdcrError::Solve(s) => solve_error(py, s),
         TdcrError::Model(m) => model_error(m),
+        TdcrError::PathFailed(stop) => path_error(py, e, stop),
         other => value_error(other),
     }
+}
+
+/// A quasi-static path that found no equilibrium (any robot's): a `ConvergenceError` whose
+/// `iterations` are the path steps taken and whose `last_iterate` is the last path point's.
+fn path_error(py: Python<'_>, e: &dyn std::fmt::Display, stop: &PathStop) -> PyErr {
+    with_statistics(
+        py,
+        ConvergenceError::new_err(e.to_string()),
+        "quasi-static path",
+        Some(stop.steps),
+        Some(f64::NAN),
+        Some(&stop.last_iterate),
+    )
 }
 
 /// A failed implicit-function-theorem compliance.

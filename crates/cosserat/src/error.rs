@@ -118,3 +118,120 @@ impl SolveError {
         )
     }
 }
+
+/// Where and why a quasi-static path stopped (the CTR's [`crate::ctr::CtrError::PathFailed`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct PathStop {
+    /// The path parameter where it stopped (a cold path: the first phase for `t ≤ 1`, then the
+    /// second; a warm path: the fraction of the move).
+    pub t: f64,
+    /// `The path's phase there: for the CTR `"rotations"`, `"wrench"` (a cold path's phases,
+    /// in the order taken), or `"warm move"`.
+    pub phase: &'static str,
+    /// What failed there.
+    pub failure: PathFailure,
+    /// The test the last rejected path step failed.
+    pub rejection: StepRejection,
+    /// Path steps taken.
+    pub steps: usize,
+    /// Snap-throughs landed before.
+    pub snaps: usize,
+    /// The unknowns of the last path point.
+    pub last_iterate: Vec<f64>,
+    /// A loaded cold solve whose path (rotations, then the wrench) stopped tries the other
+    /// order (the wrench on the aligned robot, then the rotations): where that one stopped.
+    pub other_order: Option<Box<PathStop>>,
+}
+
+impl std::fmt::Display for PathStop {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "the quasi-static path stopped at t = {:.6} ({}) after {} steps and {} \
+             snap-throughs: {}; the last step was rejected because {}",
+            self.t, self.phase, self.steps, self.snaps, self.failure, self.rejection
+        )?;
+        if let Some(o) = &self.other_order {
+            write!(f, "; in the other order (the wrench first), {o}")?;
+        }
+        Ok(())
+    }
+}
+
+impl std::error::Error for PathStop {}
+
+/// Why a quasi-static path stopped (the CTR's [`crate::ctr::CtrError::PathFailed`]).
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+pub enum PathFailure {
+    /// The branch ends at a fold and no equilibrium was found just past it: Newton failed from
+    /// every start and the release of the holding load found none.
+    #[error(
+        "no equilibrium past the fold (Newton from {newton_starts} starts and {release_passes} \
+         passes releasing the holding load, stopped at {holding_load:.3e})"
+    )]
+    NoLanding {
+        /// Newton starts tried.
+        newton_starts: usize,
+        /// Passes of the release of the holding load.
+        release_passes: usize,
+        /// The holding load (a residual norm, in the residual's units: 1/m for the CTR) where the
+        /// release stopped.
+        holding_load: f64,
+    },
+    /// More snap-throughs than the limit (a bound on the cost).
+    #[error("more than {limit} snap-throughs")]
+    TooManySnaps {
+        /// The limit.
+        limit: usize,
+    },
+    /// More path steps than the limit (a bound on the cost).
+    #[error("more than {limit} path steps")]
+    TooManySteps {
+        /// The limit.
+        limit: usize,
+    },
+}
+
+/// The test a path step failed (the CTR's [`crate::ctr::CtrError::PathFailed`]).
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+pub enum StepRejection {
+    /// No step was rejected.
+    #[error("none was")]
+    None,
+    /// Newton from the prediction did not converge.
+    #[error("Newton from the prediction did not converge (step {step:.3e})")]
+    NewtonFailed {
+        /// The path step.
+        step: f64,
+    },
+    /// Newton converged too far from the prediction (another branch).
+    #[error(
+        "Newton's correction {correction:.3e} exceeded {limit:.3e} in the unknowns' scale \
+         (step {step:.3e})"
+    )]
+    TooFar {
+        /// The correction's ∞-norm, each unknown divided by its scale (the CTR's: all by the
+        /// largest tube curvature or 1/L₁).
+        correction: f64,
+        /// The largest allowed, in the same scale.
+        limit: f64,
+        /// The path step.
+        step: f64,
+    },
+    /// The sign of `det B_u(ℓ)` changed (a fold was crossed) or could not be evaluated.
+    #[error("det B_u(ℓ) changed sign, ratio {distal_ratio:.3e} (step {step:.3e})")]
+    FoldCrossed {
+        /// `det B_u(ℓ) / det B_u(s₀)` at the step's end.
+        distal_ratio: f64,
+        /// The path step.
+        step: f64,
+    },
+    /// The step's end is unstable (a conjugate point) under conservative loads.
+    #[error("the equilibrium is unstable, margin {margin:.3e} (step {step:.3e})")]
+    Unstable {
+        /// The stability margin.
+        margin: f64,
+        /// The path step.
+        step: f64,
+    },
+}

@@ -4,7 +4,8 @@
 use cosserat::Wrench;
 use cosserat::jacobian::{Integrator, JacobianMethod};
 use cosserat::tdcr::{
-    RodKind, Segment, TdcrError, TdcrModel, TdcrOptions, TdcrSolver, Tendon, TendonEnd, TendonRobot,
+    RodKind, Segment, StepRejection, TdcrError, TdcrModel, TdcrOptions, TdcrSolver, Tendon,
+    TendonEnd, TendonRobot,
 };
 use cosserat::{CrossSection, Material};
 use nalgebra::{DMatrix, Vector3};
@@ -163,10 +164,11 @@ fn cold_solves_on_the_benchmark_robot_converge() {
     assert!(max_steps >= 1);
 }
 
-/// A failed cold solve reports its residual: a ridiculous tension (10⁵ N) with a tiny
-/// continuation budget.
+/// A failed cold solve says where and why: a ridiculous tension (10⁵ N) with a tiny
+/// continuation budget stops the joint tension-and-load path short of its end, with the phase,
+/// what failed, the last step's rejection and the last point's unknowns.
 #[test]
-fn non_convergence_reports_the_residual() {
+fn non_convergence_reports_where_the_path_stopped() {
     let model = TdcrModel::new(TendonRobot::benchmark(), RodKind::Cosserat);
     let options = TdcrOptions {
         min_continuation_step: 0.25,
@@ -174,15 +176,14 @@ fn non_convergence_reports_the_residual() {
     };
     let mut solver = TdcrSolver::new(&model, options).unwrap();
     match solver.solve(&[1e5, 0.0, 0.0, 0.0, 0.0, 0.0], &Wrench::zero()) {
-        Err(TdcrError::Solve(cosserat::SolveError::DidNotConverge {
-            residual_norm,
-            continuation_tried,
-            ..
-        })) => {
-            assert!(continuation_tried);
-            assert!(residual_norm.is_nan() || residual_norm > 1e-10);
+        Err(TdcrError::PathFailed(stop)) => {
+            assert!(stop.t < 1.0, "{stop}");
+            assert_eq!(stop.phase, "tensions and load", "{stop}");
+            assert_ne!(stop.rejection, StepRejection::None, "{stop}");
+            assert_eq!(stop.last_iterate.len(), 6);
+            assert!(stop.to_string().contains("quasi-static path stopped"));
         }
-        other => panic!("expected DidNotConverge, got {other:?}"),
+        other => panic!("expected PathFailed, got {other:?}"),
     }
 }
 

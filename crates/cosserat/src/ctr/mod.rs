@@ -24,7 +24,8 @@ mod sample;
 pub mod servo;
 mod solver;
 
-pub use error::{CtrError, PathFailure, PathStop, StepRejection};
+pub use crate::error::{PathFailure, PathStop, StepRejection};
+pub use error::CtrError;
 pub use model::CtrModel;
 pub use robot::{CtrRobot, Tube};
 pub use sample::{SplitMix64, random_configurations, table2_configurations};

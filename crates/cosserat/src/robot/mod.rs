@@ -6,4 +6,5 @@
 //! keep what is theirs — validation, conventions, the model's own guess, the cold paths — and
 //! call it.
 
+pub(crate) mod path;
 pub(crate) mod warm;

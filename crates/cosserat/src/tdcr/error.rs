@@ -1,5 +1,6 @@
 //! Typed errors of the tendon-driven robot: which segment or tendon, which field, which value.
 
+use crate::error::PathStop;
 use crate::{ModelError, SolveError};
 
 /// An invalid robot description or actuation, or a failed solve.
@@ -54,4 +55,9 @@ pub enum TdcrError {
     /// The BVP solve failed (the error carries the residual and the last iterate).
     #[error(transparent)]
     Solve(#[from] SolveError),
+    /// A cold solve's quasi-static paths (the tensions, then the load; the joint path) found no
+    /// equilibrium to go on with, and Newton from the statics guess failed too: where and why
+    /// the last one stopped ([`crate::tdcr::TdcrSolver::solve`]).
+    #[error(transparent)]
+    PathFailed(#[from] Box<PathStop>),
 }

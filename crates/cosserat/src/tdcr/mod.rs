@@ -39,6 +39,7 @@ pub mod model;
 pub mod robot;
 pub mod solver;
 
+pub use crate::error::{PathFailure, PathStop, StepRejection};
 pub use collocation::{
     TdcrCollocationError, TdcrCollocationFrames, TdcrCollocationOptions, TdcrCollocationSolution,
     TdcrCollocationSolver,

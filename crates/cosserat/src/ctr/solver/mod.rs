@@ -14,6 +14,7 @@ use crate::jacobian::{
     FiniteDifference, Integrator, JacobianMethod, JacobianOptions, JacobianResult, JacobianSolver,
     PointSensitivity, RobotModel, ShootingJacobian, Stability,
 };
+use crate::robot::path::PathFollower;
 use crate::robot::warm::Warm;
 use crate::solver::NewtonOptions;
 use crate::solver::newton::NewtonReport;
@@ -253,8 +254,8 @@ pub struct CtrSolver<'m> {
     model: &'m CtrModel,
     options: CtrOptions,
     js: JacobianSolver<'m, CtrModel>,
-    /// The cold path's solver ([`path`]).
-    path_js: JacobianSolver<'m, CtrModel>,
+    /// The cold and warm paths' follower and solver ([`path`]).
+    path: PathFollower<'m, CtrModel>,
     pass: ShapePass<'m>,
     /// The columns of the pass whose tip the current solution reports (all after a compute
     /// by derivative propagation, else none): the shape pass takes its steps.
@@ -298,13 +299,15 @@ impl<'m> CtrSolver<'m> {
     pub fn new(model: &'m CtrModel, options: CtrOptions) -> Result<Self, CtrError> {
         let mut js = JacobianSolver::new(model, options.jacobian_options())?;
         js.set_stability_test(options.stability_check);
-        let path_js = JacobianSolver::new(
+        let path = PathFollower::new(
             model,
             JacobianOptions {
                 integrator: path::PATH_INTEGRATOR,
                 arc_lengths: Vec::new(),
                 ..options.jacobian_options()
             },
+            crate::robot::path::MIN_STEP,
+            false,
         )?;
         Ok(Self {
             model,
@@ -312,7 +315,7 @@ impl<'m> CtrSolver<'m> {
             shape_columns: Columns::None,
             options,
             js,
-            path_js,
+            path,
             scratch: Vec::new(),
             warm: Warm::new(model),
             cold: true,

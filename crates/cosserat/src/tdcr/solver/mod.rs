@@ -18,40 +18,45 @@
 //! pass, a loaded one typically one plain pass and one augmented.
 //!
 //! If the warm path does not converge, the full solve runs and the solution says so
-//! ([`TdcrSolution::warm_fallback`]): Newton from the prediction below, then the continuation
-//! from the last solution, then the cold path. That prediction (also every continuation step's)
-//! is the statics guess plus the defect the guess had at the last solution, both moved along the
-//! secant of the last two solutions when the new actuation continues their direction.
+//! ([`TdcrSolution::warm_fallback`]): Newton from the prediction below, then the quasi-static
+//! path from the last solution, then the cold path. That prediction is the statics guess plus
+//! the defect the guess had at the last solution, both moved along the secant of the last two
+//! solutions when the new actuation continues their direction.
 //!
 //! # Cold solves
 //! From the straight robot: the statics guess at the target, checked by one plain pass (exact
-//! without loads). Otherwise the path below runs on a coarse solver (Dormand–Prince at a fixed
-//! `L/20`, whose tip error on the benchmark robot is well below a micrometre), and Newton on the
-//! configured integrator finishes from its solution. Under a load a robot can have several
-//! equilibria (a strongly pulled robot under a tip force can fold over), so the path tries, in
-//! order, until one ends on a **stable** equilibrium (the conjugate-point test on the coarse
-//! solver):
+//! without loads). Otherwise the cold path runs on the quasi-static path follower every robot
+//! shares (`crate::robot::path`, on Dormand–Prince at a fixed `L/20`, whose tip error on the
+//! benchmark robot is well below a micrometre), and Newton on the configured integrator
+//! finishes from its end. Under a load a robot can have several equilibria (a strongly pulled
+//! robot under a tip force can fold over), so the cold path tries, in order, until one ends on
+//! a **stable** equilibrium (the conjugate-point test):
 //! 1. Newton from the statics guess at the target;
 //! 2. the tensions alone (exact by statics), then the wrench ramped `λ w`;
 //! 3. the joint path `λ (τ, w)`, `λ: 0 → 1`, from the straight robot (tensions and load growing
-//!    together), in steps of at most ¼ with the stability test at each: where the branch loses
-//!    stability (located to a step of 1/256), the robot snaps, and the path lands on the stable
-//!    equilibrium that Newton reaches from the unstable one pushed either way along the
-//!    direction in which the shooting Jacobian is nearest singular, and goes on from there.
+//!    together).
 //!
-//! If none is stable, the first converged one is returned (and reported unstable); if none
-//! converges, the last failure. A continuation's first step tries `λ = ½`; a failed step is
-//! halved, a converged one doubles the next (at most to what is left), each starting from the
-//! prediction above. Below a step of [`TdcrOptions::min_continuation_step`] it fails with the
-//! last step's residual ([`crate::SolveError::DidNotConverge`], `continuation_tried: true`).
-//! A warm solve that fails first runs the same continuation from the last solution to the new
-//! target, then the cold path.
-//! Every Newton iteration of every step is counted in [`TdcrSolution::iterations`].
+//! The paths' steps (at most ¼, halved on failure down to
+//! [`TdcrOptions::min_continuation_step`]) start from the statics guess at the step's end plus
+//! the defect it had at the last point, and must stay on their branch: no fold crossed, stable
+//! under conservative loads. Where the step falls below the smallest, the branch ends at a fold
+//! and the robot snaps: the path lands on the equilibrium the robot jumps to (the release of
+//! the holding load, then Newton from the branch's end, from the straight robot and from the
+//! branch's end pushed either way along the direction in which the shooting Jacobian is nearest
+//! singular — the direction the branches part in —) and goes on from there. If none is stable,
+//! the first converged one is returned (and reported unstable); if none converges, the last
+//! failure: a path's is [`TdcrError::PathFailed`] (where, the phase, what failed, the test the
+//! last step failed). A warm solve that fails first follows the straight path from the last
+//! solution to the new target by the same rules, then the cold path.
+//! Every Newton iteration of every step is counted in [`TdcrSolution::iterations`], every path
+//! step in [`TdcrSolution::continuation_steps`].
 
 mod displacement;
+mod path;
 mod shape;
 
 pub use displacement::DisplacementSolution;
+use path::TdcrPath;
 use shape::ShapePass;
 
 use super::{RodKind, TdcrError, TdcrModel};
@@ -60,6 +65,7 @@ use crate::jacobian::{
     FiniteDifference, Integrator, JacobianMethod, JacobianOptions, JacobianResult, JacobianSolver,
     RobotModel, ShootingJacobian, Stability,
 };
+use crate::robot::path::{Homotopy, PathFollower, Straight};
 use crate::robot::warm::{ModelPass, Warm};
 use crate::solver::newton::NewtonReport;
 use crate::solver::{NewtonOptions, Termination};
@@ -91,7 +97,9 @@ pub struct TdcrOptions {
     /// Whether every solve also runs the stability test (default true): in the
     /// derivative-propagation pass of a compute by that method, else one extra pass.
     pub stability_check: bool,
-    /// Smallest continuation step in λ before a cold solve gives up (default 1/4096).
+    /// The smallest step of a quasi-static path (`crate::robot::path`; default 1/256, as the
+    /// CTR's): where a step that stays on its branch is smaller, the branch ends at a fold and
+    /// the path lands on the equilibrium the robot snaps to.
     pub min_continuation_step: f64,
     /// Whether warm solves first take the shared quasi-Newton path (default true,
     /// `crate::robot::warm`; module docs): from the statics guess plus its defect extrapolated
@@ -119,7 +127,7 @@ impl Default for TdcrOptions {
             finite_difference: FiniteDifference::central(),
             arc_lengths: Vec::new(),
             stability_check: true,
-            min_continuation_step: 1.0 / 4096.0,
+            min_continuation_step: crate::robot::path::MIN_STEP,
             fast_forward: true,
         }
     }
@@ -289,8 +297,11 @@ pub struct TdcrSolver<'m> {
     model: &'m TdcrModel,
     options: TdcrOptions,
     js: JacobianSolver<'m, TdcrModel>,
-    /// The cold path's solver: Dormand–Prince at a fixed L/20 (its solution seeds `js`).
-    coarse: JacobianSolver<'m, TdcrModel>,
+    /// The paths' follower and solver: Dormand–Prince at a fixed L/20 (its solution seeds
+    /// `js`).
+    path: PathFollower<'m, TdcrModel>,
+    /// A plain pass on the path's integrator: the tips of the path's predictions.
+    path_pass: ModelPass<'m, TdcrModel>,
     /// The last solution (or the straight robot when cold): the next solve's start.
     anchor: Anchor,
     /// Natural scales of the actuators and the wrench (the metric of the path secant).
@@ -307,25 +318,8 @@ pub struct TdcrSolver<'m> {
     plain: ModelPass<'m, TdcrModel>,
 }
 
-/// The joint path's first (and largest) step in λ.
-const FIRST_PATH_STEP: f64 = 0.25;
-/// Where the joint path loses stability, the step in λ it is located to.
-const LOCATE_STEP: f64 = 1.0 / 256.0;
-/// At most this many snaps per path.
-const MAX_SNAPS: usize = 4;
 /// The landing's pushes along the parting direction, in the unknowns' natural scales.
 const LANDING_PUSHES: [f64; 4] = [0.3, 1.0, 3.0, 8.0];
-
-/// The starts of a cold path, in the order tried.
-#[derive(Clone, Copy, Debug)]
-enum ColdCandidate {
-    /// Newton from the statics guess at the target.
-    Direct,
-    /// The tensions alone (exact by statics), then the wrench.
-    TensionsFirst,
-    /// `λ (τ, w)`, `λ: 0 → 1`, from the straight robot, landing past a loss of stability.
-    Joint,
-}
 
 /// A solved point that predicts the next: actuation, wrench, unknowns, tip and the defect of
 /// the statics guess there.
@@ -350,16 +344,20 @@ impl<'m> TdcrSolver<'m> {
     pub fn new(model: &'m TdcrModel, options: TdcrOptions) -> Result<Self, TdcrError> {
         options.validate()?;
         let mut js = JacobianSolver::new(model, options.jacobian_options())?;
-        let coarse = JacobianSolver::new(
+        let coarse = Integrator::Rk45 {
+            step: model.robot().length() / 20.0,
+        };
+        let path = PathFollower::new(
             model,
             JacobianOptions {
-                integrator: Integrator::Rk45 {
-                    step: model.robot().length() / 20.0,
-                },
+                integrator: coarse,
                 arc_lengths: Vec::new(),
                 ..options.jacobian_options()
             },
+            options.min_continuation_step,
+            true,
         )?;
+        let path_pass = ModelPass::new(model, coarse)?;
         js.set_stability_test(options.stability_check);
         let plain = ModelPass::new(model, options.integrator)?;
         let m = model.robot().tendon_count();
@@ -368,7 +366,8 @@ impl<'m> TdcrSolver<'m> {
             model,
             options,
             js,
-            coarse,
+            path,
+            path_pass,
             anchor: Anchor {
                 q: vec![0.0; m],
                 w: Wrench::zero(),
@@ -564,9 +563,12 @@ impl<'m> TdcrSolver<'m> {
                 Err(TdcrError::Solve(e)) if e.retryable() => {}
                 Err(e) => return Err(e),
             }
-            // Continuation from the last solution.
-            if let Ok(r) = self.continuation(tensions, w, out, false) {
-                return self.finish(tensions, w, r, out);
+            // The path from the last solution, then Newton on the solver's integrator from
+            // its end.
+            if let Ok(x) = self.warm_path(tensions, w, out) {
+                if let Ok(r) = self.attempt(&x, tensions, w, out) {
+                    return self.finish(tensions, w, r, out);
+                }
             }
             out.cold = true;
         }
@@ -580,94 +582,126 @@ impl<'m> TdcrSolver<'m> {
                 return self.finish(tensions, w, r, out);
             }
         }
-        // The cold path on the coarse solver, then Newton on the fine one from its solution.
-        let fine = self.options.integrator;
-        self.options.integrator = self.coarse.options().integrator;
-        std::mem::swap(&mut self.js, &mut self.coarse);
-        let path = self.cold_path(tensions, w, out);
-        std::mem::swap(&mut self.js, &mut self.coarse);
-        self.options.integrator = fine;
-        path?;
-        let mut y = [0.0; 6];
-        y.copy_from_slice(self.coarse.unknowns());
-        let r = self.attempt(&y, tensions, w, out)?;
+        // The cold path on the path's integrator, then Newton on the solver's from its end.
+        let x = self.cold_path(tensions, w, out)?;
+        let r = self.attempt(&x, tensions, w, out)?;
         self.finish(tensions, w, r, out)
     }
 
-    /// The cold path from the straight robot (module docs), on the current `js`: the first
-    /// stable equilibrium of Newton from the statics guess, the tensions first and then the
-    /// load, and the joint tension-and-load path from the straight robot; else the first
-    /// converged one (reported unstable), else the last failure.
+    /// The cold path from the straight robot (module docs) on the path follower: the first
+    /// stable equilibrium of Newton from the statics guess, of the tensions first and then the
+    /// load, and of the joint tension-and-load path from the straight robot; else the first
+    /// converged one (reported unstable), else the last failure. Returns its unknowns.
     fn cold_path(
         &mut self,
         tensions: &[f64],
         w: &Wrench,
         out: &mut TdcrSolution,
-    ) -> Result<NewtonReport, TdcrError> {
-        let mut first: Option<([f64; 6], NewtonReport)> = None;
+    ) -> Result<Vec<f64>, TdcrError> {
+        let loaded = self.loaded(w);
+        let m = tensions.len();
+        let zero = Wrench::zero();
+        let straight = vec![0.0; m];
+        let mut first: Option<Vec<f64>> = None;
         let mut failure: Option<TdcrError> = None;
-        for candidate in [
-            ColdCandidate::Direct,
-            ColdCandidate::TensionsFirst,
-            ColdCandidate::Joint,
-        ] {
+        for candidate in 0..3 {
             let r = match candidate {
-                ColdCandidate::Direct => {
+                // Newton from the statics guess at the target.
+                0 => {
                     let guess = self.predict(tensions, w);
-                    self.attempt(&guess, tensions, w, out)
+                    self.path.js.set_unknowns(&guess)?;
+                    let newton = self.options.newton;
+                    self.path
+                        .solve_once(tensions, w, &newton)
+                        .map(|()| self.path.js.unknowns().to_vec())
+                        .map_err(TdcrError::from)
                 }
-                ColdCandidate::Joint => {
-                    self.reset();
-                    self.continuation(tensions, w, out, true)
-                }
-                ColdCandidate::TensionsFirst => {
-                    // Without a wrench this is the joint path again.
-                    let zero = Wrench::zero();
-                    if *w == zero {
-                        continue;
-                    }
-                    self.reset();
+                // The tensions alone (exact by statics without distributed loads), then the
+                // wrench; without a wrench this is the joint path again.
+                1 if *w == zero => continue,
+                1 => {
                     let guess = self.predict(tensions, &zero);
-                    if self.attempt(&guess, tensions, &zero, out).is_ok() {
-                        self.set_anchor(tensions, &zero)?;
-                    } else {
-                        self.reset();
-                    }
-                    self.continuation(tensions, w, out, false)
+                    let path = Straight {
+                        from: (tensions, zero),
+                        to: (tensions, w),
+                        phase: "load",
+                    };
+                    self.follow(&path, &guess, out)
+                }
+                // `λ (τ, w)`, `λ: 0 → 1`, from the straight robot.
+                _ => {
+                    let path = Straight {
+                        from: (&straight, zero),
+                        to: (tensions, w),
+                        phase: "tensions and load",
+                    };
+                    self.follow(&path, &[0.0; 6], out)
                 }
             };
+            out.iterations += self.path.take_iterations();
             match r {
-                Ok(r) => {
+                Ok(x) => {
                     // Under no load the equilibrium is the IVP's and the first one is it.
-                    if !self.loaded(w) || self.is_stable(tensions, w) {
-                        return Ok(r);
+                    let stable =
+                        !loaded || self.path.stability(tensions, w)?.is_some_and(|s| s.stable);
+                    if stable {
+                        return Ok(x);
                     }
-                    if first.is_none() {
-                        let mut y = [0.0; 6];
-                        y.copy_from_slice(self.js.unknowns());
-                        first = Some((y, r));
-                    }
+                    first.get_or_insert(x);
                 }
                 Err(TdcrError::Solve(e)) if e.retryable() => failure = Some(TdcrError::Solve(e)),
+                Err(e @ TdcrError::PathFailed(_)) => failure = Some(e),
                 Err(e) => return Err(e),
             }
         }
-        match first {
-            Some((y, r)) => {
-                self.js.set_unknowns(&y)?;
-                self.pass_tip = None;
-                Ok(r)
-            }
-            None => Err(
-                failure.unwrap_or(TdcrError::Solve(SolveError::DidNotConverge {
-                    reason: Termination::MaxIterations,
-                    iterations: out.iterations,
-                    residual_norm: f64::NAN,
-                    last_iterate: Vec::new(),
-                    continuation_tried: true,
-                })),
-            ),
+        match (first, failure) {
+            (Some(x), _) => Ok(x),
+            (None, Some(e)) => Err(e),
+            (None, None) => Err(TdcrError::Solve(SolveError::DidNotConverge {
+                reason: Termination::MaxIterations,
+                iterations: out.iterations,
+                residual_norm: f64::NAN,
+                last_iterate: Vec::new(),
+                continuation_tried: true,
+            })),
         }
+    }
+
+    /// The path from the last solution (the anchor) to `(q, w)` on the path follower: its end.
+    fn warm_path(
+        &mut self,
+        q: &[f64],
+        w: &Wrench,
+        out: &mut TdcrSolution,
+    ) -> Result<Vec<f64>, TdcrError> {
+        let (from_q, from_w, from_x) = (self.anchor.q.clone(), self.anchor.w, self.anchor.y);
+        let path = Straight {
+            from: (&from_q, from_w),
+            to: (q, w),
+            phase: "warm move",
+        };
+        let r = self.follow(&path, &from_x, out);
+        out.iterations += self.path.take_iterations();
+        r
+    }
+
+    /// Follows `path` from its start, polished from `x0` on the follower, to its end (the
+    /// landing starts and the predictor are the TDCR's: [`TdcrPath`]); counts its steps.
+    fn follow(
+        &mut self,
+        path: &dyn Homotopy,
+        x0: &[f64],
+        out: &mut TdcrSolution,
+    ) -> Result<Vec<f64>, TdcrError> {
+        let start = self.path.start(path, 0.0, x0)?;
+        let mut hooks = TdcrPath {
+            model: self.model,
+            pass: &mut self.path_pass,
+            tip: None,
+        };
+        let end = self.path.follow(path, &mut hooks, start, 1.0)?;
+        out.continuation_steps += end.steps;
+        Ok(end.x)
     }
 
     /// Whether a tip wrench or a distributed load acts (without, the equilibrium is the IVP's).
@@ -679,62 +713,6 @@ impl<'m> TdcrSolver<'m> {
     /// Whether the current unknowns (a solution for `(q, w)`) are a stable equilibrium.
     fn is_stable(&mut self, q: &[f64], w: &Wrench) -> bool {
         self.js.stability_at_solution(q, w).is_ok_and(|s| s.stable)
-    }
-
-    /// Where the path's branch has just lost stability at `(q, w)` (the current unknowns, an
-    /// unstable solution near the critical point): the stable equilibrium the robot snaps to, by
-    /// Newton from the unstable one pushed either way along the direction in which the shooting
-    /// Jacobian `B_u` is (nearly) singular — the direction the branches part in — at growing
-    /// distances. `None` if none is found (the path then goes on along the unstable branch).
-    fn land(
-        &mut self,
-        q: &[f64],
-        w: &Wrench,
-        out: &mut TdcrSolution,
-    ) -> Result<Option<NewtonReport>, TdcrError> {
-        let mut y_u = [0.0; 6];
-        y_u.copy_from_slice(self.js.unknowns());
-        let mut sens = JacobianResult::empty();
-        if self
-            .js
-            .jacobian_at_solution_into(JacobianMethod::DerivativePropagation, q, w, &mut sens)
-            .is_err()
-        {
-            return Ok(None);
-        }
-        let mut b = [0.0; 36];
-        self.js.propagated_shooting_jacobian(&mut b);
-        let mut scale = [0.0; 6];
-        self.model.unknown_scales(&mut scale);
-        // B_u in the unknowns' natural scales; its right singular vector of the smallest
-        // singular value.
-        let bu = nalgebra::Matrix6::from_fn(|r, c| b[r * 6 + c] * scale[c]);
-        if !bu.iter().all(|x| x.is_finite()) {
-            return Ok(None);
-        }
-        let Some(svd) = bu.try_svd(false, true, 1e-14, 500) else {
-            return Ok(None);
-        };
-        let Some(v_t) = svd.v_t else {
-            return Ok(None);
-        };
-        let k = svd.singular_values.imin();
-        let dir: [f64; 6] = std::array::from_fn(|c| v_t[(k, c)] * scale[c]);
-        for size in LANDING_PUSHES {
-            for sign in [1.0, -1.0] {
-                let start: [f64; 6] = std::array::from_fn(|c| y_u[c] + sign * size * dir[c]);
-                let Ok(r) = self.attempt(&start, q, w, out) else {
-                    continue;
-                };
-                let moved =
-                    (0..6).any(|c| ((self.js.unknowns()[c] - y_u[c]) / scale[c]).abs() > 1e-6);
-                if moved && self.is_stable(q, w) {
-                    return Ok(Some(r));
-                }
-            }
-        }
-        self.js.set_unknowns(&y_u)?;
-        Ok(None)
     }
 
     /// The robot's guess of the shared warm path: the statics guess
@@ -791,7 +769,7 @@ impl<'m> TdcrSolver<'m> {
     /// tolerance.
     fn check(
         &mut self,
-        guess: &[f64; 6],
+        guess: &[f64],
         q: &[f64],
         w: &Wrench,
     ) -> Result<Option<NewtonReport>, TdcrError> {
@@ -818,7 +796,7 @@ impl<'m> TdcrSolver<'m> {
     /// [`Self::check`], else Newton from `guess`.
     fn attempt(
         &mut self,
-        guess: &[f64; 6],
+        guess: &[f64],
         q: &[f64],
         w: &Wrench,
         out: &mut TdcrSolution,
@@ -835,106 +813,6 @@ impl<'m> TdcrSolver<'m> {
             Err(_) => {}
         }
         Ok(r?)
-    }
-
-    /// The continuation from the anchor to `(q1, w1)` (module docs); the anchor follows each
-    /// converged step. `guarded`: the joint path of a cold solve, in steps of at most
-    /// [`FIRST_PATH_STEP`] with the stability test at every step: where the branch it follows
-    /// loses stability (located to a step of [`LOCATE_STEP`]), the robot snaps, and the path
-    /// lands on a stable equilibrium just past that point ([`Self::land`]) and goes on from
-    /// there.
-    fn continuation(
-        &mut self,
-        q1: &[f64],
-        w1: &Wrench,
-        out: &mut TdcrSolution,
-        guarded: bool,
-    ) -> Result<NewtonReport, TdcrError> {
-        let min = self.options.min_continuation_step;
-        let q0 = self.anchor.q.clone();
-        let w0 = self.anchor.w;
-        let max_step = if guarded { FIRST_PATH_STEP } else { 1.0 };
-        let (mut lam, mut step) = (0.0f64, max_step.min(0.5));
-        let mut stable = true;
-        let mut snaps = 0;
-        let mut qt = vec![0.0; q1.len()];
-        loop {
-            let target = (lam + step).min(1.0);
-            for (q, (a, b)) in qt.iter_mut().zip(q0.iter().zip(q1)) {
-                *q = a + target * (b - a);
-            }
-            let wt = Wrench::new(
-                w0.force + (w1.force - w0.force) * target,
-                w0.moment + (w1.moment - w0.moment) * target,
-            );
-            out.continuation_steps += 1;
-            let guess = self.predict(&qt, &wt);
-            match self.attempt(&guess, &qt, &wt, out) {
-                Ok(mut r) => {
-                    if guarded && stable && !self.is_stable(&qt, &wt) {
-                        if step > LOCATE_STEP {
-                            step *= 0.5;
-                            continue;
-                        }
-                        // Stability is lost between λ and the target: the robot snaps.
-                        let landed = if snaps < MAX_SNAPS {
-                            self.land(&qt, &wt, out)?
-                        } else {
-                            None
-                        };
-                        match landed {
-                            Some(l) => {
-                                snaps += 1;
-                                r = l;
-                            }
-                            None => stable = false,
-                        }
-                    }
-                    if target >= 1.0 {
-                        return Ok(r);
-                    }
-                    self.set_anchor(&qt, &wt)?;
-                    lam = target;
-                    step = (2.0 * step).min(max_step).min(1.0 - lam);
-                }
-                Err(TdcrError::Solve(e)) if e.retryable() => {
-                    step *= 0.5;
-                    if step < min {
-                        return Err(self.continuation_failure(e, out));
-                    }
-                }
-                Err(e) => return Err(e),
-            }
-        }
-    }
-
-    /// A continuation that gave up: back to its last point, and the last step's failure as
-    /// [`SolveError::DidNotConverge`] with `continuation_tried`.
-    fn continuation_failure(&mut self, e: SolveError, out: &TdcrSolution) -> TdcrError {
-        let (reason, residual_norm, last_iterate) = match e {
-            SolveError::DidNotConverge {
-                reason,
-                residual_norm,
-                last_iterate,
-                ..
-            } => (reason, residual_norm, last_iterate),
-            // A step whose start cannot be integrated: a non-finite residual.
-            SolveError::IntegrationFailed { unknowns, .. } => {
-                (Termination::NonFinite, f64::NAN, unknowns)
-            }
-            _ => (Termination::NonFinite, f64::NAN, Vec::new()),
-        };
-        let y = self.anchor.y;
-        if let Err(e) = self.js.set_unknowns(&y) {
-            return e.into();
-        }
-        TdcrError::Solve(SolveError::DidNotConverge {
-            reason,
-            iterations: out.iterations,
-            residual_norm,
-            last_iterate,
-            continuation_tried: true,
-        })
     }
 
     /// Makes the current unknowns (a solution for `(q, w)`) the anchor: its tip by one plain
