@@ -23,8 +23,11 @@ const TDCR: &str = include_str!("../../../scenarios/tdcr-two-segment.toml");
 const ROD_LINE: &str = r#"{"force": [0.0, 1.5, 0.2], "moment": [0.0, 0.0, 0.01], "reset": false}"#;
 const CTR_LINE: &str = r#"{"q": [0.3, -0.2, 0.1, -0.25, -0.15, -0.05], "force": [0.0, 0.0, -0.2], "moment": [0.0, 0.0, 0.0]}"#;
 
-/// The longest a case may take before it counts as a hang.
-const TIME_BOUND: Duration = Duration::from_secs(30);
+/// The longest a case may take before it counts as a hang. Legitimate cases are slow too: a
+/// mutation to `straight_length = 0x450` (a valid 1,104 m tube) takes 16–23 s alone (110,000
+/// steps a pass of the cold path), and more than 30 s when the suite's other tests share the
+/// cores; a hang runs forever.
+const TIME_BOUND: Duration = Duration::from_secs(120);
 
 /// Values that stress validation: signs, zeros, tiny, huge, non-finite, wrong types.
 const WEIRD: &[&str] = &[
