@@ -40,7 +40,7 @@ use crate::robot::warm::{lu_solve, norm};
 use crate::solver::NewtonOptions;
 use crate::{ModelError, SolveError, Wrench};
 
-/// The first path step (and the largest).
+/// The CTR's first path step (and its largest: a follower's `first_step`).
 pub(crate) const FIRST_STEP: f64 = 0.25;
 /// Below this step the CTR's path has reached a fold (a follower's `min_step`).
 pub(crate) const MIN_STEP: f64 = 1.0 / 256.0;
@@ -122,6 +122,7 @@ pub(crate) trait PathHooks<'m, M: RobotModel, E> {
         &mut self,
         _follower: &mut PathFollower<'m, M>,
         _path: &dyn Homotopy,
+        _t: f64,
         _q: &[f64],
         _w: &Wrench,
         _last: &PathPoint,
@@ -207,6 +208,8 @@ pub(crate) struct PathFollower<'m, M: RobotModel> {
     metric: Vec<f64>,
     /// Below this step the path has reached a fold.
     min_step: f64,
+    /// The first step (and the largest).
+    first_step: f64,
     /// The Newton step cap of a path step.
     max_step: f64,
     /// Newton iterations of every solve of the follower since the robot last took them
@@ -216,14 +219,14 @@ pub(crate) struct PathFollower<'m, M: RobotModel> {
 
 impl<'m, M: RobotModel> PathFollower<'m, M> {
     /// A follower solving with `options` (the path's integrator, no arc lengths), the stability
-    /// test recorded in its Newton passes; a fold is where the step falls below `min_step`;
-    /// `per_unknown`: corrections are measured in each unknown's own scale (else all in the
+    /// test recorded in its Newton passes; steps of at most `first_step` (the first), a fold
+    /// where the step falls below `min_step`; `per_unknown`: corrections are measured in each unknown's own scale (else all in the
     /// largest, with the Newton step of a path step capped at half of it; else at the user's
     /// cap).
     pub(crate) fn new(
         model: &'m M,
         options: JacobianOptions,
-        min_step: f64,
+        (first_step, min_step): (f64, f64),
         per_unknown: bool,
     ) -> Result<Self, ModelError> {
         let newton = options.newton;
@@ -243,6 +246,7 @@ impl<'m, M: RobotModel> PathFollower<'m, M> {
             kmax,
             metric,
             min_step,
+            first_step,
             max_step,
             iterations: 0,
         })
@@ -328,7 +332,8 @@ impl<'m, M: RobotModel> PathFollower<'m, M> {
             .and_then(|s| s.fold_sign())
             .unwrap_or(true);
         let mut before: Option<PathPoint> = None;
-        let mut h = FIRST_STEP;
+        let first_step = self.first_step;
+        let mut h = first_step;
         let mut snapped = None;
         let mut steps = 0;
         let mut snaps = 0;
@@ -366,7 +371,7 @@ impl<'m, M: RobotModel> PathFollower<'m, M> {
             let same_phase = |b: &PathPoint| next <= phase_end || b.t >= phase_end;
             let before_here = before.as_ref().filter(|b| last.t > b.t && same_phase(b));
             pred.copy_from_slice(&last.x);
-            if !hooks.predict(self, path, &qt, &wt, &last, before_here, &mut pred)? {
+            if !hooks.predict(self, path, next, &qt, &wt, &last, before_here, &mut pred)? {
                 if let Some(b) = before_here {
                     let r = (next - last.t) / (last.t - b.t);
                     for i in 0..m {
@@ -412,7 +417,7 @@ impl<'m, M: RobotModel> PathFollower<'m, M> {
                     },
                 ));
                 t = next;
-                h = (2.0 * h).min(FIRST_STEP);
+                h = (2.0 * h).min(first_step);
                 continue;
             }
             h *= 0.5;
@@ -451,7 +456,7 @@ impl<'m, M: RobotModel> PathFollower<'m, M> {
             before = None;
             last = PathPoint { t: past, x };
             t = past;
-            h = FIRST_STEP / 4.0;
+            h = first_step / 4.0;
         }
         self.js.set_unknowns(&last.x)?;
         Ok(PathEnd {

@@ -306,7 +306,7 @@ impl<'m> CtrSolver<'m> {
                 arc_lengths: Vec::new(),
                 ..options.jacobian_options()
             },
-            crate::robot::path::MIN_STEP,
+            (crate::robot::path::FIRST_STEP, crate::robot::path::MIN_STEP),
             false,
         )?;
         Ok(Self {

@@ -318,6 +318,8 @@ pub struct TdcrSolver<'m> {
     plain: ModelPass<'m, TdcrModel>,
 }
 
+/// The first (and largest) step of the TDCR's paths.
+const FIRST_PATH_STEP: f64 = 0.5;
 /// The landing's pushes along the parting direction, in the unknowns' natural scales.
 const LANDING_PUSHES: [f64; 4] = [0.3, 1.0, 3.0, 8.0];
 
@@ -354,7 +356,7 @@ impl<'m> TdcrSolver<'m> {
                 arc_lengths: Vec::new(),
                 ..options.jacobian_options()
             },
-            options.min_continuation_step,
+            (FIRST_PATH_STEP, options.min_continuation_step),
             true,
         )?;
         let path_pass = ModelPass::new(model, coarse)?;
@@ -697,7 +699,7 @@ impl<'m> TdcrSolver<'m> {
         let mut hooks = TdcrPath {
             model: self.model,
             pass: &mut self.path_pass,
-            tip: None,
+            tips: [None; 2],
         };
         let end = self.path.follow(path, &mut hooks, start, 1.0)?;
         out.continuation_steps += end.steps;

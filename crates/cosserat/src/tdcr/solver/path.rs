@@ -15,21 +15,19 @@ pub(super) struct TdcrPath<'a, 'm> {
     pub(super) model: &'m TdcrModel,
     /// A plain pass on the path's integrator.
     pub(super) pass: &'a mut ModelPass<'m, TdcrModel>,
-    /// The tip of the last path point whose tip was needed: `(t, tip)`.
-    pub(super) tip: Option<(f64, Vector3<f64>)>,
+    /// The tips of the last two path points whose tips were needed: `(t, tip)`.
+    pub(super) tips: [Option<(f64, Vector3<f64>)>; 2],
 }
 
 impl TdcrPath<'_, '_> {
-    /// The tip of the path point `p` (one plain pass, unless it is the last one's).
+    /// The tip of the path point `p` (one plain pass, unless it is one of the last two).
     fn tip(
         &mut self,
         path: &dyn Homotopy,
         p: &PathPoint,
     ) -> Result<Option<Vector3<f64>>, TdcrError> {
-        if let Some((t, tip)) = self.tip {
-            if t == p.t {
-                return Ok(Some(tip));
-            }
+        if let Some((_, tip)) = self.tips.iter().flatten().find(|(t, _)| *t == p.t) {
+            return Ok(Some(*tip));
         }
         let mut q = vec![0.0; self.model.actuator_dim()];
         let w = path.at(p.t, &mut q);
@@ -38,38 +36,62 @@ impl TdcrPath<'_, '_> {
             return Ok(None);
         };
         let tip = g.translation.vector;
-        self.tip = Some((p.t, tip));
+        self.tips = [Some((p.t, tip)), self.tips[0]];
         Ok(Some(tip))
+    }
+
+    /// The defect of the statics guess at the path point `p` with its tip: `x − guess`.
+    fn defect(
+        &mut self,
+        path: &dyn Homotopy,
+        p: &PathPoint,
+    ) -> Result<Option<([f64; 6], Vector3<f64>)>, TdcrError> {
+        let Some(tip) = self.tip(path, p)? else {
+            return Ok(None);
+        };
+        let mut q = vec![0.0; self.model.actuator_dim()];
+        let w = path.at(p.t, &mut q);
+        Ok(self
+            .model
+            .base_guess(&q, &w, &tip)
+            .map(|g| (std::array::from_fn(|i| p.x[i] - g[i]), tip)))
     }
 }
 
 impl<'m> PathHooks<'m, TdcrModel, TdcrError> for TdcrPath<'_, 'm> {
-    /// The statics guess at the step's end ([`TdcrModel::base_guess`], with the last point's
-    /// tip for the tip force's lever arm) plus the defect that guess had at the last point:
-    /// exact without loads, and what the load adds moves smoothly along the path.
+    /// The statics guess at the step's end ([`TdcrModel::base_guess`]) plus its defect (what
+    /// the guess misses: the tip's motion under the load, the distributed load's moment), the
+    /// tip for the tip force's lever arm and the defect both extrapolated along the secant of
+    /// the last two points (taken at the last point alone at a path's start): exact without
+    /// loads, and what the load adds moves smoothly along the path.
     fn predict(
         &mut self,
         _follower: &mut PathFollower<'m, TdcrModel>,
         path: &dyn Homotopy,
+        t: f64,
         q: &[f64],
         w: &Wrench,
         last: &PathPoint,
-        _before: Option<&PathPoint>,
+        before: Option<&PathPoint>,
         pred: &mut [f64],
     ) -> Result<bool, TdcrError> {
-        let Some(tip) = self.tip(path, last)? else {
+        let Some((mut defect, mut tip)) = self.defect(path, last)? else {
             return Ok(false);
         };
-        let mut q_last = vec![0.0; q.len()];
-        let w_last = path.at(last.t, &mut q_last);
-        let (Some(at_last), Some(at_next)) = (
-            self.model.base_guess(&q_last, &w_last, &tip),
-            self.model.base_guess(q, w, &tip),
-        ) else {
+        if let Some(b) = before {
+            if let Some((d0, tip0)) = self.defect(path, b)? {
+                let r = (t - last.t) / (last.t - b.t);
+                for i in 0..6 {
+                    defect[i] += r * (defect[i] - d0[i]);
+                }
+                tip += (tip - tip0) * r;
+            }
+        }
+        let Some(guess) = self.model.base_guess(q, w, &tip) else {
             return Ok(false);
         };
         for i in 0..6 {
-            pred[i] = at_next[i] + (last.x[i] - at_last[i]);
+            pred[i] = guess[i] + defect[i];
         }
         Ok(true)
     }
