@@ -10,6 +10,9 @@ use crate::robot::warm::{ModelPass, PlainPass};
 use crate::tdcr::{TdcrError, TdcrModel};
 use nalgebra::Vector3;
 
+/// The defect of the statics guess at a path point, and the tip it was taken with.
+type Defect = ([f64; 6], Vector3<f64>);
+
 /// The TDCR's hooks on a path.
 pub(super) struct TdcrPath<'a, 'm> {
     pub(super) model: &'m TdcrModel,
@@ -45,7 +48,7 @@ impl TdcrPath<'_, '_> {
         &mut self,
         path: &dyn Homotopy,
         p: &PathPoint,
-    ) -> Result<Option<([f64; 6], Vector3<f64>)>, TdcrError> {
+    ) -> Result<Option<Defect>, TdcrError> {
         let Some(tip) = self.tip(path, p)? else {
             return Ok(None);
         };
