@@ -19,8 +19,7 @@
 //! caller's Newton tolerance, on the same 2-norm). All buffers are sized at creation: a warm
 //! solve allocates nothing once [`HISTORY`] solutions and two tangent points are held.
 
-use crate::jacobian::propagation::{Columns, Propagator, Shot, ShotFailure};
-use crate::jacobian::{Integrator, JacobianMethod, JacobianResult, JacobianSolver, RobotModel};
+use crate::jacobian::{JacobianMethod, JacobianResult, JacobianSolver, RobotModel};
 use crate::solver::Termination;
 use crate::solver::dense;
 use crate::solver::newton::NewtonReport;
@@ -57,44 +56,6 @@ pub(crate) trait PlainPass {
         w: &Wrench,
         r: &mut [f64],
     ) -> Result<Option<IsometryMatrix3<f64>>, Self::Error>;
-}
-
-/// The plain pass of the one propagator ([`Propagator::shoot`] without sensitivity columns):
-/// the residual exactly as a Newton iteration of [`JacobianSolver`] evaluates it.
-#[derive(Clone, Debug)]
-pub(crate) struct ModelPass<'m, M: RobotModel + ?Sized> {
-    prop: Propagator<'m, M>,
-    shot: Shot,
-}
-
-impl<'m, M: RobotModel + ?Sized> ModelPass<'m, M> {
-    pub(crate) fn new(model: &'m M, integrator: Integrator) -> Result<Self, ModelError> {
-        Ok(Self {
-            prop: Propagator::new(model, integrator)?,
-            shot: Shot::new(),
-        })
-    }
-}
-
-impl<M: RobotModel + ?Sized> PlainPass for ModelPass<'_, M> {
-    type Error = ModelError;
-
-    fn residual(
-        &mut self,
-        x: &[f64],
-        q: &[f64],
-        w: &Wrench,
-        r: &mut [f64],
-    ) -> Result<Option<IsometryMatrix3<f64>>, ModelError> {
-        match self.prop.shoot(x, q, w, Columns::None, &[], &mut self.shot) {
-            Ok(()) => {
-                r.copy_from_slice(&self.shot.residual);
-                Ok(r.iter().all(|v| v.is_finite()).then_some(self.shot.tip))
-            }
-            Err(ShotFailure::Model(e)) => Err(e),
-            Err(ShotFailure::Integration(_)) => Ok(None),
-        }
-    }
 }
 
 /// Buffers of the quasi-Newton path (all of length m or m × m, row-major).
@@ -1099,25 +1060,26 @@ impl Warm {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::jacobian::JacobianOptions;
-    use crate::tdcr::{RodKind, TdcrModel, TendonRobot};
+    use crate::jacobian::{Integrator, JacobianOptions};
+    use crate::tdcr::solver::shape::ShapePass;
+    use crate::tdcr::{RodKind, TdcrError, TdcrModel, TendonRobot};
     use nalgebra::Vector3;
 
     /// A plain pass that counts its calls.
     struct Counting<'m> {
-        inner: ModelPass<'m, TdcrModel>,
+        inner: ShapePass<'m>,
         calls: usize,
     }
 
     impl PlainPass for Counting<'_> {
-        type Error = ModelError;
+        type Error = TdcrError;
         fn residual(
             &mut self,
             x: &[f64],
             q: &[f64],
             w: &Wrench,
             r: &mut [f64],
-        ) -> Result<Option<IsometryMatrix3<f64>>, ModelError> {
+        ) -> Result<Option<IsometryMatrix3<f64>>, TdcrError> {
             self.calls += 1;
             self.inner.residual(x, q, w, r)
         }
@@ -1137,7 +1099,7 @@ mod tests {
         };
         let mut js = JacobianSolver::new(&model, options).unwrap();
         let mut pass = Counting {
-            inner: ModelPass::new(&model, integrator).unwrap(),
+            inner: ShapePass::new(&model, integrator).unwrap(),
             calls: 0,
         };
         let tau = [3.0, 1.0, 0.5, 2.0, 0.0, 1.5];
@@ -1193,7 +1155,7 @@ mod tests {
             ..JacobianOptions::default()
         };
         let mut js = JacobianSolver::new(&model, options).unwrap();
-        let mut pass = ModelPass::new(&model, integrator).unwrap();
+        let mut pass = ShapePass::new(&model, integrator).unwrap();
         let tau = [3.0, 1.0, 0.5, 2.0, 0.0, 1.5];
         let w = Wrench::new(Vector3::new(0.15, -0.1, 0.05), Vector3::zeros());
         js.solve(&tau, &w).unwrap();

@@ -608,7 +608,7 @@ impl<'m> CtrSolver<'m> {
         self.model.robot().validate_configuration(q)?;
         let mut out = std::mem::take(&mut self.scratch);
         let u = self.js.unknowns().to_vec();
-        let r = self.pass.run(Columns::None, &u, q, w, &[], &mut out);
+        let r = self.pass.run(Columns::None, &u, q, w, &[], Some(&mut out));
         self.scratch = out;
         r
     }
@@ -628,7 +628,7 @@ impl<'m> CtrSolver<'m> {
         let mut out = Vec::with_capacity(arc_lengths.len());
         let u = self.js.unknowns().to_vec();
         self.pass
-            .run(self.shape_columns, &u, q, w, arc_lengths, &mut out)?;
+            .run(self.shape_columns, &u, q, w, arc_lengths, Some(&mut out))?;
         Ok(out)
     }
 }

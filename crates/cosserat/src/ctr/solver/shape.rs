@@ -1,55 +1,55 @@
-//! The CTR solver's plain passes — the shape output and the quasi-Newton residuals — as a mode of
-//! the one propagator ([`crate::jacobian::propagation`]): the same segment loop, transitions,
-//! guards and adaptive-step handling as every other pass, with a [`PassVisitor`] that adds tube
-//! 1's angle ψ₁ (`ψ₁′ = u₁z`, `ψ₁(0) = α₁ − β₁ u₁z(0)`) and records a [`CtrSample`] at every
+//! The CTR solver's plain passes — the shape output and the quasi-Newton residuals — as the
+//! shared shape pass ([`crate::robot::shape`]) with the CTR's [`SampleVisitor`]: it adds tube
+//! 1's angle ψ₁ (`ψ₁′ = u₁z`, `ψ₁(0) = α₁ − β₁ u₁z(0)`) and builds a [`CtrSample`] at every
 //! requested arc length. ψ₁ is left out of the adaptive error norm and samples come from the
 //! integrator's dense output, so a shape pass takes the steps of the pass with the same
 //! columns from the same unknowns: same tip, same residual, and a sample at the tip is the tip.
 
+use crate::Wrench;
 use crate::ctr::{CtrError, CtrModel, CtrSample};
-use crate::jacobian::propagation::{Columns, PassVisitor, Propagator, Shot, ShotFailure};
-use crate::jacobian::{Integrator, Point};
-use crate::{ModelError, SolveError, Wrench};
-use nalgebra::{IsometryMatrix3, Vector3};
+use crate::jacobian::Point;
+use crate::robot::shape::SampleVisitor;
+use nalgebra::Vector3;
 
-/// The plain passes of the CTR solver, over one propagator and its buffers.
-#[derive(Clone, Debug)]
-pub(super) struct ShapePass<'m> {
-    prop: Propagator<'m, CtrModel>,
-    shot: Shot,
-    /// The samples of the last shape pass, in request order (reused).
-    recorded: Vec<Option<CtrSample>>,
-}
+/// The plain passes of the CTR solver: the shared shape pass with the CTR's visitor.
+pub(super) type ShapePass<'m> = crate::robot::shape::ShapePass<'m, CtrModel, TubeAngle>;
 
-/// Integrates ψ₁ and records the samples of a shape pass.
-struct Recorder<'a> {
-    model: &'a CtrModel,
-    out: &'a mut [Option<CtrSample>],
-}
+/// Integrates tube 1's angle ψ₁ and builds a [`CtrSample`].
+#[derive(Clone, Copy, Debug, Default)]
+pub(super) struct TubeAngle;
 
-impl PassVisitor<CtrModel> for Recorder<'_> {
-    fn extra_dim(&self) -> usize {
+impl SampleVisitor<CtrModel> for TubeAngle {
+    type Sample = CtrSample;
+    type Error = CtrError;
+
+    fn extra_dim(&self, _model: &CtrModel) -> usize {
         1
     }
 
-    fn base(&mut self, unknowns: &[f64], q: &[f64], _w: &Wrench, extra: &mut [f64]) {
+    fn base(&self, model: &CtrModel, unknowns: &[f64], q: &[f64], _w: &Wrench, extra: &mut [f64]) {
         // ψ₁(0) = α₁ − β₁ u₁z(0) (CONVENTIONS.md), u₁z(0) the third unknown.
-        extra[0] = q[0] - q[self.model.tubes()] * unknowns[2];
+        extra[0] = q[0] - q[model.tubes()] * unknowns[2];
     }
 
-    fn rhs(&mut self, at: &Point<'_>, _extra: &[f64], dx: &mut [f64]) {
-        dx[0] = at.state[self.model.bending_index() + 2];
+    fn rhs(&self, model: &CtrModel, at: &Point<'_>, _extra: &[f64], dx: &mut [f64]) {
+        dx[0] = at.state[model.bending_index() + 2];
     }
 
-    fn sample(&mut self, index: usize, s: f64, breaks: &[f64], at: &Point<'_>, extra: &[f64]) {
-        let model = self.model;
+    fn sample(
+        &self,
+        model: &CtrModel,
+        s: f64,
+        breaks: &[f64],
+        at: &Point<'_>,
+        extra: &[f64],
+    ) -> CtrSample {
         let t = model.tubes();
         let y = at.state;
         let b = model.bending_index();
         let psi1 = extra[0];
         let robot = model.robot();
         let segment_start = breaks[at.segment];
-        self.out[index] = Some(CtrSample {
+        CtrSample {
             s,
             world_from_body: *at.world_from_body,
             curvature: Vector3::new(y[b], y[b + 1], y[b + 2]),
@@ -66,74 +66,7 @@ impl PassVisitor<CtrModel> for Recorder<'_> {
                     end > segment_start + 1e-12
                 })
                 .collect(),
-        });
-    }
-}
-
-fn pass_error(e: ShotFailure, unknowns: &[f64]) -> CtrError {
-    match e {
-        ShotFailure::Model(e) => CtrError::Model(e),
-        ShotFailure::Integration(e) => CtrError::Solve(SolveError::integration(e, unknowns)),
-    }
-}
-
-impl<'m> ShapePass<'m> {
-    pub(super) fn new(model: &'m CtrModel, integrator: Integrator) -> Result<Self, ModelError> {
-        Ok(Self {
-            prop: Propagator::new(model, integrator)?,
-            shot: Shot::new(),
-            recorded: Vec::new(),
-        })
-    }
-
-    /// A plain pass without samples: the distal residual into `residual`, the tip pose back.
-    pub(super) fn shoot(
-        &mut self,
-        unknowns: &[f64],
-        q: &[f64],
-        w: &Wrench,
-        residual: &mut [f64],
-    ) -> Result<IsometryMatrix3<f64>, CtrError> {
-        self.prop
-            .shoot(unknowns, q, w, Columns::None, &[], &mut self.shot)
-            .map_err(|e| pass_error(e, unknowns))?;
-        residual.copy_from_slice(&self.shot.residual);
-        Ok(self.shot.tip)
-    }
-
-    /// A pass with the sensitivity `columns` (none: a plain pass; all: the steps of a
-    /// derivative-propagation pass) recording a [`CtrSample`] at each of `samples` (any order)
-    /// into `out` (in request order); the tip pose back.
-    pub(super) fn run(
-        &mut self,
-        columns: Columns,
-        unknowns: &[f64],
-        q: &[f64],
-        w: &Wrench,
-        samples: &[f64],
-        out: &mut Vec<CtrSample>,
-    ) -> Result<IsometryMatrix3<f64>, CtrError> {
-        out.clear();
-        self.recorded.clear();
-        self.recorded.resize(samples.len(), None);
-        let model = self.prop.model;
-        let mut recorder = Recorder {
-            model,
-            out: &mut self.recorded,
-        };
-        self.prop
-            .shoot_visiting(
-                unknowns,
-                q,
-                w,
-                columns,
-                samples,
-                &mut self.shot,
-                Some(&mut recorder),
-            )
-            .map_err(|e| pass_error(e, unknowns))?;
-        out.extend(self.recorded.drain(..).flatten());
-        Ok(self.shot.tip)
+        }
     }
 }
 
@@ -141,7 +74,9 @@ impl<'m> ShapePass<'m> {
 mod tests {
     use super::*;
     use crate::ctr::CtrRobot;
-    use nalgebra::Vector3;
+    use crate::jacobian::Integrator;
+    use crate::jacobian::propagation::{Columns, Propagator, Shot};
+    use crate::robot::warm::PlainPass;
 
     /// The shape pass is the residual pass plus ψ₁: with the adaptive integrator (whose steps
     /// would shift if ψ₁ entered the error norm, as it did in the CTR's own segment loop, or if
@@ -174,7 +109,9 @@ mod tests {
                     .unwrap();
                 assert_eq!(shot.tip, plain.tip, "{name} {columns:?}");
                 let mut out = Vec::new();
-                let tip = pass.run(columns, &u, &q, &w, &samples, &mut out).unwrap();
+                let tip = pass
+                    .run(columns, &u, &q, &w, &samples, Some(&mut out))
+                    .unwrap();
                 assert_eq!(tip, plain.tip, "{name} {columns:?}");
                 assert_eq!(out[0].world_from_body, plain.tip, "{name} {columns:?}");
                 assert_eq!(out.len(), samples.len());
@@ -187,14 +124,18 @@ mod tests {
                 }
                 // Without samples (the quasi-Newton residual pass): the plain pass.
                 let mut residual = [0.0; 5];
-                assert_eq!(pass.shoot(&u, &q, &w, &mut residual).unwrap(), plain.tip);
+                assert_eq!(
+                    pass.residual(&u, &q, &w, &mut residual).unwrap(),
+                    Some(plain.tip)
+                );
                 assert_eq!(residual.as_slice(), plain.residual.as_slice());
                 assert_eq!(
-                    pass.run(columns, &u, &q, &w, &[], &mut out).unwrap(),
+                    pass.run(columns, &u, &q, &w, &[], Some(&mut out)).unwrap(),
                     plain.tip
                 );
                 let mut out = Vec::new();
-                pass.run(columns, &u, &q, &w, &samples, &mut out).unwrap();
+                pass.run(columns, &u, &q, &w, &samples, Some(&mut out))
+                    .unwrap();
                 let at_base = &out[2];
                 assert_eq!(at_base.angles[0], q[0] - q[3] * u[2]);
                 assert!((at_base.angles[1] - (q[1] - q[4] * u[3])).abs() < 1e-12);

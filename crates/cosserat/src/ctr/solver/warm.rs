@@ -1,31 +1,11 @@
 //! The CTR's use of the shared warm path ([`crate::robot::warm`]): its plain pass is the shape
-//! pass without samples, its guess the last solution, and a warm solve whose quasi-Newton path
-//! gives up falls back to the full Newton solve (with load continuation).
+//! pass's ([`crate::robot::shape`]), its guess the last solution, and a warm solve whose
+//! quasi-Newton path gives up falls back to the full Newton solve (with load continuation).
 
-use super::shape::ShapePass;
 use super::{CtrError, CtrSolver};
 use crate::Wrench;
-use crate::robot::warm::PlainPass;
 use crate::solver::newton::NewtonReport;
 use nalgebra::IsometryMatrix3;
-
-impl PlainPass for ShapePass<'_> {
-    type Error = CtrError;
-
-    fn residual(
-        &mut self,
-        x: &[f64],
-        q: &[f64],
-        w: &Wrench,
-        r: &mut [f64],
-    ) -> Result<Option<IsometryMatrix3<f64>>, CtrError> {
-        match self.shoot(x, q, w, r) {
-            Ok(tip) if r.iter().all(|v| v.is_finite()) => Ok(Some(tip)),
-            Ok(_) | Err(CtrError::Solve(_)) => Ok(None),
-            Err(e) => Err(e),
-        }
-    }
-}
 
 impl CtrSolver<'_> {
     /// The warm path of [`Self::compute`] with derivative propagation

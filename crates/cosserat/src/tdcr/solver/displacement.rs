@@ -100,8 +100,9 @@ impl TdcrSolver<'_> {
         self.solve_only(tau, w, sol, true)?;
         let unknowns: Vec<f64> = self.js.unknowns().to_vec();
         self.pass
-            .run(&self.options.integrator, &unknowns, tau, w, &[], None)?;
-        out.copy_from_slice(self.pass.lengths());
+            .with_integrator(self.options.integrator)
+            .run_unsampled(&unknowns, tau, w)?;
+        out.copy_from_slice(self.pass.extra_at_end());
         Ok(())
     }
 

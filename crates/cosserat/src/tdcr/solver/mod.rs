@@ -49,7 +49,7 @@
 //! Every Newton iteration of every step is counted in [`TdcrSolution::iterations`].
 
 mod displacement;
-mod shape;
+pub(crate) mod shape;
 
 pub use displacement::DisplacementSolution;
 use shape::ShapePass;
@@ -60,7 +60,7 @@ use crate::jacobian::{
     FiniteDifference, Integrator, JacobianMethod, JacobianOptions, JacobianResult, JacobianSolver,
     RobotModel, ShootingJacobian, Stability,
 };
-use crate::robot::warm::{ModelPass, Warm};
+use crate::robot::warm::{self, Warm};
 use crate::solver::newton::NewtonReport;
 use crate::solver::{NewtonOptions, Termination};
 use crate::{ModelError, SolveError, Wrench};
@@ -302,9 +302,9 @@ pub struct TdcrSolver<'m> {
     /// by derivative propagation, else none): the shape pass takes its steps.
     shape_columns: Columns,
     /// The shared warm path along a trajectory and its plain pass (the propagator's, so its
-    /// residual is the one Newton converges).
+    /// residual is the one Newton converges; always on the solver's integrator).
     warm: Warm,
-    plain: ModelPass<'m, TdcrModel>,
+    plain: ShapePass<'m>,
 }
 
 /// The joint path's first (and largest) step in λ.
@@ -361,7 +361,7 @@ impl<'m> TdcrSolver<'m> {
             },
         )?;
         js.set_stability_test(options.stability_check);
-        let plain = ModelPass::new(model, options.integrator)?;
+        let plain = ShapePass::new(model, options.integrator)?;
         let m = model.robot().tendon_count();
         let integrator = options.integrator;
         let mut s = Self {
@@ -799,9 +799,10 @@ impl<'m> TdcrSolver<'m> {
         self.pass_tip = None;
         let tip = self
             .pass
-            .run(&self.options.integrator, guess, q, w, &[], None);
+            .with_integrator(self.options.integrator)
+            .run_unsampled(guess, q, w);
         let Ok(tip) = tip else { return Ok(None) };
-        let norm = self.pass.residual.iter().map(|x| x * x).sum::<f64>().sqrt();
+        let norm = warm::norm(self.pass.last_residual());
         if norm <= self.options.newton.residual_tolerance {
             self.pass_tip = Some(tip);
             return Ok(Some(NewtonReport {
@@ -946,7 +947,8 @@ impl<'m> TdcrSolver<'m> {
             Some(t) => t,
             None => self
                 .pass
-                .run(&self.options.integrator, &y, q, w, &[], None)?,
+                .with_integrator(self.options.integrator)
+                .run_unsampled(&y, q, w)?,
         };
         let a = &mut self.anchor;
         if a.warm {
@@ -1100,9 +1102,8 @@ impl<'m> TdcrSolver<'m> {
         let nreq = all.len();
         all.extend_from_slice(self.model.robot().disks());
         let mut samples = Vec::new();
-        self.pass.run_with(
+        self.pass.with_integrator(self.options.integrator).run(
             self.shape_columns,
-            &self.options.integrator,
             self.js.unknowns(),
             tensions,
             w,
@@ -1113,7 +1114,7 @@ impl<'m> TdcrSolver<'m> {
         Ok(TdcrShape {
             samples,
             disks,
-            tendon_lengths: self.pass.lengths().to_vec(),
+            tendon_lengths: self.pass.extra_at_end().to_vec(),
         })
     }
 }

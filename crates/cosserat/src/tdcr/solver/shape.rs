@@ -1,70 +1,63 @@
 //! The TDCR solver's plain passes — the shape output, the tendon lengths and the residual
-//! checks of predictions — as a mode of the one propagator ([`crate::jacobian::propagation`]):
-//! the same segment loop, transitions, guards, adaptive-step handling and error norm as the
-//! solve's own passes, with a [`PassVisitor`] that integrates the tendon lengths
-//! `ℓ_i′ = ‖ṗ_i‖` (where tendon i is present) and records a [`TdcrSample`] at every requested
-//! arc length. The lengths are left out of the adaptive error norm and samples come from the
-//! integrator's dense output, so a shape pass takes the steps of the pass with the same columns
-//! from the same unknowns: its tip, last disk and tip sample are that pass's tip, bit for bit.
+//! checks of predictions — as the shared shape pass ([`crate::robot::shape`]) with the TDCR's
+//! [`SampleVisitor`]: it integrates the tendon lengths `ℓ_i′ = ‖ṗ_i‖` (where tendon i is
+//! present) and builds a [`TdcrSample`] at every requested arc length. The lengths are left out
+//! of the adaptive error norm and samples come from the integrator's dense output, so a shape
+//! pass takes the steps of the pass with the same columns from the same unknowns: its tip, last
+//! disk and tip sample are that pass's tip, bit for bit.
 
 use super::TdcrSample;
-use crate::jacobian::propagation::{Columns, PassVisitor, Propagator, Shot, ShotFailure};
-use crate::jacobian::{Integrator, Point};
+use crate::Wrench;
+use crate::jacobian::Point;
+use crate::robot::shape::SampleVisitor;
 use crate::tdcr::{TdcrError, TdcrModel};
-use crate::{ModelError, SolveError, Wrench};
-use nalgebra::{IsometryMatrix3, Vector3};
+use nalgebra::Vector3;
 
-/// The plain passes of the TDCR solver, over one propagator and its buffers.
-#[derive(Clone, Debug)]
-pub(super) struct ShapePass<'m> {
-    prop: Propagator<'m, TdcrModel>,
-    shot: Shot,
-    /// The tendon lengths at the end of the last pass.
-    lengths: Vec<f64>,
-    /// The samples of the last shape pass, in request order (reused).
-    recorded: Vec<Option<TdcrSample>>,
-    /// The distal residual b of the last pass.
-    pub(super) residual: [f64; 6],
-}
+/// The plain passes of the TDCR solver: the shared shape pass with the TDCR's visitor (its
+/// extra states at the end are the tendon lengths).
+pub(crate) type ShapePass<'m> = crate::robot::shape::ShapePass<'m, TdcrModel, TendonLengths>;
 
-/// Integrates the tendon lengths and records the samples of a shape pass.
-struct Recorder<'a> {
-    model: &'a TdcrModel,
-    /// Where the samples go, when they are wanted.
-    out: Option<&'a mut [Option<TdcrSample>]>,
-    lengths: &'a mut [f64],
-}
+/// Integrates the tendon lengths and builds a [`TdcrSample`].
+#[derive(Clone, Copy, Debug, Default)]
+pub(crate) struct TendonLengths;
 
-impl PassVisitor<TdcrModel> for Recorder<'_> {
-    fn extra_dim(&self) -> usize {
-        self.lengths.len()
+impl SampleVisitor<TdcrModel> for TendonLengths {
+    type Sample = TdcrSample;
+    type Error = TdcrError;
+
+    fn extra_dim(&self, model: &TdcrModel) -> usize {
+        model.robot().tendon_count()
     }
 
-    fn base(&mut self, _unknowns: &[f64], _q: &[f64], _w: &Wrench, extra: &mut [f64]) {
+    fn base(&self, _: &TdcrModel, _: &[f64], _: &[f64], _: &Wrench, extra: &mut [f64]) {
         extra.fill(0.0);
     }
 
-    fn rhs(&mut self, at: &Point<'_>, _extra: &[f64], dx: &mut [f64]) {
+    fn rhs(&self, model: &TdcrModel, at: &Point<'_>, _extra: &[f64], dx: &mut [f64]) {
         let y = at.state;
-        let (v, _) = self.model.strain_and_force(y);
+        let (v, _) = model.strain_and_force(y);
         let u = Vector3::new(y[3], y[4], y[5]);
         dx.fill(0.0);
-        for &(i, p) in self.model.active(at.segment) {
-            let (_, _, rho) = self.model.tendon_point(i, p, at.s, &v, &u);
+        for &(i, p) in model.active(at.segment) {
+            let (_, _, rho) = model.tendon_point(i, p, at.s, &v, &u);
             dx[i] = rho;
         }
     }
 
-    fn sample(&mut self, index: usize, s: f64, _breaks: &[f64], at: &Point<'_>, _extra: &[f64]) {
-        let Some(out) = self.out.as_deref_mut() else {
-            return;
-        };
+    fn sample(
+        &self,
+        model: &TdcrModel,
+        s: f64,
+        _breaks: &[f64],
+        at: &Point<'_>,
+        _extra: &[f64],
+    ) -> TdcrSample {
         let g = *at.world_from_body;
         let y = at.state;
-        let (v, n) = self.model.strain_and_force(y);
-        let robot = self.model.robot();
+        let (v, n) = model.strain_and_force(y);
+        let robot = model.robot();
         let r = g.rotation.matrix();
-        out[index] = Some(TdcrSample {
+        TdcrSample {
             s,
             world_from_body: g,
             strain: v,
@@ -77,105 +70,16 @@ impl PassVisitor<TdcrModel> for Recorder<'_> {
                         .map(|o| g.translation.vector + r * o.r)
                 })
                 .collect(),
-        });
-    }
-
-    fn end(&mut self, _at: &Point<'_>, extra: &[f64]) {
-        self.lengths.copy_from_slice(extra);
-    }
-}
-
-fn pass_error(e: ShotFailure, unknowns: &[f64]) -> TdcrError {
-    match e {
-        ShotFailure::Model(e) => TdcrError::Model(e),
-        ShotFailure::Integration(e) => TdcrError::Solve(SolveError::integration(e, unknowns)),
-    }
-}
-
-impl<'m> ShapePass<'m> {
-    pub(super) fn new(model: &'m TdcrModel, integrator: Integrator) -> Result<Self, ModelError> {
-        Ok(Self {
-            prop: Propagator::new(model, integrator)?,
-            shot: Shot::new(),
-            lengths: vec![0.0; model.robot().tendon_count()],
-            recorded: Vec::new(),
-            residual: [0.0; 6],
-        })
-    }
-
-    /// The tendon lengths of the last pass.
-    pub(super) fn lengths(&self) -> &[f64] {
-        &self.lengths
-    }
-
-    /// One plain pass from `unknowns` with `integrator` (the solver's, or its coarse one on a
-    /// cold path); records samples at `samples` (any order) into `out` (in request order) when
-    /// it is given. The tip pose back, the residual in [`Self::residual`], the tendon lengths
-    /// in [`Self::lengths`].
-    #[allow(clippy::too_many_arguments)]
-    pub(super) fn run(
-        &mut self,
-        integrator: &Integrator,
-        unknowns: &[f64],
-        q: &[f64],
-        w: &Wrench,
-        samples: &[f64],
-        out: Option<&mut Vec<TdcrSample>>,
-    ) -> Result<IsometryMatrix3<f64>, TdcrError> {
-        self.run_with(Columns::None, integrator, unknowns, q, w, samples, out)
-    }
-
-    /// [`Self::run`] as a pass with the sensitivity `columns`: the steps (and so the tip) of
-    /// the solve's pass with those columns, for the shape of a solution whose tip came from a
-    /// derivative-propagation pass.
-    #[allow(clippy::too_many_arguments)]
-    pub(super) fn run_with(
-        &mut self,
-        columns: Columns,
-        integrator: &Integrator,
-        unknowns: &[f64],
-        q: &[f64],
-        w: &Wrench,
-        samples: &[f64],
-        mut out: Option<&mut Vec<TdcrSample>>,
-    ) -> Result<IsometryMatrix3<f64>, TdcrError> {
-        self.prop.integrator = *integrator;
-        let wanted = out.is_some();
-        self.recorded.clear();
-        if wanted {
-            self.recorded.resize(samples.len(), None);
         }
-        let model = self.prop.model;
-        let mut recorder = Recorder {
-            model,
-            out: wanted.then_some(self.recorded.as_mut_slice()),
-            lengths: &mut self.lengths,
-        };
-        self.prop
-            .shoot_visiting(
-                unknowns,
-                q,
-                w,
-                columns,
-                samples,
-                &mut self.shot,
-                Some(&mut recorder),
-            )
-            .map_err(|e| pass_error(e, unknowns))?;
-        self.residual.copy_from_slice(&self.shot.residual);
-        if let Some(o) = out.as_mut() {
-            o.clear();
-            o.extend(self.recorded.drain(..).flatten());
-        }
-        Ok(self.shot.tip)
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::jacobian::Integrator;
+    use crate::jacobian::propagation::{Columns, Propagator, Shot};
     use crate::tdcr::{RodKind, TendonRobot};
-    use nalgebra::Vector3;
 
     /// The shape pass is the propagator's pass plus the tendon lengths: with the adaptive
     /// integrator (whose steps would shift if the lengths entered the error norm, as they did in
@@ -203,11 +107,12 @@ mod tests {
                     prop.shoot(&u, &q, &w, columns, &[], &mut shot).unwrap();
                     let mut out = Vec::new();
                     let tip = pass
-                        .run_with(columns, &integrator, &u, &q, &w, &samples, Some(&mut out))
+                        .with_integrator(integrator)
+                        .run(columns, &u, &q, &w, &samples, Some(&mut out))
                         .unwrap();
                     let name = integrator.name();
                     assert_eq!(tip, shot.tip, "{name} {columns:?}");
-                    assert_eq!(pass.residual.as_slice(), shot.residual.as_slice());
+                    assert_eq!(pass.last_residual(), shot.residual.as_slice());
                     assert_eq!(out.len(), samples.len());
                     assert_eq!(out[0].world_from_body, shot.tip, "{name} {columns:?}");
                     for (k, sample) in out.iter().enumerate() {
@@ -217,10 +122,9 @@ mod tests {
                     assert!(out[0].tendon_points[0].is_none());
                     assert!(out[4].tendon_points[0].is_some());
                     // The lengths do not depend on the samples either.
-                    let lengths = pass.lengths().to_vec();
-                    pass.run_with(columns, &integrator, &u, &q, &w, &[], None)
-                        .unwrap();
-                    assert_eq!(pass.lengths(), lengths.as_slice());
+                    let lengths = pass.extra_at_end().to_vec();
+                    pass.run(columns, &u, &q, &w, &[], None).unwrap();
+                    assert_eq!(pass.extra_at_end(), lengths.as_slice());
                 }
             }
             // The lengths are those of the tendons' paths: the polygons through their points
@@ -231,7 +135,9 @@ mod tests {
             for n in [200, 400] {
                 let fine: Vec<f64> = (0..=n).map(|k| ell * k as f64 / n as f64).collect();
                 let mut out = Vec::new();
-                pass.run(&tight, &u, &q, &w, &fine, Some(&mut out)).unwrap();
+                pass.with_integrator(tight)
+                    .run(Columns::None, &u, &q, &w, &fine, Some(&mut out))
+                    .unwrap();
                 let gap: Vec<f64> = (0..6)
                     .map(|i| {
                         let polygon: f64 = out
@@ -240,7 +146,7 @@ mod tests {
                                 Some((p[1].tendon_points[i]? - p[0].tendon_points[i]?).norm())
                             })
                             .sum();
-                        pass.lengths()[i] - polygon
+                        pass.extra_at_end()[i] - polygon
                     })
                     .collect();
                 gaps.push(gap);
@@ -248,7 +154,7 @@ mod tests {
             for i in 0..6 {
                 let (g1, g2) = (gaps[0][i], gaps[1][i]);
                 assert!(
-                    g1 > 0.0 && g1 < 1e-4 * pass.lengths()[i],
+                    g1 > 0.0 && g1 < 1e-4 * pass.extra_at_end()[i],
                     "tendon {i}: {g1:e}"
                 );
                 assert!(
