@@ -53,7 +53,7 @@
 
 mod displacement;
 mod path;
-mod shape;
+pub(crate) mod shape;
 
 pub use displacement::DisplacementSolution;
 use path::TdcrPath;
@@ -66,7 +66,7 @@ use crate::jacobian::{
     RobotModel, ShootingJacobian, Stability,
 };
 use crate::robot::path::{Homotopy, PathFollower, Straight};
-use crate::robot::warm::{ModelPass, Warm};
+use crate::robot::warm::{self, Warm};
 use crate::solver::newton::NewtonReport;
 use crate::solver::{NewtonOptions, Termination};
 use crate::{ModelError, SolveError, Wrench};
@@ -301,7 +301,7 @@ pub struct TdcrSolver<'m> {
     /// `js`).
     path: PathFollower<'m, TdcrModel>,
     /// A plain pass on the path's integrator: the tips of the path's predictions.
-    path_pass: ModelPass<'m, TdcrModel>,
+    path_pass: ShapePass<'m>,
     /// The last solution (or the straight robot when cold): the next solve's start.
     anchor: Anchor,
     /// Natural scales of the actuators and the wrench (the metric of the path secant).
@@ -313,9 +313,9 @@ pub struct TdcrSolver<'m> {
     /// by derivative propagation, else none): the shape pass takes its steps.
     shape_columns: Columns,
     /// The shared warm path along a trajectory and its plain pass (the propagator's, so its
-    /// residual is the one Newton converges).
+    /// residual is the one Newton converges; always on the solver's integrator).
     warm: Warm,
-    plain: ModelPass<'m, TdcrModel>,
+    plain: ShapePass<'m>,
 }
 
 /// The first (and largest) step of the TDCR's paths.
@@ -359,9 +359,9 @@ impl<'m> TdcrSolver<'m> {
             (FIRST_PATH_STEP, options.min_continuation_step),
             true,
         )?;
-        let path_pass = ModelPass::new(model, coarse)?;
+        let path_pass = ShapePass::new(model, coarse)?;
         js.set_stability_test(options.stability_check);
-        let plain = ModelPass::new(model, options.integrator)?;
+        let plain = ShapePass::new(model, options.integrator)?;
         let m = model.robot().tendon_count();
         let integrator = options.integrator;
         let mut s = Self {
@@ -779,9 +779,10 @@ impl<'m> TdcrSolver<'m> {
         self.pass_tip = None;
         let tip = self
             .pass
-            .run(&self.options.integrator, guess, q, w, &[], None);
+            .with_integrator(self.options.integrator)
+            .run_unsampled(guess, q, w);
         let Ok(tip) = tip else { return Ok(None) };
-        let norm = self.pass.residual.iter().map(|x| x * x).sum::<f64>().sqrt();
+        let norm = warm::norm(self.pass.last_residual());
         if norm <= self.options.newton.residual_tolerance {
             self.pass_tip = Some(tip);
             return Ok(Some(NewtonReport {
@@ -826,7 +827,8 @@ impl<'m> TdcrSolver<'m> {
             Some(t) => t,
             None => self
                 .pass
-                .run(&self.options.integrator, &y, q, w, &[], None)?,
+                .with_integrator(self.options.integrator)
+                .run_unsampled(&y, q, w)?,
         };
         let a = &mut self.anchor;
         if a.warm {
@@ -980,9 +982,8 @@ impl<'m> TdcrSolver<'m> {
         let nreq = all.len();
         all.extend_from_slice(self.model.robot().disks());
         let mut samples = Vec::new();
-        self.pass.run_with(
+        self.pass.with_integrator(self.options.integrator).run(
             self.shape_columns,
-            &self.options.integrator,
             self.js.unknowns(),
             tensions,
             w,
@@ -993,7 +994,7 @@ impl<'m> TdcrSolver<'m> {
         Ok(TdcrShape {
             samples,
             disks,
-            tendon_lengths: self.pass.lengths().to_vec(),
+            tendon_lengths: self.pass.extra_at_end().to_vec(),
         })
     }
 }

@@ -3,10 +3,11 @@
 //! shooting Jacobian is nearest singular (the direction the branches part in at a fold).
 
 use super::LANDING_PUSHES;
+use super::shape::ShapePass;
 use crate::Wrench;
 use crate::jacobian::RobotModel;
 use crate::robot::path::{Homotopy, PathFollower, PathHooks, PathPoint};
-use crate::robot::warm::{ModelPass, PlainPass};
+use crate::robot::warm::PlainPass;
 use crate::tdcr::{TdcrError, TdcrModel};
 use nalgebra::Vector3;
 
@@ -17,7 +18,7 @@ type Defect = ([f64; 6], Vector3<f64>);
 pub(super) struct TdcrPath<'a, 'm> {
     pub(super) model: &'m TdcrModel,
     /// A plain pass on the path's integrator.
-    pub(super) pass: &'a mut ModelPass<'m, TdcrModel>,
+    pub(super) pass: &'a mut ShapePass<'m>,
     /// The tips of the last two path points whose tips were needed: `(t, tip)`.
     pub(super) tips: [Option<(f64, Vector3<f64>)>; 2],
 }
@@ -44,11 +45,7 @@ impl TdcrPath<'_, '_> {
     }
 
     /// The defect of the statics guess at the path point `p` with its tip: `x − guess`.
-    fn defect(
-        &mut self,
-        path: &dyn Homotopy,
-        p: &PathPoint,
-    ) -> Result<Option<Defect>, TdcrError> {
+    fn defect(&mut self, path: &dyn Homotopy, p: &PathPoint) -> Result<Option<Defect>, TdcrError> {
         let Some(tip) = self.tip(path, p)? else {
             return Ok(None);
         };
