@@ -50,6 +50,17 @@ def test_solve_many_rows_and_failures_are_data():
         solver.solve_many(-np.ones((2, 6)))
 
 
+def test_a_cold_path_that_stops_raises_where_it_stopped():
+    # 10⁵ N on one tendon: no equilibrium on the way, and the error says where the last of the
+    # cold paths stopped (the CTR's ConvergenceError: iterations are the path steps taken).
+    solver = cosserat.TdcrSolver(cosserat.TdcrRobot.benchmark())
+    with pytest.raises(cosserat.ConvergenceError) as info:
+        solver.solve([1e5, 0, 0, 0, 0, 0])
+    e = info.value
+    assert e.termination == "quasi-static path" and "t = " in str(e)
+    assert "tensions and load" in str(e) and e.last_iterate.shape == (6,)
+
+
 def test_invalid_input_and_pickling():
     robot = cosserat.TdcrRobot.benchmark()
     solver = cosserat.TdcrSolver(robot, integrator="ab4", step=2e-3)
