@@ -15,6 +15,8 @@
 //! * [`ctr`]: concentric-tube robots (Rucker–Jones–Webster model, Jacobians, servoing).
 //! * [`tdcr`]: tendon-driven continuum robots (Rucker–Webster model with general routing,
 //!   Cosserat or Kirchhoff backbone; Jacobians, compliance, stability, cold continuation).
+//! * [`robot`]: what every robot solver shares: one options type with the robot's defaults, one
+//!   solution type, one type of a solution with its sensitivities (and the warm path inside).
 //! * [`metrics`]: the papers' error metrics and the collocation paper's benchmark load set.
 //! * [`reference`](mod@reference): analytic oracles (elliptic integrals, the large-deflection cantilever,
 //!   constant curvature under a pure moment).
@@ -44,7 +46,7 @@ pub mod jacobian;
 pub mod load;
 pub mod metrics;
 pub mod reference;
-pub(crate) mod robot;
+pub mod robot;
 pub mod rod;
 pub mod solver;
 pub mod tdcr;

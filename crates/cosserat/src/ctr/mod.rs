@@ -28,4 +28,6 @@ pub use error::{CtrError, PathFailure, PathStop, StepRejection};
 pub use model::CtrModel;
 pub use robot::{CtrRobot, Tube};
 pub use sample::{SplitMix64, random_configurations, table2_configurations};
-pub use solver::{CtrJacobians, CtrOptions, CtrSample, CtrSolution, CtrSolver, compliance_test};
+pub use solver::{
+    Ctr, CtrJacobians, CtrOptions, CtrSample, CtrSolution, CtrSolver, compliance_test,
+};

@@ -49,6 +49,6 @@ pub use robot::{
     Routing, Segment, Tendon, TendonEnd, TendonOffset, TendonRobot, TendonRobotBuilder,
 };
 pub use solver::{
-    DisplacementSolution, TdcrJacobians, TdcrOptions, TdcrSample, TdcrShape, TdcrSolution,
+    DisplacementSolution, Tdcr, TdcrJacobians, TdcrOptions, TdcrSample, TdcrShape, TdcrSolution,
     TdcrSolver,
 };

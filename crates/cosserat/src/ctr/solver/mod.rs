@@ -11,70 +11,52 @@ use super::{CtrError, CtrModel};
 use crate::Wrench;
 use crate::jacobian::propagation::Columns;
 use crate::jacobian::{
-    FiniteDifference, Integrator, JacobianMethod, JacobianOptions, JacobianResult, JacobianSolver,
-    PointSensitivity, RobotModel, ShootingJacobian, Stability,
+    Integrator, JacobianMethod, JacobianOptions, JacobianSolver, PointSensitivity, RobotModel,
+    Stability,
 };
 use crate::robot::warm::Warm;
+use crate::robot::{RobotDefaults, RobotJacobians, RobotOptions, RobotSolution};
 use crate::solver::NewtonOptions;
 use crate::solver::newton::NewtonReport;
 use nalgebra::{IsometryMatrix3, Matrix3, Vector3};
 
-/// Options of [`CtrSolver`].
-#[derive(Clone, Debug, PartialEq)]
-pub struct CtrOptions {
-    /// The integrator (default: adaptive Dormand–Prince 5(4) at tolerance
-    /// [`CtrOptions::DEFAULT_TOLERANCE`]; fixed-step integrators' usual step is
-    /// [`CtrOptions::DEFAULT_STEP`]).
-    pub integrator: Integrator,
-    /// Newton options of the shooting solve (default: residual tolerance 1e-12 in 1/m).
-    pub newton: NewtonOptions,
-    /// Source of `B_u` in the Newton step (default: derivative propagation).
-    pub shooting_jacobian: ShootingJacobian,
-    /// Finite-difference settings of the IVP/BVP finite-difference methods (default central).
-    pub finite_difference: FiniteDifference,
-    /// Arc lengths (besides the tip) at which [`CtrSolver::compute`] also returns `J^s`, `C^s`
-    /// and `∂p/∂q`; they must lie in `[0, β₁ + L₁]` for every configuration solved.
-    pub arc_lengths: Vec<f64>,
-    /// Whether every solve also runs the elastic-stability test ([`crate::jacobian::stability`],
-    /// default true): in the derivative-propagation pass of a compute by that method (no extra
-    /// pass), else one extra pass with the unknowns' sensitivities.
-    pub stability_check: bool,
-    /// Whether warm solves first try the quasi-Newton forward path (default true): from a
-    /// prediction by the last solutions along the trajectory, plain IVP passes only, with the
-    /// last solve's `B_u` updated by Broyden's rank-one formula
-    /// (refreshed by forward differences when a step fails to reduce the residual), falling
-    /// back to the full Newton solve (with `B_u` by [`CtrOptions::shooting_jacobian`] and load
-    /// continuation) if it does not converge within 12 steps. [`CtrSolver::compute`] with
-    /// derivative propagation then also predicts from the branch's tangent and lets the
-    /// derivative-propagation pass evaluate a prediction expected within the tolerance.
-    pub fast_forward: bool,
-}
+/// The concentric-tube robot as a type: the marker whose [`RobotDefaults`] give
+/// [`CtrOptions`] its defaults.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub struct Ctr;
 
-impl Default for CtrOptions {
-    /// Accuracy first: adaptive Dormand–Prince at 1e-10 (tip within ~1e-11 m of a 1e-12
-    /// reference on the Table I robot), Newton to 1e-12 1/m, the stability test on. The CLI's
-    /// `ctr` commands use these unless told otherwise.
-    fn default() -> Self {
-        Self {
-            integrator: Integrator::adaptive(Self::DEFAULT_TOLERANCE, Self::DEFAULT_TOLERANCE),
-            newton: NewtonOptions {
-                residual_tolerance: 1e-12,
-                ..NewtonOptions::default()
-            },
-            shooting_jacobian: ShootingJacobian::Propagation,
-            finite_difference: FiniteDifference::central(),
-            arc_lengths: Vec::new(),
-            stability_check: true,
-            fast_forward: true,
+impl RobotDefaults for Ctr {
+    /// Adaptive Dormand–Prince 5(4) at [`CtrOptions::DEFAULT_TOLERANCE`] (relative and
+    /// absolute).
+    fn integrator() -> Integrator {
+        Integrator::adaptive(CtrOptions::DEFAULT_TOLERANCE, CtrOptions::DEFAULT_TOLERANCE)
+    }
+
+    /// Newton to a residual of 1e-12 1/m.
+    fn newton() -> NewtonOptions {
+        NewtonOptions {
+            residual_tolerance: 1e-12,
+            ..NewtonOptions::default()
         }
     }
 }
 
-impl CtrOptions {
-    /// The default tolerance (relative and absolute) of the adaptive integrator.
+/// Options of [`CtrSolver`]: the shared [`RobotOptions`] with the CTR's defaults ([`Ctr`]).
+/// `CtrOptions::default()` is accuracy first: adaptive Dormand–Prince at 1e-10 (tip within
+/// ~1e-11 m of a 1e-12 reference on the Table I robot), Newton to 1e-12 1/m, the stability test
+/// on, the quasi-Newton warm path on (a warm solve falls back to the full Newton solve, with
+/// `B_u` by [`RobotOptions::shooting_jacobian`] and load continuation; a compute by derivative
+/// propagation also predicts from the branch's tangent). The CLI's `ctr` commands use these
+/// unless told otherwise. The CTR does not read [`RobotOptions::min_continuation_step`] (its
+/// quasi-static path has its own smallest step).
+pub type CtrOptions = RobotOptions<Ctr>;
+
+impl RobotOptions<Ctr> {
+    /// The default tolerance (relative and absolute) of the CTR's adaptive integrator.
     pub const DEFAULT_TOLERANCE: f64 = 1e-10;
 
-    /// The usual step of the fixed-step integrators (m): the Jacobian paper's Table II setting.
+    /// The usual step of the CTR's fixed-step integrators (m): the Jacobian paper's Table II
+    /// setting.
     pub const DEFAULT_STEP: f64 = 0.01;
 
     /// The paper's setting (Table II): `integrator` (give it the 0.01 m step), Newton stopped
@@ -108,85 +90,15 @@ impl CtrOptions {
             ..Self::default()
         }
     }
-
-    fn jacobian_options(&self) -> JacobianOptions {
-        JacobianOptions {
-            integrator: self.integrator,
-            newton: self.newton,
-            shooting_jacobian: self.shooting_jacobian,
-            finite_difference: self.finite_difference,
-            arc_lengths: self.arc_lengths.clone(),
-        }
-    }
 }
 
-/// A solved configuration.
-#[derive(Clone, Debug, PartialEq)]
-pub struct CtrSolution {
-    /// The solved unknowns `y_u = (u₁ₓ, u₁ᵧ, u₁z, u₂z … u_nz)(0)`.
-    pub unknowns: Vec<f64>,
-    /// Tube 1's tip arc length `ℓ = β₁ + L₁`.
-    pub tip_arc_length: f64,
-    /// The tip frame `g(ℓ)`, world frame.
-    pub world_from_tip: IsometryMatrix3<f64>,
-    /// How the Newton solve ended and what it cost.
-    pub report: NewtonReport,
-    /// The elastic-stability test ([`crate::jacobian::stability`]: the conjugate-point
-    /// criterion); `None` when it was not run ([`CtrOptions::stability_check`] off).
-    pub stability: Option<Stability>,
-    /// Where the solve's quasi-static path crossed a fold and jumped to another branch: for a
-    /// cold solve ([`CtrSolver::solve_from_straight`]) the path parameter `t ∈ (0, 2]` of the
-    /// first jump (rotations for `t ≤ 1`, then the wrench); for a warm solve, the fraction
-    /// `t ∈ (0, 1]` of the move from the last `(q, w)` (see [`CtrSolver::solve`]); `None` on a
-    /// continuous path.
-    pub snapped: Option<f64>,
-}
+/// A solved configuration of [`CtrSolver`]: the shared [`RobotSolution`] (its fields say what
+/// each means for the CTR).
+pub type CtrSolution = RobotSolution;
 
-impl CtrSolution {
-    /// The stability flag: `Some(true)` when the test ran and found no conjugate point.
-    pub fn stable(&self) -> Option<bool> {
-        self.stability.map(|s| s.stable)
-    }
-
-    /// An empty solution for [`CtrSolver::solve_into`] to fill; until then it reads as not
-    /// converged (no iterations, residual NaN).
-    pub fn empty() -> Self {
-        Self {
-            unknowns: Vec::new(),
-            tip_arc_length: 0.0,
-            world_from_tip: IsometryMatrix3::identity(),
-            report: NewtonReport {
-                termination: crate::solver::Termination::MaxIterations,
-                iterations: 0,
-                residual_norm: f64::NAN,
-                residual_evaluations: 0,
-                jacobian_evaluations: 0,
-            },
-            stability: None,
-            snapped: None,
-        }
-    }
-}
-
-/// A solved configuration with its Jacobians and compliance.
-#[derive(Clone, Debug, PartialEq)]
-pub struct CtrJacobians {
-    /// The solution (its `stable` is always evaluated where the test applies).
-    pub solution: CtrSolution,
-    /// `J^s` (6 × 2n, columns α₁…α_n then β₁…β_n), `C^s` (6 × 6), `∂p/∂q`, `∂p/∂w` at the tip
-    /// and at [`CtrOptions::arc_lengths`], with the cost.
-    pub sensitivities: JacobianResult,
-}
-
-impl CtrJacobians {
-    /// An empty result for [`CtrSolver::compute_into`] to fill (see [`CtrSolution::empty`]).
-    pub fn empty() -> Self {
-        Self {
-            solution: CtrSolution::empty(),
-            sensitivities: JacobianResult::empty(),
-        }
-    }
-}
+/// A solved configuration with its Jacobians and compliance: the shared [`RobotJacobians`]
+/// (`J^s` 6 × 2n, columns α₁…α_n then β₁…β_n).
+pub type CtrJacobians = RobotJacobians;
 
 /// The robot at one arc length.
 #[derive(Clone, Debug, PartialEq)]
@@ -264,6 +176,9 @@ pub struct CtrSolver<'m> {
     warm: Warm,
     /// No warm state: the next solve follows the cold path ([`path`]).
     cold: bool,
+    /// Whether a forward solve of the current call fell back from the quasi-Newton warm path
+    /// to the full solve ([`RobotSolution::warm_fallback`]).
+    warm_fallback: bool,
     /// The last solve's configuration, wrench, solution and verdict: where a warm solve's path
     /// starts when the solve from it fails or comes back unstable ([`path`]).
     previous: Previous,
@@ -296,6 +211,7 @@ impl<'m> CtrSolver<'m> {
     /// A solver for `model` with validated `options`, starting from the straight,
     /// torsion-free guess.
     pub fn new(model: &'m CtrModel, options: CtrOptions) -> Result<Self, CtrError> {
+        options.validate()?;
         let mut js = JacobianSolver::new(model, options.jacobian_options())?;
         js.set_stability_test(options.stability_check);
         let path_js = JacobianSolver::new(
@@ -316,6 +232,7 @@ impl<'m> CtrSolver<'m> {
             scratch: Vec::new(),
             warm: Warm::new(model),
             cold: true,
+            warm_fallback: false,
             previous: Previous {
                 q: Vec::with_capacity(model.actuator_dim()),
                 w: Wrench::zero(),
@@ -364,7 +281,7 @@ impl<'m> CtrSolver<'m> {
     }
 
     /// Solves the BVP for `q` and `w`, leaving the solution as the next guess; runs the
-    /// stability test when [`CtrOptions::stability_check`] is set.
+    /// stability test when [`RobotOptions::stability_check`] is set.
     ///
     /// A warm solve (after a solve, or [`Self::set_unknowns`]) starts from the current unknowns
     /// (with wrench continuation on failure); after a solve, where that fails or comes back
@@ -373,7 +290,7 @@ impl<'m> CtrSolver<'m> {
     /// [`Self::reset`]) returns the equilibrium a real robot reaches: it follows the
     /// quasi-static path from the aligned, unloaded robot — the relative rotations the short way
     /// to their targets, then the wrench — across any snap-through to the branch the robot
-    /// jumps to ([`CtrSolution::snapped`]; the rule in full: the `path` module).
+    /// jumps to ([`RobotSolution::snapped`]; the rule in full: the `path` module).
     pub fn solve(&mut self, q: &[f64], w: &Wrench) -> Result<CtrSolution, CtrError> {
         let mut out = CtrSolution::empty();
         self.solve_into(q, w, &mut out)?;
@@ -390,13 +307,17 @@ impl<'m> CtrSolver<'m> {
     ) -> Result<(), CtrError> {
         self.model.robot().validate_configuration(q)?;
         let warm = !self.cold && self.previous.valid;
+        let mut cold = self.cold;
+        self.warm_fallback = false;
         let mut snapped = self.leave_cold(q, w)?;
         let ((report, tip), stability) = match self.forward_tested(q, w) {
             Err(CtrError::Solve(_)) if warm => {
+                cold = self.turns_past_pi(q);
                 snapped = self.snap_from_previous(q, w)?;
                 self.forward_tested(q, w)?
             }
             Ok(done) if warm && self.lost_stability(done.1) => {
+                cold = self.turns_past_pi(q);
                 snapped = self.snap_from_previous(q, w)?;
                 self.forward_tested(q, w)?
             }
@@ -406,6 +327,10 @@ impl<'m> CtrSolver<'m> {
         self.shape_columns = Columns::None;
         out.stability = stability;
         out.snapped = snapped;
+        out.iterations = report.iterations;
+        out.continuation_steps = 0;
+        out.cold = cold;
+        out.warm_fallback = self.warm_fallback;
         out.world_from_tip = match tip {
             Some(t) => t,
             None => self.tip_pose(q, w)?,
@@ -451,14 +376,19 @@ impl<'m> CtrSolver<'m> {
     /// it follows the cold path instead (whose path parameter `snapped` then is).
     fn snap_from_previous(&mut self, q: &[f64], w: &Wrench) -> Result<Option<f64>, CtrError> {
         self.warm.clear();
-        let n = self.model.tubes();
-        let turn = (0..n).any(|i| (q[i] - self.previous.q[i]).abs() > std::f64::consts::PI);
-        if turn {
+        if self.turns_past_pi(q) {
             return self.cold_path(q, w);
         }
         let from_q = self.previous.q.clone();
         let from_x = self.previous.x.clone();
         self.warm_path((&from_q, self.previous.w), &from_x, q, w)
+    }
+
+    /// Whether `q` turns a tube by more than π relative to the last solve (a snap's move then
+    /// follows the cold path).
+    fn turns_past_pi(&self, q: &[f64]) -> bool {
+        let n = self.model.tubes();
+        (0..n).any(|i| (q[i] - self.previous.q[i]).abs() > std::f64::consts::PI)
     }
 
     /// A cold solve: [`Self::reset`], then [`Self::solve`] (the quasi-static path).
@@ -493,7 +423,7 @@ impl<'m> CtrSolver<'m> {
     }
 
     /// Solves, then computes `J^s`, `C^s` and the point Jacobians by `method` at the tip and at
-    /// [`CtrOptions::arc_lengths`], with the stability test.
+    /// [`RobotOptions::arc_lengths`], with the stability test.
     pub fn compute(
         &mut self,
         method: JacobianMethod,
@@ -537,13 +467,17 @@ impl<'m> CtrSolver<'m> {
     ) -> Result<(), CtrError> {
         self.model.robot().validate_configuration(q)?;
         let warm = !self.cold && self.previous.valid;
+        let mut cold = self.cold;
+        self.warm_fallback = false;
         let mut snapped = self.leave_cold(q, w)?;
         let (report, stability) = match self.compute_tested(method, q, w, out) {
             Err(CtrError::Solve(_)) if warm => {
+                cold = self.turns_past_pi(q);
                 snapped = self.snap_from_previous(q, w)?;
                 self.compute_tested(method, q, w, out)?
             }
             Ok(done) if warm && self.lost_stability(done.1) => {
+                cold = self.turns_past_pi(q);
                 snapped = self.snap_from_previous(q, w)?;
                 self.compute_tested(method, q, w, out)?
             }
@@ -553,6 +487,10 @@ impl<'m> CtrSolver<'m> {
         let s = &mut out.solution;
         s.stability = stability;
         s.snapped = snapped;
+        s.iterations = report.iterations;
+        s.continuation_steps = 0;
+        s.cold = cold;
+        s.warm_fallback = self.warm_fallback;
         s.unknowns.clear();
         s.unknowns.extend_from_slice(self.js.unknowns());
         s.tip_arc_length = self.model.robot().tip_arc_length(q)?;
@@ -617,7 +555,7 @@ impl<'m> CtrSolver<'m> {
     /// current unknowns (call after [`Self::solve`]): frames, curvature, every tube's angle and
     /// torsion. One pass with the steps of the one that gave the solution's tip (plain, or after
     /// a compute by derivative propagation that pass): a sample at `β₁ + L₁` is
-    /// [`CtrSolution::world_from_tip`] exactly.
+    /// [`RobotSolution::world_from_tip`] exactly.
     pub fn shape(
         &mut self,
         q: &[f64],

@@ -41,7 +41,8 @@ impl CtrSolver<'_> {
     }
 
     /// The forward solve: the quasi-Newton path if enabled and successful (with the tip pose
-    /// of its last pass), else the full Newton solve.
+    /// of its last pass), else the full Newton solve (marked in `warm_fallback` when the
+    /// quasi-Newton path gave up).
     pub(super) fn forward(
         &mut self,
         q: &[f64],
@@ -56,6 +57,7 @@ impl CtrSolver<'_> {
                 return Ok((report, Some(tip)));
             }
             self.warm.forget_after_failure();
+            self.warm_fallback = true;
         }
         Ok((self.js.solve(q, w)?, None))
     }

@@ -4,7 +4,7 @@
 //!
 //! # Warm solves
 //! A warm solve (after a solve or [`TdcrSolver::set_unknowns`]) takes the shared warm path of
-//! every robot (`crate::robot::warm`, [`TdcrOptions::fast_forward`]): the robot's guess is the
+//! every robot (`crate::robot::warm`, [`TdcrOptions::fast_forward`](RobotOptions::fast_forward)): the robot's guess is the
 //! statics guess [`TdcrModel::base_guess`] at the last solution's tip, exact without a tip
 //! wrench or distributed load (the BVP is then an IVP and a solve is one plain pass); along a
 //! trajectory the warm path adds the defect of that guess (what statics with a fixed tip missed:
@@ -18,7 +18,7 @@
 //! pass, a loaded one typically one plain pass and one augmented.
 //!
 //! If the warm path does not converge, the full solve runs and the solution says so
-//! ([`TdcrSolution::warm_fallback`]): Newton from the prediction below, then the continuation
+//! ([`TdcrSolution::warm_fallback`](RobotSolution::warm_fallback)): Newton from the prediction below, then the continuation
 //! from the last solution, then the cold path. That prediction (also every continuation step's)
 //! is the statics guess plus the defect the guess had at the last solution, both moved along the
 //! secant of the last two solutions when the new actuation continues their direction.
@@ -42,11 +42,11 @@
 //! If none is stable, the first converged one is returned (and reported unstable); if none
 //! converges, the last failure. A continuation's first step tries `λ = ½`; a failed step is
 //! halved, a converged one doubles the next (at most to what is left), each starting from the
-//! prediction above. Below a step of [`TdcrOptions::min_continuation_step`] it fails with the
+//! prediction above. Below a step of [`TdcrOptions::min_continuation_step`](RobotOptions::min_continuation_step) it fails with the
 //! last step's residual ([`crate::SolveError::DidNotConverge`], `continuation_tried: true`).
 //! A warm solve that fails first runs the same continuation from the last solution to the new
 //! target, then the cold path.
-//! Every Newton iteration of every step is counted in [`TdcrSolution::iterations`].
+//! Every Newton iteration of every step is counted in [`TdcrSolution::iterations`](RobotSolution::iterations).
 
 mod displacement;
 mod shape;
@@ -57,76 +57,49 @@ use shape::ShapePass;
 use super::{RodKind, TdcrError, TdcrModel};
 use crate::jacobian::propagation::Columns;
 use crate::jacobian::{
-    FiniteDifference, Integrator, JacobianMethod, JacobianOptions, JacobianResult, JacobianSolver,
-    RobotModel, ShootingJacobian, Stability,
+    Integrator, JacobianMethod, JacobianOptions, JacobianResult, JacobianSolver, RobotModel,
 };
 use crate::robot::warm::{ModelPass, Warm};
+use crate::robot::{RobotDefaults, RobotJacobians, RobotOptions, RobotSolution};
 use crate::solver::newton::NewtonReport;
 use crate::solver::{NewtonOptions, Termination};
 use crate::{ModelError, SolveError, Wrench};
 use nalgebra::{IsometryMatrix3, Vector3};
 
-/// Options of [`TdcrSolver`]; [`TdcrOptions::default`] is the one place the defaults live.
-#[derive(Clone, Debug, PartialEq)]
-pub struct TdcrOptions {
-    /// The integrator (default: Dormand–Prince 5 at a fixed 40 mm step, ten steps on the
-    /// benchmark robot: along `cosserat bench tdcr-warm`'s trajectories, tensions up to 4.5 N
-    /// under a turning 0.2 N tip force, the tip is within ~2e-7 m of a dp45 1e-12 solve; under
-    /// 0.94 N with a 0.05 N·m tip moment (`tests/tdcr_independent.rs`) within 1.2 µm and
-    /// 12 µrad, where 20 mm gives 1e-7 m and 1 µrad at half the rate; see the `tdcr_bench`
-    /// example for the work–precision of the others).
-    pub integrator: Integrator,
-    /// Newton options of each shooting solve (default: residual tolerance 1e-8 in the scaled
-    /// units of the residual, strains and 1/m — a tip-curvature residual of 1e-8 /m moves the
-    /// benchmark robot's tip by ~1e-9 m, below the integration error —; step cap 2 in those
-    /// units).
-    pub newton: NewtonOptions,
-    /// Source of `B_u` in the Newton step (default: derivative propagation).
-    pub shooting_jacobian: ShootingJacobian,
-    /// Finite-difference settings of the IVP/BVP finite-difference methods (default central).
-    pub finite_difference: FiniteDifference,
-    /// Arc lengths (besides the tip) at which [`TdcrSolver::compute`] also returns `J^s`,
-    /// `C^s` and `∂p/∂q`; each in `[0, L]`.
-    pub arc_lengths: Vec<f64>,
-    /// Whether every solve also runs the stability test (default true): in the
-    /// derivative-propagation pass of a compute by that method, else one extra pass.
-    pub stability_check: bool,
-    /// Smallest continuation step in λ before a cold solve gives up (default 1/4096).
-    pub min_continuation_step: f64,
-    /// Whether warm solves first take the shared quasi-Newton path (default true,
-    /// `crate::robot::warm`; module docs): from the statics guess plus its defect extrapolated
-    /// from the last solutions, plain passes only (a compute by derivative propagation lets
-    /// that pass evaluate the point expected to converge), with the last `B_u` updated by
-    /// Broyden's formula and refreshed exactly when a step stalls; if that does not converge the
-    /// full solve runs ([`TdcrSolution::warm_fallback`]). Off: every warm solve is the full
-    /// solve.
-    pub fast_forward: bool,
-}
+/// The tendon-driven robot as a type: the marker whose [`RobotDefaults`] give
+/// [`TdcrOptions`] its defaults.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub struct Tdcr;
 
-impl Default for TdcrOptions {
-    fn default() -> Self {
-        Self {
-            integrator: Integrator::Rk45 {
-                step: Self::DEFAULT_STEP,
-            },
-            newton: NewtonOptions {
-                residual_tolerance: 1e-8,
-                max_iterations: 30,
-                max_step: 2.0,
-                ..NewtonOptions::default()
-            },
-            shooting_jacobian: ShootingJacobian::Propagation,
-            finite_difference: FiniteDifference::central(),
-            arc_lengths: Vec::new(),
-            stability_check: true,
-            min_continuation_step: 1.0 / 4096.0,
-            fast_forward: true,
+impl RobotDefaults for Tdcr {
+    /// Dormand–Prince 5 at the fixed step [`TdcrOptions::DEFAULT_STEP`] (its precision:
+    /// [`RobotOptions::integrator`]).
+    fn integrator() -> Integrator {
+        Integrator::Rk45 {
+            step: TdcrOptions::DEFAULT_STEP,
+        }
+    }
+
+    /// Newton to a residual of 1e-8 in the scaled units of the residual, at most 30
+    /// iterations, step cap 2 in those units.
+    fn newton() -> NewtonOptions {
+        NewtonOptions {
+            residual_tolerance: 1e-8,
+            max_iterations: 30,
+            max_step: 2.0,
+            ..NewtonOptions::default()
         }
     }
 }
 
-impl TdcrOptions {
-    /// The default fixed step (m) of the fixed-step integrators (see [`Self::integrator`]).
+/// Options of [`TdcrSolver`]: the shared [`RobotOptions`] with the TDCR's defaults ([`Tdcr`]);
+/// its [`RobotOptions::min_continuation_step`] bounds the continuations (module docs), its
+/// [`RobotOptions::fast_forward`] the warm path (module docs, [`RobotSolution::warm_fallback`]).
+pub type TdcrOptions = RobotOptions<Tdcr>;
+
+impl RobotOptions<Tdcr> {
+    /// The default fixed step (m) of the TDCR's fixed-step integrators (see
+    /// [`RobotOptions::integrator`]).
     pub const DEFAULT_STEP: f64 = 0.04;
 
     /// A tight reference: adaptive Dormand–Prince 5(4) at tolerances 1e-12 and Newton to 1e-11
@@ -145,100 +118,15 @@ impl TdcrOptions {
             ..Self::default()
         }
     }
-
-    fn validate(&self) -> Result<(), ModelError> {
-        let h = self.min_continuation_step;
-        if !(h.is_finite() && h > 0.0 && h <= 1.0) {
-            return Err(ModelError::InvalidOption {
-                name: "min_continuation_step",
-                value: h,
-                requirement: "finite and in (0, 1]",
-            });
-        }
-        Ok(())
-    }
-
-    fn jacobian_options(&self) -> JacobianOptions {
-        JacobianOptions {
-            integrator: self.integrator,
-            newton: self.newton,
-            shooting_jacobian: self.shooting_jacobian,
-            finite_difference: self.finite_difference,
-            arc_lengths: self.arc_lengths.clone(),
-        }
-    }
 }
 
-/// A solved equilibrium.
-#[derive(Clone, Debug, PartialEq)]
-pub struct TdcrSolution {
-    /// The unknowns as `CONVENTIONS.md` lists them: `(v(0), u(0))` (Cosserat) or
-    /// `(n(0) in the body frame, u(0))` (Kirchhoff). (The model's state is `(n, u)` for both:
-    /// [`TdcrSolver::model_unknowns`].)
-    pub unknowns: Vec<f64>,
-    /// The tip frame `g(L)`, world frame.
-    pub world_from_tip: IsometryMatrix3<f64>,
-    /// The last Newton solve's report.
-    pub report: NewtonReport,
-    /// Newton iterations over every continuation step of this solve.
-    pub iterations: usize,
-    /// Continuation steps taken (0 for a warm solve that converged directly).
-    pub continuation_steps: usize,
-    /// Whether the solve started from the straight robot (cold).
-    pub cold: bool,
-    /// Whether a warm solve's quasi-Newton path (`crate::robot::warm`) did not converge and the
-    /// full solve (Newton, then continuation, then the cold path) ran instead.
-    pub warm_fallback: bool,
-    /// The stability test; `None` when [`TdcrOptions::stability_check`] is off.
-    pub stability: Option<Stability>,
-}
+/// A solved equilibrium of [`TdcrSolver`]: the shared [`RobotSolution`] (its fields say what
+/// each means for the TDCR).
+pub type TdcrSolution = RobotSolution;
 
-impl TdcrSolution {
-    /// An empty solution for [`TdcrSolver::solve_into`] to fill.
-    pub fn empty() -> Self {
-        Self {
-            unknowns: Vec::new(),
-            world_from_tip: IsometryMatrix3::identity(),
-            report: NewtonReport {
-                termination: Termination::MaxIterations,
-                iterations: 0,
-                residual_norm: f64::NAN,
-                residual_evaluations: 0,
-                jacobian_evaluations: 0,
-            },
-            iterations: 0,
-            continuation_steps: 0,
-            cold: false,
-            warm_fallback: false,
-            stability: None,
-        }
-    }
-
-    /// `Some(true)` when the stability test ran and found no conjugate point.
-    pub fn stable(&self) -> Option<bool> {
-        self.stability.map(|s| s.stable)
-    }
-}
-
-/// A solution with its Jacobians and compliance.
-#[derive(Clone, Debug, PartialEq)]
-pub struct TdcrJacobians {
-    /// The solution.
-    pub solution: TdcrSolution,
-    /// `J^s` (6 × m, columns the tendons), `C^s` (6 × 6), `∂p/∂τ` (3 × m), `∂p/∂w` at the tip
-    /// and at [`TdcrOptions::arc_lengths`], with the cost.
-    pub sensitivities: JacobianResult,
-}
-
-impl TdcrJacobians {
-    /// An empty result for [`TdcrSolver::compute_into`].
-    pub fn empty() -> Self {
-        Self {
-            solution: TdcrSolution::empty(),
-            sensitivities: JacobianResult::empty(),
-        }
-    }
-}
+/// A solution with its Jacobians and compliance: the shared [`RobotJacobians`] (`J^s` 6 × m,
+/// columns the tendons; `∂p/∂τ` 3 × m).
+pub type TdcrJacobians = RobotJacobians;
 
 /// The robot at one arc length.
 #[derive(Clone, Debug, PartialEq)]
@@ -408,7 +296,7 @@ impl<'m> TdcrSolver<'m> {
     }
 
     /// The current unknowns (the last solution; the next solve starts from them).
-    /// The current unknowns in the layout of `CONVENTIONS.md` ([`TdcrSolution::unknowns`]).
+    /// The current unknowns in the layout of `CONVENTIONS.md` ([`TdcrSolution::unknowns`](RobotSolution::unknowns)).
     pub fn unknowns(&self) -> Vec<f64> {
         let mut out = Vec::with_capacity(6);
         self.to_conventional(self.js.unknowns(), &mut out);
@@ -421,7 +309,7 @@ impl<'m> TdcrSolver<'m> {
         self.js.unknowns()
     }
 
-    /// Overwrites the current unknowns (a saved solution's [`TdcrSolution::unknowns`], in that
+    /// Overwrites the current unknowns (a saved solution's [`TdcrSolution::unknowns`](RobotSolution::unknowns), in that
     /// layout) for the actuation and wrench they solve, and makes the next solve warm from them.
     pub fn set_unknowns(
         &mut self,
@@ -525,7 +413,7 @@ impl<'m> TdcrSolver<'m> {
         Ok(())
     }
 
-    /// The solve: with `quasi_newton` (and [`TdcrOptions::fast_forward`]) a warm one first takes
+    /// The solve: with `quasi_newton` (and [`TdcrOptions::fast_forward`](RobotOptions::fast_forward)) a warm one first takes
     /// the shared quasi-Newton path; then Newton from the prediction, continuation from the last
     /// solution, and the cold path.
     fn solve_only(
@@ -978,6 +866,8 @@ impl<'m> TdcrSolver<'m> {
     ) -> Result<(), TdcrError> {
         out.world_from_tip = self.set_anchor(tensions, w)?;
         out.report = report;
+        out.tip_arc_length = self.model.robot().length();
+        out.snapped = None;
         let mut u = std::mem::take(&mut out.unknowns);
         self.to_conventional(self.js.unknowns(), &mut u);
         out.unknowns = u;
@@ -985,7 +875,7 @@ impl<'m> TdcrSolver<'m> {
     }
 
     /// Solves, then `J^s`, `C^s` and the point Jacobians by `method` at the tip and at
-    /// [`TdcrOptions::arc_lengths`], with the stability test.
+    /// [`TdcrOptions::arc_lengths`](RobotOptions::arc_lengths), with the stability test.
     pub fn compute(
         &mut self,
         method: JacobianMethod,
@@ -998,12 +888,12 @@ impl<'m> TdcrSolver<'m> {
     }
 
     /// [`Self::compute`] into an existing result: a warm compute by derivative propagation
-    /// allocates nothing. With [`TdcrOptions::fast_forward`], a warm compute by derivative
+    /// allocates nothing. With [`TdcrOptions::fast_forward`](RobotOptions::fast_forward), a warm compute by derivative
     /// propagation takes the shared warm path (`crate::robot::warm`): predicted from the
     /// branch's tangent, quasi-Newton with plain passes, and the derivative-propagation pass
     /// evaluating the point expected to meet the tolerance — along a smooth trajectory, solve +
     /// J + C (+ the stability test) in one pass; if it does not converge, the full solve
-    /// ([`TdcrSolution::warm_fallback`]).
+    /// ([`TdcrSolution::warm_fallback`](RobotSolution::warm_fallback)).
     pub fn compute_into(
         &mut self,
         method: JacobianMethod,
@@ -1082,7 +972,7 @@ impl<'m> TdcrSolver<'m> {
     /// frames, strains, forces and tendon points at `arc_lengths` and at the disks, and the
     /// tendon lengths. One pass with the steps of the one that gave the solution's tip (plain,
     /// or after a compute by derivative propagation that pass): the last disk, and a sample at
-    /// L, are [`TdcrSolution::world_from_tip`] exactly.
+    /// L, are [`TdcrSolution::world_from_tip`](RobotSolution::world_from_tip) exactly.
     pub fn shape(
         &mut self,
         tensions: &[f64],
