@@ -570,3 +570,41 @@ fn the_tip_sample_is_the_tip_at_a_loose_tolerance() {
         }
     }
 }
+
+/// The keys every robot's solution gives (issue 18, `RobotSolution`), the CTR's the TDCR's way:
+/// `cold` on the first line only, `continuation_steps` (0), and `warm_fallback` (present, true)
+/// on the line whose move the quasi-Newton warm path could not make.
+#[test]
+fn batch_reports_cold_and_the_warm_fallback() {
+    let dir = scratch("ctr-fallback");
+    let cases: PathBuf = dir.join("cases.jsonl");
+    std::fs::write(
+        &cases,
+        [
+            r#"{"q": [0, 1, -0.5, -0.25, -0.15, -0.05], "wrench": [0, 0, -0.1, 0, 0, 0]}"#,
+            r#"{"q": [1.5, 2.5, -0.5, -0.2, -0.15, -0.05], "wrench": [0, 0, -0.1, 0, 0, 0]}"#,
+            r#"{"q": [3, -2, -0.5, -0.2, -0.15, -0.05], "wrench": [0, 0, -0.1, 0, 0, 0]}"#,
+        ]
+        .join("\n"),
+    )
+    .unwrap();
+    let out = run(&[
+        "ctr",
+        "batch",
+        &robot(),
+        "--cases",
+        cases.to_str().unwrap(),
+        "--jacobian",
+        "none",
+    ]);
+    assert!(out.status.success());
+    let lines = common::stdout_lines(&out);
+    assert_eq!(lines.len(), 3);
+    for (i, l) in lines.iter().enumerate() {
+        assert_eq!(l["converged"], true, "{l}");
+        assert_eq!(l["cold"], i == 0, "{l}");
+        assert_eq!(l["continuation_steps"], 0, "{l}");
+    }
+    assert!(lines[1].get("warm_fallback").is_none(), "{}", lines[1]);
+    assert_eq!(lines[2]["warm_fallback"], true, "{}", lines[2]);
+}

@@ -380,3 +380,43 @@ fn the_last_disk_is_the_tip_at_a_loose_tolerance() {
         }
     }
 }
+
+/// The keys every robot's solution gives (issue 18, `RobotSolution`), the TDCR's the CTR's way:
+/// `tip_arc_length` (the robot's length), `snapped` (null: not reported by the TDCR) and `cold`
+/// (the first solve, not one from saved unknowns).
+#[test]
+fn solve_reports_the_keys_every_robot_gives() {
+    let r = robot();
+    let args = [
+        "tdcr",
+        "solve",
+        &r,
+        "--tensions",
+        "1,0,0.5,0,2,0",
+        "--force",
+        "0.1,-0.2,0.05",
+    ];
+    let first = json(&run(&args));
+    assert_eq!(first["converged"], true);
+    assert_eq!(first["cold"], true, "{first}");
+    assert_eq!(first["snapped"], serde_json::Value::Null, "{first}");
+    assert!(first["stability_arc_length"].as_f64().is_some(), "{first}");
+    let length = first["tip_arc_length"].as_f64().unwrap();
+    assert!(length > 0.0, "{first}");
+    let at = format!("{length}");
+    let shaped = json(&run(&[&args[..], &["--at", &at]].concat()));
+    assert_eq!(shaped["samples"][0]["s"], first["tip_arc_length"]);
+    let unknowns: Vec<String> = first["unknowns"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| format!("{:e}", v.as_f64().unwrap()))
+        .collect();
+    let joined = unknowns.join(",");
+    let second = json(&run(&[&args[..], &["--unknowns", &joined]].concat()));
+    assert_eq!(
+        (&second["converged"], &second["cold"]),
+        (&true.into(), &false.into()),
+        "{second}"
+    );
+}

@@ -3,11 +3,11 @@
 //! Jacobian and the stability test.
 
 use super::robot_args::{
-    SensitivityJson, integrator_of, jacobian_method, line_load, load_of, positive,
+    SensitivityJson, SolutionJson, integrator_of, jacobian_method, line_load, load_of, positive,
 };
 use crate::args::{CtrBatchArgs, CtrIntegrationArgs, CtrSolveArgs, CtrSolverArgs, Format};
 use crate::lines::{BatchSummary, ErrorJson, ErrorKind, Solved, run_batch};
-use crate::output::{StabilityJson, arr, rows, tip_parts};
+use crate::output::{arr, rows};
 use crate::robot::RobotScenario;
 use anyhow::{Context, Result, bail};
 use cosserat::Wrench;
@@ -113,23 +113,6 @@ pub fn integration_options(args: &CtrIntegrationArgs) -> Result<(CtrOptions, Ctr
 }
 
 #[derive(Serialize)]
-struct TipSensitivityJson {
-    tip_jacobian: Vec<Vec<f64>>,
-    tip_compliance: Vec<Vec<f64>>,
-    tip_position_jacobian: Vec<Vec<f64>>,
-}
-
-impl From<SensitivityJson> for TipSensitivityJson {
-    fn from(s: SensitivityJson) -> Self {
-        Self {
-            tip_jacobian: s.jacobian,
-            tip_compliance: s.compliance,
-            tip_position_jacobian: s.position_jacobian,
-        }
-    }
-}
-
-#[derive(Serialize)]
 struct CtrSampleJson {
     s: f64,
     position: [f64; 3],
@@ -160,34 +143,15 @@ impl From<&CtrSample> for CtrSampleJson {
 /// The result of one configuration.
 #[derive(Serialize)]
 struct CtrSolveJson {
-    converged: bool,
-    termination: String,
-    iterations: usize,
-    residual_norm: f64,
+    /// The solution (the keys every robot gives), J, C and ∂p/∂q at the tip where asked for.
+    #[serde(flatten)]
+    solution: SolutionJson,
     /// All the work of the line: solve, J and C, stability test (one derivative-propagation
     /// pass does all three with `--jacobian dp`, so the parts are not timed apart).
     solve_seconds: f64,
-    /// The conjugate-point test (`null` fields with `--stability off`).
-    #[serde(flatten)]
-    stability: StabilityJson,
-    /// Where det B_u(s) is smallest (m).
-    #[serde(skip_serializing_if = "Option::is_none")]
-    stability_arc_length: Option<f64>,
-    /// Where the solve's quasi-static path jumped to another branch (cold: path parameter,
-    /// rotations in (0, 1], then the load in (1, 2]; warm: fraction of the move from the last
-    /// line); `null` if it did not.
-    snapped: Option<f64>,
-    /// The base unknowns y_u = (u₁ₓ, u₁ᵧ, u₁z, u₂z … u_nz)(0) (1/m): `--unknowns` or a batch
-    /// line's `"unknowns"` starts from them.
-    unknowns: Vec<f64>,
-    tip_arc_length: f64,
-    tip_position: [f64; 3],
-    tip_rotation: [[f64; 3]; 3],
     q: Vec<f64>,
     force: [f64; 3],
     moment: [f64; 3],
-    #[serde(flatten, skip_serializing_if = "Option::is_none")]
-    sensitivity: Option<TipSensitivityJson>,
     #[serde(skip_serializing_if = "Vec::is_empty")]
     samples: Vec<CtrSampleJson>,
 }
@@ -219,32 +183,19 @@ fn solve_one(
             sample.sensitivity = Some(point.into());
         }
     }
-    let (tip_position, tip_rotation) = tip_parts(&solution.world_from_tip);
     Ok(CtrSolveJson {
-        converged: solution.report.termination.converged(),
-        termination: solution.report.termination.to_string(),
-        iterations: solution.report.iterations,
-        residual_norm: solution.report.residual_norm,
+        solution: SolutionJson::new(&solution, sensitivities.as_ref()),
         solve_seconds,
-        stability: solution.stability.into(),
-        stability_arc_length: solution.stability.map(|s| s.arc_length),
-        snapped: solution.snapped,
-        unknowns: solution.unknowns.clone(),
-        tip_arc_length: solution.tip_arc_length,
-        tip_position,
-        tip_rotation,
         q: q.to_vec(),
         force: arr(&w.force),
         moment: arr(&w.moment),
-        sensitivity: sensitivities
-            .as_ref()
-            .map(|s| SensitivityJson::from(&s.tip).into()),
         samples,
     })
 }
 
 fn warn_if_unstable(report: &CtrSolveJson) {
     if let Some(w) = report
+        .solution
         .stability
         .warning(&format!("configuration {:?}", report.q))
     {
@@ -289,40 +240,14 @@ fn table(name: &str, settings: &CtrSettings, r: &CtrSolveJson) -> String {
         settings.jacobian
     );
     let _ = writeln!(out, "q            {:?}", r.q);
-    let _ = writeln!(
-        out,
-        "result       {} after {} iterations, residual {:.2e}, {:.1} µs, stable: {}",
-        if r.converged {
-            "converged"
-        } else {
-            "NOT converged"
-        },
-        r.iterations,
-        r.residual_norm,
-        r.solve_seconds * 1e6,
-        match (r.stability.stable, r.stability.stability_conservative) {
-            (Some(true), Some(false)) => "yes (no divergence; tip moment: not an energy test)",
-            (Some(true), _) => "yes",
-            (Some(false), _) => "NO",
-            (None, _) => "not tested (--stability off)",
-        }
-    );
-    if let Some(m) = r.stability.stability_margin {
-        let _ = writeln!(
-            out,
-            "stability    margin {m:.4} (min over s of det B_u(s) / det B_u(0); positive ⟺ stable)"
-        );
-    }
-    if let Some(t) = r.snapped {
-        let _ = writeln!(out, "path         snapped at path parameter {t:.4}");
-    }
-    let [x, y, z] = r.tip_position;
+    r.solution.result_lines(&mut out, r.solve_seconds);
+    let [x, y, z] = r.solution.tip_position;
     let _ = writeln!(
         out,
         "tip          s = {:.6} m, p = [{x:.9}, {y:.9}, {z:.9}] m",
-        r.tip_arc_length
+        r.solution.tip_arc_length
     );
-    if let Some(s) = &r.sensitivity {
+    if let Some(s) = &r.solution.sensitivity {
         let _ = writeln!(out, "J^s (rows v, ω; columns α₁…α_n, β₁…β_n)");
         for row in &s.tip_jacobian {
             let cells: Vec<String> = row.iter().map(|x| format!("{x:>11.4e}")).collect();
@@ -395,9 +320,12 @@ pub fn batch(args: &CtrBatchArgs, out: &mut dyn Write) -> Result<(BatchSummary, 
             })?;
             Ok(Solved {
                 solve_seconds: r.solve_seconds,
-                continued: r.snapped.is_some(),
-                stable: r.stability.stable,
-                warning: r.stability.warning(&format!("configuration {:?}", r.q)),
+                continued: r.solution.snapped.is_some(),
+                stable: r.solution.stability.stable,
+                warning: r
+                    .solution
+                    .stability
+                    .warning(&format!("configuration {:?}", r.q)),
                 output: r,
             })
         },

@@ -8,10 +8,10 @@ use crate::args::{
     TdcrSolveArgs, TdcrSolverArgs,
 };
 use crate::commands::robot_args::{
-    SensitivityJson, integrator_of, jacobian_method, line_load, load_of, positive,
+    SensitivityJson, SolutionJson, integrator_of, jacobian_method, line_load, load_of, positive,
 };
 use crate::lines::{BatchSummary, ErrorJson, ErrorKind, Solved, run_batch};
-use crate::output::{MagnusWarningJson, StabilityJson, arr, rows, tip_parts};
+use crate::output::{MagnusWarningJson, arr, rows, tip_parts};
 use crate::robot::TdcrScenario;
 use anyhow::{Context, Result, bail};
 use cosserat::Wrench;
@@ -220,35 +220,16 @@ struct DisplacementJson {
 /// The result of one actuation.
 #[derive(Serialize)]
 struct TdcrSolveJson {
-    converged: bool,
-    termination: String,
-    iterations: usize,
-    residual_norm: f64,
-    /// Continuation steps of a cold solve (0: direct).
-    continuation_steps: usize,
-    /// Present (true) when the warm quasi-Newton path did not converge and the full solve ran.
-    #[serde(skip_serializing_if = "std::ops::Not::not")]
-    warm_fallback: bool,
+    /// The solution (the keys every robot gives), J, C and ∂p/∂τ at the tip where asked for.
+    #[serde(flatten)]
+    solution: SolutionJson,
     /// All the work of the line: displacement iteration, solve, J and C, stability test.
     solve_seconds: f64,
-    #[serde(flatten)]
-    stability: StabilityJson,
-    /// The base unknowns: (v(0), u(0)) for the Cosserat rod, (n(0) body frame, u(0)) for the
-    /// Kirchhoff rod.
-    unknowns: Vec<f64>,
     tensions: Vec<f64>,
     #[serde(flatten, skip_serializing_if = "Option::is_none")]
     displacement: Option<DisplacementJson>,
-    tip_position: [f64; 3],
-    tip_rotation: [[f64; 3]; 3],
     force: [f64; 3],
     moment: [f64; 3],
-    #[serde(skip_serializing_if = "Option::is_none")]
-    tip_jacobian: Option<Vec<Vec<f64>>>,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    tip_compliance: Option<Vec<Vec<f64>>>,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    tip_position_jacobian: Option<Vec<Vec<f64>>>,
     /// Each tendon's length from the base to its end (m), with `tdcr solve`.
     #[serde(skip_serializing_if = "Option::is_none")]
     tendon_lengths: Option<Vec<f64>>,
@@ -284,14 +265,15 @@ fn solve_one(
         solver.set_unknowns(&c.base_state, tensions, w)?;
         let mut r = solve_tensions(solver, method, tensions, w, shape, start)?;
         let (tip_position, tip_rotation) = tip_parts(&c.world_from_tip);
-        r.converged = c.report.termination.converged();
-        r.termination = c.report.termination.to_string();
-        r.iterations = c.iterations;
-        r.residual_norm = c.report.residual_norm;
-        r.continuation_steps = c.continuation_steps;
-        r.tip_position = tip_position;
-        r.tip_rotation = tip_rotation;
-        r.unknowns = c.base_state.to_vec();
+        let sol = &mut r.solution;
+        sol.converged = c.report.termination.converged();
+        sol.termination = c.report.termination.to_string();
+        sol.iterations = c.iterations;
+        sol.residual_norm = c.report.residual_norm;
+        sol.continuation_steps = c.continuation_steps;
+        sol.tip_position = tip_position;
+        sol.tip_rotation = tip_rotation;
+        sol.unknowns = c.base_state.to_vec();
         r.magnus_bound_warning = c.magnus_bound.map(Into::into);
         r.solve_seconds = start.elapsed().as_secs_f64();
         return Ok(r);
@@ -349,29 +331,13 @@ fn solve_tensions(
             }
         }
     }
-    let (tip_position, tip_rotation) = tip_parts(&solution.world_from_tip);
-    let tip = sensitivities
-        .as_ref()
-        .map(|s| SensitivityJson::from(&s.tip));
     Ok(TdcrSolveJson {
-        converged: solution.report.termination.converged(),
-        termination: solution.report.termination.to_string(),
-        iterations: solution.iterations,
-        residual_norm: solution.report.residual_norm,
-        continuation_steps: solution.continuation_steps,
-        warm_fallback: solution.warm_fallback,
+        solution: SolutionJson::new(&solution, sensitivities.as_ref()),
         solve_seconds,
-        stability: solution.stability.into(),
-        unknowns: solution.unknowns.clone(),
         tensions,
         displacement: None,
-        tip_position,
-        tip_rotation,
         force: arr(&w.force),
         moment: arr(&w.moment),
-        tip_jacobian: tip.as_ref().map(|t| t.jacobian.clone()),
-        tip_compliance: tip.as_ref().map(|t| t.compliance.clone()),
-        tip_position_jacobian: tip.map(|t| t.position_jacobian),
         tendon_lengths,
         disks,
         samples,
@@ -380,7 +346,11 @@ fn solve_tensions(
 }
 
 fn warn_if_unstable(r: &TdcrSolveJson) {
-    if let Some(w) = r.stability.warning(&format!("tensions {:?}", r.tensions)) {
+    if let Some(w) = r
+        .solution
+        .stability
+        .warning(&format!("tensions {:?}", r.tensions))
+    {
         eprintln!("{w}");
     }
     if let Some(w) = &r.magnus_bound_warning {
@@ -497,23 +467,7 @@ fn table(name: &str, settings: &TdcrSettings, r: &TdcrSolveJson) -> String {
             d.displacements, d.slack, d.length_residual
         );
     }
-    let _ = writeln!(
-        out,
-        "result       {} after {} iterations, residual {:.2e}, {:.1} µs, stable: {}",
-        if r.converged {
-            "converged"
-        } else {
-            "NOT converged"
-        },
-        r.iterations,
-        r.residual_norm,
-        r.solve_seconds * 1e6,
-        match r.stability.stable {
-            Some(true) => "yes",
-            Some(false) => "NO",
-            None => "not tested (--stability off)",
-        }
-    );
+    r.solution.result_lines(&mut out, r.solve_seconds);
     if let Some(w) = &r.magnus_bound_warning {
         let _ = writeln!(
             out,
@@ -521,15 +475,15 @@ fn table(name: &str, settings: &TdcrSettings, r: &TdcrSolveJson) -> String {
             w.step, w.integral
         );
     }
-    let [x, y, z] = r.tip_position;
+    let [x, y, z] = r.solution.tip_position;
     let _ = writeln!(out, "tip          p = [{x:.9}, {y:.9}, {z:.9}] m");
     if let Some(l) = &r.tendon_lengths {
         let cells: Vec<String> = l.iter().map(|v| format!("{v:.6}")).collect();
         let _ = writeln!(out, "tendons      lengths [{}] m", cells.join(", "));
     }
-    if let Some(j) = &r.tip_jacobian {
+    if let Some(s) = &r.solution.sensitivity {
         let _ = writeln!(out, "J^s (rows v, ω; columns τ₁…τ_m, per N)");
-        for row in j {
+        for row in &s.tip_jacobian {
             let cells: Vec<String> = row.iter().map(|x| format!("{x:>11.4e}")).collect();
             let _ = writeln!(out, "  {}", cells.join(" "));
         }
@@ -626,9 +580,12 @@ pub fn batch(args: &TdcrBatchArgs, out: &mut dyn Write) -> Result<(BatchSummary,
             )?;
             Ok(Solved {
                 solve_seconds: r.solve_seconds,
-                continued: r.continuation_steps > 0,
-                stable: r.stability.stable,
-                warning: r.stability.warning(&format!("tensions {:?}", r.tensions)),
+                continued: r.solution.continuation_steps > 0,
+                stable: r.solution.stability.stable,
+                warning: r
+                    .solution
+                    .stability
+                    .warning(&format!("tensions {:?}", r.tensions)),
                 output: r,
             })
         },
