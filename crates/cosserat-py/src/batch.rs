@@ -9,6 +9,7 @@
 use crate::convert::{push_pose, push_rows, to_numpy};
 use cosserat::SolveError as CoreSolveError;
 use cosserat::jacobian::Stability;
+use cosserat::robot::RobotJacobians;
 use nalgebra::IsometryMatrix3;
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
@@ -90,6 +91,19 @@ impl Table {
             .i64("iterations")
     }
 
+    /// [`Table::batch`] for an actuated robot (CTR, TDCR): `jacobian` (6, m) and `compliance`
+    /// with `jacobian_columns = Some(m)`, and the columns of the core's `RobotSolution` every
+    /// such robot fills: `tip_arc_length`, `snapped` (NaN: no snap), `cold`, `warm_fallback`,
+    /// `continuation_steps`.
+    pub fn robot_batch(jacobian_columns: Option<usize>, unknowns: usize) -> Self {
+        Self::batch(jacobian_columns, jacobian_columns.is_some(), unknowns)
+            .f64("tip_arc_length", &[])
+            .f64("snapped", &[])
+            .bool("cold", &[])
+            .bool("warm_fallback", &[])
+            .i64("continuation_steps")
+    }
+
     fn column(&mut self, name: &str, kind: Kind) -> &mut Vec<f64> {
         let c = self.columns.iter_mut().find(|c| c.name == name);
         let c = c.unwrap_or_else(|| panic!("no column {name:?} in this table"));
@@ -146,6 +160,29 @@ impl Table {
         self.put("unknowns", unknowns);
         self.put("residual", &[residual_norm]);
         self.put_int("iterations", iterations);
+    }
+
+    /// The columns of [`Table::robot_batch`] of a converged row of any robot: its solution and,
+    /// where `computed`, its tip `jacobian` and `compliance`.
+    pub fn put_robot(&mut self, out: &RobotJacobians, computed: bool) {
+        let s = &out.solution;
+        self.put_solution(
+            &s.world_from_tip,
+            s.iterations,
+            s.report.residual_norm,
+            s.stability.as_ref(),
+            &s.unknowns,
+        );
+        self.put("tip_arc_length", &[s.tip_arc_length]);
+        self.put("snapped", &[s.snapped.unwrap_or(f64::NAN)]);
+        self.put_bools("cold", &[s.cold]);
+        self.put_bools("warm_fallback", &[s.warm_fallback]);
+        self.put_int("continuation_steps", s.continuation_steps);
+        if computed {
+            let x = &out.sensitivities;
+            self.put_matrix("jacobian", &x.tip.jacobian);
+            self.put_matrix("compliance", &x.tip.compliance);
+        }
     }
 
     /// Ends a row: columns it gave no value get NaN (False, 0); `reason` is "" for a row that

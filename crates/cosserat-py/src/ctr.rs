@@ -5,7 +5,7 @@ use crate::batch::{self, RowError, Rows, Table};
 use crate::convert::{
     Array, chain, construct, ctr_error, file_error, matrix_to_numpy, to_numpy, value_error,
 };
-use crate::result::{PySolveResult, Solved};
+use crate::result::{PyRobotResult, Solved};
 use crate::vocabulary::{Shooting, arc_lengths, check_rows, jacobian_method, load, loads, within};
 use cosserat::Wrench;
 use cosserat::ctr::{
@@ -433,29 +433,14 @@ impl PyCtrSolver {
             t
         });
         let sub = PyCtrResult {
-            tip_arc_length: s.tip_arc_length,
             jacobian: sens
                 .map(|x| matrix_to_numpy(py, &x.tip.jacobian))
                 .transpose()?,
             position_jacobian: sens
                 .map(|x| matrix_to_numpy(py, &x.tip.position_jacobian))
                 .transpose()?,
-            snapped: s.snapped,
         };
-        Solved {
-            world_from_tip: &s.world_from_tip,
-            termination: (
-                s.report.termination.converged(),
-                s.report.termination.to_string(),
-            ),
-            iterations: s.report.iterations,
-            residual_norm: s.report.residual_norm,
-            stability: s.stability.as_ref(),
-            unknowns: &s.unknowns,
-            compliance: sens.map(|x| &x.tip.compliance),
-            samples,
-        }
-        .into_py(py, sub)
+        Solved::robot_into_py(py, s, sens, samples, sub)
     }
 
     /// Solves a batch: configurations `q` (B, 2n) under `force` and `moment` ((B, 3) or (3,))
@@ -497,9 +482,7 @@ impl PyCtrSolver {
         let rows = q.len() / (2 * n);
         let w = loads(force, moment, wrench, Some(rows))?;
         let method = jacobian_method(jacobian)?;
-        let columns = Table::batch(method.map(|_| 2 * n), method.is_some(), n + 2)
-            .f64("tip_arc_length", &[])
-            .f64("snapped", &[]);
+        let columns = Table::robot_batch(method.map(|_| 2 * n), n + 2);
         let chunk = |range, out: &mut Table| -> Result<(), CtrError> {
             let model = CtrModel::new(robot.clone());
             let mut rows = CtrRows {
@@ -555,21 +538,7 @@ impl Rows for CtrRows<'_, '_> {
                 };
                 RowError::new(chain(&e), solve)
             })?;
-        let s = &self.out.solution;
-        table.put_solution(
-            &s.world_from_tip,
-            s.report.iterations,
-            s.report.residual_norm,
-            s.stability.as_ref(),
-            &s.unknowns,
-        );
-        table.put("tip_arc_length", &[s.tip_arc_length]);
-        table.put("snapped", &[s.snapped.unwrap_or(f64::NAN)]);
-        if computed {
-            let x = &self.out.sensitivities;
-            table.put_matrix("jacobian", &x.tip.jacobian);
-            table.put_matrix("compliance", &x.tip.compliance);
-        }
+        table.put_robot(&self.out, computed);
         Ok(())
     }
 
@@ -580,14 +549,11 @@ impl Rows for CtrRows<'_, '_> {
     }
 }
 
-/// The result of one CTR solve (a `SolveResult`; `unknowns` `y_u` (n + 2,), `samples` with
-/// `angles`, `torsions`, `present` (K, n) and with a Jacobian method `jacobian` (K, 6, 2n) and
-/// `compliance` (K, 6, 6)).
-#[pyclass(module = "cosserat", name = "CtrResult", extends = PySolveResult, frozen)]
+/// The result of one CTR solve (a `RobotResult`, so a `SolveResult`; `unknowns` `y_u` (n + 2,),
+/// `samples` with `angles`, `torsions`, `present` (K, n) and with a Jacobian method `jacobian`
+/// (K, 6, 2n) and `compliance` (K, 6, 6)).
+#[pyclass(module = "cosserat", name = "CtrResult", extends = PyRobotResult, frozen)]
 pub struct PyCtrResult {
-    /// Tube 1's tip arc length `β₁ + L₁` (m).
-    #[pyo3(get)]
-    tip_arc_length: f64,
     /// Spatial Jacobian `J^s` (6, 2n): rows `[v; ω]`, columns α₁…α_n, β₁…β_n; None without a
     /// Jacobian method.
     #[pyo3(get)]
@@ -595,8 +561,4 @@ pub struct PyCtrResult {
     /// Point Jacobian `∂p/∂q` (3, 2n).
     #[pyo3(get)]
     position_jacobian: Option<Py<PyAny>>,
-    /// Where a cold solve's quasi-static path first snapped (path parameter: rotations in
-    /// (0, 1], then the wrench in (1, 2]); None if it did not (or the solve was warm).
-    #[pyo3(get)]
-    snapped: Option<f64>,
 }

@@ -39,6 +39,7 @@ fn _construct<'py>(
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     let py = m.py();
     m.add_class::<result::PySolveResult>()?;
+    m.add_class::<result::PyRobotResult>()?;
     m.add_class::<rod::PyRod>()?;
     m.add_class::<rod::PyScenario>()?;
     m.add_class::<rod::PyRodSolver>()?;

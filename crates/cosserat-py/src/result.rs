@@ -1,9 +1,12 @@
 //! `SolveResult`: what every robot's single solve returns (the base of `RodResult`,
-//! `CtrResult` and `TdcrResult`, which add their own attributes).
+//! `CtrResult` and `TdcrResult`, which add their own attributes), and `RobotResult`: what the
+//! solvers of actuated robots add, the fields of the one core `RobotSolution` (the base of
+//! `CtrResult` and `TdcrResult`, filled for both by [`Solved::robot_into_py`]).
 
 use crate::batch::Table;
 use crate::convert::{matrix_to_numpy, push_pose, py_bool, to_numpy, vector_to_numpy};
-use cosserat::jacobian::Stability;
+use cosserat::jacobian::{JacobianResult, Stability};
+use cosserat::robot::RobotSolution;
 use nalgebra::{IsometryMatrix3, Matrix6};
 use pyo3::prelude::*;
 use pyo3::pyclass_init::PyClassInitializer;
@@ -66,13 +69,88 @@ pub struct Solved<'a> {
     pub samples: Option<Table>,
 }
 
-impl Solved<'_> {
+/// The result of one solve of an actuated robot (CTR, TDCR): the fields of the core's
+/// `RobotSolution` that every such robot fills.
+#[pyclass(module = "cosserat", name = "RobotResult", extends = PySolveResult, subclass, frozen)]
+pub struct PyRobotResult {
+    /// The tip's arc length (m): the CTR's tube 1's `β₁ + L₁`, the TDCR's length `L`.
+    #[pyo3(get)]
+    tip_arc_length: f64,
+    /// Where the solve's quasi-static path first snapped to another branch (CTR cold: path
+    /// parameter, rotations in (0, 1], then the wrench in (1, 2]; CTR warm: the fraction of the
+    /// move from the last solve); None if it did not (always for the TDCR for now).
+    #[pyo3(get)]
+    snapped: Option<f64>,
+    /// Whether the solve ran from the straight robot (it started cold, or a warm solve fell
+    /// back to the cold path).
+    #[pyo3(get)]
+    cold: bool,
+    /// Whether the quasi-Newton warm path gave up and the full solve ran instead.
+    #[pyo3(get)]
+    warm_fallback: bool,
+    /// Continuation steps taken (the TDCR's steps in λ; 0 for the CTR for now).
+    #[pyo3(get)]
+    continuation_steps: usize,
+}
+
+impl<'a> Solved<'a> {
+    /// The parts of any robot's `solution` (with its tip compliance where `sensitivities` were
+    /// computed) and `samples`.
+    pub fn robot(
+        solution: &'a RobotSolution,
+        sensitivities: Option<&'a JacobianResult>,
+        samples: Option<Table>,
+    ) -> Self {
+        Self {
+            world_from_tip: &solution.world_from_tip,
+            termination: (
+                solution.report.termination.converged(),
+                solution.report.termination.to_string(),
+            ),
+            iterations: solution.iterations,
+            residual_norm: solution.report.residual_norm,
+            stability: solution.stability.as_ref(),
+            unknowns: &solution.unknowns,
+            compliance: sensitivities.map(|x| &x.tip.compliance),
+            samples,
+        }
+    }
+
+    /// The Python result of a robot's `solution` (its parts: [`Self::robot`]): the
+    /// `SolveResult` base, the `RobotResult` part and the robot's `sub`class part.
+    pub fn robot_into_py<T: pyo3::PyClass<BaseType = PyRobotResult>>(
+        py: Python<'_>,
+        solution: &'a RobotSolution,
+        sensitivities: Option<&'a JacobianResult>,
+        samples: Option<Table>,
+        sub: T,
+    ) -> PyResult<Py<T>> {
+        let robot = PyRobotResult {
+            tip_arc_length: solution.tip_arc_length,
+            snapped: solution.snapped,
+            cold: solution.cold,
+            warm_fallback: solution.warm_fallback,
+            continuation_steps: solution.continuation_steps,
+        };
+        let base = Self::robot(solution, sensitivities, samples).base(py)?;
+        let init = PyClassInitializer::from(base)
+            .add_subclass(robot)
+            .add_subclass(sub);
+        Py::new(py, init)
+    }
+
     /// The Python result: this base with the robot's `sub`class part.
     pub fn into_py<T: pyo3::PyClass<BaseType = PySolveResult>>(
         self,
         py: Python<'_>,
         sub: T,
     ) -> PyResult<Py<T>> {
+        let base = self.base(py)?;
+        Py::new(py, PyClassInitializer::from(base).add_subclass(sub))
+    }
+
+    /// The `SolveResult` part.
+    fn base(self, py: Python<'_>) -> PyResult<PySolveResult> {
         let mut pose = Vec::with_capacity(16);
         push_pose(&mut pose, self.world_from_tip);
         let base = PySolveResult {
@@ -93,7 +171,7 @@ impl Solved<'_> {
                 None => None,
             },
         };
-        Py::new(py, PyClassInitializer::from(base).add_subclass(sub))
+        Ok(base)
     }
 }
 

@@ -7,7 +7,7 @@ use crate::convert::{
     Array, chain, file_error, matrix_to_numpy, model_error, tdcr_error, to_numpy, value_error,
     vector_to_numpy,
 };
-use crate::result::{PySolveResult, Solved};
+use crate::result::{PyRobotResult, Solved};
 use crate::vocabulary::{Shooting, arc_lengths, check_rows, jacobian_method, load, loads, within};
 use cosserat::Wrench;
 use cosserat::jacobian::JacobianMethod;
@@ -312,20 +312,7 @@ impl PyTdcrSolver {
             tendon_lengths: vector_to_numpy(py, &shape.tendon_lengths)?,
             disks: to_numpy(py, disks, &[shape.disks.len(), 3])?,
         };
-        Solved {
-            world_from_tip: &s.world_from_tip,
-            termination: (
-                s.report.termination.converged(),
-                s.report.termination.to_string(),
-            ),
-            iterations: s.iterations,
-            residual_norm: s.report.residual_norm,
-            stability: s.stability.as_ref(),
-            unknowns: &s.unknowns,
-            compliance: sens.map(|x| &x.tip.compliance),
-            samples,
-        }
-        .into_py(py, sub)
+        Solved::robot_into_py(py, s, sens, samples, sub)
     }
 
     /// Solves a batch of tensions (B, m) under `force` and `moment` ((B, 3) or (3,)) or
@@ -359,13 +346,14 @@ impl PyTdcrSolver {
         let rows = t.len() / m;
         let w = loads(force, moment, wrench, Some(rows))?;
         let method = jacobian_method(jacobian)?;
-        let columns = Table::batch(method.map(|_| m), method.is_some(), 6);
+        let columns = Table::robot_batch(method.map(|_| m), 6);
         let chunk = |range, out: &mut Table| -> Result<(), TdcrError> {
             let model = TdcrModel::new(robot.clone(), kind);
             let mut rows = TdcrRows {
                 solver: TdcrSolver::new(&model, options.clone())?,
                 method,
                 m,
+                length: robot.length(),
                 t: &t,
                 w: &w,
                 out: TdcrJacobians::empty(),
@@ -396,6 +384,8 @@ struct TdcrRows<'a, 'm> {
     method: Option<JacobianMethod>,
     /// The tendon count (the width of a row of `t`).
     m: usize,
+    /// The robot's length (a failed row's `tip_arc_length`).
+    length: f64,
     t: &'a [f64],
     w: &'a [Wrench],
     out: TdcrJacobians,
@@ -416,26 +406,18 @@ impl Rows for TdcrRows<'_, '_> {
                 };
                 RowError::new(chain(&e), solve)
             })?;
-        let s = &self.out.solution;
-        table.put_solution(
-            &s.world_from_tip,
-            s.iterations,
-            s.report.residual_norm,
-            s.stability.as_ref(),
-            &s.unknowns,
-        );
-        if computed {
-            let x = &self.out.sensitivities;
-            table.put_matrix("jacobian", &x.tip.jacobian);
-            table.put_matrix("compliance", &x.tip.compliance);
-        }
+        table.put_robot(&self.out, computed);
         Ok(())
+    }
+
+    fn failed(&self, _i: usize, table: &mut Table) {
+        table.put("tip_arc_length", &[self.length]);
     }
 }
 
-/// The result of one TDCR solve (a `SolveResult`; `unknowns` (6,): (v(0), u(0)) Cosserat,
-/// (n(0) body frame, u(0)) Kirchhoff).
-#[pyclass(module = "cosserat", name = "TdcrResult", extends = PySolveResult, frozen)]
+/// The result of one TDCR solve (a `RobotResult`, so a `SolveResult`; `unknowns` (6,):
+/// (v(0), u(0)) Cosserat, (n(0) body frame, u(0)) Kirchhoff).
+#[pyclass(module = "cosserat", name = "TdcrResult", extends = PyRobotResult, frozen)]
 pub struct PyTdcrResult {
     /// The tensions (m,; N): the given ones, or those displacement control found.
     #[pyo3(get)]

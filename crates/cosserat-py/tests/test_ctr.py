@@ -51,8 +51,8 @@ def test_solve_many_shapes_and_dtypes(solver):
     assert shapes == {
         "tip_pose": (20, 4, 4), "jacobian": (20, 6, 6), "compliance": (20, 6, 6),
         "tip_arc_length": (20,), "converged": (20,), "stable": (20,), "stability_margin": (20,),
-        "snapped": (20,), "unknowns": (20, 5),
-        "residual": (20,), "iterations": (20,),
+        "snapped": (20,), "cold": (20,), "warm_fallback": (20,), "continuation_steps": (20,),
+        "unknowns": (20, 5), "residual": (20,), "iterations": (20,),
     }
     assert out["converged"].dtype == np.bool_ and out["iterations"].dtype == np.int64
     assert out["converged"].all() and (out["stable"] == 1.0).all() and out["reason"] == [""] * 20
@@ -262,3 +262,23 @@ def test_force_and_moment_are_the_wrench(solver):
     np.testing.assert_array_equal(m1["tip_pose"], m2["tip_pose"])
     with pytest.raises(ValueError, match="not both"):
         solver.solve(Q0, PUSH, force=[0, 0, 1])
+
+
+def test_robot_fields_are_the_tdcrs_too():
+    # RobotResult and the batch columns of the one core RobotSolution: cold on the first solve
+    # only, warm_fallback where the quasi-Newton warm path could not make the move,
+    # continuation_steps (0 for the CTR).
+    push = [0.0, 0.0, -0.1, 0.0, 0.0, 0.0]
+    near, far = [1.5, 2.5, -0.5, -0.2, -0.15, -0.05], [3.0, -2.0, -0.5, -0.2, -0.15, -0.05]
+    fresh = cosserat.CtrSolver(cosserat.CtrRobot.table1())
+    first = fresh.solve(Q0, push, jacobian=None)
+    assert isinstance(first, cosserat.RobotResult) and isinstance(first, cosserat.SolveResult)
+    assert first.cold and first.continuation_steps == 0 and first.tip_arc_length == 0.35
+    again = fresh.solve(Q0, push, jacobian=None)
+    assert not again.cold and again.snapped is None
+    out = fresh.solve_many([[0.0, 1.0, -0.5, -0.25, -0.15, -0.05], near, far], push,
+                           jacobian=None, threads=1)
+    assert out["converged"].all(), out["reason"]
+    assert out["cold"].tolist() == [True, False, False]
+    assert out["warm_fallback"].tolist() == [False, False, True]
+    assert out["continuation_steps"].dtype == np.int64 and (out["continuation_steps"] == 0).all()

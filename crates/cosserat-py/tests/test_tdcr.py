@@ -65,3 +65,22 @@ def test_invalid_input_and_pickling():
     again = pickle.loads(pickle.dumps(solver))
     a, b = solver.solve(T, jacobian=None), again.solve(T, jacobian=None)
     np.testing.assert_array_equal(a.tip_pose, b.tip_pose)
+
+
+def test_robot_fields_are_the_ctrs_too():
+    # RobotResult and the batch columns of the one core RobotSolution: tip_arc_length (the
+    # length), snapped (None / NaN: not reported by the TDCR), cold on the first solve only.
+    solver = cosserat.TdcrSolver(cosserat.TdcrRobot.benchmark())
+    r = solver.solve(T, force=[0.2, 0, 0])
+    assert isinstance(r, cosserat.RobotResult) and isinstance(r, cosserat.SolveResult)
+    assert r.cold and r.tip_arc_length == 0.4 and r.snapped is None
+    assert isinstance(r.warm_fallback, bool) and r.continuation_steps >= 0
+    again = solver.solve(T, force=[0.2, 0, 0])
+    assert not again.cold
+    out = solver.solve_many(np.tile(T, (3, 1)), [0.2, 0, 0], threads=1)
+    assert out["converged"].all() and (out["tip_arc_length"] == 0.4).all()
+    assert np.isnan(out["snapped"]).all() and out["cold"].tolist() == [True, False, False]
+    assert out["warm_fallback"].dtype == np.bool_ and out["continuation_steps"].dtype == np.int64
+    failed = solver.solve_many([T, [0.0, 0.0, 0.0, 1e6, 0.0, 0.0]], threads=1)
+    assert failed["converged"].tolist() == [True, False]
+    assert failed["tip_arc_length"].tolist() == [0.4, 0.4]

@@ -28,7 +28,9 @@ One vocabulary for every robot's ``solve`` and ``solve_many``:
 
 A single ``solve`` returns a ``SolveResult`` (``RodResult``, ``CtrResult``, ``TdcrResult``:
 ``tip_pose``, ``converged``, ``termination``, ``iterations``, ``residual_norm``, ``stable``,
-``stability_margin``, ``unknowns``, ``compliance``, ``samples`` and the robot's own) and raises
+``stability_margin``, ``unknowns``, ``compliance``, ``samples`` and the robot's own; the CTR's
+and the TDCR's are a ``RobotResult`` with ``tip_arc_length``, ``snapped``, ``cold``,
+``warm_fallback`` and ``continuation_steps``, which their batches have as arrays too) and raises
 ``ConvergenceError`` carrying the statistics when it fails (the solver then starts cold).
 ``solve_many`` releases the GIL and returns a dict of arrays, batch axis first, for every
 robot ``tip_pose``, ``converged``, ``stable`` (1.0 / 0.0 / NaN where the test did not run),
@@ -47,6 +49,7 @@ from ._core import (
     Rod,
     RodResult,
     RodSolver,
+    RobotResult,
     Scenario,
     SolveError,
     SolveResult,
@@ -66,6 +69,7 @@ __all__ = [
     "Rod",
     "RodResult",
     "RodSolver",
+    "RobotResult",
     "Scenario",
     "SolveError",
     "SolveResult",

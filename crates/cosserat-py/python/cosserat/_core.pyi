@@ -33,8 +33,8 @@ class ConvergenceError(SolveError):
 
 @disjoint_base
 class SolveResult:
-    """The result of one solve, any robot (the base of ``RodResult``, ``CtrResult`` and
-    ``TdcrResult``)."""
+    """The result of one solve, any robot (the base of ``RodResult`` and ``RobotResult``, so of
+    ``CtrResult`` and ``TdcrResult``)."""
 
     @property
     def tip_pose(self) -> F64:
@@ -330,22 +330,37 @@ class CtrSamples(TypedDict, total=False):
     jacobian: F64
     compliance: F64
 
-@final
-class CtrResult(SolveResult):
-    """The result of one CTR solve (``unknowns``: y_u = (u₁ₓ, u₁ᵧ, u₁z, u₂z … u_nz)(0), (n + 2,))."""
+@disjoint_base
+class RobotResult(SolveResult):
+    """The result of one solve of an actuated robot (the base of ``CtrResult`` and
+    ``TdcrResult``): what every robot's solver fills the same way."""
 
     @property
     def tip_arc_length(self) -> float:
-        """β₁ + L₁ (m)."""
+        """The tip's arc length (m): the CTR's β₁ + L₁, the TDCR's length L."""
+    @property
+    def snapped(self) -> Optional[float]:
+        """Where the solve's quasi-static path first snapped (CTR cold: path parameter, rotations in (0, 1], then the wrench in (1, 2]; CTR warm: fraction of the move); None if it did not (always for the TDCR for now)."""
+    @property
+    def cold(self) -> bool:
+        """Whether the solve ran from the straight robot (started cold, or fell back to the cold path)."""
+    @property
+    def warm_fallback(self) -> bool:
+        """Whether the quasi-Newton warm path gave up and the full solve ran instead."""
+    @property
+    def continuation_steps(self) -> int:
+        """Continuation steps taken (the TDCR's steps in λ; 0 for the CTR for now)."""
+
+@final
+class CtrResult(RobotResult):
+    """The result of one CTR solve (``unknowns``: y_u = (u₁ₓ, u₁ᵧ, u₁z, u₂z … u_nz)(0), (n + 2,))."""
+
     @property
     def jacobian(self) -> Optional[F64]:
         """J^s (6, 2n): rows ``[v; ω]``, columns α₁…α_n, β₁…β_n."""
     @property
     def position_jacobian(self) -> Optional[F64]:
         """∂p/∂q (3, 2n)."""
-    @property
-    def snapped(self) -> Optional[float]:
-        """Path parameter where a cold solve's quasi-static path first snapped (rotations in (0, 1], then the wrench in (1, 2]); None if it did not."""
     @property
     def samples(self) -> Optional[CtrSamples]:
         """The robot at ``at`` (None without ``at``)."""
@@ -361,6 +376,9 @@ class CtrBatch(TypedDict, total=False):
     stable: F64
     stability_margin: F64
     snapped: F64
+    cold: npt.NDArray[np.bool_]
+    warm_fallback: npt.NDArray[np.bool_]
+    continuation_steps: npt.NDArray[np.int64]
     unknowns: F64
     residual: F64
     iterations: npt.NDArray[np.int64]
@@ -454,7 +472,7 @@ class TdcrSamples(TypedDict):
     tendon_points: F64
 
 @final
-class TdcrResult(SolveResult):
+class TdcrResult(RobotResult):
     """The result of one TDCR solve (``unknowns`` (6,): (v(0), u(0)) Cosserat, (n(0), u(0))
     Kirchhoff)."""
 
@@ -486,9 +504,14 @@ class TdcrBatch(TypedDict, total=False):
     tip_pose: F64
     jacobian: F64
     compliance: F64
+    tip_arc_length: F64
     converged: npt.NDArray[np.bool_]
     stable: F64
     stability_margin: F64
+    snapped: F64
+    cold: npt.NDArray[np.bool_]
+    warm_fallback: npt.NDArray[np.bool_]
+    continuation_steps: npt.NDArray[np.int64]
     unknowns: F64
     residual: F64
     iterations: npt.NDArray[np.int64]

@@ -5,7 +5,7 @@ order. Each row is one configuration: ``row`` (its index in the whole input), ``
 ``wrench`` (6,), ``tip_pose`` (16, the 4 x 4 matrix row by row), ``jacobian`` (6 * 2n, row by
 row) and ``compliance`` (36) when computed, ``unknowns`` (n + 2), ``tip_arc_length``,
 ``converged``, ``stable`` (1.0 / 0.0 / NaN: see ``CtrSolver.solve_many``), ``stability_margin``,
-``snapped`` (NaN: none), ``residual``,
+``snapped`` (NaN: none), ``cold``, ``warm_fallback``, ``continuation_steps``, ``residual``,
 ``iterations`` and ``reason`` ("" when converged). Vectors are fixed-size list columns, so any
 Parquet reader (pandas, polars, Spark, DuckDB) can read them; :func:`read_dataset` gives them
 back as shaped numpy arrays.
@@ -67,8 +67,10 @@ def write_shard(
     columns["unknowns"] = fixed(result["unknowns"])
     for name in ("tip_arc_length", "stable", "stability_margin", "snapped", "residual"):
         columns[name] = pa.array(np.asarray(result[name], dtype=np.float64))
-    columns["converged"] = pa.array(np.asarray(result["converged"], dtype=bool))
-    columns["iterations"] = pa.array(np.asarray(result["iterations"], dtype=np.int64))
+    for name in ("converged", "cold", "warm_fallback"):
+        columns[name] = pa.array(np.asarray(result[name], dtype=bool))
+    for name in ("continuation_steps", "iterations"):
+        columns[name] = pa.array(np.asarray(result[name], dtype=np.int64))
     columns["reason"] = pa.array(list(result["reason"]), type=pa.string())
     os.makedirs(os.fspath(directory), exist_ok=True)
     path = shard_path(directory, index)
