@@ -3,7 +3,6 @@
 //! [`RobotJacobians`] (aliases `CtrJacobians`, `TdcrJacobians`). Every solver fills every field.
 
 use crate::jacobian::{JacobianResult, Stability};
-use crate::solver::Termination;
 use crate::solver::newton::NewtonReport;
 use nalgebra::IsometryMatrix3;
 
@@ -71,13 +70,7 @@ impl RobotSolution {
             unknowns: Vec::new(),
             tip_arc_length: 0.0,
             world_from_tip: IsometryMatrix3::identity(),
-            report: NewtonReport {
-                termination: Termination::MaxIterations,
-                iterations: 0,
-                residual_norm: f64::NAN,
-                residual_evaluations: 0,
-                jacobian_evaluations: 0,
-            },
+            report: NewtonReport::not_run(),
             iterations: 0,
             continuation_steps: 0,
             cold: false,

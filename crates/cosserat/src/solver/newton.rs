@@ -69,6 +69,20 @@ pub struct NewtonReport {
     pub jacobian_evaluations: usize,
 }
 
+impl NewtonReport {
+    /// The report of a solve that has not run (an empty solution's): not converged
+    /// ([`Termination::MaxIterations`]), no iterations or evaluations, residual NaN.
+    pub fn not_run() -> Self {
+        Self {
+            termination: Termination::MaxIterations,
+            iterations: 0,
+            residual_norm: f64::NAN,
+            residual_evaluations: 0,
+            jacobian_evaluations: 0,
+        }
+    }
+}
+
 /// Reusable buffers of [`solve`] for systems of one size.
 #[derive(Clone, Debug)]
 pub struct NewtonWorkspace {

@@ -109,10 +109,10 @@
 mod residual;
 
 use super::{RodKind, TdcrError, TdcrModel};
+use crate::solver::MagnusBoundWarning;
 use crate::solver::collocation::MagnusOrder;
 use crate::solver::collocation::piecewise::MagnusFrames;
 use crate::solver::newton::{self, NewtonOptions, NewtonReport, NewtonWorkspace};
-use crate::solver::{MagnusBoundWarning, Termination};
 use crate::{SolveError, Wrench};
 use nalgebra::{IsometryMatrix3, Matrix3, Vector3};
 use residual::{System, Tables};
@@ -281,13 +281,7 @@ impl TdcrCollocationSolution {
             unknowns: Vec::new(),
             base_state: [0.0; 6],
             world_from_tip: IsometryMatrix3::identity(),
-            report: NewtonReport {
-                termination: Termination::MaxIterations,
-                iterations: 0,
-                residual_norm: f64::NAN,
-                residual_evaluations: 0,
-                jacobian_evaluations: 0,
-            },
+            report: NewtonReport::not_run(),
             iterations: 0,
             continuation_steps: 0,
             cold: false,
