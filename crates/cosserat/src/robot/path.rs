@@ -42,7 +42,8 @@ use crate::{ModelError, SolveError, Wrench};
 
 /// The CTR's first path step (and its largest: a follower's `first_step`).
 pub(crate) const FIRST_STEP: f64 = 0.25;
-/// Below this step the CTR's path has reached a fold (a follower's `min_step`).
+/// The default smallest path step ([`crate::robot::RobotOptions::min_continuation_step`]):
+/// below it a path has reached a fold.
 pub(crate) const MIN_STEP: f64 = 1.0 / 256.0;
 /// At most this many path steps (a bound on the cost of a cold solve).
 const MAX_STEPS: usize = 400;
@@ -172,8 +173,6 @@ pub(crate) struct PathEnd {
     pub x: Vec<f64>,
     /// The path parameter of the first snap-through, if any.
     pub snapped: Option<f64>,
-    /// Path steps taken.
-    pub steps: usize,
 }
 
 /// The Newton options of the path's steps, from the solver's (`max_step`: the step cap).
@@ -212,9 +211,10 @@ pub(crate) struct PathFollower<'m, M: RobotModel> {
     first_step: f64,
     /// The Newton step cap of a path step.
     max_step: f64,
-    /// Newton iterations of every solve of the follower since the robot last took them
-    /// ([`Self::take_iterations`]).
+    /// Newton iterations of every solve of the follower, and path steps of every path, since
+    /// the robot last took them ([`Self::take_counts`]).
     iterations: usize,
+    steps: usize,
 }
 
 impl<'m, M: RobotModel> PathFollower<'m, M> {
@@ -249,12 +249,17 @@ impl<'m, M: RobotModel> PathFollower<'m, M> {
             first_step,
             max_step,
             iterations: 0,
+            steps: 0,
         })
     }
 
-    /// The Newton iterations of the follower's solves since the last call.
-    pub(crate) fn take_iterations(&mut self) -> usize {
-        std::mem::take(&mut self.iterations)
+    /// The Newton iterations of the follower's solves and the steps of its paths since the
+    /// last call (or since it was made).
+    pub(crate) fn take_counts(&mut self) -> (usize, usize) {
+        (
+            std::mem::take(&mut self.iterations),
+            std::mem::take(&mut self.steps),
+        )
     }
 
     /// One Newton solve on the follower's solver from its unknowns, counted.
@@ -353,6 +358,7 @@ impl<'m, M: RobotModel> PathFollower<'m, M> {
         };
         while t < t_end {
             steps += 1;
+            self.steps += 1;
             if steps > MAX_STEPS {
                 let limit = MAX_STEPS;
                 let failure = PathFailure::TooManySteps { limit };
@@ -459,11 +465,7 @@ impl<'m, M: RobotModel> PathFollower<'m, M> {
             h = first_step / 4.0;
         }
         self.js.set_unknowns(&last.x)?;
-        Ok(PathEnd {
-            x: last.x,
-            snapped,
-            steps,
-        })
+        Ok(PathEnd { x: last.x, snapped })
     }
 
     /// `max_i |a_i − b_i| / metric_i`: how far apart two points of the path are.

@@ -4,7 +4,7 @@
 //!
 //! # Warm solves
 //! A warm solve (after a solve or [`TdcrSolver::set_unknowns`]) takes the shared warm path of
-//! every robot (`crate::robot::warm`, [`TdcrOptions::fast_forward`]): the robot's guess is the
+//! every robot (`crate::robot::warm`, [`TdcrOptions::fast_forward`](RobotOptions::fast_forward)): the robot's guess is the
 //! statics guess [`TdcrModel::base_guess`] at the last solution's tip, exact without a tip
 //! wrench or distributed load (the BVP is then an IVP and a solve is one plain pass); along a
 //! trajectory the warm path adds the defect of that guess (what statics with a fixed tip missed:
@@ -18,7 +18,7 @@
 //! pass, a loaded one typically one plain pass and one augmented.
 //!
 //! If the warm path does not converge, the full solve runs and the solution says so
-//! ([`TdcrSolution::warm_fallback`]): Newton from the prediction below, then the quasi-static
+//! ([`TdcrSolution::warm_fallback`](RobotSolution::warm_fallback)): Newton from the prediction below, then the quasi-static
 //! path from the last solution, then the cold path. That prediction is the statics guess plus
 //! the defect the guess had at the last solution, both moved along the secant of the last two
 //! solutions when the new actuation continues their direction.
@@ -36,8 +36,8 @@
 //! 3. the joint path `λ (τ, w)`, `λ: 0 → 1`, from the straight robot (tensions and load growing
 //!    together).
 //!
-//! The paths' steps (at most ¼, halved on failure down to
-//! [`TdcrOptions::min_continuation_step`]) start from the statics guess at the step's end plus
+//! The paths' steps (at most ½, halved on failure down to
+//! [`TdcrOptions::min_continuation_step`](RobotOptions::min_continuation_step)) start from the statics guess at the step's end plus
 //! the defect it had at the last point, and must stay on their branch: no fold crossed, stable
 //! under conservative loads. Where the step falls below the smallest, the branch ends at a fold
 //! and the robot snaps: the path lands on the equilibrium the robot jumps to (the release of
@@ -48,8 +48,8 @@
 //! failure: a path's is [`TdcrError::PathFailed`] (where, the phase, what failed, the test the
 //! last step failed). A warm solve that fails first follows the straight path from the last
 //! solution to the new target by the same rules, then the cold path.
-//! Every Newton iteration of every step is counted in [`TdcrSolution::iterations`], every path
-//! step in [`TdcrSolution::continuation_steps`].
+//! Every Newton iteration of every step is counted in [`TdcrSolution::iterations`](RobotSolution::iterations), every path
+//! step in [`TdcrSolution::continuation_steps`](RobotSolution::continuation_steps).
 
 mod displacement;
 mod path;
@@ -61,80 +61,49 @@ use shape::ShapePass;
 
 use super::{RodKind, TdcrError, TdcrModel};
 use crate::jacobian::propagation::Columns;
-use crate::jacobian::{
-    FiniteDifference, Integrator, JacobianMethod, JacobianOptions, JacobianResult, JacobianSolver,
-    RobotModel, ShootingJacobian, Stability,
-};
-use crate::robot::path::{Homotopy, PathFollower, Straight};
+use crate::jacobian::{Integrator, JacobianMethod, JacobianOptions, JacobianSolver, RobotModel};
+use crate::robot::path::{Homotopy, PathEnd, PathFollower, Straight};
 use crate::robot::warm::{self, Warm};
+use crate::robot::{RobotDefaults, RobotJacobians, RobotOptions, RobotSolution};
 use crate::solver::newton::NewtonReport;
 use crate::solver::{NewtonOptions, Termination};
 use crate::{ModelError, SolveError, Wrench};
 use nalgebra::{IsometryMatrix3, Vector3};
 
-/// Options of [`TdcrSolver`]; [`TdcrOptions::default`] is the one place the defaults live.
-#[derive(Clone, Debug, PartialEq)]
-pub struct TdcrOptions {
-    /// The integrator (default: Dormand–Prince 5 at a fixed 40 mm step, ten steps on the
-    /// benchmark robot: along `cosserat bench tdcr-warm`'s trajectories, tensions up to 4.5 N
-    /// under a turning 0.2 N tip force, the tip is within ~2e-7 m of a dp45 1e-12 solve; under
-    /// 0.94 N with a 0.05 N·m tip moment (`tests/tdcr_independent.rs`) within 1.2 µm and
-    /// 12 µrad, where 20 mm gives 1e-7 m and 1 µrad at half the rate; see the `tdcr_bench`
-    /// example for the work–precision of the others).
-    pub integrator: Integrator,
-    /// Newton options of each shooting solve (default: residual tolerance 1e-8 in the scaled
-    /// units of the residual, strains and 1/m — a tip-curvature residual of 1e-8 /m moves the
-    /// benchmark robot's tip by ~1e-9 m, below the integration error —; step cap 2 in those
-    /// units).
-    pub newton: NewtonOptions,
-    /// Source of `B_u` in the Newton step (default: derivative propagation).
-    pub shooting_jacobian: ShootingJacobian,
-    /// Finite-difference settings of the IVP/BVP finite-difference methods (default central).
-    pub finite_difference: FiniteDifference,
-    /// Arc lengths (besides the tip) at which [`TdcrSolver::compute`] also returns `J^s`,
-    /// `C^s` and `∂p/∂q`; each in `[0, L]`.
-    pub arc_lengths: Vec<f64>,
-    /// Whether every solve also runs the stability test (default true): in the
-    /// derivative-propagation pass of a compute by that method, else one extra pass.
-    pub stability_check: bool,
-    /// The smallest step of a quasi-static path (`crate::robot::path`; default 1/256, as the
-    /// CTR's): where a step that stays on its branch is smaller, the branch ends at a fold and
-    /// the path lands on the equilibrium the robot snaps to.
-    pub min_continuation_step: f64,
-    /// Whether warm solves first take the shared quasi-Newton path (default true,
-    /// `crate::robot::warm`; module docs): from the statics guess plus its defect extrapolated
-    /// from the last solutions, plain passes only (a compute by derivative propagation lets
-    /// that pass evaluate the point expected to converge), with the last `B_u` updated by
-    /// Broyden's formula and refreshed exactly when a step stalls; if that does not converge the
-    /// full solve runs ([`TdcrSolution::warm_fallback`]). Off: every warm solve is the full
-    /// solve.
-    pub fast_forward: bool,
-}
+/// The tendon-driven robot as a type: the marker whose [`RobotDefaults`] give
+/// [`TdcrOptions`] its defaults.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub struct Tdcr;
 
-impl Default for TdcrOptions {
-    fn default() -> Self {
-        Self {
-            integrator: Integrator::Rk45 {
-                step: Self::DEFAULT_STEP,
-            },
-            newton: NewtonOptions {
-                residual_tolerance: 1e-8,
-                max_iterations: 30,
-                max_step: 2.0,
-                ..NewtonOptions::default()
-            },
-            shooting_jacobian: ShootingJacobian::Propagation,
-            finite_difference: FiniteDifference::central(),
-            arc_lengths: Vec::new(),
-            stability_check: true,
-            min_continuation_step: crate::robot::path::MIN_STEP,
-            fast_forward: true,
+impl RobotDefaults for Tdcr {
+    /// Dormand–Prince 5 at the fixed step [`TdcrOptions::DEFAULT_STEP`] (its precision:
+    /// [`RobotOptions::integrator`]).
+    fn integrator() -> Integrator {
+        Integrator::Rk45 {
+            step: TdcrOptions::DEFAULT_STEP,
+        }
+    }
+
+    /// Newton to a residual of 1e-8 in the scaled units of the residual, at most 30
+    /// iterations, step cap 2 in those units.
+    fn newton() -> NewtonOptions {
+        NewtonOptions {
+            residual_tolerance: 1e-8,
+            max_iterations: 30,
+            max_step: 2.0,
+            ..NewtonOptions::default()
         }
     }
 }
 
-impl TdcrOptions {
-    /// The default fixed step (m) of the fixed-step integrators (see [`Self::integrator`]).
+/// Options of [`TdcrSolver`]: the shared [`RobotOptions`] with the TDCR's defaults ([`Tdcr`]);
+/// its [`RobotOptions::min_continuation_step`] is the smallest step of its paths (module docs), its
+/// [`RobotOptions::fast_forward`] the warm path (module docs, [`RobotSolution::warm_fallback`]).
+pub type TdcrOptions = RobotOptions<Tdcr>;
+
+impl RobotOptions<Tdcr> {
+    /// The default fixed step (m) of the TDCR's fixed-step integrators (see
+    /// [`RobotOptions::integrator`]).
     pub const DEFAULT_STEP: f64 = 0.04;
 
     /// A tight reference: adaptive Dormand–Prince 5(4) at tolerances 1e-12 and Newton to 1e-11
@@ -153,100 +122,15 @@ impl TdcrOptions {
             ..Self::default()
         }
     }
-
-    fn validate(&self) -> Result<(), ModelError> {
-        let h = self.min_continuation_step;
-        if !(h.is_finite() && h > 0.0 && h <= 1.0) {
-            return Err(ModelError::InvalidOption {
-                name: "min_continuation_step",
-                value: h,
-                requirement: "finite and in (0, 1]",
-            });
-        }
-        Ok(())
-    }
-
-    fn jacobian_options(&self) -> JacobianOptions {
-        JacobianOptions {
-            integrator: self.integrator,
-            newton: self.newton,
-            shooting_jacobian: self.shooting_jacobian,
-            finite_difference: self.finite_difference,
-            arc_lengths: self.arc_lengths.clone(),
-        }
-    }
 }
 
-/// A solved equilibrium.
-#[derive(Clone, Debug, PartialEq)]
-pub struct TdcrSolution {
-    /// The unknowns as `CONVENTIONS.md` lists them: `(v(0), u(0))` (Cosserat) or
-    /// `(n(0) in the body frame, u(0))` (Kirchhoff). (The model's state is `(n, u)` for both:
-    /// [`TdcrSolver::model_unknowns`].)
-    pub unknowns: Vec<f64>,
-    /// The tip frame `g(L)`, world frame.
-    pub world_from_tip: IsometryMatrix3<f64>,
-    /// The last Newton solve's report.
-    pub report: NewtonReport,
-    /// Newton iterations over every continuation step of this solve.
-    pub iterations: usize,
-    /// Continuation steps taken (0 for a warm solve that converged directly).
-    pub continuation_steps: usize,
-    /// Whether the solve started from the straight robot (cold).
-    pub cold: bool,
-    /// Whether a warm solve's quasi-Newton path (`crate::robot::warm`) did not converge and the
-    /// full solve (Newton, then continuation, then the cold path) ran instead.
-    pub warm_fallback: bool,
-    /// The stability test; `None` when [`TdcrOptions::stability_check`] is off.
-    pub stability: Option<Stability>,
-}
+/// A solved equilibrium of [`TdcrSolver`]: the shared [`RobotSolution`] (its fields say what
+/// each means for the TDCR).
+pub type TdcrSolution = RobotSolution;
 
-impl TdcrSolution {
-    /// An empty solution for [`TdcrSolver::solve_into`] to fill.
-    pub fn empty() -> Self {
-        Self {
-            unknowns: Vec::new(),
-            world_from_tip: IsometryMatrix3::identity(),
-            report: NewtonReport {
-                termination: Termination::MaxIterations,
-                iterations: 0,
-                residual_norm: f64::NAN,
-                residual_evaluations: 0,
-                jacobian_evaluations: 0,
-            },
-            iterations: 0,
-            continuation_steps: 0,
-            cold: false,
-            warm_fallback: false,
-            stability: None,
-        }
-    }
-
-    /// `Some(true)` when the stability test ran and found no conjugate point.
-    pub fn stable(&self) -> Option<bool> {
-        self.stability.map(|s| s.stable)
-    }
-}
-
-/// A solution with its Jacobians and compliance.
-#[derive(Clone, Debug, PartialEq)]
-pub struct TdcrJacobians {
-    /// The solution.
-    pub solution: TdcrSolution,
-    /// `J^s` (6 × m, columns the tendons), `C^s` (6 × 6), `∂p/∂τ` (3 × m), `∂p/∂w` at the tip
-    /// and at [`TdcrOptions::arc_lengths`], with the cost.
-    pub sensitivities: JacobianResult,
-}
-
-impl TdcrJacobians {
-    /// An empty result for [`TdcrSolver::compute_into`].
-    pub fn empty() -> Self {
-        Self {
-            solution: TdcrSolution::empty(),
-            sensitivities: JacobianResult::empty(),
-        }
-    }
-}
+/// A solution with its Jacobians and compliance: the shared [`RobotJacobians`] (`J^s` 6 × m,
+/// columns the tendons; `∂p/∂τ` 3 × m).
+pub type TdcrJacobians = RobotJacobians;
 
 /// The robot at one arc length.
 #[derive(Clone, Debug, PartialEq)]
@@ -409,7 +293,7 @@ impl<'m> TdcrSolver<'m> {
     }
 
     /// The current unknowns (the last solution; the next solve starts from them).
-    /// The current unknowns in the layout of `CONVENTIONS.md` ([`TdcrSolution::unknowns`]).
+    /// The current unknowns in the layout of `CONVENTIONS.md` ([`TdcrSolution::unknowns`](RobotSolution::unknowns)).
     pub fn unknowns(&self) -> Vec<f64> {
         let mut out = Vec::with_capacity(6);
         self.to_conventional(self.js.unknowns(), &mut out);
@@ -422,7 +306,7 @@ impl<'m> TdcrSolver<'m> {
         self.js.unknowns()
     }
 
-    /// Overwrites the current unknowns (a saved solution's [`TdcrSolution::unknowns`], in that
+    /// Overwrites the current unknowns (a saved solution's [`TdcrSolution::unknowns`](RobotSolution::unknowns), in that
     /// layout) for the actuation and wrench they solve, and makes the next solve warm from them.
     pub fn set_unknowns(
         &mut self,
@@ -526,7 +410,7 @@ impl<'m> TdcrSolver<'m> {
         Ok(())
     }
 
-    /// The solve: with `quasi_newton` (and [`TdcrOptions::fast_forward`]) a warm one first takes
+    /// The solve: with `quasi_newton` (and [`TdcrOptions::fast_forward`](RobotOptions::fast_forward)) a warm one first takes
     /// the shared quasi-Newton path; then Newton from the prediction, continuation from the last
     /// solution, and the cold path.
     fn solve_only(
@@ -543,6 +427,7 @@ impl<'m> TdcrSolver<'m> {
         out.cold = !self.anchor.warm;
         self.shape_columns = Columns::None;
         out.warm_fallback = false;
+        out.snapped = None;
         if self.anchor.warm && quasi_newton && self.options.fast_forward {
             let guess = self.statics_guess(tensions, w);
             let tol = self.options.newton.residual_tolerance;
@@ -567,8 +452,9 @@ impl<'m> TdcrSolver<'m> {
             }
             // The path from the last solution, then Newton on the solver's integrator from
             // its end.
-            if let Ok(x) = self.warm_path(tensions, w, out) {
-                if let Ok(r) = self.attempt(&x, tensions, w, out) {
+            if let Ok(end) = self.warm_path(tensions, w, out) {
+                if let Ok(r) = self.attempt(&end.x, tensions, w, out) {
+                    out.snapped = end.snapped;
                     return self.finish(tensions, w, r, out);
                 }
             }
@@ -585,26 +471,27 @@ impl<'m> TdcrSolver<'m> {
             }
         }
         // The cold path on the path's integrator, then Newton on the solver's from its end.
-        let x = self.cold_path(tensions, w, out)?;
-        let r = self.attempt(&x, tensions, w, out)?;
+        let end = self.cold_path(tensions, w, out)?;
+        let r = self.attempt(&end.x, tensions, w, out)?;
+        out.snapped = end.snapped;
         self.finish(tensions, w, r, out)
     }
 
     /// The cold path from the straight robot (module docs) on the path follower: the first
     /// stable equilibrium of Newton from the statics guess, of the tensions first and then the
     /// load, and of the joint tension-and-load path from the straight robot; else the first
-    /// converged one (reported unstable), else the last failure. Returns its unknowns.
+    /// converged one (reported unstable), else the last failure. Returns its end.
     fn cold_path(
         &mut self,
         tensions: &[f64],
         w: &Wrench,
         out: &mut TdcrSolution,
-    ) -> Result<Vec<f64>, TdcrError> {
+    ) -> Result<PathEnd, TdcrError> {
         let loaded = self.loaded(w);
         let m = tensions.len();
         let zero = Wrench::zero();
         let straight = vec![0.0; m];
-        let mut first: Option<Vec<f64>> = None;
+        let mut first: Option<PathEnd> = None;
         let mut failure: Option<TdcrError> = None;
         for candidate in 0..3 {
             let r = match candidate {
@@ -615,7 +502,10 @@ impl<'m> TdcrSolver<'m> {
                     let newton = self.options.newton;
                     self.path
                         .solve_once(tensions, w, &newton)
-                        .map(|()| self.path.js.unknowns().to_vec())
+                        .map(|()| PathEnd {
+                            x: self.path.js.unknowns().to_vec(),
+                            snapped: None,
+                        })
                         .map_err(TdcrError::from)
                 }
                 // The tensions alone (exact by statics without distributed loads), then the
@@ -628,7 +518,7 @@ impl<'m> TdcrSolver<'m> {
                         to: (tensions, w),
                         phase: "load",
                     };
-                    self.follow(&path, &guess, out)
+                    self.follow(&path, &guess)
                 }
                 // `λ (τ, w)`, `λ: 0 → 1`, from the straight robot.
                 _ => {
@@ -637,19 +527,21 @@ impl<'m> TdcrSolver<'m> {
                         to: (tensions, w),
                         phase: "tensions and load",
                     };
-                    self.follow(&path, &[0.0; 6], out)
+                    self.follow(&path, &[0.0; 6])
                 }
             };
-            out.iterations += self.path.take_iterations();
+            let (iterations, steps) = self.path.take_counts();
+            out.iterations += iterations;
+            out.continuation_steps += steps;
             match r {
-                Ok(x) => {
+                Ok(end) => {
                     // Under no load the equilibrium is the IVP's and the first one is it.
                     let stable =
                         !loaded || self.path.stability(tensions, w)?.is_some_and(|s| s.stable);
                     if stable {
-                        return Ok(x);
+                        return Ok(end);
                     }
-                    first.get_or_insert(x);
+                    first.get_or_insert(end);
                 }
                 Err(TdcrError::Solve(e)) if e.retryable() => failure = Some(TdcrError::Solve(e)),
                 Err(e @ TdcrError::PathFailed(_)) => failure = Some(e),
@@ -657,7 +549,7 @@ impl<'m> TdcrSolver<'m> {
             }
         }
         match (first, failure) {
-            (Some(x), _) => Ok(x),
+            (Some(end), _) => Ok(end),
             (None, Some(e)) => Err(e),
             (None, None) => Err(TdcrError::Solve(SolveError::DidNotConverge {
                 reason: Termination::MaxIterations,
@@ -675,35 +567,30 @@ impl<'m> TdcrSolver<'m> {
         q: &[f64],
         w: &Wrench,
         out: &mut TdcrSolution,
-    ) -> Result<Vec<f64>, TdcrError> {
+    ) -> Result<PathEnd, TdcrError> {
         let (from_q, from_w, from_x) = (self.anchor.q.clone(), self.anchor.w, self.anchor.y);
         let path = Straight {
             from: (&from_q, from_w),
             to: (q, w),
             phase: "warm move",
         };
-        let r = self.follow(&path, &from_x, out);
-        out.iterations += self.path.take_iterations();
+        let r = self.follow(&path, &from_x);
+        let (iterations, steps) = self.path.take_counts();
+        out.iterations += iterations;
+        out.continuation_steps += steps;
         r
     }
 
     /// Follows `path` from its start, polished from `x0` on the follower, to its end (the
-    /// landing starts and the predictor are the TDCR's: [`TdcrPath`]); counts its steps.
-    fn follow(
-        &mut self,
-        path: &dyn Homotopy,
-        x0: &[f64],
-        out: &mut TdcrSolution,
-    ) -> Result<Vec<f64>, TdcrError> {
+    /// landing starts and the predictor are the TDCR's: [`TdcrPath`]).
+    fn follow(&mut self, path: &dyn Homotopy, x0: &[f64]) -> Result<PathEnd, TdcrError> {
         let start = self.path.start(path, 0.0, x0)?;
         let mut hooks = TdcrPath {
             model: self.model,
             pass: &mut self.path_pass,
             tips: [None; 2],
         };
-        let end = self.path.follow(path, &mut hooks, start, 1.0)?;
-        out.continuation_steps += end.steps;
-        Ok(end.x)
+        self.path.follow(path, &mut hooks, start, 1.0)
     }
 
     /// Whether a tip wrench or a distributed load acts (without, the equilibrium is the IVP's).
@@ -860,6 +747,7 @@ impl<'m> TdcrSolver<'m> {
     ) -> Result<(), TdcrError> {
         out.world_from_tip = self.set_anchor(tensions, w)?;
         out.report = report;
+        out.tip_arc_length = self.model.robot().length();
         let mut u = std::mem::take(&mut out.unknowns);
         self.to_conventional(self.js.unknowns(), &mut u);
         out.unknowns = u;
@@ -867,7 +755,7 @@ impl<'m> TdcrSolver<'m> {
     }
 
     /// Solves, then `J^s`, `C^s` and the point Jacobians by `method` at the tip and at
-    /// [`TdcrOptions::arc_lengths`], with the stability test.
+    /// [`TdcrOptions::arc_lengths`](RobotOptions::arc_lengths), with the stability test.
     pub fn compute(
         &mut self,
         method: JacobianMethod,
@@ -880,12 +768,12 @@ impl<'m> TdcrSolver<'m> {
     }
 
     /// [`Self::compute`] into an existing result: a warm compute by derivative propagation
-    /// allocates nothing. With [`TdcrOptions::fast_forward`], a warm compute by derivative
+    /// allocates nothing. With [`TdcrOptions::fast_forward`](RobotOptions::fast_forward), a warm compute by derivative
     /// propagation takes the shared warm path (`crate::robot::warm`): predicted from the
     /// branch's tangent, quasi-Newton with plain passes, and the derivative-propagation pass
     /// evaluating the point expected to meet the tolerance — along a smooth trajectory, solve +
     /// J + C (+ the stability test) in one pass; if it does not converge, the full solve
-    /// ([`TdcrSolution::warm_fallback`]).
+    /// ([`TdcrSolution::warm_fallback`](RobotSolution::warm_fallback)).
     pub fn compute_into(
         &mut self,
         method: JacobianMethod,
@@ -950,6 +838,7 @@ impl<'m> TdcrSolver<'m> {
         sol.continuation_steps = 0;
         sol.cold = false;
         sol.warm_fallback = false;
+        sol.snapped = None;
         self.pass_tip = Some(out.sensitivities.tip.world_from_body);
         self.finish(tensions, w, report, sol)?;
         sol.stability = if self.options.stability_check {
@@ -964,7 +853,7 @@ impl<'m> TdcrSolver<'m> {
     /// frames, strains, forces and tendon points at `arc_lengths` and at the disks, and the
     /// tendon lengths. One pass with the steps of the one that gave the solution's tip (plain,
     /// or after a compute by derivative propagation that pass): the last disk, and a sample at
-    /// L, are [`TdcrSolution::world_from_tip`] exactly.
+    /// L, are [`TdcrSolution::world_from_tip`](RobotSolution::world_from_tip) exactly.
     pub fn shape(
         &mut self,
         tensions: &[f64],
