@@ -167,12 +167,8 @@ impl<M: RobotModel + ?Sized> continuation::Path for WrenchPath<'_, '_, M> {
         js.unknowns.copy_from_slice(&js.start);
     }
 
-    fn step(&mut self, k: usize, steps: usize) -> Result<StepCost, SolveError> {
-        let w = if k == steps {
-            *self.w
-        } else {
-            self.w.scaled(k as f64 / steps as f64)
-        };
+    fn step(&mut self, t: f64) -> Result<StepCost, SolveError> {
+        let w = if t == 1.0 { *self.w } else { self.w.scaled(t) };
         let r = self.solver.newton(self.q, &w)?;
         self.last = Some(r);
         Ok(StepCost {

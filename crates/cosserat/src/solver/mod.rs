@@ -155,9 +155,8 @@ pub(crate) fn check_unknowns(
     Ok(())
 }
 
-/// `from + (to − from) · k / steps`.
-fn interpolate(from: &Wrench, to: &Wrench, k: usize, steps: usize) -> Wrench {
-    let t = k as f64 / steps as f64;
+/// `from + (to − from) · t`.
+fn interpolate(from: &Wrench, to: &Wrench, t: f64) -> Wrench {
     Wrench::new(
         from.force + (to.force - from.force) * t,
         from.moment + (to.moment - from.moment) * t,
@@ -274,11 +273,11 @@ impl<S: RodSolver + ?Sized> continuation::Path for LoadPath<'_, S> {
         self.from = Wrench::zero();
     }
 
-    fn step(&mut self, k: usize, steps: usize) -> Result<continuation::StepCost, SolveError> {
-        let load = if k == steps {
+    fn step(&mut self, t: f64) -> Result<continuation::StepCost, SolveError> {
+        let load = if t == 1.0 {
             self.to
         } else {
-            interpolate(&self.from, &self.to, k, steps)
+            interpolate(&self.from, &self.to, t)
         };
         let stats = self.solver.solve_from_current(&load)?;
         self.last = Some(stats);

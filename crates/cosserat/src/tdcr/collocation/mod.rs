@@ -82,10 +82,16 @@
 //!
 //! # Solving
 //! Newton with line search and Levenberg–Marquardt fallback ([`crate::solver::newton`]), warm
-//! from the last solution; if there is none, or the warm solve fails, by continuation from the
-//! straight rod (`u ≡ u*`): tensions and wrench scaled by λ, λ stepped 0 → 1 (doubling after a
-//! success, halving after a failure, down to [`TdcrCollocationOptions::min_continuation_step`]).
-//! A warm solve allocates nothing ([`TdcrCollocationSolver::solve_into`]).
+//! from the last solution; if there is none, or the warm solve fails, cold from the straight
+//! rod (`u ≡ u*`): tensions and wrench scaled by λ, and λ walked 0 → 1 by the adaptive walk of
+//! the crate's one continuation driver (`solver/continuation.rs`) — λ = 1 at once first, then
+//! half the step from the last λ solved after a failure and twice the step after a success,
+//! down to [`TdcrCollocationOptions::min_continuation_step`]. The adaptive walk rather than
+//! the rod solvers' equal-step ramps, because it measured better here (issue 18): on the cold
+//! solves of the `tdcr_collocation` tests both converge on every case, the adaptive walk in 413
+//! iterations and 45 λ steps, ramps of 1, 4, 16 and 64 steps in 469 and 59. Every iteration of
+//! every step, failed ones included, is counted ([`TdcrCollocationSolution::iterations`]). A
+//! warm solve allocates nothing ([`TdcrCollocationSolver::solve_into`]).
 //!
 //! # Limits
 //! Kirchhoff rod only (the Cosserat rod's `v` would be a second field) and no distributed load
@@ -111,6 +117,7 @@ mod residual;
 use super::{RodKind, TdcrError, TdcrModel};
 use crate::solver::collocation::MagnusOrder;
 use crate::solver::collocation::piecewise::MagnusFrames;
+use crate::solver::continuation::{self, Adaptive, Backtrack, Continuation, StepCost};
 use crate::solver::newton::{self, NewtonOptions, NewtonReport, NewtonWorkspace};
 use crate::solver::{MagnusBoundWarning, Termination};
 use crate::{SolveError, Wrench};
@@ -133,7 +140,9 @@ pub struct TdcrCollocationOptions {
     pub magnus_order: MagnusOrder,
     /// Newton options (tolerance on the 2-norm of the dimensionless residual; default 1e-10).
     pub newton: NewtonOptions,
-    /// Smallest continuation step in λ before a cold solve gives up (default 1/4096).
+    /// Smallest λ step of a cold solve's continuation (module docs, "Solving"): a failed step
+    /// that would be halved below it ends the solve with [`SolveError::DidNotConverge`]. In
+    /// (0, 1]; default 1/4096 (above ½, a cold solve is the one try at the full load).
     pub min_continuation_step: f64,
 }
 
@@ -261,9 +270,12 @@ pub struct TdcrCollocationSolution {
     pub world_from_tip: IsometryMatrix3<f64>,
     /// The last Newton solve.
     pub report: NewtonReport,
-    /// Newton iterations over all attempts (warm try and continuation).
+    /// Newton iterations over all attempts: the warm try and every λ step of the cold
+    /// continuation, failed steps included.
     pub iterations: usize,
-    /// Accepted continuation steps (0 for a direct solve).
+    /// λ steps the cold continuation solved (1: the full load at once from the straight rod;
+    /// failed steps are not counted here but their iterations are in
+    /// [`Self::iterations`]); 0 for a warm solve that converged.
     pub continuation_steps: usize,
     /// Whether the solve started from the straight rod (no solution or the warm start failed).
     pub cold: bool,
@@ -313,6 +325,7 @@ pub struct TdcrCollocationSolver<'m> {
     tables: Tables,
     theta: Vec<Matrix3<f64>>,
     x: Vec<f64>,
+    /// The unknowns before the last continuation step, to go back to after a failed one.
     x_saved: Vec<f64>,
     tau: Vec<f64>,
     tau_scaled: Vec<f64>,
@@ -494,7 +507,9 @@ impl<'m> TdcrCollocationSolver<'m> {
     ///
     /// # Errors
     /// Invalid inputs, or [`SolveError::DidNotConverge`] (inside [`TdcrError::Solve`]) with the
-    /// last iterate.
+    /// last step's iterate, the iterations of the cold continuation and `continuation_tried`
+    /// when it tried a shorter step; the unknowns are then those of the last λ solved (the
+    /// straight rod if none) and the next solve is cold.
     pub fn solve(
         &mut self,
         tensions: &[f64],
@@ -536,7 +551,6 @@ impl<'m> TdcrCollocationSolver<'m> {
         let mut cold = !self.solved;
         let mut report = None;
         if self.solved {
-            self.x_saved.copy_from_slice(&self.x);
             let r = self.newton_at(1.0, w);
             iterations += r.iterations;
             if r.termination.converged() {
@@ -549,9 +563,9 @@ impl<'m> TdcrCollocationSolver<'m> {
             Some(r) => r,
             None => {
                 self.reset();
-                let (r, its, steps) = self.continuation(w)?;
-                iterations += its;
-                continuation_steps = steps;
+                let (r, c) = self.continuation(w)?;
+                iterations += c.cost.iterations;
+                continuation_steps = c.arrived_in;
                 r
             }
         };
@@ -590,42 +604,29 @@ impl<'m> TdcrCollocationSolver<'m> {
         )
     }
 
-    /// Continuation `λ: 0 → 1` from the current (straight) state.
+    /// The cold solve, `λ: 0 → 1` from the current (straight) state, on the crate's adaptive
+    /// continuation walk ([`continuation::follow_adaptive`]): first the whole load at once,
+    /// halving a failed step and doubling after a success, down to steps of
+    /// [`TdcrCollocationOptions::min_continuation_step`]. Returns the last step's report and
+    /// the walk's statistics; on failure the unknowns are those of the last λ solved.
     fn continuation(
         &mut self,
         w: &Wrench,
-    ) -> Result<(NewtonReport, usize, usize), TdcrCollocationError> {
-        let (mut lambda, mut step) = (0.0f64, 1.0f64);
-        let (mut iterations, mut steps) = (0, 0);
-        loop {
-            let target = (lambda + step).min(1.0);
-            self.x_saved.copy_from_slice(&self.x);
-            let r = self.newton_at(target, w);
-            iterations += r.iterations;
-            if r.termination.converged() {
-                lambda = target;
-                steps += 1;
-                if lambda >= 1.0 {
-                    return Ok((r, iterations, steps));
-                }
-                step *= 2.0;
-            } else {
-                let last_iterate = self.x.clone();
-                self.x.copy_from_slice(&self.x_saved);
-                step *= 0.5;
-                if step < self.options.min_continuation_step {
-                    self.solved = false;
-                    return Err(SolveError::DidNotConverge {
-                        reason: r.termination,
-                        iterations,
-                        residual_norm: r.residual_norm,
-                        last_iterate,
-                        continuation_tried: true,
-                    }
-                    .into());
-                }
-            }
-        }
+    ) -> Result<(NewtonReport, Continuation), TdcrCollocationError> {
+        let schedule = Adaptive {
+            first: 1.0,
+            smallest: self.options.min_continuation_step,
+        };
+        let mut path = LoadPath {
+            solver: self,
+            w,
+            last: None,
+        };
+        let c = continuation::follow_adaptive(&mut path, schedule).map_err(|(e, _)| e)?;
+        let report = path
+            .last
+            .expect("a walk that arrived solved at least one step");
+        Ok((report, c))
     }
 
     /// `(n(0), u(0))` of the current unknowns for the tip wrench `w` and the last tensions.
@@ -710,5 +711,48 @@ impl<'m> TdcrCollocationSolver<'m> {
     pub fn curvature_at(&self, s: f64) -> Result<Vector3<f64>, TdcrCollocationError> {
         self.check_arc_length(s)?;
         Ok(self.tables.pw.curvature(&self.x, s))
+    }
+}
+
+/// The load path of a cold solve: tensions and tip wrench scaled by `λ = t`, from the straight
+/// rod (`u ≡ u*`) at `λ = 0`.
+struct LoadPath<'s, 'm> {
+    solver: &'s mut TdcrCollocationSolver<'m>,
+    w: &'s Wrench,
+    /// The report of the last step that converged.
+    last: Option<NewtonReport>,
+}
+
+impl continuation::Path for LoadPath<'_, '_> {
+    fn restart(&mut self, _ramp: usize) {
+        self.solver.reset();
+    }
+
+    fn step(&mut self, t: f64) -> Result<StepCost, SolveError> {
+        let s = &mut *self.solver;
+        s.x_saved.copy_from_slice(&s.x);
+        let r = s.newton_at(t, self.w);
+        if !r.termination.converged() {
+            return Err(SolveError::DidNotConverge {
+                reason: r.termination,
+                iterations: r.iterations,
+                residual_norm: r.residual_norm,
+                last_iterate: s.x.clone(),
+                continuation_tried: false,
+            });
+        }
+        self.last = Some(r);
+        Ok(StepCost {
+            iterations: r.iterations,
+            residual_evaluations: r.residual_evaluations,
+            jacobian_evaluations: r.jacobian_evaluations,
+        })
+    }
+}
+
+impl Backtrack for LoadPath<'_, '_> {
+    fn back(&mut self) {
+        let s = &mut *self.solver;
+        s.x.copy_from_slice(&s.x_saved);
     }
 }
