@@ -1,8 +1,8 @@
 //! The TDCR collocation + Magnus solver: its closed-form gradient against central differences,
 //! agreement with the shooting solver (Kirchhoff) on the benchmark robot with convergence in
 //! the node count, the bare rod at zero tension, the closed-form constant curvature of one
-//! straight tendon, warm and cold solves, typed errors; one tendon-free interval against the
-//! rod at the same degree, the Magnus convergence bound.
+//! straight tendon, warm and cold solves, the cold solve's adaptive λ walk, typed errors; one
+//! tendon-free interval against the rod at the same degree, the Magnus convergence bound.
 
 use cosserat::solver::collocation::{CollocationOptions, CollocationSolver, MagnusOrder};
 use cosserat::tdcr::collocation::{
@@ -437,6 +437,54 @@ fn warm_and_cold_solves() {
     // The hardest case of issue 12 (F L²/EI ≈ 16, |u| up to ~30 1/m): 24 nodes per interval
     // give ~1e-8 m.
     assert!(e < 5e-8, "30 N + 1 N tip force: tip error {e:e} m");
+}
+
+/// The cold solve walks λ by the crate's adaptive continuation (`solver/continuation.rs`): under
+/// a tip force the full load from the straight rod fails, ½ then 1 converge, and the iterations
+/// count the failed step too. `min_continuation_step` bounds the walk: ½ still allows that
+/// walk; above ½ the one try at the full load is all, and it fails without a continuation.
+#[test]
+fn cold_solves_walk_lambda_adaptively_down_to_the_smallest_step() {
+    let model = TdcrModel::new(TendonRobot::benchmark(), RodKind::Kirchhoff);
+    let tau = [6.0, 0.0, 2.0, 0.0, 4.0, 0.0];
+    let w = Wrench::new(Vector3::new(0.4, -0.3, -0.2), Vector3::new(0.0, 0.01, 0.0));
+    let solve = |min_continuation_step: f64| {
+        let options = TdcrCollocationOptions {
+            min_continuation_step,
+            ..Default::default()
+        };
+        TdcrCollocationSolver::new(&model, options)
+            .unwrap()
+            .solve(&tau, &w)
+    };
+    let c = solve(1.0 / 4096.0).unwrap();
+    assert!(c.cold);
+    assert_eq!(c.continuation_steps, 2);
+    let max_iterations = TdcrCollocationOptions::default().newton.max_iterations;
+    assert!(
+        c.iterations > max_iterations + c.report.iterations,
+        "{} iterations, the last step {}",
+        c.iterations,
+        c.report.iterations
+    );
+    let half = solve(0.5).unwrap();
+    assert_eq!(
+        (half.iterations, half.continuation_steps),
+        (c.iterations, 2)
+    );
+    match solve(0.75) {
+        Err(TdcrCollocationError::Tdcr(cosserat::tdcr::TdcrError::Solve(
+            cosserat::SolveError::DidNotConverge {
+                continuation_tried,
+                iterations,
+                ..
+            },
+        ))) => {
+            assert!(!continuation_tried);
+            assert_eq!(iterations, max_iterations);
+        }
+        other => panic!("expected DidNotConverge, got {other:?}"),
+    }
 }
 
 /// Typed errors: the Cosserat model, a distributed load, bad options, bad tensions, a

@@ -724,6 +724,7 @@ struct LoadPath<'s, 'm> {
 }
 
 impl continuation::Path for LoadPath<'_, '_> {
+    // The adaptive walk never restarts; a ramp would start again from the straight rod.
     fn restart(&mut self, _ramp: usize) {
         self.solver.reset();
     }
