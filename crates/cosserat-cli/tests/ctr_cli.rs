@@ -572,8 +572,9 @@ fn the_tip_sample_is_the_tip_at_a_loose_tolerance() {
 }
 
 /// The keys every robot's solution gives (issue 18, `RobotSolution`), the CTR's the TDCR's way:
-/// `cold` on the first line only, `continuation_steps` (0), and `warm_fallback` (present, true)
-/// on the line whose move the quasi-Newton warm path could not make.
+/// `cold` on the first line only, `continuation_steps` (the cold path's steps on the first line,
+/// none on the warm ones, which need no path), and `warm_fallback` (present, true) on the line
+/// whose move the quasi-Newton warm path could not make.
 #[test]
 fn batch_reports_cold_and_the_warm_fallback() {
     let dir = scratch("ctr-fallback");
@@ -603,7 +604,8 @@ fn batch_reports_cold_and_the_warm_fallback() {
     for (i, l) in lines.iter().enumerate() {
         assert_eq!(l["converged"], true, "{l}");
         assert_eq!(l["cold"], i == 0, "{l}");
-        assert_eq!(l["continuation_steps"], 0, "{l}");
+        let steps = l["continuation_steps"].as_u64().unwrap();
+        assert_eq!(steps > 0, i == 0, "{l}");
     }
     assert!(lines[1].get("warm_fallback").is_none(), "{}", lines[1]);
     assert_eq!(lines[2]["warm_fallback"], true, "{}", lines[2]);

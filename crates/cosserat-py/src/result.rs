@@ -78,7 +78,8 @@ pub struct PyRobotResult {
     tip_arc_length: f64,
     /// Where the solve's quasi-static path first snapped to another branch (CTR cold: path
     /// parameter, rotations in (0, 1], then the wrench in (1, 2]; CTR warm: the fraction of the
-    /// move from the last solve); None if it did not (always for the TDCR for now).
+    /// move from the last solve; TDCR: λ of the path that gave the solution); None if it did
+    /// not.
     #[pyo3(get)]
     snapped: Option<f64>,
     /// Whether the solve ran from the straight robot (it started cold, or a warm solve fell
@@ -88,7 +89,7 @@ pub struct PyRobotResult {
     /// Whether the quasi-Newton warm path gave up and the full solve ran instead.
     #[pyo3(get)]
     warm_fallback: bool,
-    /// Continuation steps taken (the TDCR's steps in λ; 0 for the CTR for now).
+    /// Steps of the quasi-static paths the solve followed (0 for a warm solve that needed none).
     #[pyo3(get)]
     continuation_steps: usize,
 }

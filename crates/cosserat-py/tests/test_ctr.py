@@ -267,18 +267,19 @@ def test_force_and_moment_are_the_wrench(solver):
 def test_robot_fields_are_the_tdcrs_too():
     # RobotResult and the batch columns of the one core RobotSolution: cold on the first solve
     # only, warm_fallback where the quasi-Newton warm path could not make the move,
-    # continuation_steps (0 for the CTR).
+    # continuation_steps (the cold path's steps on the first solve, none on a warm one).
     push = [0.0, 0.0, -0.1, 0.0, 0.0, 0.0]
     near, far = [1.5, 2.5, -0.5, -0.2, -0.15, -0.05], [3.0, -2.0, -0.5, -0.2, -0.15, -0.05]
     fresh = cosserat.CtrSolver(cosserat.CtrRobot.table1())
     first = fresh.solve(Q0, push, jacobian=None)
     assert isinstance(first, cosserat.RobotResult) and isinstance(first, cosserat.SolveResult)
-    assert first.cold and first.continuation_steps == 0 and first.tip_arc_length == 0.35
+    assert first.cold and first.continuation_steps > 0 and first.tip_arc_length == 0.35
     again = fresh.solve(Q0, push, jacobian=None)
-    assert not again.cold and again.snapped is None
+    assert not again.cold and again.snapped is None and again.continuation_steps == 0
     out = fresh.solve_many([[0.0, 1.0, -0.5, -0.25, -0.15, -0.05], near, far], push,
                            jacobian=None, threads=1)
     assert out["converged"].all(), out["reason"]
     assert out["cold"].tolist() == [True, False, False]
     assert out["warm_fallback"].tolist() == [False, False, True]
-    assert out["continuation_steps"].dtype == np.int64 and (out["continuation_steps"] == 0).all()
+    steps = out["continuation_steps"]
+    assert steps.dtype == np.int64 and steps[0] > 0 and (steps[1:] == 0).all()

@@ -71,7 +71,8 @@ fn every_robot_validates_its_options() {
 }
 
 /// The CTR fills the fields it used not to have: `iterations` (its solve at the target's, as
-/// the report counts them), `cold`, `warm_fallback` and `continuation_steps` (0).
+/// the report counts them, plus its cold path's), `cold`, `warm_fallback` and
+/// `continuation_steps` (the cold path's steps; none on a warm solve).
 #[test]
 fn the_ctr_fills_every_field() {
     let model = CtrModel::new(CtrRobot::table1());
@@ -80,8 +81,9 @@ fn the_ctr_fills_every_field() {
     let w = Wrench::new(Vector3::new(0.0, 0.0, -0.1), Vector3::zeros());
     let first: CtrSolution = solver.solve(&q, &w).unwrap();
     assert!(first.cold && first.report.termination.converged());
-    assert_eq!(first.iterations, first.report.iterations);
-    assert_eq!(first.continuation_steps, 0);
+    // The cold path turns tube 2 by 1 rad from the aligned robot: it takes steps.
+    assert!(first.iterations > first.report.iterations, "{first:?}");
+    assert!(first.continuation_steps >= 4, "{first:?}");
     assert_eq!(
         first.tip_arc_length,
         model.robot().tip_arc_length(&q).unwrap()
@@ -90,6 +92,7 @@ fn the_ctr_fills_every_field() {
     let warm = solver.solve(&q2, &w).unwrap();
     assert!(!warm.cold && !warm.warm_fallback, "{warm:?}");
     assert_eq!(warm.iterations, warm.report.iterations);
+    assert_eq!(warm.continuation_steps, 0);
     let mut out = RobotJacobians::empty();
     solver
         .compute_into(JacobianMethod::DerivativePropagation, &q, &w, &mut out)
@@ -113,7 +116,8 @@ fn the_ctr_fills_every_field() {
 }
 
 /// The TDCR fills the fields it used not to have: `tip_arc_length` (its length) and `snapped`
-/// (None).
+/// (None on a continuous path; under a compressive tip load, the load fraction where the robot
+/// buckled: the Euler load of the fixed–free column, π² EI / (4 L²)).
 #[test]
 fn the_tdcr_fills_every_field() {
     let model = TdcrModel::new(TendonRobot::benchmark(), RodKind::Cosserat);
@@ -130,4 +134,19 @@ fn the_tdcr_fills_every_field() {
         .compute(JacobianMethod::DerivativePropagation, &tau, &w)
         .unwrap();
     assert_eq!(j.solution.tip_arc_length, model.robot().length());
+
+    // 1 N down the axis with a 1 mN imperfection: the cold path (the load ramped on the
+    // unactuated robot) stays straight up to the Euler load, then the robot buckles sideways.
+    let mut solver = TdcrSolver::new(&model, TdcrOptions::default()).unwrap();
+    let load = Wrench::new(Vector3::new(1e-3, 0.0, -1.0), Vector3::zeros());
+    let s = solver.solve(&[0.0; 6], &load).unwrap();
+    let ei = 54e9 * std::f64::consts::PI * 0.7e-3_f64.powi(4) / 4.0;
+    let euler = std::f64::consts::PI.powi(2) * ei / (4.0 * 0.4 * 0.4);
+    let at = s.snapped.expect("the robot buckles on the way");
+    assert!(
+        (at - euler).abs() < 0.01,
+        "buckled at {at}, Euler load {euler} N"
+    );
+    assert!(s.stable() == Some(true) && s.world_from_tip.translation.x > 0.1);
+    assert!(s.continuation_steps > 0 && s.iterations > s.report.iterations);
 }

@@ -149,12 +149,12 @@ pub struct SolutionJson {
     pub converged: bool,
     /// Why the last Newton solve stopped.
     pub termination: String,
-    /// Newton iterations (`RobotSolution::iterations`: the TDCR's over every continuation
-    /// step, the CTR's of its solve at the target).
+    /// Newton iterations (`RobotSolution::iterations`: of the solve at the target and of every
+    /// quasi-static path step before it).
     pub iterations: usize,
     /// The residual norm reached.
     pub residual_norm: f64,
-    /// Continuation steps (the TDCR's; 0: direct, and always for the CTR for now).
+    /// Steps of the quasi-static paths the solve followed (0: none was needed).
     pub continuation_steps: usize,
     /// Present (true) when the warm quasi-Newton path did not converge and the full solve ran.
     #[serde(skip_serializing_if = "std::ops::Not::not")]
@@ -164,7 +164,7 @@ pub struct SolutionJson {
     pub cold: bool,
     /// Where the solve's quasi-static path jumped to another branch (CTR cold: path parameter,
     /// rotations in (0, 1], then the load in (1, 2]; CTR warm: fraction of the move from the
-    /// last line); `null` if it did not (always for the TDCR for now).
+    /// last line; TDCR: λ of the path that gave the solution); `null` if it did not.
     pub snapped: Option<f64>,
     /// The conjugate-point test (`null` fields with `--stability off`).
     #[serde(flatten)]

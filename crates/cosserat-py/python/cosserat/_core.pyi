@@ -340,7 +340,7 @@ class RobotResult(SolveResult):
         """The tip's arc length (m): the CTR's β₁ + L₁, the TDCR's length L."""
     @property
     def snapped(self) -> Optional[float]:
-        """Where the solve's quasi-static path first snapped (CTR cold: path parameter, rotations in (0, 1], then the wrench in (1, 2]; CTR warm: fraction of the move); None if it did not (always for the TDCR for now)."""
+        """Where the solve's quasi-static path first snapped (CTR cold: path parameter, rotations in (0, 1], then the wrench in (1, 2]; CTR warm: fraction of the move; TDCR: λ of the path that gave the solution); None if it did not."""
     @property
     def cold(self) -> bool:
         """Whether the solve ran from the straight robot (started cold, or fell back to the cold path)."""
@@ -349,7 +349,7 @@ class RobotResult(SolveResult):
         """Whether the quasi-Newton warm path gave up and the full solve ran instead."""
     @property
     def continuation_steps(self) -> int:
-        """Continuation steps taken (the TDCR's steps in λ; 0 for the CTR for now)."""
+        """Steps of the quasi-static paths the solve followed (0 for a warm solve that needed none)."""
 
 @final
 class CtrResult(RobotResult):

@@ -312,24 +312,8 @@ impl<'m> CtrSolver<'m> {
         out: &mut CtrSolution,
     ) -> Result<(), CtrError> {
         self.model.robot().validate_configuration(q)?;
-        let warm = !self.cold && self.previous.valid;
-        let mut cold = self.cold;
-        self.warm_fallback = false;
-        self.path.take_counts();
-        let mut snapped = self.leave_cold(q, w)?;
-        let ((report, tip), stability) = match self.forward_tested(q, w) {
-            Err(CtrError::Solve(_)) if warm => {
-                cold = self.turns_past_pi(q);
-                snapped = self.snap_from_previous(q, w)?;
-                self.forward_tested(q, w)?
-            }
-            Ok(done) if warm && self.lost_stability(done.1) => {
-                cold = self.turns_past_pi(q);
-                snapped = self.snap_from_previous(q, w)?;
-                self.forward_tested(q, w)?
-            }
-            done => done?,
-        };
+        let ((((report, tip), stability), cold), snapped) =
+            self.on_its_path(q, w, |s| s.forward_tested(q, w), |d| d.1)?;
         self.cold = false;
         self.shape_columns = Columns::None;
         out.stability = stability;
@@ -371,6 +355,40 @@ impl<'m> CtrSolver<'m> {
             None
         };
         Ok((done, stability))
+    }
+
+    /// The solve at `(q, w)` by `attempt` (the forward solve or the compute, with the stability
+    /// test) on the robot's path: after the cold path when cold; where a warm one fails, or
+    /// comes back unstable (`stability` of its result) from a stable last solution, the move
+    /// crossed a fold, and `attempt` runs again after the path from the last solve. Its result,
+    /// whether the solve ran from the straight robot, and where it snapped.
+    #[allow(clippy::type_complexity)]
+    fn on_its_path<T>(
+        &mut self,
+        q: &[f64],
+        w: &Wrench,
+        mut attempt: impl FnMut(&mut Self) -> Result<T, CtrError>,
+        stability: impl Fn(&T) -> Option<Stability>,
+    ) -> Result<((T, bool), Option<f64>), CtrError> {
+        let warm = !self.cold && self.previous.valid;
+        let mut cold = self.cold;
+        self.warm_fallback = false;
+        self.path.take_counts();
+        let mut snapped = self.leave_cold(q, w)?;
+        let done = match attempt(self) {
+            Err(CtrError::Solve(_)) if warm => None,
+            Ok(done) if warm && self.lost_stability(stability(&done)) => None,
+            done => Some(done?),
+        };
+        let done = match done {
+            Some(done) => done,
+            None => {
+                cold = self.turns_past_pi(q);
+                snapped = self.snap_from_previous(q, w)?;
+                attempt(self)?
+            }
+        };
+        Ok(((done, cold), snapped))
     }
 
     /// Whether a warm solve from a stable last solution came back unstable under conservative
@@ -474,24 +492,8 @@ impl<'m> CtrSolver<'m> {
         out: &mut CtrJacobians,
     ) -> Result<(), CtrError> {
         self.model.robot().validate_configuration(q)?;
-        let warm = !self.cold && self.previous.valid;
-        let mut cold = self.cold;
-        self.warm_fallback = false;
-        self.path.take_counts();
-        let mut snapped = self.leave_cold(q, w)?;
-        let (report, stability) = match self.compute_tested(method, q, w, out) {
-            Err(CtrError::Solve(_)) if warm => {
-                cold = self.turns_past_pi(q);
-                snapped = self.snap_from_previous(q, w)?;
-                self.compute_tested(method, q, w, out)?
-            }
-            Ok(done) if warm && self.lost_stability(done.1) => {
-                cold = self.turns_past_pi(q);
-                snapped = self.snap_from_previous(q, w)?;
-                self.compute_tested(method, q, w, out)?
-            }
-            done => done?,
-        };
+        let (((report, stability), cold), snapped) =
+            self.on_its_path(q, w, |s| s.compute_tested(method, q, w, out), |d| d.1)?;
         self.cold = false;
         let s = &mut out.solution;
         s.stability = stability;
