@@ -393,7 +393,7 @@ enum Evaluation {
     Failed,
     /// A plain pass.
     Plain,
-    /// The derivative-propagation pass (its J and C in [`Warm::result`]).
+    /// The derivative-propagation pass (its J and C for [`Warm::take_result`]).
     Augmented,
 }
 

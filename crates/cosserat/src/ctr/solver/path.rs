@@ -14,7 +14,7 @@
 //! The CTR's own landing starts, after the release of the holding load, the branch's end and the
 //! straight robot, are the branch's end with one torsion pushed either way by growing amounts (a
 //! torsional snap moves the torsions by a sizeable fraction of the tubes' curvature). The
-//! solution reports the path parameter of the first jump ([`CtrSolution::snapped`]). A loaded
+//! solution reports the path parameter of the first jump ([`RobotSolution::snapped`](crate::robot::RobotSolution::snapped)). A loaded
 //! cold solve whose path stopped then takes the phases in the other order — the wrench on the
 //! aligned robot (`t ∈ [0, 1]`), then the rotations (`t ∈ [1, 2]`; `snapped` is then on this
 //! path's parameter), where the first met a fold it could not land past (not the snap or step

@@ -10,7 +10,7 @@
 //! * order 6, ν = 3: `Ψ = Y₁ + 1/12 Y₃ + 1/12 [Y₁, Y₂] − 1/240 [Y₂, Y₃] + 1/360 [Y₁, [Y₁, Y₃]]
 //!   − 1/240 [Y₂, [Y₁, Y₂]] − 1/720 [Y₁, [Y₁, [Y₁, Y₂]]]`.
 //!
-//! **Sign note.** Iserles et al. (the paper's [33]) state the expansion for `Y' = A Y`. Writing
+//! **Sign note.** Iserles et al. (the paper's \[33\]) state the expansion for `Y' = A Y`. Writing
 //! `Z = T⁻¹` gives `Z' = (−X) Z`, so `Ψ[X] = −Ω[−X]`: every term with an *even* number of
 //! factors changes sign (e.g. `Ω^{[4]} = Y₁ − 1/12 [Y₁, Y₂]` for `Y' = AY`). The formulas above,
 //! as printed in eqs. 22–23 of the collocation paper, are already the body-twist forms; the order
