@@ -27,6 +27,8 @@
 //!    robot's own pushes of the branch's end ([`PathHooks::landing_starts`]: the CTR's
 //!    torsions, the TDCR's direction of the nearest-singular `B_u`).
 //!
+//! (in this order for the CTR; the TDCR tries the Newton starts first, `release_first`).
+//!
 //! If no stable equilibrium is found there, the path continues on the first unstable one; if
 //! none at all, the robot's last resort ([`PathHooks::last_resort`]) or the path stops
 //! ([`PathStop`]: where, the phase, what failed, the test the last step failed).
@@ -209,6 +211,8 @@ pub(crate) struct PathFollower<'m, M: RobotModel> {
     min_step: f64,
     /// The first step (and the largest).
     first_step: f64,
+    /// Whether a landing tries the release of the holding load before the Newton starts.
+    release_first: bool,
     /// The Newton step cap of a path step.
     max_step: f64,
     /// Newton iterations of every solve of the follower, and path steps of every path, since
@@ -222,12 +226,14 @@ impl<'m, M: RobotModel> PathFollower<'m, M> {
     /// test recorded in its Newton passes; steps of at most `first_step` (the first), a fold
     /// where the step falls below `min_step`; `per_unknown`: corrections are measured in each unknown's own scale (else all in the
     /// largest, with the Newton step of a path step capped at half of it; else at the user's
-    /// cap).
+    /// cap); `release_first`: a landing tries the release of the holding load before the
+    /// Newton starts (else after them).
     pub(crate) fn new(
         model: &'m M,
         options: JacobianOptions,
         (first_step, min_step): (f64, f64),
         per_unknown: bool,
+        release_first: bool,
     ) -> Result<Self, ModelError> {
         let newton = options.newton;
         let js = JacobianSolver::new(model, options)?;
@@ -247,6 +253,7 @@ impl<'m, M: RobotModel> PathFollower<'m, M> {
             metric,
             min_step,
             first_step,
+            release_first,
             max_step,
             iterations: 0,
             steps: 0,
@@ -515,8 +522,9 @@ impl<'m, M: RobotModel> PathFollower<'m, M> {
 
     /// The equilibrium of `(q, w)` the robot jumps to from the end `from` of a branch: the
     /// first stable one of the release of the holding load from `from` ([`Self::release`]),
-    /// of Newton from `from`, from the straight robot and from the robot's pushes of `from`;
-    /// else the first that converged (unstable); else what was tried.
+    /// of Newton from `from`, from the straight robot and from the robot's pushes of `from`
+    /// (the release first or last as `release_first` says); else the first that converged
+    /// (unstable); else what was tried.
     fn land_after_fold<E, H: PathHooks<'m, M, E>>(
         &mut self,
         hooks: &mut H,
@@ -534,20 +542,33 @@ impl<'m, M: RobotModel> PathFollower<'m, M> {
             ..*newton
         };
         let mut fallback = None;
-        // The release of the holding load first: on 1,500 random unloaded Table I CTR
-        // configurations it landed at 114 of 117 folds, Newton from the branch's end (then tried
-        // before it) at none, the torsion pushes at the other 3.
-        let release = self.release(q, w, from, &free, &mut fallback)?;
-        if let Some(x) = release.landed {
-            return Ok(Ok(x));
-        }
         // Newton from the branch's end (a fold the step rule met early, or a branch that goes
         // on), from the straight robot, then from the robot's pushes.
         let mut starts = vec![from.to_vec(), vec![0.0; m]];
         hooks.landing_starts(self, q, w, from, &mut starts);
+        let mut release = Release {
+            landed: None,
+            passes: 0,
+            holding_load: f64::NAN,
+        };
+        // The CTR's release of the holding load comes first: on 1,500 random unloaded Table I
+        // CTR configurations it landed at 114 of 117 folds, Newton from the branch's end (then
+        // tried before it) at none, the torsion pushes at the other 3.
+        if self.release_first {
+            release = self.release(q, w, from, &free, &mut fallback)?;
+            if let Some(x) = release.landed {
+                return Ok(Ok(x));
+            }
+        }
         for start in &starts {
             if self.try_landing(q, w, start, &free, &mut fallback)? {
                 return Ok(Ok(self.js.unknowns().to_vec()));
+            }
+        }
+        if !self.release_first {
+            release = self.release(q, w, from, &free, &mut fallback)?;
+            if let Some(x) = release.landed {
+                return Ok(Ok(x));
             }
         }
         Ok(fallback.ok_or(PathFailure::NoLanding {

@@ -227,6 +227,7 @@ impl<'m> CtrSolver<'m> {
                 options.min_continuation_step,
             ),
             false,
+            true,
         )?;
         Ok(Self {
             model,

@@ -40,10 +40,11 @@
 //! [`TdcrOptions::min_continuation_step`](RobotOptions::min_continuation_step)) start from the statics guess at the step's end plus
 //! the defect it had at the last point, and must stay on their branch: no fold crossed, stable
 //! under conservative loads. Where the step falls below the smallest, the branch ends at a fold
-//! and the robot snaps: the path lands on the equilibrium the robot jumps to (the release of
-//! the holding load, then Newton from the branch's end, from the straight robot and from the
-//! branch's end pushed either way along the direction in which the shooting Jacobian is nearest
-//! singular — the direction the branches part in —) and goes on from there. If none is stable,
+//! and the robot snaps: the path lands on the equilibrium the robot jumps to (Newton from the
+//! branch's end, from the straight robot and from the branch's end pushed either way along the
+//! direction in which the shooting Jacobian is nearest singular — the direction the branches
+//! part in —, then the release of the holding load: in that order, because on a buckling column
+//! the release spent passes the pushes do not need, 0.30 → 0.14 s) and goes on from there. If none is stable,
 //! the first converged one is returned (and reported unstable); if none converges, the last
 //! failure: a path's is [`TdcrError::PathFailed`] (where, the phase, what failed, the test the
 //! last step failed). A warm solve that fails first follows the straight path from the last
@@ -242,6 +243,7 @@ impl<'m> TdcrSolver<'m> {
             },
             (FIRST_PATH_STEP, options.min_continuation_step),
             true,
+            false,
         )?;
         let path_pass = ShapePass::new(model, coarse)?;
         js.set_stability_test(options.stability_check);
