@@ -6,10 +6,13 @@
 //! A robot supplies [`Rows`] (reset and solve one row into a [`Table`]) and the table's
 //! columns; [`run`] does the rest.
 
-use crate::convert::{push_pose, push_rows, to_numpy};
-use cosserat::SolveError as CoreSolveError;
-use cosserat::jacobian::Stability;
+use crate::convert::{Array, chain, push_pose, push_rows, to_numpy, value_error};
+use crate::vocabulary::{jacobian_method, loads};
+use cosserat::ctr::{CtrError, CtrSolver};
+use cosserat::jacobian::{JacobianMethod, Stability};
 use cosserat::robot::RobotJacobians;
+use cosserat::tdcr::{TdcrError, TdcrSolver};
+use cosserat::{SolveError as CoreSolveError, Wrench};
 use nalgebra::IsometryMatrix3;
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
@@ -284,6 +287,165 @@ pub trait Rows {
 
     /// What a failed row `i` knows anyway (e.g. the CTR's tip arc length); nothing by default.
     fn failed(&self, _i: usize, _out: &mut Table) {}
+}
+
+/// The solver of an actuated robot (CTR, TDCR) as the binding drives it: both fill the core's
+/// one `RobotJacobians`, so a single solve and a batch row are one code for both.
+pub trait RobotSolver {
+    /// The robot's error.
+    type Error: std::error::Error;
+
+    /// Forgets the warm state: the next solve is cold, from the straight robot.
+    fn reset(&mut self);
+
+    /// Solves `actuation` under `w` into `out.solution` and, with a `method`, computes the
+    /// sensitivities into `out.sensitivities` (returns whether it did).
+    fn solve_robot(
+        &mut self,
+        method: Option<JacobianMethod>,
+        actuation: &[f64],
+        w: &Wrench,
+        out: &mut RobotJacobians,
+    ) -> Result<bool, Self::Error>;
+
+    /// The solve's failure in `e`, where it is one (a failed row's iterations and residual).
+    fn solve_error(e: &Self::Error) -> Option<&CoreSolveError>;
+}
+
+/// [`RobotSolver`] by the robot solver's own methods of those names.
+macro_rules! robot_solver {
+    ($solver:ty, $error:ident) => {
+        impl RobotSolver for $solver {
+            type Error = $error;
+            fn reset(&mut self) {
+                <$solver>::reset(self);
+            }
+            fn solve_robot(
+                &mut self,
+                method: Option<JacobianMethod>,
+                a: &[f64],
+                w: &Wrench,
+                out: &mut RobotJacobians,
+            ) -> Result<bool, $error> {
+                match method {
+                    Some(m) => self.compute_into(m, a, w, out)?,
+                    None => self.solve_into(a, w, &mut out.solution)?,
+                }
+                Ok(method.is_some())
+            }
+            fn solve_error(e: &$error) -> Option<&CoreSolveError> {
+                match e {
+                    $error::Solve(s) => Some(s),
+                    _ => None,
+                }
+            }
+        }
+    };
+}
+robot_solver!(CtrSolver<'_>, CtrError);
+robot_solver!(TdcrSolver<'_>, TdcrError);
+
+/// The batch of an actuated robot (CTR, TDCR): its actuations (rows of `width`), each row's
+/// load and tip arc length (a failed row has it too), and how the rows are solved.
+pub struct RobotBatch {
+    actuation: Vec<f64>,
+    width: usize,
+    loads: Vec<Wrench>,
+    tip_arc_length: Vec<f64>,
+    method: Option<JacobianMethod>,
+    warm: bool,
+}
+
+/// The tip load keywords `force`, `moment` and `wrench`.
+pub type LoadKeywords<'a, 'py> = [Option<&'a Bound<'py, PyAny>>; 3];
+
+impl RobotBatch {
+    /// Reads a batch: the rows (B, `width`) of the actuation `name`, each checked by `row`,
+    /// which gives its tip arc length (ValueError names the first invalid row: `q[1] = [...]:
+    /// …`); their loads ([`loads`] of `force`, `moment`, `wrench`); the Jacobian method.
+    pub fn read<E: std::fmt::Display>(
+        name: &str,
+        actuation: &Bound<'_, PyAny>,
+        width: usize,
+        row: impl Fn(&[f64]) -> Result<f64, E>,
+        [force, moment, wrench]: LoadKeywords<'_, '_>,
+        jacobian: Option<&str>,
+        warm: bool,
+    ) -> PyResult<Self> {
+        let actuation = Array::rows(actuation, name, width, None)?;
+        let mut tip_arc_length = Vec::with_capacity(actuation.len() / width);
+        for (i, r) in actuation.chunks(width).enumerate() {
+            let s = row(r).map_err(|e| value_error(format!("{name}[{i}] = {r:?}: {e}")))?;
+            tip_arc_length.push(s);
+        }
+        Ok(Self {
+            loads: loads(force, moment, wrench, Some(tip_arc_length.len()))?,
+            method: jacobian_method(jacobian)?,
+            actuation,
+            width,
+            tip_arc_length,
+            warm,
+        })
+    }
+
+    /// Solves the batch ([`run`]) with `unknowns` unknowns a row: `chunk` builds a chunk's
+    /// solver and gives it to [`Self::solve_chunk`]; an error building it becomes Python's by
+    /// `to_py`.
+    pub fn run<E: Send>(
+        &self,
+        py: Python<'_>,
+        unknowns: usize,
+        threads: Option<usize>,
+        chunk: impl Fn(Range<usize>, &mut Table) -> Result<(), E> + Sync,
+        to_py: impl Fn(Python<'_>, &E) -> PyErr,
+    ) -> PyResult<Py<PyDict>> {
+        let columns = Table::robot_batch(self.method.map(|_| self.width), unknowns);
+        run(
+            py,
+            columns,
+            self.tip_arc_length.len(),
+            threads,
+            chunk,
+            to_py,
+        )
+    }
+
+    /// Solves the rows `range` by `solver`, the chunk's own, into `out` ([`solve_rows`]).
+    pub fn solve_chunk<S: RobotSolver>(&self, solver: S, range: Range<usize>, out: &mut Table) {
+        let mut rows = RobotRows {
+            solver,
+            batch: self,
+            out: RobotJacobians::empty(),
+        };
+        solve_rows(&mut rows, range, self.warm, out);
+    }
+}
+
+/// A chunk of a robot batch: its solver and the last row's solution (the next one's storage).
+struct RobotRows<'a, S> {
+    solver: S,
+    batch: &'a RobotBatch,
+    out: RobotJacobians,
+}
+
+impl<S: RobotSolver> Rows for RobotRows<'_, S> {
+    fn reset(&mut self) {
+        self.solver.reset();
+    }
+
+    fn solve(&mut self, i: usize, table: &mut Table) -> Result<(), RowError> {
+        let b = self.batch;
+        let a = &b.actuation[i * b.width..][..b.width];
+        let computed = (self.solver)
+            .solve_robot(b.method, a, &b.loads[i], &mut self.out)
+            .map_err(|e| RowError::new(chain(&e), S::solve_error(&e)))?;
+        table.put_robot(&self.out, computed);
+        Ok(())
+    }
+
+    fn failed(&self, i: usize, table: &mut Table) {
+        table.put("tip_arc_length", &[self.batch.tip_arc_length[i]]);
+    }
 }
 
 /// Solves the rows `range` in order into `out`: each warm from the last (cold after

@@ -1,17 +1,13 @@
 //! Concentric-tube robots: `Tube`, `CtrRobot` (the model), `CtrSolver` (options and the last
 //! solution) and its results.
 
-use crate::batch::{self, RowError, Rows, Table};
-use crate::convert::{
-    Array, chain, construct, ctr_error, file_error, matrix_to_numpy, to_numpy, value_error,
-};
-use crate::result::{PyRobotResult, Solved};
-use crate::vocabulary::{Shooting, arc_lengths, check_rows, jacobian_method, load, loads, within};
-use cosserat::Wrench;
+use crate::batch::{RobotBatch, RobotSolver, Table};
+use crate::convert::{Array, construct, ctr_error, file_error, to_numpy, value_error};
+use crate::result::{PyRobotResult, Solved, tip_jacobians};
+use crate::vocabulary::{Shooting, arc_lengths, jacobian_method, load, within};
 use cosserat::ctr::{
     CtrError, CtrJacobians, CtrModel, CtrOptions, CtrRobot, CtrSolver, Tube, table2_configurations,
 };
-use cosserat::jacobian::JacobianMethod;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyTuple};
 use std::path::PathBuf;
@@ -261,33 +257,6 @@ impl PyCtrRobot {
 const DEFAULT_STEP: f64 = CtrOptions::DEFAULT_STEP;
 const DEFAULT_TOLERANCE: f64 = CtrOptions::DEFAULT_TOLERANCE;
 
-/// The core's options of the solver keywords.
-fn options(s: &Shooting) -> CtrOptions {
-    let defaults = CtrOptions::default();
-    CtrOptions {
-        integrator: s.integrator(),
-        newton: s.newton(defaults.newton),
-        stability_check: s.stability_check,
-        ..defaults
-    }
-}
-
-/// Solves `q` under `w` into `out.solution` and, with a `method`, computes the sensitivities
-/// into `out.sensitivities` (returns whether it did).
-fn solve_into(
-    solver: &mut CtrSolver<'_>,
-    method: Option<JacobianMethod>,
-    q: &[f64],
-    w: &Wrench,
-    out: &mut CtrJacobians,
-) -> Result<bool, CtrError> {
-    match method {
-        Some(m) => solver.compute_into(m, q, w, out)?,
-        None => solver.solve_into(q, w, &mut out.solution)?,
-    }
-    Ok(method.is_some())
-}
-
 /// A solver of a concentric-tube robot: shooting with warm starts, the spatial Jacobian `J^s`
 /// and compliance `C^s` by derivative propagation or finite differences, and the stability
 /// test. Holds its options and the last solution (the next solve's initial guess).
@@ -323,7 +292,7 @@ impl PyCtrSolver {
             stability_check,
             (DEFAULT_STEP, DEFAULT_TOLERANCE),
         )?;
-        let options = options(&settings);
+        let options: CtrOptions = settings.options();
         // Validates the options once, here.
         let model = CtrModel::new(robot.robot.clone());
         CtrSolver::new(&model, options.clone()).map_err(value_error)?;
@@ -395,7 +364,7 @@ impl PyCtrSolver {
                 solver.set_unknowns(u)?;
             }
             let mut out = CtrJacobians::empty();
-            let computed = solve_into(&mut solver, method, &q, &w, &mut out)?;
+            let computed = solver.solve_robot(method, &q, &w, &mut out)?;
             let shape = if at.is_empty() {
                 Vec::new()
             } else {
@@ -432,13 +401,10 @@ impl PyCtrSolver {
             }
             t
         });
+        let (jacobian, position_jacobian) = tip_jacobians(py, sens)?;
         let sub = PyCtrResult {
-            jacobian: sens
-                .map(|x| matrix_to_numpy(py, &x.tip.jacobian))
-                .transpose()?,
-            position_jacobian: sens
-                .map(|x| matrix_to_numpy(py, &x.tip.position_jacobian))
-                .transpose()?,
+            jacobian,
+            position_jacobian,
         };
         Solved::robot_into_py(py, s, sens, samples, sub)
     }
@@ -477,26 +443,18 @@ impl PyCtrSolver {
     ) -> PyResult<Py<PyDict>> {
         let (robot, options) = (&self.robot.robot, &self.options);
         let n = robot.tube_count();
-        let q = Array::rows(q, "q", 2 * n, None)?;
-        check_rows("q", &q, 2 * n, |row| robot.validate_configuration(row))?;
-        let rows = q.len() / (2 * n);
-        let w = loads(force, moment, wrench, Some(rows))?;
-        let method = jacobian_method(jacobian)?;
-        let columns = Table::robot_batch(method.map(|_| 2 * n), n + 2);
+        let row = |q: &[f64]| {
+            robot.validate_configuration(q)?;
+            robot.tip_arc_length(q)
+        };
+        let loads = [force, moment, wrench];
+        let batch = RobotBatch::read("q", q, 2 * n, row, loads, jacobian, warm)?;
         let chunk = |range, out: &mut Table| -> Result<(), CtrError> {
             let model = CtrModel::new(robot.clone());
-            let mut rows = CtrRows {
-                solver: CtrSolver::new(&model, options.clone())?,
-                method,
-                robot,
-                q: &q,
-                w: &w,
-                out: CtrJacobians::empty(),
-            };
-            batch::solve_rows(&mut rows, range, warm, out);
+            batch.solve_chunk(CtrSolver::new(&model, options.clone())?, range, out);
             Ok(())
         };
-        batch::run(py, columns, rows, threads, chunk, ctr_error)
+        batch.run(py, n + 2, threads, chunk, ctr_error)
     }
 
     fn __reduce__<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyTuple>> {
@@ -510,42 +468,6 @@ impl PyCtrSolver {
             "CtrSolver(robot={:?}, {:?})",
             self.robot.name, self.settings
         )
-    }
-}
-
-/// A chunk of a CTR batch: its solver, the rows' configurations and loads.
-struct CtrRows<'a, 'm> {
-    solver: CtrSolver<'m>,
-    method: Option<JacobianMethod>,
-    robot: &'a CtrRobot,
-    q: &'a [f64],
-    w: &'a [Wrench],
-    out: CtrJacobians,
-}
-
-impl Rows for CtrRows<'_, '_> {
-    fn reset(&mut self) {
-        self.solver.reset();
-    }
-
-    fn solve(&mut self, i: usize, table: &mut Table) -> Result<(), RowError> {
-        let q = &self.q[i * self.robot.actuator_count()..][..self.robot.actuator_count()];
-        let computed = solve_into(&mut self.solver, self.method, q, &self.w[i], &mut self.out)
-            .map_err(|e| {
-                let solve = match &e {
-                    CtrError::Solve(s) => Some(s),
-                    _ => None,
-                };
-                RowError::new(chain(&e), solve)
-            })?;
-        table.put_robot(&self.out, computed);
-        Ok(())
-    }
-
-    fn failed(&self, i: usize, table: &mut Table) {
-        let width = self.robot.actuator_count();
-        let s = self.robot.tip_arc_length(&self.q[i * width..][..width]);
-        table.put("tip_arc_length", &[s.unwrap_or(f64::NAN)]);
     }
 }
 

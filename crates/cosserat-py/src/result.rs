@@ -176,6 +176,23 @@ impl<'a> Solved<'a> {
     }
 }
 
+/// The tip's `jacobian` and `position_jacobian` of `sensitivities` as numpy arrays (the CTR's
+/// and TDCR's results' own attributes); None where none were computed.
+#[allow(clippy::type_complexity)]
+pub fn tip_jacobians(
+    py: Python<'_>,
+    sensitivities: Option<&JacobianResult>,
+) -> PyResult<(Option<Py<PyAny>>, Option<Py<PyAny>>)> {
+    let Some(x) = sensitivities else {
+        return Ok((None, None));
+    };
+    let j = matrix_to_numpy(py, &x.tip.jacobian)?;
+    Ok((
+        Some(j),
+        Some(matrix_to_numpy(py, &x.tip.position_jacobian)?),
+    ))
+}
+
 #[pymethods]
 impl PySolveResult {
     fn __repr__(slf: &Bound<'_, Self>) -> PyResult<String> {

@@ -2,15 +2,13 @@
 //! the solver (`TdcrSolver`: tensions or tendon displacements, J with columns the tendons, C,
 //! the stability test) and its results.
 
-use crate::batch::{self, RowError, Rows, Table};
+use crate::batch::{RobotBatch, RobotSolver, Table};
 use crate::convert::{
-    Array, chain, file_error, matrix_to_numpy, model_error, tdcr_error, to_numpy, value_error,
-    vector_to_numpy,
+    Array, file_error, model_error, tdcr_error, to_numpy, value_error, vector_to_numpy,
 };
-use crate::result::{PyRobotResult, Solved};
-use crate::vocabulary::{Shooting, arc_lengths, check_rows, jacobian_method, load, loads, within};
+use crate::result::{PyRobotResult, Solved, tip_jacobians};
+use crate::vocabulary::{Shooting, arc_lengths, jacobian_method, load, within};
 use cosserat::Wrench;
-use cosserat::jacobian::JacobianMethod;
 use cosserat::tdcr::solver::TdcrJacobians;
 use cosserat::tdcr::{RodKind, TdcrError, TdcrModel, TdcrOptions, TdcrSolver, TendonRobot};
 use cosserat_files::TdcrScenario;
@@ -126,33 +124,6 @@ pub fn _tdcr_robot_from_toml(text: &str, name: &str) -> PyResult<PyTdcrRobot> {
     PyTdcrRobot::parse_toml(text, name)
 }
 
-/// The core's options of the solver keywords.
-fn options(s: &Shooting) -> TdcrOptions {
-    let defaults = TdcrOptions::default();
-    TdcrOptions {
-        integrator: s.integrator(),
-        newton: s.newton(defaults.newton),
-        stability_check: s.stability_check,
-        ..defaults
-    }
-}
-
-/// Solves `tensions` under `w` into `out.solution` and, with a `method`, computes the
-/// sensitivities into `out.sensitivities` (returns whether it did).
-fn solve_into(
-    solver: &mut TdcrSolver<'_>,
-    method: Option<JacobianMethod>,
-    tensions: &[f64],
-    w: &Wrench,
-    out: &mut TdcrJacobians,
-) -> Result<bool, TdcrError> {
-    match method {
-        Some(m) => solver.compute_into(m, tensions, w, out)?,
-        None => solver.solve_into(tensions, w, &mut out.solution)?,
-    }
-    Ok(method.is_some())
-}
-
 /// A solver of a tendon-driven robot: shooting with warm starts and tension/load continuation,
 /// J (columns the tendons), C and `∂p/∂τ` by derivative propagation or finite differences, and
 /// the stability test. Holds its options and the last solution (the next solve's start).
@@ -190,7 +161,7 @@ impl PyTdcrSolver {
             stability_check,
             (TdcrOptions::DEFAULT_STEP, 1e-10),
         )?;
-        let options = options(&settings);
+        let options: TdcrOptions = settings.options();
         options.integrator.validate().map_err(|e| model_error(&e))?;
         Ok(Self {
             robot,
@@ -270,7 +241,7 @@ impl PyTdcrSolver {
                 (actuation.clone(), None)
             };
             let mut out = TdcrJacobians::empty();
-            let computed = solve_into(&mut solver, method, &tensions, &w, &mut out)?;
+            let computed = solver.solve_robot(method, &tensions, &w, &mut out)?;
             let shape = solver.shape(&tensions, &w, &at)?;
             Ok((tensions, slack, out, computed, shape))
         });
@@ -300,15 +271,12 @@ impl PyTdcrSolver {
         for d in &shape.disks {
             disks.extend_from_slice(d.world_from_body.translation.vector.as_slice());
         }
+        let (jacobian, position_jacobian) = tip_jacobians(py, sens)?;
         let sub = PyTdcrResult {
             tensions: vector_to_numpy(py, &tensions)?,
             slack: slack.map(|s| to_numpy(py, s, &[m])).transpose()?,
-            jacobian: sens
-                .map(|x| matrix_to_numpy(py, &x.tip.jacobian))
-                .transpose()?,
-            position_jacobian: sens
-                .map(|x| matrix_to_numpy(py, &x.tip.position_jacobian))
-                .transpose()?,
+            jacobian,
+            position_jacobian,
             tendon_lengths: vector_to_numpy(py, &shape.tendon_lengths)?,
             disks: to_numpy(py, disks, &[shape.disks.len(), 3])?,
         };
@@ -341,27 +309,16 @@ impl PyTdcrSolver {
     ) -> PyResult<Py<pyo3::types::PyDict>> {
         let (robot, kind, options) = (&self.robot.robot, self.robot.kind, &self.options);
         let m = robot.tendon_count();
-        let t = Array::rows(tensions, "tensions", m, None)?;
-        check_rows("tensions", &t, m, |row| robot.check_tensions(row))?;
-        let rows = t.len() / m;
-        let w = loads(force, moment, wrench, Some(rows))?;
-        let method = jacobian_method(jacobian)?;
-        let columns = Table::robot_batch(method.map(|_| m), 6);
+        let length = robot.length();
+        let row = |t: &[f64]| robot.check_tensions(t).map(|()| length);
+        let loads = [force, moment, wrench];
+        let batch = RobotBatch::read("tensions", tensions, m, row, loads, jacobian, warm)?;
         let chunk = |range, out: &mut Table| -> Result<(), TdcrError> {
             let model = TdcrModel::new(robot.clone(), kind);
-            let mut rows = TdcrRows {
-                solver: TdcrSolver::new(&model, options.clone())?,
-                method,
-                m,
-                length: robot.length(),
-                t: &t,
-                w: &w,
-                out: TdcrJacobians::empty(),
-            };
-            batch::solve_rows(&mut rows, range, warm, out);
+            batch.solve_chunk(TdcrSolver::new(&model, options.clone())?, range, out);
             Ok(())
         };
-        batch::run(py, columns, rows, threads, chunk, tdcr_error)
+        batch.run(py, 6, threads, chunk, tdcr_error)
     }
 
     fn __reduce__<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyTuple>> {
@@ -375,43 +332,6 @@ impl PyTdcrSolver {
             "TdcrSolver(robot={:?}, {:?})",
             self.robot.name, self.settings
         )
-    }
-}
-
-/// A chunk of a TDCR batch: its solver, the rows' tensions and loads.
-struct TdcrRows<'a, 'm> {
-    solver: TdcrSolver<'m>,
-    method: Option<JacobianMethod>,
-    /// The tendon count (the width of a row of `t`).
-    m: usize,
-    /// The robot's length (a failed row's `tip_arc_length`).
-    length: f64,
-    t: &'a [f64],
-    w: &'a [Wrench],
-    out: TdcrJacobians,
-}
-
-impl Rows for TdcrRows<'_, '_> {
-    fn reset(&mut self) {
-        self.solver.reset();
-    }
-
-    fn solve(&mut self, i: usize, table: &mut Table) -> Result<(), RowError> {
-        let t = &self.t[i * self.m..(i + 1) * self.m];
-        let computed = solve_into(&mut self.solver, self.method, t, &self.w[i], &mut self.out)
-            .map_err(|e| {
-                let solve = match &e {
-                    TdcrError::Solve(s) => Some(s),
-                    _ => None,
-                };
-                RowError::new(chain(&e), solve)
-            })?;
-        table.put_robot(&self.out, computed);
-        Ok(())
-    }
-
-    fn failed(&self, _i: usize, table: &mut Table) {
-        table.put("tip_arc_length", &[self.length]);
     }
 }
 

@@ -13,9 +13,10 @@
 //! The shooting robots' solver keywords (`integrator`, `step`, `tolerance`,
 //! `residual_tolerance`, `max_iterations`, `stability_check`) are [`Shooting`].
 
-use crate::convert::{Array, construct, one_of, value_error};
+use crate::convert::{Array, construct, one_of};
 use cosserat::Wrench;
 use cosserat::jacobian::{Integrator, JacobianMethod};
+use cosserat::robot::{RobotDefaults, RobotOptions};
 use cosserat::solver::NewtonOptions;
 use nalgebra::Vector3;
 use pyo3::exceptions::PyValueError;
@@ -244,6 +245,17 @@ impl Shooting {
         }
     }
 
+    /// The core's options of a robot `R` (CTR, TDCR): these keywords over `R`'s defaults.
+    pub fn options<R: RobotDefaults>(&self) -> RobotOptions<R> {
+        let defaults = RobotOptions::<R>::default();
+        RobotOptions {
+            integrator: self.integrator(),
+            newton: self.newton(defaults.newton),
+            stability_check: self.stability_check,
+            ..defaults
+        }
+    }
+
     /// `cls(robot, **keywords)`, the pickling of a solver.
     pub fn reduce<'py>(
         &self,
@@ -259,18 +271,4 @@ impl Shooting {
         kwargs.set_item("stability_check", self.stability_check)?;
         construct(cls, PyTuple::new(robot.py(), [robot])?, kwargs)
     }
-}
-
-/// Checks rows of actuations (`row` of width `width`) with `check`, naming the first invalid
-/// row: `q[1] = [...]: …`.
-pub fn check_rows<E: std::fmt::Display>(
-    name: &str,
-    data: &[f64],
-    width: usize,
-    check: impl Fn(&[f64]) -> Result<(), E>,
-) -> PyResult<()> {
-    for (i, row) in data.chunks(width).enumerate() {
-        check(row).map_err(|e| value_error(format!("{name}[{i}] = {row:?}: {e}")))?;
-    }
-    Ok(())
 }
