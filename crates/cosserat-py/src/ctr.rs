@@ -12,114 +12,63 @@ use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyTuple};
 use std::path::PathBuf;
 
-/// One tube of a concentric-tube robot (SI units; tube 1 is the innermost).
-#[pyclass(module = "cosserat", name = "Tube", frozen, from_py_object)]
-#[derive(Clone, Copy)]
-pub struct PyTube {
-    pub tube: Tube,
+/// `PyTube` from the tube's fields, each a constructor keyword and a getter with its doc (one
+/// list, so the class, its pickling and its repr cannot disagree).
+macro_rules! tube_class {
+    ($($(#[doc = $doc:literal])* $field:ident,)*) => {
+        /// One tube of a concentric-tube robot (SI units; tube 1 is the innermost).
+        #[pyclass(module = "cosserat", name = "Tube", frozen, from_py_object)]
+        #[derive(Clone, Copy)]
+        pub struct PyTube {
+            pub tube: Tube,
+        }
+
+        #[pymethods]
+        impl PyTube {
+            #[new]
+            #[pyo3(signature = (*, $($field),*))]
+            fn new($($field: f64),*) -> Self {
+                // Validated with the robot (CtrRobot), which knows the tube's number.
+                Self { tube: Tube { $($field),* } }
+            }
+
+            $($(#[doc = $doc])* #[getter] fn $field(&self) -> f64 { self.tube.$field })*
+
+            /// Ls + Lc (m).
+            #[getter]
+            fn length(&self) -> f64 {
+                self.tube.length()
+            }
+
+            fn __reduce__<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyTuple>> {
+                let kwargs = PyDict::new(py);
+                $(kwargs.set_item(stringify!($field), self.tube.$field)?;)*
+                construct(py.get_type::<Self>().into_any(), PyTuple::empty(py), kwargs)
+            }
+
+            fn __repr__(&self) -> String {
+                let fields = [$(format!("{}={}", stringify!($field), self.tube.$field)),*];
+                format!("Tube({})", fields.join(", "))
+            }
+        }
+    };
 }
 
-#[pymethods]
-impl PyTube {
-    #[new]
-    #[pyo3(signature = (*, inner_diameter, outer_diameter, straight_length, curved_length,
-        curvature, youngs_modulus, shear_modulus))]
-    fn new(
-        inner_diameter: f64,
-        outer_diameter: f64,
-        straight_length: f64,
-        curved_length: f64,
-        curvature: f64,
-        youngs_modulus: f64,
-        shear_modulus: f64,
-    ) -> Self {
-        // Validated with the robot (CtrRobot), which knows the tube's number.
-        Self {
-            tube: Tube {
-                inner_diameter,
-                outer_diameter,
-                straight_length,
-                curved_length,
-                curvature,
-                youngs_modulus,
-                shear_modulus,
-            },
-        }
-    }
-
+tube_class! {
     /// Inner diameter (m).
-    #[getter]
-    fn inner_diameter(&self) -> f64 {
-        self.tube.inner_diameter
-    }
+    inner_diameter,
     /// Outer diameter (m).
-    #[getter]
-    fn outer_diameter(&self) -> f64 {
-        self.tube.outer_diameter
-    }
+    outer_diameter,
     /// Straight length Ls (m).
-    #[getter]
-    fn straight_length(&self) -> f64 {
-        self.tube.straight_length
-    }
+    straight_length,
     /// Curved length Lc (m).
-    #[getter]
-    fn curved_length(&self) -> f64 {
-        self.tube.curved_length
-    }
+    curved_length,
     /// Precurvature κ (1/m) about the tube's own x axis.
-    #[getter]
-    fn curvature(&self) -> f64 {
-        self.tube.curvature
-    }
+    curvature,
     /// Young's modulus E (Pa).
-    #[getter]
-    fn youngs_modulus(&self) -> f64 {
-        self.tube.youngs_modulus
-    }
+    youngs_modulus,
     /// Shear modulus G (Pa).
-    #[getter]
-    fn shear_modulus(&self) -> f64 {
-        self.tube.shear_modulus
-    }
-    /// Ls + Lc (m).
-    #[getter]
-    fn length(&self) -> f64 {
-        self.tube.length()
-    }
-
-    fn __reduce__<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyTuple>> {
-        let kwargs = PyDict::new(py);
-        for (k, v) in self.fields() {
-            kwargs.set_item(k, v)?;
-        }
-        construct(py.get_type::<Self>().into_any(), PyTuple::empty(py), kwargs)
-    }
-
-    fn __repr__(&self) -> String {
-        let fields: Vec<String> = self
-            .fields()
-            .iter()
-            .map(|(k, v)| format!("{k}={v}"))
-            .collect();
-        format!("Tube({})", fields.join(", "))
-    }
-}
-
-impl PyTube {
-    /// The constructor's keywords and their values.
-    fn fields(&self) -> [(&'static str, f64); 7] {
-        let t = &self.tube;
-        [
-            ("inner_diameter", t.inner_diameter),
-            ("outer_diameter", t.outer_diameter),
-            ("straight_length", t.straight_length),
-            ("curved_length", t.curved_length),
-            ("curvature", t.curvature),
-            ("youngs_modulus", t.youngs_modulus),
-            ("shear_modulus", t.shear_modulus),
-        ]
-    }
+    shear_modulus,
 }
 
 /// A concentric-tube robot: its tubes, innermost first, validated; immutable.
@@ -458,16 +407,12 @@ impl PyCtrSolver {
     }
 
     fn __reduce__<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyTuple>> {
-        let robot = self.robot.clone().into_pyobject(py)?.into_any();
         self.settings
-            .reduce(py.get_type::<Self>().into_any(), robot)
+            .reduce(py.get_type::<Self>(), self.robot.clone())
     }
 
     fn __repr__(&self) -> String {
-        format!(
-            "CtrSolver(robot={:?}, {:?})",
-            self.robot.name, self.settings
-        )
+        self.settings.repr("CtrSolver", &self.robot.name)
     }
 }
 

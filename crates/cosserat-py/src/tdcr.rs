@@ -322,16 +322,12 @@ impl PyTdcrSolver {
     }
 
     fn __reduce__<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyTuple>> {
-        let robot = self.robot.clone().into_pyobject(py)?.into_any();
         self.settings
-            .reduce(py.get_type::<Self>().into_any(), robot)
+            .reduce(py.get_type::<Self>(), self.robot.clone())
     }
 
     fn __repr__(&self) -> String {
-        format!(
-            "TdcrSolver(robot={:?}, {:?})",
-            self.robot.name, self.settings
-        )
+        self.settings.repr("TdcrSolver", &self.robot.name)
     }
 }
 

@@ -19,9 +19,10 @@ use cosserat::jacobian::{Integrator, JacobianMethod};
 use cosserat::robot::{RobotDefaults, RobotOptions};
 use cosserat::solver::NewtonOptions;
 use nalgebra::Vector3;
+use pyo3::IntoPyObjectExt;
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
-use pyo3::types::{PyDict, PyTuple};
+use pyo3::types::{PyDict, PyTuple, PyType};
 
 /// The tip loads of a batch of `rows` rows (None: one load) from `force` and `moment` (each
 /// (3,) or (rows, 3)) or the six-vector `wrench` ((6,) or (rows, 6)), not both.
@@ -256,19 +257,29 @@ impl Shooting {
         }
     }
 
-    /// `cls(robot, **keywords)`, the pickling of a solver.
-    pub fn reduce<'py>(
+    /// `cls(robot, **keywords)`, the pickling of a solver of class `cls`.
+    pub fn reduce<'py, R: IntoPyObject<'py>>(
         &self,
-        cls: Bound<'py, PyAny>,
-        robot: Bound<'py, PyAny>,
-    ) -> PyResult<Bound<'py, PyTuple>> {
-        let kwargs = PyDict::new(cls.py());
+        cls: Bound<'py, PyType>,
+        robot: R,
+    ) -> PyResult<Bound<'py, PyTuple>>
+    where
+        PyErr: From<R::Error>,
+    {
+        let py = cls.py();
+        let kwargs = PyDict::new(py);
         kwargs.set_item("integrator", self.integrator)?;
         kwargs.set_item("step", self.step)?;
         kwargs.set_item("tolerance", self.tolerance)?;
         kwargs.set_item("residual_tolerance", self.residual_tolerance)?;
         kwargs.set_item("max_iterations", self.max_iterations)?;
         kwargs.set_item("stability_check", self.stability_check)?;
-        construct(cls, PyTuple::new(robot.py(), [robot])?, kwargs)
+        let robot = robot.into_bound_py_any(py)?;
+        construct(cls.into_any(), PyTuple::new(py, [robot])?, kwargs)
+    }
+
+    /// `Solver(robot='name', Shooting { … })`, a solver's repr.
+    pub fn repr(&self, solver: &str, robot: &str) -> String {
+        format!("{solver}(robot={robot:?}, {self:?})")
     }
 }
