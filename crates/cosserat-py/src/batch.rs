@@ -4,7 +4,9 @@
 //! `converged` False, its `reason`), and the columns returned as a dict of numpy arrays.
 //!
 //! A robot supplies [`Rows`] (reset and solve one row into a [`Table`]) and the table's
-//! columns; [`run`] does the rest.
+//! columns; [`run`] does the rest. The actuated robots (CTR, TDCR), whose solvers fill the one
+//! core `RobotSolution`, share all of it ([`RobotBatch`] over a [`RobotSolver`]) but reading and
+//! checking their actuations and building a chunk's solver.
 
 use crate::convert::{Array, chain, push_pose, push_rows, to_numpy, value_error};
 use crate::vocabulary::{jacobian_method, loads};
