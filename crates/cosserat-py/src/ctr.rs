@@ -1,129 +1,74 @@
 //! Concentric-tube robots: `Tube`, `CtrRobot` (the model), `CtrSolver` (options and the last
 //! solution) and its results.
 
-use crate::batch::{self, RowError, Rows, Table};
-use crate::convert::{
-    Array, chain, construct, ctr_error, file_error, matrix_to_numpy, to_numpy, value_error,
-};
-use crate::result::{PyRobotResult, Solved};
-use crate::vocabulary::{Shooting, arc_lengths, check_rows, jacobian_method, load, loads, within};
-use cosserat::Wrench;
+use crate::batch::{RobotBatch, RobotSolver, Table};
+use crate::convert::{Array, construct, ctr_error, file_error, to_numpy, value_error};
+use crate::result::{PyRobotResult, Solved, tip_jacobians};
+use crate::vocabulary::{Shooting, arc_lengths, jacobian_method, load, within};
 use cosserat::ctr::{
     CtrError, CtrJacobians, CtrModel, CtrOptions, CtrRobot, CtrSolver, Tube, table2_configurations,
 };
-use cosserat::jacobian::JacobianMethod;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyTuple};
 use std::path::PathBuf;
 
-/// One tube of a concentric-tube robot (SI units; tube 1 is the innermost).
-#[pyclass(module = "cosserat", name = "Tube", frozen, from_py_object)]
-#[derive(Clone, Copy)]
-pub struct PyTube {
-    pub tube: Tube,
+/// `PyTube` from the tube's fields, each a constructor keyword and a getter with its doc (one
+/// list, so the class, its pickling and its repr cannot disagree).
+macro_rules! tube_class {
+    ($($(#[doc = $doc:literal])* $field:ident,)*) => {
+        /// One tube of a concentric-tube robot (SI units; tube 1 is the innermost).
+        #[pyclass(module = "cosserat", name = "Tube", frozen, from_py_object)]
+        #[derive(Clone, Copy)]
+        pub struct PyTube {
+            pub tube: Tube,
+        }
+
+        #[pymethods]
+        impl PyTube {
+            #[new]
+            #[pyo3(signature = (*, $($field),*))]
+            fn new($($field: f64),*) -> Self {
+                // Validated with the robot (CtrRobot), which knows the tube's number.
+                Self { tube: Tube { $($field),* } }
+            }
+
+            $($(#[doc = $doc])* #[getter] fn $field(&self) -> f64 { self.tube.$field })*
+
+            /// Ls + Lc (m).
+            #[getter]
+            fn length(&self) -> f64 {
+                self.tube.length()
+            }
+
+            fn __reduce__<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyTuple>> {
+                let kwargs = PyDict::new(py);
+                $(kwargs.set_item(stringify!($field), self.tube.$field)?;)*
+                construct(py.get_type::<Self>().into_any(), PyTuple::empty(py), kwargs)
+            }
+
+            fn __repr__(&self) -> String {
+                let fields = [$(format!("{}={}", stringify!($field), self.tube.$field)),*];
+                format!("Tube({})", fields.join(", "))
+            }
+        }
+    };
 }
 
-#[pymethods]
-impl PyTube {
-    #[new]
-    #[pyo3(signature = (*, inner_diameter, outer_diameter, straight_length, curved_length,
-        curvature, youngs_modulus, shear_modulus))]
-    fn new(
-        inner_diameter: f64,
-        outer_diameter: f64,
-        straight_length: f64,
-        curved_length: f64,
-        curvature: f64,
-        youngs_modulus: f64,
-        shear_modulus: f64,
-    ) -> Self {
-        // Validated with the robot (CtrRobot), which knows the tube's number.
-        Self {
-            tube: Tube {
-                inner_diameter,
-                outer_diameter,
-                straight_length,
-                curved_length,
-                curvature,
-                youngs_modulus,
-                shear_modulus,
-            },
-        }
-    }
-
+tube_class! {
     /// Inner diameter (m).
-    #[getter]
-    fn inner_diameter(&self) -> f64 {
-        self.tube.inner_diameter
-    }
+    inner_diameter,
     /// Outer diameter (m).
-    #[getter]
-    fn outer_diameter(&self) -> f64 {
-        self.tube.outer_diameter
-    }
+    outer_diameter,
     /// Straight length Ls (m).
-    #[getter]
-    fn straight_length(&self) -> f64 {
-        self.tube.straight_length
-    }
+    straight_length,
     /// Curved length Lc (m).
-    #[getter]
-    fn curved_length(&self) -> f64 {
-        self.tube.curved_length
-    }
+    curved_length,
     /// Precurvature κ (1/m) about the tube's own x axis.
-    #[getter]
-    fn curvature(&self) -> f64 {
-        self.tube.curvature
-    }
+    curvature,
     /// Young's modulus E (Pa).
-    #[getter]
-    fn youngs_modulus(&self) -> f64 {
-        self.tube.youngs_modulus
-    }
+    youngs_modulus,
     /// Shear modulus G (Pa).
-    #[getter]
-    fn shear_modulus(&self) -> f64 {
-        self.tube.shear_modulus
-    }
-    /// Ls + Lc (m).
-    #[getter]
-    fn length(&self) -> f64 {
-        self.tube.length()
-    }
-
-    fn __reduce__<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyTuple>> {
-        let kwargs = PyDict::new(py);
-        for (k, v) in self.fields() {
-            kwargs.set_item(k, v)?;
-        }
-        construct(py.get_type::<Self>().into_any(), PyTuple::empty(py), kwargs)
-    }
-
-    fn __repr__(&self) -> String {
-        let fields: Vec<String> = self
-            .fields()
-            .iter()
-            .map(|(k, v)| format!("{k}={v}"))
-            .collect();
-        format!("Tube({})", fields.join(", "))
-    }
-}
-
-impl PyTube {
-    /// The constructor's keywords and their values.
-    fn fields(&self) -> [(&'static str, f64); 7] {
-        let t = &self.tube;
-        [
-            ("inner_diameter", t.inner_diameter),
-            ("outer_diameter", t.outer_diameter),
-            ("straight_length", t.straight_length),
-            ("curved_length", t.curved_length),
-            ("curvature", t.curvature),
-            ("youngs_modulus", t.youngs_modulus),
-            ("shear_modulus", t.shear_modulus),
-        ]
-    }
+    shear_modulus,
 }
 
 /// A concentric-tube robot: its tubes, innermost first, validated; immutable.
@@ -261,33 +206,6 @@ impl PyCtrRobot {
 const DEFAULT_STEP: f64 = CtrOptions::DEFAULT_STEP;
 const DEFAULT_TOLERANCE: f64 = CtrOptions::DEFAULT_TOLERANCE;
 
-/// The core's options of the solver keywords.
-fn options(s: &Shooting) -> CtrOptions {
-    let defaults = CtrOptions::default();
-    CtrOptions {
-        integrator: s.integrator(),
-        newton: s.newton(defaults.newton),
-        stability_check: s.stability_check,
-        ..defaults
-    }
-}
-
-/// Solves `q` under `w` into `out.solution` and, with a `method`, computes the sensitivities
-/// into `out.sensitivities` (returns whether it did).
-fn solve_into(
-    solver: &mut CtrSolver<'_>,
-    method: Option<JacobianMethod>,
-    q: &[f64],
-    w: &Wrench,
-    out: &mut CtrJacobians,
-) -> Result<bool, CtrError> {
-    match method {
-        Some(m) => solver.compute_into(m, q, w, out)?,
-        None => solver.solve_into(q, w, &mut out.solution)?,
-    }
-    Ok(method.is_some())
-}
-
 /// A solver of a concentric-tube robot: shooting with warm starts, the spatial Jacobian `J^s`
 /// and compliance `C^s` by derivative propagation or finite differences, and the stability
 /// test. Holds its options and the last solution (the next solve's initial guess).
@@ -323,7 +241,7 @@ impl PyCtrSolver {
             stability_check,
             (DEFAULT_STEP, DEFAULT_TOLERANCE),
         )?;
-        let options = options(&settings);
+        let options: CtrOptions = settings.options();
         // Validates the options once, here.
         let model = CtrModel::new(robot.robot.clone());
         CtrSolver::new(&model, options.clone()).map_err(value_error)?;
@@ -395,7 +313,7 @@ impl PyCtrSolver {
                 solver.set_unknowns(u)?;
             }
             let mut out = CtrJacobians::empty();
-            let computed = solve_into(&mut solver, method, &q, &w, &mut out)?;
+            let computed = solver.solve_robot(method, &q, &w, &mut out)?;
             let shape = if at.is_empty() {
                 Vec::new()
             } else {
@@ -432,13 +350,10 @@ impl PyCtrSolver {
             }
             t
         });
+        let (jacobian, position_jacobian) = tip_jacobians(py, sens)?;
         let sub = PyCtrResult {
-            jacobian: sens
-                .map(|x| matrix_to_numpy(py, &x.tip.jacobian))
-                .transpose()?,
-            position_jacobian: sens
-                .map(|x| matrix_to_numpy(py, &x.tip.position_jacobian))
-                .transpose()?,
+            jacobian,
+            position_jacobian,
         };
         Solved::robot_into_py(py, s, sens, samples, sub)
     }
@@ -477,75 +392,27 @@ impl PyCtrSolver {
     ) -> PyResult<Py<PyDict>> {
         let (robot, options) = (&self.robot.robot, &self.options);
         let n = robot.tube_count();
-        let q = Array::rows(q, "q", 2 * n, None)?;
-        check_rows("q", &q, 2 * n, |row| robot.validate_configuration(row))?;
-        let rows = q.len() / (2 * n);
-        let w = loads(force, moment, wrench, Some(rows))?;
-        let method = jacobian_method(jacobian)?;
-        let columns = Table::robot_batch(method.map(|_| 2 * n), n + 2);
+        let row = |q: &[f64]| {
+            robot.validate_configuration(q)?;
+            robot.tip_arc_length(q)
+        };
+        let loads = [force, moment, wrench];
+        let batch = RobotBatch::read("q", q, 2 * n, row, loads, jacobian, warm)?;
         let chunk = |range, out: &mut Table| -> Result<(), CtrError> {
             let model = CtrModel::new(robot.clone());
-            let mut rows = CtrRows {
-                solver: CtrSolver::new(&model, options.clone())?,
-                method,
-                robot,
-                q: &q,
-                w: &w,
-                out: CtrJacobians::empty(),
-            };
-            batch::solve_rows(&mut rows, range, warm, out);
+            batch.solve_chunk(CtrSolver::new(&model, options.clone())?, range, out);
             Ok(())
         };
-        batch::run(py, columns, rows, threads, chunk, ctr_error)
+        batch.run(py, n + 2, threads, chunk, ctr_error)
     }
 
     fn __reduce__<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyTuple>> {
-        let robot = self.robot.clone().into_pyobject(py)?.into_any();
         self.settings
-            .reduce(py.get_type::<Self>().into_any(), robot)
+            .reduce(py.get_type::<Self>(), self.robot.clone())
     }
 
     fn __repr__(&self) -> String {
-        format!(
-            "CtrSolver(robot={:?}, {:?})",
-            self.robot.name, self.settings
-        )
-    }
-}
-
-/// A chunk of a CTR batch: its solver, the rows' configurations and loads.
-struct CtrRows<'a, 'm> {
-    solver: CtrSolver<'m>,
-    method: Option<JacobianMethod>,
-    robot: &'a CtrRobot,
-    q: &'a [f64],
-    w: &'a [Wrench],
-    out: CtrJacobians,
-}
-
-impl Rows for CtrRows<'_, '_> {
-    fn reset(&mut self) {
-        self.solver.reset();
-    }
-
-    fn solve(&mut self, i: usize, table: &mut Table) -> Result<(), RowError> {
-        let q = &self.q[i * self.robot.actuator_count()..][..self.robot.actuator_count()];
-        let computed = solve_into(&mut self.solver, self.method, q, &self.w[i], &mut self.out)
-            .map_err(|e| {
-                let solve = match &e {
-                    CtrError::Solve(s) => Some(s),
-                    _ => None,
-                };
-                RowError::new(chain(&e), solve)
-            })?;
-        table.put_robot(&self.out, computed);
-        Ok(())
-    }
-
-    fn failed(&self, i: usize, table: &mut Table) {
-        let width = self.robot.actuator_count();
-        let s = self.robot.tip_arc_length(&self.q[i * width..][..width]);
-        table.put("tip_arc_length", &[s.unwrap_or(f64::NAN)]);
+        self.settings.repr("CtrSolver", &self.robot.name)
     }
 }
 
