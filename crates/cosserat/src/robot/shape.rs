@@ -106,13 +106,6 @@ impl<'m, M: RobotModel + ?Sized, V: SampleVisitor<M> + Default> ShapePass<'m, M,
 }
 
 impl<M: RobotModel + ?Sized, V: SampleVisitor<M>> ShapePass<'_, M, V> {
-    /// Makes `integrator` the one of the next passes (a robot's coarse one on a cold path, or
-    /// its own again).
-    pub(crate) fn with_integrator(&mut self, integrator: Integrator) -> &mut Self {
-        self.prop.integrator = integrator;
-        self
-    }
-
     /// The distal residual b of the last pass.
     pub(crate) fn last_residual(&self) -> &[f64] {
         &self.shot.residual

@@ -313,7 +313,7 @@ impl<'m> CtrSolver<'m> {
         out: &mut CtrSolution,
     ) -> Result<(), CtrError> {
         self.model.robot().validate_configuration(q)?;
-        let ((((report, tip), stability), cold), snapped) =
+        let (((report, tip), stability), cold, snapped) =
             self.on_its_path(q, w, |s| s.forward_tested(q, w), |d| d.1)?;
         self.cold = false;
         self.shape_columns = Columns::None;
@@ -363,14 +363,13 @@ impl<'m> CtrSolver<'m> {
     /// comes back unstable (`stability` of its result) from a stable last solution, the move
     /// crossed a fold, and `attempt` runs again after the path from the last solve. Its result,
     /// whether the solve ran from the straight robot, and where it snapped.
-    #[allow(clippy::type_complexity)]
     fn on_its_path<T>(
         &mut self,
         q: &[f64],
         w: &Wrench,
         mut attempt: impl FnMut(&mut Self) -> Result<T, CtrError>,
         stability: impl Fn(&T) -> Option<Stability>,
-    ) -> Result<((T, bool), Option<f64>), CtrError> {
+    ) -> Result<(T, bool, Option<f64>), CtrError> {
         let warm = !self.cold && self.previous.valid;
         let mut cold = self.cold;
         self.warm_fallback = false;
@@ -389,7 +388,7 @@ impl<'m> CtrSolver<'m> {
                 attempt(self)?
             }
         };
-        Ok(((done, cold), snapped))
+        Ok((done, cold, snapped))
     }
 
     /// Whether a warm solve from a stable last solution came back unstable under conservative
@@ -493,7 +492,7 @@ impl<'m> CtrSolver<'m> {
         out: &mut CtrJacobians,
     ) -> Result<(), CtrError> {
         self.model.robot().validate_configuration(q)?;
-        let (((report, stability), cold), snapped) =
+        let ((report, stability), cold, snapped) =
             self.on_its_path(q, w, |s| s.compute_tested(method, q, w, out), |d| d.1)?;
         self.cold = false;
         let s = &mut out.solution;

@@ -99,9 +99,7 @@ impl TdcrSolver<'_> {
         *solves += 1;
         self.solve_only(tau, w, sol, true)?;
         let unknowns: Vec<f64> = self.js.unknowns().to_vec();
-        self.pass
-            .with_integrator(self.options.integrator)
-            .run_unsampled(&unknowns, tau, w)?;
+        self.pass.run_unsampled(&unknowns, tau, w)?;
         out.copy_from_slice(self.pass.extra_at_end());
         Ok(())
     }

@@ -197,10 +197,9 @@ pub struct TdcrSolver<'m> {
     /// The columns of the pass whose tip the current solution reports (all after a compute
     /// by derivative propagation, else none): the shape pass takes its steps.
     shape_columns: Columns,
-    /// The shared warm path along a trajectory and its plain pass (the propagator's, so its
-    /// residual is the one Newton converges; always on the solver's integrator).
+    /// The shared warm path along a trajectory (its plain pass is `pass`'s, the propagator's
+    /// without the visitor, so its residual is the one Newton converges).
     warm: Warm,
-    plain: ShapePass<'m>,
 }
 
 /// The first (and largest) step of the TDCR's paths.
@@ -247,7 +246,6 @@ impl<'m> TdcrSolver<'m> {
         )?;
         let path_pass = ShapePass::new(model, coarse)?;
         js.set_stability_test(options.stability_check);
-        let plain = ShapePass::new(model, options.integrator)?;
         let m = model.robot().tendon_count();
         let integrator = options.integrator;
         let mut s = Self {
@@ -278,7 +276,6 @@ impl<'m> TdcrSolver<'m> {
             pass: ShapePass::new(model, integrator)?,
             shape_columns: Columns::None,
             warm: Warm::new(model),
-            plain,
         };
         s.reset();
         Ok(s)
@@ -433,7 +430,7 @@ impl<'m> TdcrSolver<'m> {
         if self.anchor.warm && quasi_newton && self.options.fast_forward {
             let guess = self.statics_guess(tensions, w);
             let tol = self.options.newton.residual_tolerance;
-            let (js, plain) = (&mut self.js, &mut self.plain);
+            let (js, plain) = (&mut self.js, &mut self.pass);
             if let Some((r, tip)) =
                 self.warm
                     .quasi_newton(js, plain, tol, tensions, w, Some(&guess))?
@@ -666,10 +663,7 @@ impl<'m> TdcrSolver<'m> {
     ) -> Result<Option<NewtonReport>, TdcrError> {
         self.js.set_unknowns(guess)?;
         self.pass_tip = None;
-        let tip = self
-            .pass
-            .with_integrator(self.options.integrator)
-            .run_unsampled(guess, q, w);
+        let tip = self.pass.run_unsampled(guess, q, w);
         let Ok(tip) = tip else { return Ok(None) };
         let norm = warm::norm(self.pass.last_residual());
         if norm <= self.options.newton.residual_tolerance {
@@ -714,10 +708,7 @@ impl<'m> TdcrSolver<'m> {
         y.copy_from_slice(self.js.unknowns());
         let tip = match self.pass_tip.take() {
             Some(t) => t,
-            None => self
-                .pass
-                .with_integrator(self.options.integrator)
-                .run_unsampled(&y, q, w)?,
+            None => self.pass.run_unsampled(&y, q, w)?,
         };
         let a = &mut self.anchor;
         if a.warm {
@@ -825,7 +816,7 @@ impl<'m> TdcrSolver<'m> {
         w.validate()?;
         let guess = self.statics_guess(tensions, w);
         let tol = self.options.newton.residual_tolerance;
-        let (js, plain) = (&mut self.js, &mut self.plain);
+        let (js, plain) = (&mut self.js, &mut self.pass);
         let Some(report) = self
             .warm
             .compute(js, plain, tol, tensions, w, Some(&guess))?
@@ -873,7 +864,7 @@ impl<'m> TdcrSolver<'m> {
         let nreq = all.len();
         all.extend_from_slice(self.model.robot().disks());
         let mut samples = Vec::new();
-        self.pass.with_integrator(self.options.integrator).run(
+        self.pass.run(
             self.shape_columns,
             self.js.unknowns(),
             tensions,

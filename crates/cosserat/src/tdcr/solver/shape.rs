@@ -107,7 +107,6 @@ mod tests {
                     prop.shoot(&u, &q, &w, columns, &[], &mut shot).unwrap();
                     let mut out = Vec::new();
                     let tip = pass
-                        .with_integrator(integrator)
                         .run(columns, &u, &q, &w, &samples, Some(&mut out))
                         .unwrap();
                     let name = integrator.name();
@@ -135,8 +134,7 @@ mod tests {
             for n in [200, 400] {
                 let fine: Vec<f64> = (0..=n).map(|k| ell * k as f64 / n as f64).collect();
                 let mut out = Vec::new();
-                pass.with_integrator(tight)
-                    .run(Columns::None, &u, &q, &w, &fine, Some(&mut out))
+                pass.run(Columns::None, &u, &q, &w, &fine, Some(&mut out))
                     .unwrap();
                 let gap: Vec<f64> = (0..6)
                     .map(|i| {
